@@ -1,0 +1,24 @@
+# The custom command lives in the directory of the target that uses it.
+set(HETSIM_EMBEDDED_CPP ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
+add_custom_command(
+  OUTPUT ${HETSIM_EMBEDDED_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${HETSIM_EMBEDDED_CPP} -DSHARED_DIR=${CMAKE_SOURCE_DIR}/cl
+          "-DSOURCES=${HETSIM_KERNEL_SOURCES}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  DEPENDS ${HETSIM_KERNEL_SOURCES} ${HETSIM_SHARED_HEADER} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+  COMMENT "Embedding OpenCL kernels")
+
+add_library(hetsim STATIC
+  physics.cpp reference.cpp cl_runtime.cpp cl_small_pipeline.cpp simulation.cpp output.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/step_common.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/reference_step.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/gpu_step.cpp
+  ${HETSIM_EMBEDDED_CPP})
+add_library(hetsim::hetsim ALIAS hetsim)
+target_include_directories(hetsim PUBLIC ${CMAKE_SOURCE_DIR}/host ${CMAKE_SOURCE_DIR}/cl
+                                         ${CMAKE_SOURCE_DIR}/scheduler)
+target_link_libraries(hetsim PUBLIC hetsim_scene hetsim_options OpenCL::OpenCL TBB::tbb Threads::Threads
+                             PRIVATE nlohmann_json::nlohmann_json)
+
+add_executable(hetsim_cli cli.cpp)
+set_target_properties(hetsim_cli PROPERTIES OUTPUT_NAME hetsim RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_link_libraries(hetsim_cli PRIVATE hetsim nlohmann_json::nlohmann_json)

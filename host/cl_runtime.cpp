@@ -1,0 +1,175 @@
+#include "cl_runtime.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <filesystem>
+
+#include "errors.h"
+
+namespace hetsim {
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+std::string type_name(cl_device_type t) {
+  if (t & CL_DEVICE_TYPE_GPU) return "gpu";
+  if (t & CL_DEVICE_TYPE_CPU) return "cpu";
+  if (t & CL_DEVICE_TYPE_ACCELERATOR) return "accelerator";
+  return "other";
+}
+
+std::string svm_name(const cl::Device& d) {
+  cl_device_svm_capabilities caps = 0;
+  if (clGetDeviceInfo(d(), CL_DEVICE_SVM_CAPABILITIES, sizeof caps, &caps, nullptr) != CL_SUCCESS ||
+      caps == 0)
+    return "none";
+  std::string s;
+  auto add = [&](cl_device_svm_capabilities bit, const char* name) {
+    if (caps & bit) s += (s.empty() ? "" : ", ") + std::string(name);
+  };
+  add(CL_DEVICE_SVM_COARSE_GRAIN_BUFFER, "coarse-grain buffer");
+  add(CL_DEVICE_SVM_FINE_GRAIN_BUFFER, "fine-grain buffer");
+  add(CL_DEVICE_SVM_FINE_GRAIN_SYSTEM, "fine-grain system");
+  add(CL_DEVICE_SVM_ATOMICS, "atomics");
+  return s;
+}
+
+std::string device_list_text(const std::vector<DeviceInfo>& devices) {
+  std::string s;
+  for (const DeviceInfo& d : devices)
+    s += "\n  " + std::to_string(d.index) + ": " + d.name + " (" + d.type + ", " + d.platform + ")";
+  return s;
+}
+
+}  // namespace
+
+void ensure_pocl_cache_dir() {
+  if (std::getenv("POCL_CACHE_DIR")) return;
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const char* xdg = std::getenv("XDG_CACHE_HOME");
+  const char* home = std::getenv("HOME");
+  fs::path base = xdg ? fs::path(xdg) : home ? fs::path(home) / ".cache" : fs::path();
+  if (!base.empty()) {
+    fs::create_directories(base / "pocl", ec);
+    if (!ec && access((base / "pocl").c_str(), W_OK) == 0) return;
+  }
+  const fs::path fallback = fs::temp_directory_path(ec) / ("hetsim-pocl-cache-" + std::to_string(getuid()));
+  fs::create_directories(fallback, ec);
+  setenv("POCL_CACHE_DIR", fallback.c_str(), 0);
+}
+
+std::vector<DeviceInfo> list_devices() {
+  ensure_pocl_cache_dir();
+  std::vector<cl::Platform> platforms;
+  cl_int err = CL_SUCCESS;
+  try {
+    err = cl::Platform::get(&platforms);
+  } catch (const cl::Error& e) {
+    err = e.err();
+  }
+  if (err != CL_SUCCESS || platforms.empty()) {
+    throw DeviceError(
+        "no OpenCL platform found (error " + std::to_string(err) +
+        "). Install an OpenCL driver: on Debian `apt-get install pocl-opencl-icd` for the CPU, or "
+        "your GPU vendor's ICD; `clinfo` should then list a platform. Or run with --mode "
+        "reference, which needs no device.");
+  }
+  std::vector<DeviceInfo> devices;
+  for (const cl::Platform& platform : platforms) {
+    std::vector<cl::Device> found;
+    try {
+      platform.getDevices(CL_DEVICE_TYPE_ALL, &found);
+    } catch (const cl::Error&) {
+      continue;  // a platform with no devices
+    }
+    for (const cl::Device& d : found) {
+      DeviceInfo info;
+      info.index = int(devices.size());
+      info.platform = platform.getInfo<CL_PLATFORM_NAME>();
+      info.name = d.getInfo<CL_DEVICE_NAME>();
+      info.type = type_name(d.getInfo<CL_DEVICE_TYPE>());
+      info.compute_units = d.getInfo<CL_DEVICE_MAX_COMPUTE_UNITS>();
+      info.opencl_c_version = d.getInfo<CL_DEVICE_OPENCL_C_VERSION>();
+      cl_bool unified = CL_FALSE;
+      clGetDeviceInfo(d(), CL_DEVICE_HOST_UNIFIED_MEMORY, sizeof unified, &unified, nullptr);
+      info.unified_memory = unified == CL_TRUE;
+      info.svm = svm_name(d);
+      info.global_memory = d.getInfo<CL_DEVICE_GLOBAL_MEM_SIZE>();
+      info.max_allocation = d.getInfo<CL_DEVICE_MAX_MEM_ALLOC_SIZE>();
+      info.correctly_rounded_sqrt =
+          (d.getInfo<CL_DEVICE_SINGLE_FP_CONFIG>() & CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT) != 0;
+      info.device = d;
+      devices.push_back(std::move(info));
+    }
+  }
+  if (devices.empty()) {
+    throw DeviceError("OpenCL platforms were found but no devices. Check the driver with `clinfo`.");
+  }
+  return devices;
+}
+
+DeviceInfo select_device(const std::string& selector_in) {
+  std::vector<DeviceInfo> devices = list_devices();
+  std::string selector = selector_in;
+  if (selector.empty()) {
+    if (const char* env = std::getenv("HETSIM_DEVICE")) selector = env;
+  }
+  if (selector.empty()) {
+    for (const char* type : {"gpu", "cpu"})
+      for (const DeviceInfo& d : devices)
+        if (d.type == type) return d;
+    return devices.front();
+  }
+  const bool numeric = std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); });
+  if (numeric) {
+    const std::size_t index = std::stoul(selector);
+    if (index < devices.size()) return devices[index];
+    throw DeviceError("device index " + selector + " does not exist; devices:" + device_list_text(devices));
+  }
+  const std::string wanted = lower(selector);
+  for (const DeviceInfo& d : devices)
+    if (d.type == wanted) return d;
+  for (const DeviceInfo& d : devices)
+    if (lower(d.name).find(wanted) != std::string::npos || lower(d.platform).find(wanted) != std::string::npos)
+      return d;
+  throw DeviceError("no OpenCL device matches '" + selector +
+                    "' (give an index, a type gpu/cpu/accelerator, or part of a name); devices:" +
+                    device_list_text(devices));
+}
+
+cl::Program build_program(const cl::Context& context, const DeviceInfo& device,
+                          const std::string& kernel_file) {
+  return build_program_source(context, device, kernel_file, embedded_kernel_source(kernel_file));
+}
+
+cl::Program build_program_source(const cl::Context& context, const DeviceInfo& device,
+                                 const std::string& kernel_file, const std::string& source) {
+  cl::Program program(context, source);
+  // Correctly rounded sqrt and division, and no contraction (the kernels say
+  // FP_CONTRACT OFF), so the kernels round like the host reference.
+  std::string options = "-cl-std=CL1.2";
+  if (device.correctly_rounded_sqrt) options += " -cl-fp32-correctly-rounded-divide-sqrt";
+  try {
+    program.build({device.device}, options.c_str());
+  } catch (const cl::BuildError& e) {
+    std::string log;
+    for (const auto& [dev, text] : e.getBuildLog()) log += text;
+    throw DeviceError("OpenCL kernel build failed: cl/" + kernel_file + " on device '" + device.name +
+                      "' (" + device.platform + "), options '" + options + "'. Build log:\n" + log);
+  } catch (const cl::Error& e) {
+    std::string log = program.getBuildInfo<CL_PROGRAM_BUILD_LOG>(device.device);
+    throw DeviceError("OpenCL kernel build failed: cl/" + kernel_file + " on device '" + device.name +
+                      "' (" + std::string(e.what()) + " " + std::to_string(e.err()) + "). Build log:\n" + log);
+  }
+  return program;
+}
+
+}  // namespace hetsim

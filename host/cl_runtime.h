@@ -1,0 +1,51 @@
+// OpenCL platform and device discovery, device selection and program
+// building with readable errors.
+#pragma once
+
+#include <CL/opencl.hpp>
+#include <string>
+#include <vector>
+
+namespace hetsim {
+
+struct DeviceInfo {
+  int index = 0;  // position in list_devices(), across platforms
+  std::string platform;
+  std::string name;
+  std::string type;  // "gpu", "cpu", "accelerator", "other"
+  unsigned compute_units = 0;
+  std::string opencl_c_version;
+  bool unified_memory = false;  // CL_DEVICE_HOST_UNIFIED_MEMORY
+  std::string svm;              // "none", or the SVM capabilities, e.g. "coarse-grain buffer"
+  unsigned long long global_memory = 0;
+  unsigned long long max_allocation = 0;
+  bool correctly_rounded_sqrt = false;  // needed for bit-identical results with the host
+  cl::Device device;
+};
+
+// Every device of every platform. Throws DeviceError when there is no
+// platform, with what to install.
+std::vector<DeviceInfo> list_devices();
+
+// selector: "" (then $HETSIM_DEVICE, then the first GPU, else the first CPU),
+// an index into list_devices(), a type ("gpu", "cpu", "accelerator"), or a
+// case-insensitive substring of the device or platform name.
+DeviceInfo select_device(const std::string& selector);
+
+// Builds an embedded kernel file for one device. A build failure throws
+// DeviceError with the file, the device and the full build log.
+cl::Program build_program(const cl::Context& context, const DeviceInfo& device,
+                          const std::string& kernel_file);
+// The same for source text given directly (kernel_file names it in errors).
+cl::Program build_program_source(const cl::Context& context, const DeviceInfo& device,
+                                 const std::string& kernel_file, const std::string& source);
+
+// The embedded source of a file in cl/ (generated at build time).
+const char* embedded_kernel_source(const std::string& name);
+
+// Gives PoCL a writable kernel cache: it aborts at start-up when its cache
+// directory cannot be created. Sets POCL_CACHE_DIR only when it is unset and
+// the default location is not writable.
+void ensure_pocl_cache_dir();
+
+}  // namespace hetsim

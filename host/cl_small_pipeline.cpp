@@ -1,0 +1,198 @@
+#include "cl_small_pipeline.h"
+
+
+namespace hetsim {
+namespace {
+
+std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
+
+std::size_t pick_group_size(const cl::Device& device, std::size_t wanted) {
+  const std::size_t max = device.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
+  std::size_t g = 1;
+  while (g * 2 <= wanted && g * 2 <= max) g *= 2;
+  return g;
+}
+
+cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes) {
+  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
+}
+
+}  // namespace
+
+ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
+                         const cl::Device& device, std::size_t max_count)
+    : group_(pick_group_size(device, 256)),
+      scan_block_(program, "scan_block"),
+      add_offsets_(program, "scan_add_offsets") {
+  for (std::size_t n = max_count; n > 1;) {
+    const std::size_t blocks = (n + group_ - 1) / group_;
+    sums_.push_back(device_buffer(context, blocks * sizeof(cl_uint)));
+    scanned_sums_.push_back(device_buffer(context, blocks * sizeof(cl_uint)));
+    n = blocks;
+  }
+  if (sums_.empty()) {  // max_count <= 1 still needs one level
+    sums_.push_back(device_buffer(context, sizeof(cl_uint)));
+    scanned_sums_.push_back(device_buffer(context, sizeof(cl_uint)));
+  }
+}
+
+void ClPrefixSum::run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
+                      std::size_t count) {
+  if (count == 0) return;
+  run_level(queue, in, out, count, 0);
+}
+
+void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
+                            std::size_t count, std::size_t level) {
+  const std::size_t blocks = (count + group_ - 1) / group_;
+  scan_block_(cl::EnqueueArgs(queue, cl::NDRange(blocks * group_), cl::NDRange(group_)), in, out,
+              sums_.at(level), cl_uint(count), cl::Local(2 * group_ * sizeof(cl_uint)));
+  if (blocks > 1) {
+    run_level(queue, sums_[level], scanned_sums_[level], blocks, level + 1);
+    add_offsets_(cl::EnqueueArgs(queue, cl::NDRange(blocks * group_), cl::NDRange(group_)), out,
+                 scanned_sums_[level], cl_uint(count));
+  }
+}
+
+unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls) {
+  const unsigned long long per_particle = 4 * sizeof(hs_float2)    // position, velocity, twice
+                                          + 2 * sizeof(hs_float2)  // force, external force
+                                          + 3 * sizeof(cl_uint);   // cell, rank, cell list
+  const unsigned long long per_cell = 2 * sizeof(cl_uint) + 2 * sizeof(cl_uint) / 64;
+  return particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) + 64;
+}
+
+ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
+                                 std::size_t particle_count, std::size_t wall_count)
+    : device_(device),
+      context_(device.device),
+      queue_(context_, device.device),
+      program_(build_program(context_, device, "small_pipeline.cl")),
+      grid_(grid),
+      count_(particle_count),
+      cells_(std::size_t(grid.nx) * std::size_t(grid.ny)),
+      group_(pick_group_size(device.device, 64)),
+      scan_(context_, program_, device.device, cells_),
+      assign_(program_, "grid_assign"),
+      scatter_(program_, "grid_scatter"),
+      sort_cells_(program_, "grid_sort_cells"),
+      collide_(program_, "collide_small"),
+      integrate_(program_, "integrate_small") {
+  const std::size_t vec_bytes = count_ * sizeof(hs_float2);
+  for (int b = 0; b < 2; ++b) {
+    position_[b] = device_buffer(context_, vec_bytes);
+    velocity_[b] = device_buffer(context_, vec_bytes);
+  }
+  force_ = device_buffer(context_, vec_bytes);
+  external_force_ = device_buffer(context_, vec_bytes);
+  queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
+  walls_ = device_buffer(context_, std::max<std::size_t>(wall_count, 1) * sizeof(hs_wall));
+  cell_of_ = device_buffer(context_, count_ * sizeof(cl_int));
+  rank_ = device_buffer(context_, count_ * sizeof(cl_uint));
+  cell_particles_ = device_buffer(context_, count_ * sizeof(cl_uint));
+  cell_count_ = device_buffer(context_, cells_ * sizeof(cl_uint));
+  cell_start_ = device_buffer(context_, cells_ * sizeof(cl_uint));
+  outside_ = device_buffer(context_, 2 * sizeof(cl_int));
+  status_ = device_buffer(context_, sizeof(cl_uint));
+}
+
+void ClSmallPipeline::upload(const SmallState& state) {
+  const std::size_t bytes = count_ * sizeof(hs_float2);
+  if (bytes == 0) return;
+  queue_.enqueueWriteBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
+  queue_.enqueueWriteBuffer(velocity_[current_], CL_TRUE, 0, bytes, state.velocity.data());
+}
+
+void ClSmallPipeline::download(SmallState& state) {
+  state.position.resize(count_);
+  state.velocity.resize(count_);
+  const std::size_t bytes = count_ * sizeof(hs_float2);
+  if (bytes == 0) return;
+  queue_.enqueueReadBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
+  queue_.enqueueReadBuffer(velocity_[current_], CL_TRUE, 0, bytes, state.velocity.data());
+}
+
+void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
+  if (walls.empty()) return;
+  walls_host_ = walls;  // a non-blocking write reads the host memory later
+  queue_.enqueueWriteBuffer(walls_, CL_FALSE, 0, walls_host_.size() * sizeof(hs_wall), walls_host_.data());
+}
+
+void ClSmallPipeline::build_grid() {
+  if (count_ == 0) return;  // no small particles: nothing to enqueue
+  queue_.enqueueWriteBuffer(outside_, CL_FALSE, 0, sizeof outside_init_, outside_init_);
+  queue_.enqueueFillBuffer(cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint));
+  const cl::NDRange per_particle(round_up(count_, group_)), local(group_);
+  assign_(cl::EnqueueArgs(queue_, per_particle, local), position_[current_], cl_int(count_), grid_,
+          cell_of_, rank_, cell_count_, outside_);
+  scan_.run(queue_, cell_count_, cell_start_, cells_);
+  scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_, cell_start_, cl_int(count_),
+           cell_particles_);
+  sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(cells_, group_)), local), cell_start_,
+              cell_count_, cl_int(cells_), cell_particles_);
+}
+
+void ClSmallPipeline::collide(const hs_small_params& params) {
+  if (count_ == 0) return;  // no small particles: nothing to enqueue
+  collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
+           position_[current_], velocity_[current_], cell_of_, cell_start_, cell_count_,
+           cell_particles_, walls_, params, force_);
+}
+
+void ClSmallPipeline::read_for_host(SmallState& state, CellGrid& grid) {
+  download(state);
+  read_grid(grid);
+}
+
+void ClSmallPipeline::read_grid(CellGrid& grid) {
+  grid.grid = grid_;
+  grid.cell_of.resize(count_);
+  grid.cell_start.resize(cells_);
+  grid.cell_count.resize(cells_);
+  grid.cell_particles.resize(count_);
+  cl_int outside[2];
+  queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
+  queue_.enqueueReadBuffer(cell_start_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_start.data());
+  queue_.enqueueReadBuffer(cell_count_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_count.data());
+  if (count_ > 0) {
+    queue_.enqueueReadBuffer(cell_of_, CL_FALSE, 0, count_ * sizeof(cl_int), grid.cell_of.data());
+    queue_.enqueueReadBuffer(cell_particles_, CL_FALSE, 0, count_ * sizeof(cl_uint),
+                             grid.cell_particles.data());
+  }
+  queue_.finish();
+  grid.outside_count = outside[0];
+  grid.first_outside = outside[0] > 0 ? outside[1] : -1;
+  // The list holds only the particles inside the grid.
+  grid.cell_particles.resize(count_ - std::size_t(outside[0]));
+}
+
+void ClSmallPipeline::write_external_force(const std::vector<hs_float2>& force) {
+  if (count_ == 0) return;
+  queue_.enqueueWriteBuffer(external_force_, CL_FALSE, 0, count_ * sizeof(hs_float2), force.data());
+}
+
+void ClSmallPipeline::integrate(const hs_small_params& params) {
+  if (count_ == 0) return;  // no small particles: nothing to enqueue
+  queue_.enqueueFillBuffer(status_, cl_uint(0xffffffffu), 0, sizeof(cl_uint));
+  const int next = 1 - current_;
+  integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
+             position_[current_], velocity_[current_], force_, external_force_, params,
+             position_[next], velocity_[next], status_);
+}
+
+unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
+  outside_count = 0;
+  first_outside = -1;
+  if (count_ == 0) return 0xffffffffu;
+  cl_uint status = 0;
+  cl_int outside[2];
+  queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
+  queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
+  outside_count = outside[0];
+  first_outside = outside[0] > 0 ? outside[1] : -1;
+  return status;
+}
+
+void ClSmallPipeline::commit() { current_ = 1 - current_; }
+
+}  // namespace hetsim

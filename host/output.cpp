@@ -1,0 +1,77 @@
+#include "output.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "errors.h"
+
+namespace hetsim {
+namespace {
+
+std::ofstream open_output(const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw Error("cannot write '" + path + "': check that the directory exists and is writable");
+  return out;
+}
+
+}  // namespace
+
+Percentiles percentiles(std::vector<double> samples) {
+  Percentiles p;
+  if (samples.empty()) return p;
+  std::sort(samples.begin(), samples.end());
+  auto at = [&](double q) {
+    const double pos = q * double(samples.size() - 1);
+    const std::size_t lo = std::size_t(pos);
+    const std::size_t hi = std::min(lo + 1, samples.size() - 1);
+    return samples[lo] + (samples[hi] - samples[lo]) * (pos - double(lo));
+  };
+  p.median = at(0.5);
+  p.p10 = at(0.1);
+  p.p90 = at(0.9);
+  return p;
+}
+
+void write_particles_csv(const std::string& path, Simulation& sim) {
+  std::ofstream out = open_output(path);
+  out << "group,id,x,y,vx,vy,radius\n";
+  char line[256];
+  for (const ParticleRecord& p : sim.particles()) {
+    std::snprintf(line, sizeof line, "%s,%d,%.9g,%.9g,%.9g,%.9g,%.9g\n", group_name(p.group), p.id,
+                  double(p.x), double(p.y), double(p.vx), double(p.vy), double(p.radius));
+    out << line;
+  }
+  if (!out) throw Error("writing '" + path + "' failed (disk full?)");
+}
+
+void write_report_json(const std::string& path, Simulation& sim, const RunSummary& summary) {
+  const Percentiles ms = percentiles(summary.step_ms);
+  const std::array<double, 2> momentum = sim.momentum();
+  nlohmann::json report = {
+      {"scene", summary.scene_path},
+      {"mode", mode_name(sim.mode())},
+      {"backend", sim.description()},
+      {"status", summary.status},
+      {"steps", summary.steps},
+      {"dt", sim.physics().dt},
+      {"dt_limit", sim.physics().dt_limit},
+      {"time", sim.time()},
+      {"small_count", sim.scene().small.size()},
+      {"large_count", sim.scene().large.size()},
+      {"step_ms", {{"median", ms.median}, {"p10", ms.p10}, {"p90", ms.p90}}},
+      {"kinetic_energy", sim.kinetic_energy()},
+      {"momentum", {momentum[0], momentum[1]}},
+      {"outside_domain",
+       {{"first_step", summary.outside_first_step},
+        {"max_small", summary.outside_max.small_count},
+        {"max_large", summary.outside_max.large_count}}},
+  };
+  if (!summary.error.empty()) report["error"] = summary.error;
+  std::ofstream out = open_output(path);
+  out << report.dump(2) << "\n";
+  if (!out) throw Error("writing '" + path + "' failed (disk full?)");
+}
+
+}  // namespace hetsim

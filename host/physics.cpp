@@ -1,0 +1,194 @@
+#include "physics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "errors.h"
+
+namespace hetsim {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+double disk_mass(double density, double radius) { return density * kPi * radius * radius; }
+
+std::string format_seconds(double s) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.6g s", s);
+  return buffer;
+}
+
+// Smallest effective mass m_i m_j / (m_i + m_j) over the kinds of contact the
+// scene can have (a wall counts as infinitely heavy); +inf when none can occur.
+double lightest_pair_mass(const Scene& scene, double small_mass, const std::vector<float>& large_mass) {
+  double lightest = std::numeric_limits<double>::infinity();
+  auto pair = [](double a, double b) { return a * b / (a + b); };
+  const bool walls = !scene.walls.empty();
+  if (scene.small.size() >= 2) lightest = std::min(lightest, small_mass / 2.0);
+  if (!scene.small.empty() && walls) lightest = std::min(lightest, small_mass);
+  if (!large_mass.empty()) {
+    std::vector<float> sorted = large_mass;
+    std::sort(sorted.begin(), sorted.end());
+    if (!scene.small.empty()) lightest = std::min(lightest, pair(small_mass, sorted[0]));
+    if (sorted.size() >= 2) lightest = std::min(lightest, pair(sorted[0], sorted[1]));
+    if (walls) lightest = std::min(lightest, double(sorted[0]));
+  }
+  return lightest;
+}
+
+}  // namespace
+
+double damping_ratio_for_restitution(double e) {
+  if (e <= 0.0) return 1.0;  // critically damped: no rebound
+  const double log_e = std::log(e);
+  return -log_e / std::sqrt(kPi * kPi + log_e * log_e);
+}
+
+PhysicsParams derive_physics(const Scene& scene) {
+  PhysicsParams p;
+  const double k = scene.material.stiffness;
+  const double zeta = damping_ratio_for_restitution(scene.material.restitution);
+  p.stiffness = float(k);
+  p.friction = scene.material.friction;
+  p.damping_ratio = float(zeta);
+  p.two_zeta_sqrt_k = float(2.0 * zeta * std::sqrt(k));
+  p.gravity = {scene.gravity[0], scene.gravity[1]};
+
+  p.small_radius = scene.small_radius;
+  if (!scene.small.empty()) {
+    p.small_mass = float(disk_mass(scene.small_density, scene.small_radius));
+    p.small_inv_mass = 1.0f / p.small_mass;
+    p.damping_small_pair = hs_pair_damping(p.two_zeta_sqrt_k, p.small_inv_mass, p.small_inv_mass);
+    p.damping_small_wall = hs_pair_damping(p.two_zeta_sqrt_k, p.small_inv_mass, 0.0f);
+  }
+  for (const LargeParticle& l : scene.large) {
+    const float m = float(disk_mass(scene.large_density, l.radius));
+    p.large_mass.push_back(m);
+    p.large_inv_mass.push_back(1.0f / m);
+    const float inv = p.large_inv_mass.back();
+    p.damping_large_small.push_back(
+        scene.small.empty() ? 0.0f : hs_pair_damping(p.two_zeta_sqrt_k, inv, p.small_inv_mass));
+    p.damping_large_wall.push_back(hs_pair_damping(p.two_zeta_sqrt_k, inv, 0.0f));
+  }
+
+  const double m_eff = lightest_pair_mass(scene, p.small_mass, p.large_mass);
+  const double omega = std::sqrt(k / m_eff);  // 0 when no contact can occur
+  p.contact_time = float(kPi / omega);
+  // Symplectic Euler on x'' = -w^2 x - 2 zeta w x' is stable for
+  // w dt < 2 (sqrt(1 + zeta^2) - zeta).
+  p.dt_limit = float(2.0 * (std::sqrt(1.0 + zeta * zeta) - zeta) / omega);
+
+  if (scene.dt) {
+    p.dt = *scene.dt;
+    if (std::isfinite(p.dt_limit) && p.dt > p.dt_limit) {
+      throw SceneError(scene.source, "dt", format_seconds(p.dt),
+                       "above the stability limit " + format_seconds(p.dt_limit) +
+                           " of the stiffest contact (k = " + std::to_string(k) +
+                           " N/m on the lightest pair); use dt <= " + format_seconds(p.dt_limit) +
+                           " or lower the stiffness (the default dt is " +
+                           format_seconds(p.contact_time / kDefaultStepsPerContact) + ")");
+    }
+  } else {
+    if (!std::isfinite(p.contact_time)) {
+      throw SceneError(scene.source, "dt", "",
+                       "missing, and no contact can occur in this scene to derive it from; give dt");
+    }
+    p.dt = p.contact_time / kDefaultStepsPerContact;
+  }
+  return p;
+}
+
+std::vector<hs_wall> walls_at(const Scene& scene, double t) {
+  std::vector<hs_wall> walls;
+  for (const WallGroup& group : scene.walls) {
+    double angle = 0.0, omega = 0.0, ox = 0.0, oy = 0.0, vx = 0.0, vy = 0.0;
+    double px = 0.0, py = 0.0;
+    if (group.motion) {
+      const WallMotion& m = *group.motion;
+      px = m.pivot[0];
+      py = m.pivot[1];
+      double s = 0.0, ds = 0.0;  // sin(2 pi t / T + phase) and its time derivative
+      if (m.period > 0.0f) {
+        const double w = 2.0 * kPi / m.period;
+        s = std::sin(w * t + m.phase);
+        ds = w * std::cos(w * t + m.phase);
+      }
+      angle = m.angular_velocity * t + m.rotation_amplitude * s;
+      omega = m.angular_velocity + m.rotation_amplitude * ds;
+      ox = m.velocity[0] * t + m.translation_amplitude[0] * s;
+      oy = m.velocity[1] * t + m.translation_amplitude[1] * s;
+      vx = m.velocity[0] + m.translation_amplitude[0] * ds;
+      vy = m.velocity[1] + m.translation_amplitude[1] * ds;
+    }
+    const double c = std::cos(angle), sn = std::sin(angle);
+    auto place = [&](const std::array<float, 2>& q, float& x, float& y) {
+      const double dx = q[0] - px, dy = q[1] - py;
+      x = float(px + ox + c * dx - sn * dy);
+      y = float(py + oy + sn * dx + c * dy);
+    };
+    for (const Segment& s : group.segments) {
+      hs_wall w{};
+      place(s.a, w.ax, w.ay);
+      place(s.b, w.bx, w.by);
+      const float ex = w.bx - w.ax, ey = w.by - w.ay;
+      w.inv_length2 = 1.0f / (ex * ex + ey * ey);
+      w.vx = float(vx);
+      w.vy = float(vy);
+      w.angular_velocity = float(omega);
+      w.pivot_x = float(px + ox);
+      w.pivot_y = float(py + oy);
+      walls.push_back(w);
+    }
+  }
+  return walls;
+}
+
+hs_grid make_small_grid(const Scene& scene, long long max_cells) {
+  hs_grid g{};
+  g.origin_x = scene.domain_min[0];
+  g.origin_y = scene.domain_min[1];
+  const double cell = scene.small.empty() ? 1.0 : 2.0 * double(scene.small_radius);
+  g.inv_cell_size = float(1.0 / cell);
+  // One spare cell so a particle just inside the domain's max edge never
+  // rounds onto the grid's edge.
+  const double nx = std::floor((double(scene.domain_max[0]) - scene.domain_min[0]) / cell) + 1.0;
+  const double ny = std::floor((double(scene.domain_max[1]) - scene.domain_min[1]) / cell) + 1.0;
+  if (scene.small.empty()) {
+    g.nx = g.ny = 1;
+    return g;
+  }
+  if (nx * ny > double(max_cells)) {
+    char value[128];
+    std::snprintf(value, sizeof value, "[%g, %g]..[%g, %g]", scene.domain_min[0], scene.domain_min[1],
+                  scene.domain_max[0], scene.domain_max[1]);
+    throw SceneError(scene.source, "domain", value,
+                     "needs " + std::to_string((long long)(nx * ny)) + " grid cells of size " +
+                         std::to_string(cell) + " (the small diameter), more than the " +
+                         std::to_string(max_cells) + " allowed; shrink the domain to the region particles can reach");
+  }
+  g.nx = int(nx);
+  g.ny = int(ny);
+  return g;
+}
+
+hs_small_params small_params(const PhysicsParams& physics, const hs_grid& grid, int count,
+                             int wall_count) {
+  hs_small_params p{};
+  p.grid = grid;
+  p.radius = physics.small_radius;
+  p.inv_mass = physics.small_inv_mass;
+  p.stiffness = physics.stiffness;
+  p.damping_pair = physics.damping_small_pair;
+  p.damping_wall = physics.damping_small_wall;
+  p.friction = physics.friction;
+  p.dt = physics.dt;
+  p.gravity_x = physics.gravity.x;
+  p.gravity_y = physics.gravity.y;
+  p.count = count;
+  p.wall_count = wall_count;
+  return p;
+}
+
+}  // namespace hetsim

@@ -1,0 +1,54 @@
+// Derived physical parameters: masses, damping coefficients from the
+// restitution, the time step and its stability limit (docs/physics.md), and
+// the walls' state at a given time.
+#pragma once
+
+#include <vector>
+
+#include "hetsim_shared.h"
+#include "scene.h"
+
+namespace hetsim {
+
+struct PhysicsParams {
+  float dt = 0.0f;            // the step used
+  float dt_limit = 0.0f;      // symplectic-Euler stability bound of the stiffest contact
+  float contact_time = 0.0f;  // pi * sqrt(m_eff / k) of the lightest pair
+  float damping_ratio = 0.0f; // zeta, from the restitution
+  float two_zeta_sqrt_k = 0.0f;
+  float stiffness = 0.0f;
+  float friction = 0.0f;
+  hs_float2 gravity{0.0f, 0.0f};
+
+  float small_radius = 0.0f;
+  float small_mass = 0.0f;
+  float small_inv_mass = 0.0f;
+  float damping_small_pair = 0.0f;  // c of a small-small contact
+  float damping_small_wall = 0.0f;  // c of a small-wall contact
+
+  std::vector<float> large_mass, large_inv_mass;
+  std::vector<float> damping_large_small;  // per large particle: c against a small one
+  std::vector<float> damping_large_wall;   // per large particle: c against a wall
+};
+
+// The default step is this fraction of the lightest pair's contact time.
+inline constexpr float kDefaultStepsPerContact = 50.0f;
+
+// Throws SceneError (field "dt") when the given dt exceeds the stability
+// limit, or when no dt is given and no contact can ever occur.
+PhysicsParams derive_physics(const Scene& scene);
+
+// zeta such that a linear spring-dashpot contact rebounds with restitution e.
+double damping_ratio_for_restitution(double restitution);
+
+// Wall segments at time t, with each group's rigid velocity.
+std::vector<hs_wall> walls_at(const Scene& scene, double t);
+
+// The small-particle grid over the scene's domain (cell = small diameter).
+// Throws SceneError (field "domain") when it would exceed max_cells.
+hs_grid make_small_grid(const Scene& scene, long long max_cells = 1ll << 28);
+
+hs_small_params small_params(const PhysicsParams& physics, const hs_grid& grid, int count,
+                             int wall_count);
+
+}  // namespace hetsim

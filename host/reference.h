@@ -1,0 +1,31 @@
+// The reference: a plain single-threaded implementation of the whole model,
+// the oracle every kernel and parallel path is tested against. Clarity over
+// speed; it calls the same contact math (hetsim_shared.h) as the kernels.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "physics.h"
+#include "state.h"
+
+namespace hetsim {
+
+// Counting sort of particles into cells (ascending index within a cell).
+void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> position, CellGrid& out);
+
+// Force on every small particle from small particles and walls.
+void small_forces_reference(const SmallState& small, const CellGrid& grid,
+                            std::span<const hs_wall> walls, const hs_small_params& params,
+                            std::vector<hs_float2>& force);
+
+// Forces on large particles (from large particles, walls and small particles)
+// and the reaction on small particles. Small particles are found through the
+// small grid: for each large particle, the cells its bounding box overlaps.
+// small_external_force must be sized to the small count; it is overwritten.
+void large_forces_reference(const LargeState& large, const SmallState& small, const CellGrid& grid,
+                            std::span<const hs_wall> walls, const PhysicsParams& physics,
+                            std::vector<hs_float2>& large_force,
+                            std::vector<hs_float2>& small_external_force);
+
+}  // namespace hetsim

@@ -1,0 +1,72 @@
+// A scene: everything needed to start a run, as read from a JSON file
+// (format: docs/scenes.md). Fills are expanded at load time, so a Scene holds
+// explicit particle lists only; particle ids are indices into those lists.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hetsim {
+
+struct Material {
+  float stiffness = 0.0f;    // k, N/m: spring constant of every contact
+  float restitution = 0.0f;  // e in [0, 1]: binary-collision restitution
+  float friction = 0.0f;     // mu >= 0: Coulomb limit of tangential damping
+};
+
+// Rigid motion of a wall group, evaluated at time t (seconds):
+//   offset(t) = velocity * t + translation_amplitude * sin(2 pi t / period + phase)
+//   angle(t)  = angular_velocity * t + rotation_amplitude * sin(2 pi t / period + phase)
+// Points rotate by angle(t) about pivot, then move by offset(t).
+struct WallMotion {
+  std::array<float, 2> pivot{0.0f, 0.0f};
+  std::array<float, 2> velocity{0.0f, 0.0f};               // m/s
+  float angular_velocity = 0.0f;                           // rad/s
+  std::array<float, 2> translation_amplitude{0.0f, 0.0f};  // m
+  float rotation_amplitude = 0.0f;                         // rad
+  float period = 0.0f;                                     // s; 0 when nothing oscillates
+  float phase = 0.0f;                                      // rad
+};
+
+struct Segment {
+  std::array<float, 2> a{}, b{};
+};
+
+// Segments that move together (a tank is one group of four).
+struct WallGroup {
+  std::vector<Segment> segments;
+  std::optional<WallMotion> motion;  // empty: static
+};
+
+struct SmallParticle {
+  float x, y, vx, vy;
+};
+
+struct LargeParticle {
+  float x, y, vx, vy, radius;
+};
+
+struct Scene {
+  std::string source;  // file name used in messages ("<string>" when parsed from text)
+  std::array<float, 2> domain_min{}, domain_max{};
+  std::array<float, 2> gravity{0.0f, 0.0f};
+  std::optional<float> dt;  // empty: derived from the contact duration (docs/physics.md)
+  Material material;
+  std::vector<WallGroup> walls;
+
+  float small_radius = 0.0f;   // shared by every small particle; 0 when there are none
+  float small_density = 0.0f;  // areal density, kg/m^2
+  std::vector<SmallParticle> small;
+
+  float large_density = 0.0f;
+  std::vector<LargeParticle> large;
+};
+
+// Reads and validates a scene. Throws SceneError naming the file, the field
+// and the value for any bad input; nothing is returned half-built.
+Scene load_scene(const std::string& path);
+Scene parse_scene(const std::string& json_text, const std::string& source_name);
+
+}  // namespace hetsim

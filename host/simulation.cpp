@@ -1,0 +1,132 @@
+#include "simulation.h"
+
+#include <cstdio>
+
+#include "cl_runtime.h"
+#include "cl_small_pipeline.h"
+#include "errors.h"
+#include "stepper.h"
+
+namespace hetsim {
+namespace {
+
+std::string mib(unsigned long long bytes) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.1f MiB", double(bytes) / (1024.0 * 1024.0));
+  return buffer;
+}
+
+// Refuses a scene whose small particles do not fit the device's memory.
+void check_device_memory(const Scene& scene, const DeviceInfo& device) {
+  const hs_grid grid = make_small_grid(scene);
+  const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
+  const unsigned long long need = small_pipeline_bytes(scene.small.size(), cells, 16);
+  const unsigned long long largest = std::max<unsigned long long>(
+      4ull * sizeof(hs_float2) * scene.small.size(), 4ull * cells);
+  if (need > device.global_memory || largest > device.max_allocation) {
+    throw SceneError(scene.source, "small", std::to_string(scene.small.size()) + " particles",
+                     "needs " + mib(need) + " of device memory (largest buffer " + mib(largest) +
+                         "); device '" + device.name + "' has " + mib(device.global_memory) +
+                         " (largest allocation " + mib(device.max_allocation) +
+                         "). Use fewer particles or another --device.");
+  }
+}
+
+}  // namespace
+
+const char* mode_name(Mode mode) { return mode == Mode::gpu ? "gpu" : "reference"; }
+
+Mode parse_mode(const std::string& text) {
+  if (text == "gpu") return Mode::gpu;
+  if (text == "reference") return Mode::reference;
+  throw Error("unknown mode '" + text + "' (expected gpu or reference)");
+}
+
+Simulation::Simulation(Scene scene, SimulationOptions options)
+    : scene_(std::move(scene)), options_(std::move(options)), physics_(derive_physics(scene_)) {
+  make_small_grid(scene_);  // validates the domain against the grid size
+  if (options_.mode == Mode::gpu) {
+    const DeviceInfo device = select_device(options_.device);
+    check_device_memory(scene_, device);
+    stepper_ = make_gpu_stepper(scene_, physics_, device);
+  } else {
+    stepper_ = make_reference_stepper(scene_, physics_);
+  }
+}
+
+Simulation::~Simulation() = default;
+Simulation::Simulation(Simulation&&) noexcept = default;
+Simulation& Simulation::operator=(Simulation&&) noexcept = default;
+
+std::string Simulation::description() const { return stepper_->description(); }
+
+void Simulation::step() {
+  StepContext context;
+  context.step = steps_;
+  context.time = time();
+  context.walls = walls_at(scene_, context.time);
+  stepper_->step(context);
+  ++steps_;
+}
+
+void Simulation::refresh_snapshot() {
+  if (snapshot_step_ == steps_) return;
+  SmallState small;
+  LargeState large;
+  stepper_->read_state(small, large);
+  snapshot_.assign(small.position.size() + large.position.size(), ParticleRecord{});
+  for (std::size_t s = 0; s < small.position.size(); ++s) {
+    const int id = small.id[s];
+    snapshot_[std::size_t(id)] = {Group::small, id, small.position[s].x, small.position[s].y,
+                                  small.velocity[s].x, small.velocity[s].y, scene_.small_radius};
+  }
+  const std::size_t base = small.position.size();
+  for (std::size_t i = 0; i < large.position.size(); ++i) {
+    snapshot_[base + i] = {Group::large, int(i), large.position[i].x, large.position[i].y,
+                           large.velocity[i].x, large.velocity[i].y, large.radius[i]};
+  }
+  snapshot_step_ = steps_;
+}
+
+const std::vector<ParticleRecord>& Simulation::particles() {
+  refresh_snapshot();
+  return snapshot_;
+}
+
+ParticleRecord Simulation::small_particle(int id) {
+  if (id < 0 || std::size_t(id) >= scene_.small.size())
+    throw Error("no small particle with id " + std::to_string(id) + " (the scene has " +
+                std::to_string(scene_.small.size()) + ")");
+  return particles()[std::size_t(id)];
+}
+
+ParticleRecord Simulation::large_particle(int id) {
+  if (id < 0 || std::size_t(id) >= scene_.large.size())
+    throw Error("no large particle with id " + std::to_string(id) + " (the scene has " +
+                std::to_string(scene_.large.size()) + ")");
+  return particles()[scene_.small.size() + std::size_t(id)];
+}
+
+double Simulation::kinetic_energy() {
+  double e = 0.0;
+  for (const ParticleRecord& p : particles()) {
+    const double m = p.group == Group::small ? physics_.small_mass : physics_.large_mass[std::size_t(p.id)];
+    e += 0.5 * m * (double(p.vx) * p.vx + double(p.vy) * p.vy);
+  }
+  return e;
+}
+
+std::array<double, 2> Simulation::momentum() {
+  std::array<double, 2> m{0.0, 0.0};
+  for (const ParticleRecord& p : particles()) {
+    const double mass = p.group == Group::small ? physics_.small_mass : physics_.large_mass[std::size_t(p.id)];
+    m[0] += mass * p.vx;
+    m[1] += mass * p.vy;
+  }
+  return m;
+}
+
+OutsideReport Simulation::outside() const { return stepper_->last_outside(); }
+const StepProfile& Simulation::last_profile() const { return stepper_->last_profile(); }
+
+}  // namespace hetsim

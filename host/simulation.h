@@ -1,0 +1,75 @@
+// The public API: load a scene, step, read particles by id.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "physics.h"
+#include "scene.h"
+#include "step_types.h"
+
+namespace hetsim {
+
+class Stepper;
+struct StepProfile;
+
+enum class Mode { gpu, reference };
+const char* mode_name(Mode mode);
+Mode parse_mode(const std::string& text);  // throws Error naming the choices
+
+struct SimulationOptions {
+  Mode mode = Mode::gpu;
+  std::string device;  // selector, see select_device(); "" = default
+};
+
+struct ParticleRecord {
+  Group group;
+  int id;
+  float x, y, vx, vy, radius;
+};
+
+class Simulation {
+ public:
+  // Throws SceneError (bad dt, domain too fine, too many particles for the
+  // device) or DeviceError; nothing runs then.
+  Simulation(Scene scene, SimulationOptions options);
+  ~Simulation();
+  Simulation(Simulation&&) noexcept;
+  Simulation& operator=(Simulation&&) noexcept;
+
+  // One step. A BlowUpError leaves the last good state in place.
+  void step();
+
+  long long steps_taken() const { return steps_; }
+  double time() const { return double(steps_) * double(physics_.dt); }
+  const Scene& scene() const { return scene_; }
+  const PhysicsParams& physics() const { return physics_; }
+  Mode mode() const { return options_.mode; }
+  std::string description() const;
+
+  // Every particle, small then large, each group in id order.
+  const std::vector<ParticleRecord>& particles();
+  ParticleRecord small_particle(int id);
+  ParticleRecord large_particle(int id);
+
+  double kinetic_energy();
+  std::array<double, 2> momentum();
+
+  // Particles outside the domain during the last step.
+  OutsideReport outside() const;
+  const StepProfile& last_profile() const;
+
+ private:
+  void refresh_snapshot();
+  Scene scene_;
+  SimulationOptions options_;
+  PhysicsParams physics_;
+  std::unique_ptr<Stepper> stepper_;
+  long long steps_ = 0;
+  long long snapshot_step_ = -1;
+  std::vector<ParticleRecord> snapshot_;
+};
+
+}  // namespace hetsim

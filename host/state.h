@@ -1,0 +1,38 @@
+// Particle state as structure-of-arrays. Slot order may differ from id order
+// (later sorting reorders slots); ids are the particles' indices in the scene.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "hetsim_shared.h"
+#include "scene.h"
+
+namespace hetsim {
+
+struct SmallState {
+  std::vector<hs_float2> position;  // 8 bytes each
+  std::vector<hs_float2> velocity;
+  std::vector<std::int32_t> id;     // id of the particle in each slot
+};
+
+struct LargeState {
+  std::vector<hs_float2> position;
+  std::vector<hs_float2> velocity;
+  std::vector<float> radius;
+};
+
+SmallState initial_small_state(const Scene& scene);
+LargeState initial_large_state(const Scene& scene);
+
+// The small-particle grid: particles of cell c are
+// cell_particles[cell_start[c] .. cell_start[c] + cell_count[c]), ascending.
+struct CellGrid {
+  hs_grid grid{};
+  std::vector<int> cell_of;  // per particle; -1 outside the grid
+  std::vector<unsigned int> cell_start, cell_count, cell_particles;
+  int outside_count = 0;
+  int first_outside = -1;  // lowest slot outside the grid, -1 when none
+};
+
+}  // namespace hetsim

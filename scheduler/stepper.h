@@ -1,0 +1,68 @@
+// A Stepper advances the state by one step with one execution mode. The step
+// is a short list of named phases, each timed into StepProfile.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "physics.h"
+#include "state.h"
+#include "step_types.h"
+
+namespace hetsim {
+
+// Wall-clock milliseconds of each named phase of the last step.
+struct StepProfile {
+  struct Phase {
+    const char* name;
+    double ms;
+  };
+  std::vector<Phase> phases;
+  void clear() { phases.clear(); }
+};
+
+// Times a phase into the profile when it goes out of scope.
+class PhaseTimer {
+ public:
+  PhaseTimer(StepProfile& profile, const char* name)
+      : profile_(profile), name_(name), start_(std::chrono::steady_clock::now()) {}
+  ~PhaseTimer() {
+    const auto end = std::chrono::steady_clock::now();
+    profile_.phases.push_back({name_, std::chrono::duration<double, std::milli>(end - start_).count()});
+  }
+  PhaseTimer(const PhaseTimer&) = delete;
+  PhaseTimer& operator=(const PhaseTimer&) = delete;
+
+ private:
+  StepProfile& profile_;
+  const char* name_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+// Rebuilt every step: what the phases of one step read.
+struct StepContext {
+  long long step = 0;  // index of the step being taken (0 for the first)
+  double time = 0.0;   // simulated time at its start
+  std::vector<hs_wall> walls;
+};
+
+class Stepper {
+ public:
+  virtual ~Stepper() = default;
+  // Advances one step. Throws BlowUpError and leaves the state as it was.
+  virtual void step(const StepContext& context) = 0;
+  // Copies the current state out (from the device where it lives there).
+  virtual void read_state(SmallState& small, LargeState& large) = 0;
+  virtual OutsideReport last_outside() const = 0;
+  virtual const StepProfile& last_profile() const = 0;
+  virtual std::string description() const = 0;
+};
+
+struct DeviceInfo;
+std::unique_ptr<Stepper> make_reference_stepper(const Scene& scene, const PhysicsParams& physics);
+std::unique_ptr<Stepper> make_gpu_stepper(const Scene& scene, const PhysicsParams& physics,
+                                          const DeviceInfo& device);
+
+}  // namespace hetsim
