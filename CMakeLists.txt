@@ -33,6 +33,7 @@ add_library(hetsim_scene STATIC host/scene.cpp)
 target_include_directories(hetsim_scene PUBLIC ${CMAKE_SOURCE_DIR}/host)
 target_link_libraries(hetsim_scene PUBLIC hetsim_options PRIVATE nlohmann_json::nlohmann_json)
 
+enable_testing()
 add_subdirectory(host)
 add_subdirectory(tests)
 add_subdirectory(bench)

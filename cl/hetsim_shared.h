@@ -70,10 +70,11 @@ typedef struct {
   float damping_wall; /* c for a small-wall contact */
   float friction;
   float dt;
+  float inv_dt;
   float gravity_x, gravity_y;
   int count;
   int wall_count;
-  int pad0, pad1;
+  int pad;
 } hs_small_params;
 
 /* ---- contact model: linear spring-dashpot with Coulomb-limited tangential
@@ -83,10 +84,14 @@ typedef struct {
  *   d     = x_j - x_i (for a wall: closest point on the wall - x_i)
  *   v_rel = v_j - v_i
  *   reach = r_i + r_j (for a wall: r_i)
+ * The dashpot sees the normal speed capped at overlap / dt: in the step where
+ * a contact begins or ends the disks overlap for only part of the step, and
+ * an uncapped dashpot would act for all of it (an O(dt) error in the
+ * restitution that depends on where in a step the contact starts).
  * Antisymmetric to the last bit: swapping i and j negates d and v_rel exactly,
  * hence negates the result exactly, so pair forces conserve momentum. */
 HS_FN hs_float2 hs_contact_force(hs_float2 d, hs_float2 v_rel, float reach, float stiffness,
-                                 float damping, float friction) {
+                                 float damping, float friction, float inv_dt) {
   float dist2 = d.x * d.x + d.y * d.y;
   if (dist2 >= reach * reach || dist2 == 0.0f) return hs_make_float2(0.0f, 0.0f);
   float dist = hs_sqrt(dist2);
@@ -94,7 +99,9 @@ HS_FN hs_float2 hs_contact_force(hs_float2 d, hs_float2 v_rel, float reach, floa
   hs_float2 n = d * inv_dist;                /* from i towards j */
   float overlap = reach - dist;
   float v_n = v_rel.x * n.x + v_rel.y * n.y; /* > 0 when separating */
-  float repulsion = stiffness * overlap - damping * v_n;
+  float v_cap = overlap * inv_dt;
+  float v_damped = v_n > v_cap ? v_cap : (v_n < -v_cap ? -v_cap : v_n);
+  float repulsion = stiffness * overlap - damping * v_damped;
   hs_float2 force = n * (-repulsion);
   if (friction > 0.0f) {
     hs_float2 v_t = v_rel - n * v_n;
@@ -110,11 +117,12 @@ HS_FN hs_float2 hs_contact_force(hs_float2 d, hs_float2 v_rel, float reach, floa
   return force;
 }
 
-/* Damping coefficient c = 2 zeta sqrt(k m_eff) of a pair, from
- * two_zeta_sqrt_k = 2 zeta sqrt(k) and the inverse masses (0 for a wall), so
- * that a binary collision rebounds with the material's restitution. */
-HS_FN float hs_pair_damping(float two_zeta_sqrt_k, float inv_mass_i, float inv_mass_j) {
-  return two_zeta_sqrt_k * hs_sqrt(1.0f / (inv_mass_i + inv_mass_j));
+/* Damping coefficient of a pair: c = 2 zeta sqrt(k m_eff) + offset, from
+ * two_zeta_sqrt_k = 2 zeta sqrt(k), the inverse masses (0 for a wall) and the
+ * time-step calibration offset (docs/physics.md), so that a binary collision
+ * rebounds with the material's restitution. */
+HS_FN float hs_pair_damping(float two_zeta_sqrt_k, float offset, float inv_mass_i, float inv_mass_j) {
+  return two_zeta_sqrt_k * hs_sqrt(1.0f / (inv_mass_i + inv_mass_j)) + offset;
 }
 
 /* Closest point of a wall segment to p. */
@@ -127,12 +135,12 @@ HS_FN hs_float2 hs_wall_closest_point(hs_wall w, hs_float2 p) {
 
 /* Force on a disk (position p, velocity v, radius r) from one wall. */
 HS_FN hs_float2 hs_wall_force(hs_wall w, hs_float2 p, hs_float2 v, float radius, float stiffness,
-                              float damping, float friction) {
+                              float damping, float friction, float inv_dt) {
   hs_float2 q = hs_wall_closest_point(w, p);
   hs_float2 arm = q - hs_make_float2(w.pivot_x, w.pivot_y);
   hs_float2 wall_velocity =
       hs_make_float2(w.vx - w.angular_velocity * arm.y, w.vy + w.angular_velocity * arm.x);
-  return hs_contact_force(q - p, wall_velocity - v, radius, stiffness, damping, friction);
+  return hs_contact_force(q - p, wall_velocity - v, radius, stiffness, damping, friction, inv_dt);
 }
 
 /* ---- grid ---- */
@@ -184,13 +192,14 @@ HS_FN hs_float2 hs_small_force(int i, HS_GLOBAL const hs_float2* position,
           int j = (int)cell_particles[s];
           if (j == i) continue;
           force += hs_contact_force(position[j] - xi, velocity[j] - vi, reach, p.stiffness,
-                                    p.damping_pair, p.friction);
+                                    p.damping_pair, p.friction, p.inv_dt);
         }
       }
     }
   }
   for (int w = 0; w < p.wall_count; ++w) {
-    force += hs_wall_force(walls[w], xi, vi, p.radius, p.stiffness, p.damping_wall, p.friction);
+    force += hs_wall_force(walls[w], xi, vi, p.radius, p.stiffness, p.damping_wall, p.friction,
+                           p.inv_dt);
   }
   return force;
 }

@@ -146,6 +146,15 @@ void ClSmallPipeline::read_for_host(SmallState& state, CellGrid& grid) {
 
 void ClSmallPipeline::read_grid(CellGrid& grid) {
   grid.grid = grid_;
+  if (count_ == 0) {  // nothing was built
+    grid.cell_of.clear();
+    grid.cell_particles.clear();
+    grid.cell_start.assign(cells_, 0u);
+    grid.cell_count.assign(cells_, 0u);
+    grid.outside_count = 0;
+    grid.first_outside = -1;
+    return;
+  }
   grid.cell_of.resize(count_);
   grid.cell_start.resize(cells_);
   grid.cell_count.resize(cells_);

@@ -46,40 +46,70 @@ double damping_ratio_for_restitution(double e) {
   return -log_e / std::sqrt(kPi * kPi + log_e * log_e);
 }
 
+double discrete_restitution(double zeta, double omega_dt) {
+  // Unit mass and stiffness; the gap closes at unit speed. Integrated exactly
+  // as the simulator does: symplectic Euler, dashpot speed capped at
+  // overlap / dt.
+  const double h = omega_dt, c = 2.0 * zeta;
+  double gap = 0.37 * h, v = -1.0;
+  bool touched = false;
+  // An undamped contact lasts pi / omega; one still unfinished after 50 times
+  // that is overdamped and counts as no rebound.
+  const long long steps = (long long)(50.0 * kPi / h) + 100;
+  for (long long i = 0; i < steps; ++i) {
+    const double overlap = -gap;
+    double f = 0.0;
+    if (overlap > 0.0) {
+      touched = true;
+      const double cap = overlap / h;
+      f = overlap - c * std::clamp(v, -cap, cap);
+    }
+    v += f * h;
+    gap += v * h;
+    if (touched && gap > 0.0 && v >= 0.0) return v;
+    if (touched && gap > 0.0) return 0.0;  // left the contact still approaching: no rebound
+  }
+  return 0.0;
+}
+
+double calibrated_damping_ratio(double restitution, double omega_dt) {
+  if (restitution >= 1.0) return 0.0;
+  if (restitution <= 0.0) return 1.0;
+  double lo = 0.0, hi = 4.0;  // discrete restitution falls as zeta grows
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (discrete_restitution(mid, omega_dt) > restitution ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 PhysicsParams derive_physics(const Scene& scene) {
   PhysicsParams p;
   const double k = scene.material.stiffness;
-  const double zeta = damping_ratio_for_restitution(scene.material.restitution);
+  const double e = scene.material.restitution;
+  const double zeta = damping_ratio_for_restitution(e);
   p.stiffness = float(k);
   p.friction = scene.material.friction;
   p.damping_ratio = float(zeta);
   p.two_zeta_sqrt_k = float(2.0 * zeta * std::sqrt(k));
   p.gravity = {scene.gravity[0], scene.gravity[1]};
-
   p.small_radius = scene.small_radius;
   if (!scene.small.empty()) {
     p.small_mass = float(disk_mass(scene.small_density, scene.small_radius));
     p.small_inv_mass = 1.0f / p.small_mass;
-    p.damping_small_pair = hs_pair_damping(p.two_zeta_sqrt_k, p.small_inv_mass, p.small_inv_mass);
-    p.damping_small_wall = hs_pair_damping(p.two_zeta_sqrt_k, p.small_inv_mass, 0.0f);
   }
   for (const LargeParticle& l : scene.large) {
-    const float m = float(disk_mass(scene.large_density, l.radius));
-    p.large_mass.push_back(m);
-    p.large_inv_mass.push_back(1.0f / m);
-    const float inv = p.large_inv_mass.back();
-    p.damping_large_small.push_back(
-        scene.small.empty() ? 0.0f : hs_pair_damping(p.two_zeta_sqrt_k, inv, p.small_inv_mass));
-    p.damping_large_wall.push_back(hs_pair_damping(p.two_zeta_sqrt_k, inv, 0.0f));
+    p.large_mass.push_back(float(disk_mass(scene.large_density, l.radius)));
+    p.large_inv_mass.push_back(1.0f / p.large_mass.back());
   }
 
+  // The time step, from the lightest pair.
   const double m_eff = lightest_pair_mass(scene, p.small_mass, p.large_mass);
   const double omega = std::sqrt(k / m_eff);  // 0 when no contact can occur
   p.contact_time = float(kPi / omega);
   // Symplectic Euler on x'' = -w^2 x - 2 zeta w x' is stable for
   // w dt < 2 (sqrt(1 + zeta^2) - zeta).
   p.dt_limit = float(2.0 * (std::sqrt(1.0 + zeta * zeta) - zeta) / omega);
-
   if (scene.dt) {
     p.dt = *scene.dt;
     if (std::isfinite(p.dt_limit) && p.dt > p.dt_limit) {
@@ -96,6 +126,26 @@ PhysicsParams derive_physics(const Scene& scene) {
                        "missing, and no contact can occur in this scene to derive it from; give dt");
     }
     p.dt = p.contact_time / kDefaultStepsPerContact;
+  }
+  p.inv_dt = 1.0f / p.dt;
+
+  // Damping: the analytic c = 2 zeta sqrt(k m_eff), plus an offset that makes
+  // the discrete collision of the lightest pair rebound with exactly e. The
+  // offset needed is 2 (zeta' - zeta) sqrt(k m_eff) with (zeta'/zeta - 1)
+  // proportional to omega dt, which makes it the same for every pair.
+  if (std::isfinite(m_eff) && e > 0.0 && e < 1.0) {
+    const double calibrated = calibrated_damping_ratio(e, omega * p.dt);
+    p.damping_offset = float(2.0 * (calibrated - zeta) * std::sqrt(k * m_eff));
+  }
+  if (!scene.small.empty()) {
+    p.damping_small_pair =
+        hs_pair_damping(p.two_zeta_sqrt_k, p.damping_offset, p.small_inv_mass, p.small_inv_mass);
+    p.damping_small_wall = hs_pair_damping(p.two_zeta_sqrt_k, p.damping_offset, p.small_inv_mass, 0.0f);
+  }
+  for (const float inv : p.large_inv_mass) {
+    p.damping_large_small.push_back(
+        scene.small.empty() ? 0.0f : hs_pair_damping(p.two_zeta_sqrt_k, p.damping_offset, inv, p.small_inv_mass));
+    p.damping_large_wall.push_back(hs_pair_damping(p.two_zeta_sqrt_k, p.damping_offset, inv, 0.0f));
   }
   return p;
 }
@@ -184,6 +234,7 @@ hs_small_params small_params(const PhysicsParams& physics, const hs_grid& grid, 
   p.damping_wall = physics.damping_small_wall;
   p.friction = physics.friction;
   p.dt = physics.dt;
+  p.inv_dt = physics.inv_dt;
   p.gravity_x = physics.gravity.x;
   p.gravity_y = physics.gravity.y;
   p.count = count;

@@ -12,10 +12,12 @@ namespace hetsim {
 
 struct PhysicsParams {
   float dt = 0.0f;            // the step used
+  float inv_dt = 0.0f;
   float dt_limit = 0.0f;      // symplectic-Euler stability bound of the stiffest contact
   float contact_time = 0.0f;  // pi * sqrt(m_eff / k) of the lightest pair
   float damping_ratio = 0.0f; // zeta, from the restitution
   float two_zeta_sqrt_k = 0.0f;
+  float damping_offset = 0.0f;  // time-step calibration added to every pair's c
   float stiffness = 0.0f;
   float friction = 0.0f;
   hs_float2 gravity{0.0f, 0.0f};
@@ -40,6 +42,12 @@ PhysicsParams derive_physics(const Scene& scene);
 
 // zeta such that a linear spring-dashpot contact rebounds with restitution e.
 double damping_ratio_for_restitution(double restitution);
+
+// Restitution of a discrete head-on collision (unit mass and stiffness,
+// symplectic Euler with the capped dashpot) at omega * dt, and the damping
+// ratio that makes it equal to `restitution`.
+double discrete_restitution(double damping_ratio, double omega_dt);
+double calibrated_damping_ratio(double restitution, double omega_dt);
 
 // Wall segments at time t, with each group's rigid velocity.
 std::vector<hs_wall> walls_at(const Scene& scene, double t);

@@ -82,13 +82,13 @@ void large_forces_reference(const LargeState& large, const SmallState& small, co
     // Large-large: every other large particle, in index order.
     for (std::size_t j = 0; j < n; ++j) {
       if (j == i) continue;
-      const float c = hs_pair_damping(physics.two_zeta_sqrt_k, physics.large_inv_mass[i],
-                                      physics.large_inv_mass[j]);
+      const float c = hs_pair_damping(physics.two_zeta_sqrt_k, physics.damping_offset,
+                                      physics.large_inv_mass[i], physics.large_inv_mass[j]);
       f += hs_contact_force(large.position[j] - xi, large.velocity[j] - vi, ri + large.radius[j], k,
-                            c, mu);
+                            c, mu, physics.inv_dt);
     }
     for (const hs_wall& w : walls) {
-      f += hs_wall_force(w, xi, vi, ri, k, physics.damping_large_wall[i], mu);
+      f += hs_wall_force(w, xi, vi, ri, k, physics.damping_large_wall[i], mu, physics.inv_dt);
     }
     // Large-small: the small-grid cells under the bounding box of the reach.
     if (!small.position.empty()) {
@@ -113,7 +113,7 @@ void large_forces_reference(const LargeState& large, const SmallState& small, co
             const unsigned int j = grid.cell_particles[s];
             const hs_float2 fs =
                 hs_contact_force(small.position[j] - xi, small.velocity[j] - vi, reach, k,
-                                 physics.damping_large_small[i], mu);
+                                 physics.damping_large_small[i], mu, physics.inv_dt);
             f += fs;
             small_external_force[j] -= fs;
           }

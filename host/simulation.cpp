@@ -16,7 +16,8 @@ std::string mib(unsigned long long bytes) {
   return buffer;
 }
 
-// Refuses a scene whose small particles do not fit the device's memory.
+}  // namespace
+
 void check_device_memory(const Scene& scene, const DeviceInfo& device) {
   const hs_grid grid = make_small_grid(scene);
   const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
@@ -31,8 +32,6 @@ void check_device_memory(const Scene& scene, const DeviceInfo& device) {
                          "). Use fewer particles or another --device.");
   }
 }
-
-}  // namespace
 
 const char* mode_name(Mode mode) { return mode == Mode::gpu ? "gpu" : "reference"; }
 

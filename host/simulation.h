@@ -14,6 +14,11 @@ namespace hetsim {
 
 class Stepper;
 struct StepProfile;
+struct DeviceInfo;
+
+// Throws SceneError (field "small") when the small particles would not fit
+// the device's memory or its largest allocation.
+void check_device_memory(const Scene& scene, const DeviceInfo& device);
 
 enum class Mode { gpu, reference };
 const char* mode_name(Mode mode);

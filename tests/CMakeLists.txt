@@ -1,0 +1,20 @@
+include(GoogleTest)
+
+add_executable(hetsim_tests
+  test_support.cpp test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
+  test_cli.cpp)
+target_link_libraries(hetsim_tests PRIVATE hetsim nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(hetsim_tests PRIVATE
+  HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" HETSIM_CLI="$<TARGET_FILE:hetsim_cli>")
+add_dependencies(hetsim_tests hetsim_cli)
+
+# PoCL aborts when its cache directory cannot be created: give every test a
+# writable one inside the build tree.
+set(HETSIM_TEST_ENV "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
+gtest_discover_tests(hetsim_tests PROPERTIES ENVIRONMENT "${HETSIM_TEST_ENV}" DISCOVERY_TIMEOUT 60)
+
+# No OpenCL platform at all: the CLI must say what to install.
+add_test(NAME cli.no_opencl_platform COMMAND hetsim_cli devices)
+set_tests_properties(cli.no_opencl_platform PROPERTIES
+  ENVIRONMENT "OCL_ICD_VENDORS=${CMAKE_BINARY_DIR}/no-icd-here;${HETSIM_TEST_ENV}"
+  PASS_REGULAR_EXPRESSION "no OpenCL platform found.*pocl-opencl-icd")

@@ -1,0 +1,147 @@
+// Each kernel builds, and each matches its host reference on the device.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "cl_runtime.h"
+#include "cl_small_pipeline.h"
+#include "errors.h"
+#include "reference.h"
+
+namespace hetsim {
+namespace {
+
+const std::set<std::string> kSmallPipelineKernels = {
+    "grid_assign", "scan_block", "scan_add_offsets", "grid_scatter", "grid_sort_cells",
+    "collide_small", "integrate_small"};
+
+TEST(Kernels, EveryKernelBuildsAndIsNamed) {
+  const DeviceInfo device = select_device("");
+  cl::Context context(device.device);
+  cl::Program program = build_program(context, device, "small_pipeline.cl");
+  std::set<std::string> names;
+  std::stringstream list(program.getInfo<CL_PROGRAM_KERNEL_NAMES>());
+  for (std::string name; std::getline(list, name, ';');) names.insert(name);
+  EXPECT_EQ(names, kSmallPipelineKernels);
+  for (const std::string& name : kSmallPipelineKernels) EXPECT_NO_THROW(cl::Kernel(program, name.c_str()));
+}
+
+TEST(Kernels, BuildFailureNamesFileDeviceAndLog) {
+  const DeviceInfo device = select_device("");
+  cl::Context context(device.device);
+  try {
+    build_program_source(context, device, "broken.cl",
+                         "__kernel void broken(__global float* x) { x[0] = undeclared_thing; }");
+    FAIL() << "a broken kernel built";
+  } catch (const DeviceError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("cl/broken.cl"), std::string::npos) << message;
+    EXPECT_NE(message.find(device.name), std::string::npos) << message;
+    EXPECT_NE(message.find("undeclared_thing"), std::string::npos) << message;  // from the build log
+  }
+}
+
+TEST(Kernels, UnknownDeviceSelectorListsDevices) {
+  try {
+    select_device("no-such-device-anywhere");
+    FAIL();
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("no-such-device-anywhere"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("0: "), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(select_device("999"), DeviceError);
+  EXPECT_NO_THROW(select_device("0"));
+}
+
+class PrefixSum : public ::testing::TestWithParam<std::size_t> {};
+
+TEST_P(PrefixSum, MatchesStdExclusiveScan) {
+  const std::size_t n = GetParam();
+  const DeviceInfo device = select_device("");
+  cl::Context context(device.device);
+  cl::CommandQueue queue(context, device.device);
+  cl::Program program = build_program(context, device, "small_pipeline.cl");
+  ClPrefixSum scan(context, program, device.device, n);
+  std::mt19937 rng{static_cast<unsigned>(n)};
+  std::vector<cl_uint> in(n);
+  for (cl_uint& v : in) v = rng() % 7;  // includes runs of zeros, like empty cells
+  std::vector<cl_uint> expected(n);
+  std::exclusive_scan(in.begin(), in.end(), expected.begin(), cl_uint(0));
+  cl::Buffer in_buffer(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, n * sizeof(cl_uint), in.data());
+  cl::Buffer out_buffer(context, CL_MEM_READ_WRITE, n * sizeof(cl_uint));
+  scan.run(queue, in_buffer, out_buffer, n);
+  std::vector<cl_uint> out(n);
+  queue.enqueueReadBuffer(out_buffer, CL_TRUE, 0, n * sizeof(cl_uint), out.data());
+  EXPECT_EQ(out, expected);
+}
+
+// Sizes around the work-group size, and enough for three levels.
+INSTANTIATE_TEST_SUITE_P(Sizes, PrefixSum,
+                         ::testing::Values(1, 2, 255, 256, 257, 1000, 65536, 65537, 1234567));
+
+// Grid build on the device against the counting sort of the reference: the
+// same cells, starts, counts and per-cell order, crowded cells and particles
+// outside the domain included.
+TEST(Kernels, GridMatchesReferenceWithCrowdedCellsAndOutsiders) {
+  const DeviceInfo device = select_device("");
+  hs_grid grid{};
+  grid.origin_x = -1.0f;
+  grid.origin_y = -0.5f;
+  grid.inv_cell_size = 1.0f / 0.02f;
+  grid.nx = 100;
+  grid.ny = 50;
+  std::mt19937 rng(7);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  SmallState state;
+  for (int i = 0; i < 20000; ++i) state.position.push_back({uniform(-1.0f, 1.0f), uniform(-0.5f, 0.5f)});
+  for (int i = 0; i < 3000; ++i) state.position.push_back({uniform(0.10f, 0.1199f), uniform(0.2f, 0.2199f)});  // one cell
+  for (int i = 0; i < 500; ++i) state.position.push_back({uniform(-0.3f, -0.2999f), 0.0f});  // another
+  state.position.push_back({-1.5f, 0.0f});   // left of the grid
+  state.position.push_back({0.0f, 0.75f});   // above
+  state.position.push_back({1.5f, -2.0f});   // both
+  state.position.push_back({std::nanf(""), 0.0f});
+  std::shuffle(state.position.begin(), state.position.end(), rng);
+  state.velocity.assign(state.position.size(), hs_float2{0.0f, 0.0f});
+  state.id.resize(state.position.size());
+  std::iota(state.id.begin(), state.id.end(), 0);
+
+  CellGrid expected, actual;
+  build_grid_reference(grid, state.position, expected);
+  ClSmallPipeline pipeline(device, grid, state.position.size(), 0);
+  pipeline.upload(state);
+  pipeline.build_grid();
+  pipeline.read_grid(actual);
+
+  EXPECT_EQ(expected.outside_count, 4);
+  EXPECT_EQ(actual.outside_count, expected.outside_count);
+  EXPECT_EQ(actual.first_outside, expected.first_outside);
+  EXPECT_EQ(actual.cell_of, expected.cell_of);
+  EXPECT_EQ(actual.cell_count, expected.cell_count);
+  EXPECT_EQ(actual.cell_start, expected.cell_start);
+  EXPECT_EQ(actual.cell_particles, expected.cell_particles);
+  EXPECT_GE(*std::max_element(expected.cell_count.begin(), expected.cell_count.end()), 3000u);
+}
+
+TEST(Kernels, CellIndexNeverClampsIntoBorderCells) {
+  hs_grid grid{};
+  grid.origin_x = 0.0f;
+  grid.origin_y = 0.0f;
+  grid.inv_cell_size = 10.0f;
+  grid.nx = 10;
+  grid.ny = 10;
+  EXPECT_EQ(hs_cell_index(grid, {0.05f, 0.05f}), 0);
+  EXPECT_EQ(hs_cell_index(grid, {0.95f, 0.95f}), 99);
+  EXPECT_EQ(hs_cell_index(grid, {-0.0001f, 0.5f}), -1);
+  EXPECT_EQ(hs_cell_index(grid, {1.0001f, 0.5f}), -1);
+  EXPECT_EQ(hs_cell_index(grid, {0.5f, 1e30f}), -1);
+  EXPECT_EQ(hs_cell_index(grid, {std::nanf(""), 0.5f}), -1);
+  EXPECT_EQ(hs_cell_index(grid, {0.5f, -INFINITY}), -1);
+}
+
+}  // namespace
+}  // namespace hetsim

@@ -1,0 +1,30 @@
+// Scenes built in code for tests, and helpers to run them.
+#pragma once
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "scene.h"
+#include "simulation.h"
+
+namespace hetsim::test {
+
+// An empty scene: domain [-1,-1]..[1,1], no gravity, k = 1e5, the given e.
+Scene empty_scene(float restitution = 0.5f, float friction = 0.0f);
+
+// Adds a closed static box of four walls.
+void add_box(Scene& scene, float x0, float y0, float x1, float y1);
+
+// A random scene: `small` disks of radius 0.01 and `large` disks of radius
+// 0.02..0.3 scattered (overlaps kept small) in a rocking box, with gravity.
+Scene random_scene(std::uint32_t seed, int small, int large, bool walls = true, float friction = 0.2f);
+
+// Runs `steps` steps; returns the particles.
+std::vector<ParticleRecord> run(Simulation& sim, int steps);
+
+// Bitwise comparison of two particle lists; returns "" when identical, else
+// the first difference.
+std::string first_difference(const std::vector<ParticleRecord>& a, const std::vector<ParticleRecord>& b);
+
+}  // namespace hetsim::test
