@@ -2,19 +2,20 @@
  * integration. Kernels are thin: an index guard, then shared code from
  * hetsim_shared.h, which the host reference calls too. Global sizes are
  * rounded up to the work-group size (no non-uniform work-groups on PoCL), so
- * every kernel guards its index. */
+ * every kernel guards its index. Parameters come in a __constant buffer:
+ * PoCL 3.1 runs kernels that take a struct by value some 25x slower. */
 #include "hetsim_shared.h"
 
 /* Cell of each particle and its arrival rank within the cell. The rank order
  * depends on scheduling; grid_sort_cells restores ascending index order.
  * outside[0] counts particles outside the grid, outside[1] keeps the lowest
  * such index (initialised to INT_MAX by the host). */
-__kernel void grid_assign(__global const float2* position, int count, hs_grid grid,
+__kernel void grid_assign(__global const float2* position, __constant hs_small_params* params,
                           __global int* cell_of, __global unsigned int* rank_in_cell,
                           __global unsigned int* cell_count, __global int* outside) {
   int i = get_global_id(0);
-  if (i >= count) return;
-  int cell = hs_cell_index(grid, position[i]);
+  if (i >= params->count) return;
+  int cell = hs_cell_index(params->grid, position[i]);
   cell_of[i] = cell;
   if (cell < 0) {
     atomic_inc(&outside[0]);
@@ -24,36 +25,34 @@ __kernel void grid_assign(__global const float2* position, int count, hs_grid gr
   rank_in_cell[i] = atomic_inc(&cell_count[cell]);
 }
 
-/* Exclusive prefix sum of one work-group's slice (Hillis-Steele in local
- * memory); the slice total goes to block_sums. */
-__kernel void scan_block(__global const unsigned int* in, __global unsigned int* out,
-                         __global unsigned int* block_sums, unsigned int n,
-                         __local unsigned int* scratch) {
-  unsigned int lid = get_local_id(0);
-  unsigned int size = get_local_size(0);
-  unsigned int gid = get_global_id(0);
-  unsigned int value = gid < n ? in[gid] : 0u;
-  __local unsigned int* src = scratch;
-  __local unsigned int* dst = scratch + size;
-  src[lid] = value;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  for (unsigned int offset = 1; offset < size; offset <<= 1) {
-    dst[lid] = lid >= offset ? src[lid] + src[lid - offset] : src[lid];
-    barrier(CLK_LOCAL_MEM_FENCE);
-    __local unsigned int* t = src;
-    src = dst;
-    dst = t;
-  }
-  if (gid < n) out[gid] = src[lid] - value; /* inclusive -> exclusive */
-  if (lid == size - 1) block_sums[get_group_id(0)] = src[lid];
+/* Exclusive prefix sum in chunks: each work-item owns `chunk` consecutive
+ * elements, so no local memory or barriers are needed (barriers are slow on
+ * PoCL's CPU devices). Pass 1 sums each chunk; the chunk sums are scanned by
+ * the next level; pass 2 writes each chunk's running sum from its offset. */
+__kernel void scan_chunk_sums(__global const unsigned int* in, __global unsigned int* sums,
+                              unsigned int n, unsigned int chunk) {
+  unsigned int g = get_global_id(0);
+  unsigned int begin = g * chunk;
+  if (begin >= n) return;
+  unsigned int end = min(begin + chunk, n);
+  unsigned int total = 0u;
+  for (unsigned int k = begin; k < end; ++k) total += in[k];
+  sums[g] = total;
 }
 
-/* Adds the scanned total of all earlier slices to each element. */
-__kernel void scan_add_offsets(__global unsigned int* data, __global const unsigned int* offsets,
-                               unsigned int n) {
-  unsigned int gid = get_global_id(0);
-  if (gid >= n) return;
-  data[gid] += offsets[get_group_id(0)];
+__kernel void scan_chunk_write(__global const unsigned int* in, __global unsigned int* out,
+                               __global const unsigned int* offsets, unsigned int n,
+                               unsigned int chunk) {
+  unsigned int g = get_global_id(0);
+  unsigned int begin = g * chunk;
+  if (begin >= n) return;
+  unsigned int end = min(begin + chunk, n);
+  unsigned int running = offsets[g];
+  for (unsigned int k = begin; k < end; ++k) {
+    unsigned int value = in[k];
+    out[k] = running;
+    running += value;
+  }
 }
 
 __kernel void grid_scatter(__global const int* cell_of, __global const unsigned int* rank_in_cell,
@@ -89,12 +88,13 @@ __kernel void collide_small(__global const float2* position, __global const floa
                             __global const int* cell_of, __global const unsigned int* cell_start,
                             __global const unsigned int* cell_count,
                             __global const unsigned int* cell_particles,
-                            __global const hs_wall* walls, hs_small_params params,
+                            __global const hs_wall* walls, __constant hs_small_params* params,
                             __global float2* force) {
   int i = get_global_id(0);
-  if (i >= params.count) return;
+  hs_small_params p = *params;
+  if (i >= p.count) return;
   force[i] = hs_small_force(i, position, velocity, cell_of, cell_start, cell_count,
-                            cell_particles, walls, params);
+                            cell_particles, walls, p);
 }
 
 /* Symplectic Euler with the external (large-small) force added. Writes to
@@ -103,14 +103,15 @@ __kernel void collide_small(__global const float2* position, __global const floa
  * failing index and its reason, whatever the scheduling. */
 __kernel void integrate_small(__global const float2* position, __global const float2* velocity,
                               __global const float2* force, __global const float2* external_force,
-                              hs_small_params params, __global float2* position_out,
+                              __constant hs_small_params* params, __global float2* position_out,
                               __global float2* velocity_out, __global unsigned int* status) {
   int i = get_global_id(0);
-  if (i >= params.count) return;
+  hs_small_params p = *params;
+  if (i >= p.count) return;
   float2 x = position[i];
   float2 v = velocity[i];
-  int code = hs_integrate(&x, &v, force[i] + external_force[i], params.inv_mass,
-                          (float2)(params.gravity_x, params.gravity_y), params.dt, params.radius);
+  int code = hs_integrate(&x, &v, force[i] + external_force[i], p.inv_mass,
+                          (float2)(p.gravity_x, p.gravity_y), p.dt, p.radius);
   position_out[i] = x;
   velocity_out[i] = v;
   if (code != HS_STEP_OK) atomic_min(&status[0], (unsigned int)i * 4u + (unsigned int)code);

@@ -50,6 +50,35 @@ std::string device_list_text(const std::vector<DeviceInfo>& devices) {
 
 }  // namespace
 
+LaunchLog::LaunchLog(cl::CommandQueue queue, bool profiling)
+    : queue_(std::move(queue)), profiling_(profiling) {
+  const char* sync = std::getenv("HETSIM_CL_SYNC");
+  sync_each_ = sync && std::string(sync) == "1";
+}
+
+void LaunchLog::record(const char* name, const cl::Event& event) {
+  if (profiling_) events_.emplace_back(name, event);
+  if (sync_each_) {
+    try {
+      queue_.finish();
+    } catch (const cl::Error& e) {
+      throw DeviceError(std::string("device command '") + name + "' failed: " + e.what() + " (" +
+                        std::to_string(e.err()) + ")");
+    }
+  }
+}
+
+std::vector<LaunchLog::Timing> LaunchLog::collect() {
+  std::vector<Timing> timings;
+  for (auto& [name, event] : events_) {
+    const auto start = event.getProfilingInfo<CL_PROFILING_COMMAND_START>();
+    const auto end = event.getProfilingInfo<CL_PROFILING_COMMAND_END>();
+    timings.push_back({name, double(end - start) * 1e-6});
+  }
+  events_.clear();
+  return timings;
+}
+
 void ensure_pocl_cache_dir() {
   if (std::getenv("POCL_CACHE_DIR")) return;
   namespace fs = std::filesystem;

@@ -43,6 +43,28 @@ cl::Program build_program_source(const cl::Context& context, const DeviceInfo& d
 // The embedded source of a file in cl/ (generated at build time).
 const char* embedded_kernel_source(const std::string& name);
 
+// Every device command of a step, by name. With profiling on, the queue's
+// events give each command's device start and end; with HETSIM_CL_SYNC=1 the
+// queue is finished after each command, so a failure points at its launch.
+class LaunchLog {
+ public:
+  struct Timing {
+    const char* name;
+    double ms;  // device execution time (CL_PROFILING_COMMAND_START..END)
+  };
+  LaunchLog(cl::CommandQueue queue, bool profiling);
+  bool profiling() const { return profiling_; }
+  void record(const char* name, const cl::Event& event);
+  // After the queue finished: the step's timings, in launch order. Clears.
+  std::vector<Timing> collect();
+
+ private:
+  cl::CommandQueue queue_;
+  bool profiling_;
+  bool sync_each_;
+  std::vector<std::pair<const char*, cl::Event>> events_;
+};
+
 // Gives PoCL a writable kernel cache: it aborts at start-up when its cache
 // directory cannot be created. Sets POCL_CACHE_DIR only when it is unset and
 // the default location is not writable.

@@ -21,57 +21,61 @@ cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes) {
 
 ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
                          const cl::Device& device, std::size_t max_count)
-    : group_(pick_group_size(device, 256)),
-      scan_block_(program, "scan_block"),
-      add_offsets_(program, "scan_add_offsets") {
-  for (std::size_t n = max_count; n > 1;) {
-    const std::size_t blocks = (n + group_ - 1) / group_;
-    sums_.push_back(device_buffer(context, blocks * sizeof(cl_uint)));
-    scanned_sums_.push_back(device_buffer(context, blocks * sizeof(cl_uint)));
-    n = blocks;
+    : group_(pick_group_size(device, 64)),
+      zero_(context, CL_MEM_READ_WRITE, sizeof(cl_uint)),
+      chunk_sums_(program, "scan_chunk_sums"),
+      chunk_write_(program, "scan_chunk_write") {
+  for (std::size_t n = max_count; n > kChunk;) {
+    const std::size_t chunks = (n + kChunk - 1) / kChunk;
+    sums_.push_back(device_buffer(context, chunks * sizeof(cl_uint)));
+    scanned_sums_.push_back(device_buffer(context, chunks * sizeof(cl_uint)));
+    n = chunks;
   }
-  if (sums_.empty()) {  // max_count <= 1 still needs one level
-    sums_.push_back(device_buffer(context, sizeof(cl_uint)));
-    scanned_sums_.push_back(device_buffer(context, sizeof(cl_uint)));
-  }
+  cl::CommandQueue queue(context, device);
+  queue.enqueueFillBuffer(zero_, cl_uint(0), 0, sizeof(cl_uint));
+  queue.finish();
 }
 
 void ClPrefixSum::run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                      std::size_t count) {
+                      std::size_t count, LaunchLog* log) {
   if (count == 0) return;
-  run_level(queue, in, out, count, 0);
+  run_level(queue, in, out, count, 0, log);
 }
 
 void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                            std::size_t count, std::size_t level) {
-  const std::size_t blocks = (count + group_ - 1) / group_;
-  scan_block_(cl::EnqueueArgs(queue, cl::NDRange(blocks * group_), cl::NDRange(group_)), in, out,
-              sums_.at(level), cl_uint(count), cl::Local(2 * group_ * sizeof(cl_uint)));
-  if (blocks > 1) {
-    run_level(queue, sums_[level], scanned_sums_[level], blocks, level + 1);
-    add_offsets_(cl::EnqueueArgs(queue, cl::NDRange(blocks * group_), cl::NDRange(group_)), out,
-                 scanned_sums_[level], cl_uint(count));
+                            std::size_t count, std::size_t level, LaunchLog* log) {
+  const std::size_t chunks = (count + kChunk - 1) / kChunk;
+  const cl::EnqueueArgs args(queue, cl::NDRange(round_up(chunks, group_)), cl::NDRange(group_));
+  const cl::Buffer* offsets = &zero_;
+  if (chunks > 1) {
+    cl::Event e = chunk_sums_(args, in, sums_.at(level), cl_uint(count), cl_uint(kChunk));
+    if (log) log->record("scan_chunk_sums", e);
+    run_level(queue, sums_[level], scanned_sums_[level], chunks, level + 1, log);
+    offsets = &scanned_sums_[level];
   }
+  cl::Event e = chunk_write_(args, in, out, *offsets, cl_uint(count), cl_uint(kChunk));
+  if (log) log->record("scan_chunk_write", e);
 }
 
 unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls) {
   const unsigned long long per_particle = 4 * sizeof(hs_float2)    // position, velocity, twice
                                           + 2 * sizeof(hs_float2)  // force, external force
                                           + 3 * sizeof(cl_uint);   // cell, rank, cell list
-  const unsigned long long per_cell = 2 * sizeof(cl_uint) + 2 * sizeof(cl_uint) / 64;
+  const unsigned long long per_cell = 2 * sizeof(cl_uint) + 1;  // count, start, scan levels
   return particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) + 64;
 }
 
 ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
-                                 std::size_t particle_count, std::size_t wall_count)
+                                 std::size_t particle_count, std::size_t wall_count, bool profiling)
     : device_(device),
       context_(device.device),
-      queue_(context_, device.device),
+      queue_(context_, device.device, cl_command_queue_properties(profiling ? CL_QUEUE_PROFILING_ENABLE : 0)),
       program_(build_program(context_, device, "small_pipeline.cl")),
+      log_(queue_, profiling),
       grid_(grid),
       count_(particle_count),
       cells_(std::size_t(grid.nx) * std::size_t(grid.ny)),
-      group_(pick_group_size(device.device, 64)),
+      group_(pick_group_size(device.device, 256)),
       scan_(context_, program_, device.device, cells_),
       assign_(program_, "grid_assign"),
       scatter_(program_, "grid_scatter"),
@@ -94,6 +98,15 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
   cell_start_ = device_buffer(context_, cells_ * sizeof(cl_uint));
   outside_ = device_buffer(context_, 2 * sizeof(cl_int));
   status_ = device_buffer(context_, sizeof(cl_uint));
+  params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_small_params));
+  params_host_.grid = grid_;
+  params_host_.count = int(count_);
+  set_params(params_host_);
+}
+
+void ClSmallPipeline::set_params(const hs_small_params& params) {
+  params_host_ = params;  // a non-blocking write reads the host memory later
+  queue_.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
 }
 
 void ClSmallPipeline::upload(const SmallState& state) {
@@ -121,22 +134,26 @@ void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
 void ClSmallPipeline::build_grid() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   queue_.enqueueWriteBuffer(outside_, CL_FALSE, 0, sizeof outside_init_, outside_init_);
-  queue_.enqueueFillBuffer(cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint));
+  cl::Event cleared;
+  queue_.enqueueFillBuffer(cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint), nullptr, &cleared);
+  log_.record("clear_cell_counts", cleared);
   const cl::NDRange per_particle(round_up(count_, group_)), local(group_);
-  assign_(cl::EnqueueArgs(queue_, per_particle, local), position_[current_], cl_int(count_), grid_,
-          cell_of_, rank_, cell_count_, outside_);
-  scan_.run(queue_, cell_count_, cell_start_, cells_);
-  scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_, cell_start_, cl_int(count_),
-           cell_particles_);
-  sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(cells_, group_)), local), cell_start_,
-              cell_count_, cl_int(cells_), cell_particles_);
+  log_.record("grid_assign", assign_(cl::EnqueueArgs(queue_, per_particle, local), position_[current_],
+                                     params_, cell_of_, rank_, cell_count_, outside_));
+  scan_.run(queue_, cell_count_, cell_start_, cells_, &log_);
+  log_.record("grid_scatter", scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
+                                       cell_start_, cl_int(count_), cell_particles_));
+  log_.record("grid_sort_cells",
+              sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(cells_, group_)), local),
+                          cell_start_, cell_count_, cl_int(cells_), cell_particles_));
 }
 
-void ClSmallPipeline::collide(const hs_small_params& params) {
+void ClSmallPipeline::collide() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
-  collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
-           position_[current_], velocity_[current_], cell_of_, cell_start_, cell_count_,
-           cell_particles_, walls_, params, force_);
+  log_.record("collide_small",
+              collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
+                       position_[current_], velocity_[current_], cell_of_, cell_start_, cell_count_,
+                       cell_particles_, walls_, params_, force_));
 }
 
 void ClSmallPipeline::read_for_host(SmallState& state, CellGrid& grid) {
@@ -180,13 +197,14 @@ void ClSmallPipeline::write_external_force(const std::vector<hs_float2>& force) 
   queue_.enqueueWriteBuffer(external_force_, CL_FALSE, 0, count_ * sizeof(hs_float2), force.data());
 }
 
-void ClSmallPipeline::integrate(const hs_small_params& params) {
+void ClSmallPipeline::integrate() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   queue_.enqueueFillBuffer(status_, cl_uint(0xffffffffu), 0, sizeof(cl_uint));
   const int next = 1 - current_;
-  integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
-             position_[current_], velocity_[current_], force_, external_force_, params,
-             position_[next], velocity_[next], status_);
+  log_.record("integrate_small",
+              integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
+                         position_[current_], velocity_[current_], force_, external_force_, params_,
+                         position_[next], velocity_[next], status_));
 }
 
 unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {

@@ -12,23 +12,25 @@
 
 namespace hetsim {
 
-// Exclusive prefix sum of unsigned ints on the device, in place of nothing:
-// out[i] = sum of in[0..i). Multi-level: each level scans work-group slices
-// and the slice totals are scanned by the next level.
+// Exclusive prefix sum of unsigned ints on the device: out[i] = sum of
+// in[0..i). Multi-level: each level scans chunks of kChunk elements, one
+// work-item a chunk, and the chunk totals are scanned by the next level.
 class ClPrefixSum {
  public:
   ClPrefixSum(const cl::Context& context, const cl::Program& program, const cl::Device& device,
               std::size_t max_count);
-  void run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out, std::size_t count);
-  std::size_t work_group_size() const { return group_; }
+  void run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out, std::size_t count,
+           LaunchLog* log = nullptr);
+  static constexpr std::size_t kChunk = 32;
 
  private:
   void run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                 std::size_t count, std::size_t level);
+                 std::size_t count, std::size_t level, LaunchLog* log);
   std::size_t group_;
   std::vector<cl::Buffer> sums_, scanned_sums_;  // one pair per level
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_uint, cl::LocalSpaceArg> scan_block_;
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_uint> add_offsets_;
+  cl::Buffer zero_;                              // the offset of the only chunk of the top level
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_uint, cl_uint> chunk_sums_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_uint, cl_uint> chunk_write_;
 };
 
 // Bytes of device memory the pipeline needs.
@@ -36,20 +38,23 @@ unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells
 
 class ClSmallPipeline {
  public:
+  // profiling: time every device command with events (see launch_log()).
   ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid, std::size_t particle_count,
-                  std::size_t wall_count);
+                  std::size_t wall_count, bool profiling = false);
+  // The grid, count and wall count in `params` must match the constructor's.
 
   void upload(const SmallState& state);
   void download(SmallState& state);  // positions and velocities of the current state
   void set_walls(const std::vector<hs_wall>& walls);
 
   // Phases of a step, enqueued in order on the pipeline's queue.
+  void set_params(const hs_small_params& params);
   void build_grid();
-  void collide(const hs_small_params& params);
+  void collide();
   // What the host needs for large-small collision (blocking reads).
   void read_for_host(SmallState& state, CellGrid& grid);
   void write_external_force(const std::vector<hs_float2>& force);
-  void integrate(const hs_small_params& params);
+  void integrate();
   // Waits for the step; returns the integration status (kNoFailure when all
   // is well) and fills the grid's outside counters.
   unsigned int finish(int& outside_count, int& first_outside);
@@ -59,6 +64,7 @@ class ClSmallPipeline {
   // Test access: the grid as built on the device.
   void read_grid(CellGrid& grid);
   cl::CommandQueue& queue() { return queue_; }
+  LaunchLog& launch_log() { return log_; }
   const DeviceInfo& device() const { return device_; }
 
  private:
@@ -66,6 +72,7 @@ class ClSmallPipeline {
   cl::Context context_;
   cl::CommandQueue queue_;
   cl::Program program_;
+  LaunchLog log_;
   hs_grid grid_;
   std::size_t count_, cells_;
   std::size_t group_;
@@ -77,16 +84,18 @@ class ClSmallPipeline {
   // Host memory read by non-blocking writes: it must outlive the enqueue.
   const cl_int outside_init_[2] = {0, 0x7fffffff};  // count, lowest index
   std::vector<hs_wall> walls_host_;
+  hs_small_params params_host_{};
+  cl::Buffer params_;
   cl::Buffer cell_of_, rank_, cell_count_, cell_start_, cell_particles_, outside_, status_;
 
-  cl::KernelFunctor<cl::Buffer, cl_int, hs_grid, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer> assign_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer> assign_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> scatter_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl::Buffer> sort_cells_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
-                    hs_small_params, cl::Buffer>
-      collide_;
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, hs_small_params, cl::Buffer,
                     cl::Buffer, cl::Buffer>
+      collide_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer>
       integrate_;
 };
 

@@ -31,8 +31,9 @@ class GpuStepper final : public Stepper {
     {
       PhaseTimer t(profile_, "grid build (device)");
       pipeline_.set_walls(context.walls);
+      pipeline_.set_params(params);
       pipeline_.build_grid();
-      pipeline_.collide(params);
+      pipeline_.collide();
     }
     if (coupled) {
       {
@@ -50,7 +51,7 @@ class GpuStepper final : public Stepper {
     int outside_count = 0, first_outside = -1;
     {
       PhaseTimer t(profile_, "integration");
-      pipeline_.integrate(params);
+      pipeline_.integrate();
       if (coupled) large_failure = integrate_large(large_, large_force_, physics_, large_next_);
       small_failure = pipeline_.finish(outside_count, first_outside);
     }

@@ -42,7 +42,9 @@ TEST(Cli, RunWritesTheCsvAndTheReport) {
     EXPECT_EQ(header, "group,id,x,y,vx,vy,radius");
     int rows = 0;
     for (std::string line; std::getline(in, line);) {
-      if (rows == 0) EXPECT_EQ(line.rfind("small,0,", 0), 0u) << line;
+      if (rows == 0) {
+        EXPECT_EQ(line.rfind("small,0,", 0), 0u) << line;
+      }
       ++rows;
     }
     EXPECT_EQ(rows, 3000);

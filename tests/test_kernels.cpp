@@ -17,7 +17,7 @@ namespace hetsim {
 namespace {
 
 const std::set<std::string> kSmallPipelineKernels = {
-    "grid_assign", "scan_block", "scan_add_offsets", "grid_scatter", "grid_sort_cells",
+    "grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells",
     "collide_small", "integrate_small"};
 
 TEST(Kernels, EveryKernelBuildsAndIsNamed) {
@@ -80,9 +80,9 @@ TEST_P(PrefixSum, MatchesStdExclusiveScan) {
   EXPECT_EQ(out, expected);
 }
 
-// Sizes around the work-group size, and enough for three levels.
+// Sizes around the chunk size and its powers, up to four levels.
 INSTANTIATE_TEST_SUITE_P(Sizes, PrefixSum,
-                         ::testing::Values(1, 2, 255, 256, 257, 1000, 65536, 65537, 1234567));
+                         ::testing::Values(1, 2, 31, 32, 33, 1023, 1024, 1025, 32769, 65537, 1234567));
 
 // Grid build on the device against the counting sort of the reference: the
 // same cells, starts, counts and per-cell order, crowded cells and particles

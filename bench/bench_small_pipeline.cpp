@@ -1,0 +1,132 @@
+// Small-particle pipeline benchmark: the wavemachine's small particles
+// (large particles removed) stepped through the OpenCL pipeline and through
+// the reference in the same run. Prints ms per step (median of the timed
+// steps), particle-steps per second and the ratio.
+//
+//   bench_small_pipeline [--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <map>
+
+#include "cl_small_pipeline.h"
+#include "output.h"
+#include "physics.h"
+#include "reference.h"
+#include "simulation.h"
+
+using namespace hetsim;
+
+namespace {
+
+struct Measurement {
+  std::string name;
+  Percentiles ms;
+  double particle_steps_per_s;
+};
+
+Measurement measure(const Scene& scene, Mode mode, const std::string& device, int warmup, int steps) {
+  Simulation sim(scene, {mode, device});
+  for (int i = 0; i < warmup; ++i) sim.step();
+  std::vector<double> ms;
+  for (int i = 0; i < steps; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    sim.step();
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  sim.particles();  // the state really is computed (forces a read back)
+  const Percentiles p = percentiles(ms);
+  return {std::string(mode_name(mode)) + " (" + sim.description() + ")", p,
+          double(scene.small.size()) / (p.median * 1e-3)};
+}
+
+// Median device time of each kernel of the small pipeline over `steps` steps,
+// from OpenCL profiling events.
+void print_kernel_breakdown(const Scene& scene, const std::string& device_selector, int warmup, int steps) {
+  const PhysicsParams physics = derive_physics(scene);
+  const hs_grid grid = make_small_grid(scene);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  ClSmallPipeline pipeline(select_device(device_selector), grid, scene.small.size(), walls.size(), true);
+  pipeline.upload(initial_small_state(scene));
+  std::map<std::string, std::vector<double>> per_kernel;
+  std::vector<std::string> order;
+  for (int s = 0; s < warmup + steps; ++s) {
+    pipeline.set_walls(walls_at(scene, double(s) * physics.dt));
+    pipeline.set_params(small_params(physics, grid, int(scene.small.size()), int(walls.size())));
+    pipeline.build_grid();
+    pipeline.collide();
+    pipeline.integrate();
+    int outside = 0, first = -1;
+    pipeline.finish(outside, first);
+    pipeline.commit();
+    std::map<std::string, double> step_total;  // kernels launched more than once per step add up
+    for (const LaunchLog::Timing& t : pipeline.launch_log().collect()) {
+      if (!step_total.count(t.name) && s == 0) order.push_back(t.name);
+      step_total[t.name] += t.ms;
+    }
+    if (s >= warmup)
+      for (const auto& [name, ms] : step_total) per_kernel[name].push_back(ms);
+  }
+  std::printf("\ndevice time per kernel (median over %d steps, profiling events):\n", steps);
+  double total = 0.0;
+  for (const std::string& name : order) {
+    const double median = percentiles(per_kernel[name]).median;
+    total += median;
+    std::printf("  %-20s %8.3f ms\n", name.c_str(), median);
+  }
+  std::printf("  %-20s %8.3f ms\n", "sum", total);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string scene_path = std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json";
+  std::string device, csv;
+  int steps = 200, warmup = 20;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--scene") scene_path = next();
+    else if (a == "--steps") steps = std::stoi(next());
+    else if (a == "--warmup") warmup = std::stoi(next());
+    else if (a == "--device") device = next();
+    else if (a == "--csv") csv = next();
+    else {
+      std::fprintf(stderr, "usage: %s [--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]\n", argv[0]);
+      return 2;
+    }
+  }
+  try {
+    Scene scene = load_scene(scene_path);
+    scene.large.clear();  // the small-particle pipeline alone
+    std::printf("scene %s: %zu small particles, %d timed steps after %d warm-up steps\n", scene_path.c_str(),
+                scene.small.size(), steps, warmup);
+    const Measurement gpu = measure(scene, Mode::gpu, device, warmup, steps);
+    const Measurement ref = measure(scene, Mode::reference, device, warmup, steps);
+    std::printf("%-78s %10s %10s %10s %16s\n", "mode", "median ms", "p10 ms", "p90 ms", "particle-steps/s");
+    for (const Measurement& m : {gpu, ref})
+      std::printf("%-78s %10.3f %10.3f %10.3f %16.3e\n", m.name.c_str(), m.ms.median, m.ms.p10, m.ms.p90,
+                  m.particle_steps_per_s);
+    std::printf("ratio reference / gpu (median ms): %.2f\n", ref.ms.median / gpu.ms.median);
+    print_kernel_breakdown(scene, device, warmup, steps);
+    if (!csv.empty()) {
+      std::ofstream out(csv);
+      out << "mode,median_ms,p10_ms,p90_ms,particle_steps_per_s\n";
+      for (const Measurement& m : {gpu, ref})
+        out << m.name << "," << m.ms.median << "," << m.ms.p10 << "," << m.ms.p90 << "," << m.particle_steps_per_s << "\n";
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_small_pipeline: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
