@@ -39,7 +39,7 @@ Measurement measure(const Scene& scene, Mode mode, const std::string& device, in
   }
   sim.particles();  // the state really is computed (forces a read back)
   const Percentiles p = percentiles(ms);
-  return {std::string(mode_name(mode)) + " (" + sim.description() + ")", p,
+  return {sim.description(), p,
           double(scene.small.size()) / (p.median * 1e-3)};
 }
 
@@ -112,9 +112,9 @@ int main(int argc, char** argv) {
                 scene.small.size(), steps, warmup);
     const Measurement gpu = measure(scene, Mode::gpu, device, warmup, steps);
     const Measurement ref = measure(scene, Mode::reference, device, warmup, steps);
-    std::printf("%-78s %10s %10s %10s %16s\n", "mode", "median ms", "p10 ms", "p90 ms", "particle-steps/s");
+    std::printf("%-90s %10s %10s %10s %16s\n", "mode", "median ms", "p10 ms", "p90 ms", "particle-steps/s");
     for (const Measurement& m : {gpu, ref})
-      std::printf("%-78s %10.3f %10.3f %10.3f %16.3e\n", m.name.c_str(), m.ms.median, m.ms.p10, m.ms.p90,
+      std::printf("%-90s %10.3f %10.3f %10.3f %16.3e\n", m.name.c_str(), m.ms.median, m.ms.p10, m.ms.p90,
                   m.particle_steps_per_s);
     std::printf("ratio reference / gpu (median ms): %.2f\n", ref.ms.median / gpu.ms.median);
     print_kernel_breakdown(scene, device, warmup, steps);
