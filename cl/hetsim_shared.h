@@ -117,6 +117,14 @@ HS_FN hs_float2 hs_contact_force(hs_float2 d, hs_float2 v_rel, float reach, floa
   return force;
 }
 
+/* Whether a contact exists: exactly the case where hs_contact_force can be
+ * nonzero. Paths that skip pairs (a broadphase) add only touching pairs, and
+ * so does every other path, so all sum the same terms in the same order. */
+HS_FN int hs_touching(hs_float2 d, float reach) {
+  float dist2 = d.x * d.x + d.y * d.y;
+  return dist2 < reach * reach && dist2 != 0.0f;
+}
+
 /* Damping coefficient of a pair: c = 2 zeta sqrt(k m_eff) + offset, from
  * two_zeta_sqrt_k = 2 zeta sqrt(k), the inverse masses (0 for a wall) and the
  * time-step calibration offset (docs/physics.md), so that a binary collision

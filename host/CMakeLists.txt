@@ -12,6 +12,10 @@ add_library(hetsim STATIC
   ${CMAKE_SOURCE_DIR}/scheduler/step_common.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/reference_step.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/gpu_step.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/cpu_step.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/small_parallel.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/large_parallel.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/large_broadphase.cpp
   ${HETSIM_EMBEDDED_CPP})
 add_library(hetsim::hetsim ALIAS hetsim)
 target_include_directories(hetsim PUBLIC ${CMAKE_SOURCE_DIR}/host ${CMAKE_SOURCE_DIR}/cl

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "large_forces.h"
+
 namespace hetsim {
 
 SmallState initial_small_state(const Scene& scene) {
@@ -73,54 +75,13 @@ void large_forces_reference(const LargeState& large, const SmallState& small, co
   const std::size_t n = large.position.size();
   large_force.assign(n, hs_float2{0.0f, 0.0f});
   std::fill(small_external_force.begin(), small_external_force.end(), hs_float2{0.0f, 0.0f});
-  const float k = physics.stiffness, mu = physics.friction;
-
+  const SmallGridView view = view_of(small, grid);
+  // The reference considers every other large particle (no broadphase).
+  std::vector<std::size_t> everyone(n);
+  for (std::size_t j = 0; j < n; ++j) everyone[j] = j;
   for (std::size_t i = 0; i < n; ++i) {
-    const hs_float2 xi = large.position[i], vi = large.velocity[i];
-    const float ri = large.radius[i];
-    hs_float2 f{0.0f, 0.0f};
-    // Large-large: every other large particle, in index order.
-    for (std::size_t j = 0; j < n; ++j) {
-      if (j == i) continue;
-      const float c = hs_pair_damping(physics.two_zeta_sqrt_k, physics.damping_offset,
-                                      physics.large_inv_mass[i], physics.large_inv_mass[j]);
-      f += hs_contact_force(large.position[j] - xi, large.velocity[j] - vi, ri + large.radius[j], k,
-                            c, mu, physics.inv_dt);
-    }
-    for (const hs_wall& w : walls) {
-      f += hs_wall_force(w, xi, vi, ri, k, physics.damping_large_wall[i], mu, physics.inv_dt);
-    }
-    // Large-small: the small-grid cells under the bounding box of the reach.
-    if (!small.position.empty()) {
-      const hs_grid& g = grid.grid;
-      const float reach = ri + physics.small_radius;
-      // Clamped in float first: a far-away particle must not overflow the int.
-      auto cell_range = [](float lo, float hi, float origin, float inv, int cells, int& a, int& b) {
-        auto cell = [&](float v) {
-          return int(std::clamp(hs_floor((v - origin) * inv), -1.0f, float(cells)));
-        };
-        a = std::max(0, cell(lo));
-        b = std::min(cells - 1, cell(hi));
-      };
-      int x0, x1, y0, y1;
-      cell_range(xi.x - reach, xi.x + reach, g.origin_x, g.inv_cell_size, g.nx, x0, x1);
-      cell_range(xi.y - reach, xi.y + reach, g.origin_y, g.inv_cell_size, g.ny, y0, y1);
-      for (int y = y0; y <= y1; ++y) {
-        for (int x = x0; x <= x1; ++x) {
-          const std::size_t c = std::size_t(y) * std::size_t(g.nx) + std::size_t(x);
-          const unsigned int begin = grid.cell_start[c], end = begin + grid.cell_count[c];
-          for (unsigned int s = begin; s < end; ++s) {
-            const unsigned int j = grid.cell_particles[s];
-            const hs_float2 fs =
-                hs_contact_force(small.position[j] - xi, small.velocity[j] - vi, reach, k,
-                                 physics.damping_large_small[i], mu, physics.inv_dt);
-            f += fs;
-            small_external_force[j] -= fs;
-          }
-        }
-      }
-    }
-    large_force[i] = f;
+    large_force[i] = large_particle_force(i, large, everyone, view, walls, physics,
+                                          [&](unsigned int j, hs_float2 fs) { small_external_force[j] -= fs; });
   }
 }
 

@@ -33,23 +33,38 @@ void check_device_memory(const Scene& scene, const DeviceInfo& device) {
   }
 }
 
-const char* mode_name(Mode mode) { return mode == Mode::gpu ? "gpu" : "reference"; }
+const char* mode_name(Mode mode) {
+  switch (mode) {
+    case Mode::hetero: return "hetero";
+    case Mode::gpu: return "gpu";
+    case Mode::cpu: return "cpu";
+    case Mode::reference: return "reference";
+  }
+  return "?";
+}
 
 Mode parse_mode(const std::string& text) {
-  if (text == "gpu") return Mode::gpu;
-  if (text == "reference") return Mode::reference;
-  throw Error("unknown mode '" + text + "' (expected gpu or reference)");
+  for (Mode m : {Mode::hetero, Mode::gpu, Mode::cpu, Mode::reference})
+    if (text == mode_name(m)) return m;
+  throw Error("unknown mode '" + text + "' (expected hetero, gpu, cpu or reference)");
 }
 
 Simulation::Simulation(Scene scene, SimulationOptions options)
     : scene_(std::move(scene)), options_(std::move(options)), physics_(derive_physics(scene_)) {
   make_small_grid(scene_);  // validates the domain against the grid size
-  if (options_.mode == Mode::gpu) {
-    const DeviceInfo device = select_device(options_.device);
-    check_device_memory(scene_, device);
-    stepper_ = make_gpu_stepper(scene_, physics_, device);
-  } else {
-    stepper_ = make_reference_stepper(scene_, physics_);
+  if (options_.threads < 0) throw Error("threads must be >= 0 (0 = all cores), got " + std::to_string(options_.threads));
+  arena_ = options_.threads > 0 ? std::make_unique<tbb::task_arena>(options_.threads)
+                                : std::make_unique<tbb::task_arena>();
+  switch (options_.mode) {
+    case Mode::hetero:
+    case Mode::gpu: {
+      const DeviceInfo device = select_device(options_.device);
+      check_device_memory(scene_, device);
+      stepper_ = make_gpu_stepper(scene_, physics_, device);
+      break;
+    }
+    case Mode::cpu: stepper_ = make_cpu_stepper(scene_, physics_); break;
+    case Mode::reference: stepper_ = make_reference_stepper(scene_, physics_); break;
   }
 }
 
@@ -64,7 +79,7 @@ void Simulation::step() {
   context.step = steps_;
   context.time = time();
   context.walls = walls_at(scene_, context.time);
-  stepper_->step(context);
+  arena_->execute([&] { stepper_->step(context); });
   ++steps_;
 }
 

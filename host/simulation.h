@@ -3,6 +3,7 @@
 
 #include <array>
 #include <memory>
+#include <tbb/task_arena.h>
 #include <string>
 #include <vector>
 
@@ -20,13 +21,19 @@ struct DeviceInfo;
 // the device's memory or its largest allocation.
 void check_device_memory(const Scene& scene, const DeviceInfo& device);
 
-enum class Mode { gpu, reference };
+// hetero: small particles on the OpenCL device, large on the oneTBB pool,
+//         concurrently (the default);
+// gpu:    the small pipeline on the device, large particles on the host;
+// cpu:    everything on the oneTBB pool;
+// reference: the single-threaded oracle.
+enum class Mode { hetero, gpu, cpu, reference };
 const char* mode_name(Mode mode);
 Mode parse_mode(const std::string& text);  // throws Error naming the choices
 
 struct SimulationOptions {
   Mode mode = Mode::gpu;
   std::string device;  // selector, see select_device(); "" = default
+  int threads = 0;     // oneTBB worker threads; 0 = all cores
 };
 
 struct ParticleRecord {
@@ -71,6 +78,7 @@ class Simulation {
   Scene scene_;
   SimulationOptions options_;
   PhysicsParams physics_;
+  std::unique_ptr<tbb::task_arena> arena_;  // caps the pool at options.threads
   std::unique_ptr<Stepper> stepper_;
   long long steps_ = 0;
   long long snapshot_step_ = -1;

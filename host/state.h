@@ -33,6 +33,7 @@ struct CellGrid {
   std::vector<unsigned int> cell_start, cell_count, cell_particles;
   int outside_count = 0;
   int first_outside = -1;  // lowest slot outside the grid, -1 when none
+  std::vector<unsigned int> cell_cursor;  // scratch of the counting sort, kept to reuse its memory
 };
 
 }  // namespace hetsim

@@ -62,6 +62,7 @@ class Stepper {
 
 struct DeviceInfo;
 std::unique_ptr<Stepper> make_reference_stepper(const Scene& scene, const PhysicsParams& physics);
+std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics);
 std::unique_ptr<Stepper> make_gpu_stepper(const Scene& scene, const PhysicsParams& physics,
                                           const DeviceInfo& device);
 

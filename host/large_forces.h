@@ -1,0 +1,82 @@
+// The force on one large particle, shared by every host path (the reference
+// and the oneTBB pool), so they sum the same terms in the same order:
+//   1. large-large, over `others` in ascending index (touching pairs only);
+//   2. walls, in order;
+//   3. large-small, over the small grid's cells under the bounding box of
+//      the reach, row by row, particles ascending within a cell; each
+//      touching contact's force on the large particle is added, and its
+//      reaction is handed to `on_small(j, force_on_large)`.
+#pragma once
+
+#include <algorithm>
+#include <span>
+
+#include "physics.h"
+#include "state.h"
+
+namespace hetsim {
+
+// Read-only views of the small particles and their grid, wherever they live
+// (host vectors, or device buffers mapped into host memory).
+struct SmallGridView {
+  hs_grid grid{};
+  std::span<const hs_float2> position, velocity;
+  std::span<const unsigned int> cell_start, cell_count, cell_particles;
+};
+
+inline SmallGridView view_of(const SmallState& small, const CellGrid& cells) {
+  return {cells.grid, small.position, small.velocity, cells.cell_start, cells.cell_count,
+          cells.cell_particles};
+}
+
+// First and last cell along one axis under [lo, hi], clipped to the grid;
+// clamped in float first so a far-away particle cannot overflow the int.
+inline void cell_span(float lo, float hi, float origin, float inv_cell, int cells, int& first, int& last) {
+  auto cell = [&](float v) { return int(std::clamp(hs_floor((v - origin) * inv_cell), -1.0f, float(cells))); };
+  first = std::max(0, cell(lo));
+  last = std::min(cells - 1, cell(hi));
+}
+
+template <class Others, class OnSmall>
+hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Others& others,
+                               const SmallGridView& small, std::span<const hs_wall> walls,
+                               const PhysicsParams& physics, OnSmall&& on_small) {
+  const hs_float2 xi = large.position[i], vi = large.velocity[i];
+  const float ri = large.radius[i];
+  const float k = physics.stiffness, mu = physics.friction, inv_dt = physics.inv_dt;
+  hs_float2 f{0.0f, 0.0f};
+  for (const auto j_any : others) {
+    const std::size_t j = std::size_t(j_any);
+    const hs_float2 d = large.position[j] - xi;
+    const float reach = ri + large.radius[j];
+    if (j == i || !hs_touching(d, reach)) continue;
+    const float c = hs_pair_damping(physics.two_zeta_sqrt_k, physics.damping_offset, physics.large_inv_mass[i],
+                                    physics.large_inv_mass[j]);
+    f += hs_contact_force(d, large.velocity[j] - vi, reach, k, c, mu, inv_dt);
+  }
+  for (const hs_wall& w : walls) f += hs_wall_force(w, xi, vi, ri, k, physics.damping_large_wall[i], mu, inv_dt);
+  if (small.position.empty()) return f;
+  const hs_grid& g = small.grid;
+  const float reach = ri + physics.small_radius;
+  int x0, x1, y0, y1;
+  cell_span(xi.x - reach, xi.x + reach, g.origin_x, g.inv_cell_size, g.nx, x0, x1);
+  cell_span(xi.y - reach, xi.y + reach, g.origin_y, g.inv_cell_size, g.ny, y0, y1);
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const std::size_t c = std::size_t(y) * std::size_t(g.nx) + std::size_t(x);
+      const unsigned int begin = small.cell_start[c], end = begin + small.cell_count[c];
+      for (unsigned int s = begin; s < end; ++s) {
+        const unsigned int j = small.cell_particles[s];
+        const hs_float2 d = small.position[j] - xi;
+        if (!hs_touching(d, reach)) continue;
+        const hs_float2 fs = hs_contact_force(d, small.velocity[j] - vi, reach, k,
+                                              physics.damping_large_small[i], mu, inv_dt);
+        f += fs;
+        on_small(j, fs);
+      }
+    }
+  }
+  return f;
+}
+
+}  // namespace hetsim

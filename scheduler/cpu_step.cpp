@@ -1,0 +1,86 @@
+// The cpu step: everything on the oneTBB pool, the small pipeline included.
+//   grid build -> (small-small ∥ large-large and large-small) -> merge
+//   -> (integrate small ∥ integrate large)
+#include <tbb/parallel_invoke.h>
+
+#include "large_parallel.h"
+#include "reference.h"
+#include "small_parallel.h"
+#include "step_common.h"
+#include "stepper.h"
+
+namespace hetsim {
+namespace {
+
+class CpuStepper final : public Stepper {
+ public:
+  CpuStepper(const Scene& scene, const PhysicsParams& physics)
+      : physics_(physics),
+        domain_max_(scene.domain_max),
+        grid_(make_small_grid(scene)),
+        small_(initial_small_state(scene)),
+        large_(initial_large_state(scene)),
+        large_step_(large_, small_.position.size(), physics) {
+    external_force_.assign(small_.position.size(), hs_float2{0.0f, 0.0f});
+  }
+
+  void step(const StepContext& context) override {
+    profile_.clear();
+    const hs_small_params params =
+        small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
+    {
+      PhaseTimer t(profile_, "grid build");
+      build_grid_parallel(grid_, small_.position, cells_);
+    }
+    {
+      PhaseTimer t(profile_, "small collision ∥ large collision");
+      tbb::parallel_invoke([&] { small_forces_parallel(small_, cells_, context.walls, params, small_force_); },
+                           [&] { large_step_.collide(large_, view_of(small_, cells_), context.walls); });
+    }
+    {
+      PhaseTimer t(profile_, "merge large-small forces");
+      large_step_.merge(external_force_);
+    }
+    unsigned int small_failure = kNoFailure, large_failure = kNoFailure;
+    {
+      PhaseTimer t(profile_, "integration");
+      tbb::parallel_invoke(
+          [&] { small_failure = integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_); },
+          [&] { large_failure = large_step_.integrate(large_, large_next_); });
+    }
+    throw_if_blown_up(context.step, small_failure, large_failure, small_next_, large_next_, physics_);
+    std::swap(small_, small_next_);
+    std::swap(large_, large_next_);
+    outside_.small_count = cells_.outside_count;
+    outside_.first_small_id = cells_.first_outside < 0 ? -1 : small_.id[std::size_t(cells_.first_outside)];
+    count_large_outside(large_, grid_, domain_max_, outside_);
+  }
+
+  void read_state(SmallState& small, LargeState& large) override {
+    small = small_;
+    large = large_;
+  }
+  OutsideReport last_outside() const override { return outside_; }
+  const StepProfile& last_profile() const override { return profile_; }
+  std::string description() const override { return "cpu (oneTBB pool, small and large)"; }
+
+ private:
+  PhysicsParams physics_;
+  std::array<float, 2> domain_max_;
+  hs_grid grid_;
+  SmallState small_, small_next_;
+  LargeState large_, large_next_;
+  LargeParallel large_step_;
+  CellGrid cells_;
+  std::vector<hs_float2> small_force_, external_force_;
+  OutsideReport outside_;
+  StepProfile profile_;
+};
+
+}  // namespace
+
+std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics) {
+  return std::make_unique<CpuStepper>(scene, physics);
+}
+
+}  // namespace hetsim

@@ -1,0 +1,78 @@
+#include "large_parallel.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "step_common.h"
+
+namespace hetsim {
+
+LargeParallel::LargeParallel(const LargeState& initial, std::size_t small_count, const PhysicsParams& physics)
+    : physics_(physics),
+      small_count_(small_count),
+      groups_((initial.position.size() + kGroupSize - 1) / kGroupSize),
+      broadphase_(initial.radius),
+      force_(initial.position.size(), hs_float2{0.0f, 0.0f}),
+      reactions_by_group_bucket_(groups_ * kBuckets),
+      touched_(kBuckets) {}
+
+void LargeParallel::collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls) {
+  broadphase_.build(large.position);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups_, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    std::vector<std::uint32_t> others;
+    for (std::size_t g = r.begin(); g != r.end(); ++g) {
+      std::vector<Reaction>* buckets = &reactions_by_group_bucket_[g * kBuckets];
+      for (std::size_t b = 0; b < kBuckets; ++b) buckets[b].clear();
+      const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
+      for (std::size_t i = g * kGroupSize; i < end; ++i) {
+        broadphase_.candidates(i, large.position, others);
+        force_[i] = large_particle_force(i, large, others, small, walls, physics_,
+                                         [&](std::uint32_t j, hs_float2 fs) { buckets[bucket_of(j)].push_back({j, fs}); });
+      }
+    }
+  });
+}
+
+void LargeParallel::merge(std::span<hs_float2> external_force) {
+  reactions_ = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, kBuckets, 1), std::size_t(0),
+      [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
+        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+          std::vector<std::uint32_t>& touched = touched_[b];
+          for (std::uint32_t j : touched) external_force[j] = hs_float2{0.0f, 0.0f};
+          touched.clear();
+          for (std::size_t g = 0; g < groups_; ++g)
+            for (const Reaction& reaction : reactions_by_group_bucket_[g * kBuckets + b]) {
+              external_force[reaction.small] -= reaction.force_on_large;
+              touched.push_back(reaction.small);
+              ++count;
+            }
+        }
+        return count;
+      },
+      [](std::size_t a, std::size_t b) { return a + b; });
+}
+
+unsigned int LargeParallel::integrate(const LargeState& current, LargeState& next) const {
+  next.position.resize(current.position.size());
+  next.velocity.resize(current.velocity.size());
+  next.radius = current.radius;
+  // min() is exact, associative and commutative: the result does not depend
+  // on how the range is split.
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, current.position.size(), 256), kNoFailure,
+      [&](const tbb::blocked_range<std::size_t>& r, unsigned int failure) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          next.position[i] = current.position[i];
+          next.velocity[i] = current.velocity[i];
+          const int code = hs_integrate(&next.position[i], &next.velocity[i], force_[i], physics_.large_inv_mass[i],
+                                        physics_.gravity, physics_.dt, current.radius[i]);
+          if (code != HS_STEP_OK) failure = std::min(failure, unsigned(i) * 4u + unsigned(code));
+        }
+        return failure;
+      },
+      [](unsigned int a, unsigned int b) { return std::min(a, b); });
+}
+
+}  // namespace hetsim

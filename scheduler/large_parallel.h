@@ -1,0 +1,62 @@
+// Large particles on the oneTBB pool. The work is split into fixed groups of
+// kGroupSize large particles (never by thread count), each group writing
+// only its own buffers:
+//   - the force on each of its large particles (large-large, walls,
+//     large-small, see large_forces.h);
+//   - the reactions on small particles, as (small index, force) entries
+//     sorted into kBuckets lists by small-index range.
+// merge() then runs in parallel over buckets: each bucket's small particles
+// receive their reactions group by group, so each small particle sums its
+// reactions in ascending large index, exactly as the reference does. The
+// merge touches only the entries written (and last step's, to clear them).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "large_broadphase.h"
+#include "large_forces.h"
+
+namespace hetsim {
+
+class LargeParallel {
+ public:
+  static constexpr std::size_t kGroupSize = 16;
+  static constexpr std::size_t kBuckets = 64;
+
+  LargeParallel(const LargeState& initial, std::size_t small_count, const PhysicsParams& physics);
+
+  // Large-large, large-wall and large-small forces; reactions into the
+  // groups' buffers.
+  void collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls);
+  // Reactions into the dense external-force buffer the small integration
+  // reads; entries no longer touched are cleared.
+  void merge(std::span<hs_float2> external_force);
+  // Integration of large particles into `next`; the failure code as in
+  // integrate_large().
+  unsigned int integrate(const LargeState& current, LargeState& next) const;
+
+  const std::vector<hs_float2>& force() const { return force_; }
+  std::size_t reactions_last_step() const { return reactions_; }
+
+ private:
+  struct Reaction {
+    std::uint32_t small;
+    hs_float2 force_on_large;  // the small particle receives minus this
+  };
+  std::size_t bucket_of(std::uint32_t small) const {
+    return std::size_t((std::uint64_t(small) * kBuckets) / std::max<std::uint64_t>(small_count_, 1));
+  }
+
+  PhysicsParams physics_;
+  std::size_t small_count_;
+  std::size_t groups_;
+  LargeBroadphase broadphase_;
+  std::vector<hs_float2> force_;
+  std::vector<std::vector<Reaction>> reactions_by_group_bucket_;  // [group * kBuckets + bucket]
+  std::vector<std::vector<std::uint32_t>> touched_;              // per bucket: small indices written last merge
+  std::size_t reactions_ = 0;
+};
+
+}  // namespace hetsim

@@ -1,0 +1,79 @@
+#include "small_parallel.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include "step_common.h"
+
+namespace hetsim {
+namespace {
+constexpr std::size_t kGrain = 1024;  // particles per task
+}
+
+void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, CellGrid& out) {
+  const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
+  out.grid = grid;
+  out.cell_of.resize(position.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, position.size(), kGrain),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i) out.cell_of[i] = hs_cell_index(grid, position[i]);
+                    });
+  out.cell_count.assign(cells, 0u);
+  out.outside_count = 0;
+  out.first_outside = -1;
+  for (std::size_t i = 0; i < position.size(); ++i) {
+    const int c = out.cell_of[i];
+    if (c >= 0) {
+      ++out.cell_count[std::size_t(c)];
+    } else if (out.outside_count++ == 0) {
+      out.first_outside = int(i);
+    }
+  }
+  out.cell_start.resize(cells);
+  unsigned int running = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    out.cell_start[c] = running;
+    running += out.cell_count[c];
+  }
+  out.cell_particles.resize(running);
+  std::vector<unsigned int>& cursor = out.cell_cursor;
+  cursor = out.cell_start;
+  for (std::size_t i = 0; i < position.size(); ++i)
+    if (out.cell_of[i] >= 0) out.cell_particles[cursor[std::size_t(out.cell_of[i])]++] = unsigned(i);
+}
+
+void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
+                           const hs_small_params& params, std::vector<hs_float2>& force) {
+  force.resize(small.position.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, small.position.size(), kGrain),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                        force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(),
+                                                  grid.cell_of.data(), grid.cell_start.data(), grid.cell_count.data(),
+                                                  grid.cell_particles.data(), walls.data(), params);
+                    });
+}
+
+unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
+                                      std::span<const hs_float2> external_force, const PhysicsParams& physics,
+                                      SmallState& next) {
+  next.position.resize(current.position.size());
+  next.velocity.resize(current.velocity.size());
+  next.id = current.id;
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, current.position.size(), kGrain), kNoFailure,
+      [&](const tbb::blocked_range<std::size_t>& r, unsigned int failure) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          next.position[i] = current.position[i];
+          next.velocity[i] = current.velocity[i];
+          const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
+                                        physics.small_inv_mass, physics.gravity, physics.dt, physics.small_radius);
+          if (code != HS_STEP_OK) failure = std::min(failure, unsigned(i) * 4u + unsigned(code));
+        }
+        return failure;
+      },
+      [](unsigned int a, unsigned int b) { return std::min(a, b); });
+}
+
+}  // namespace hetsim

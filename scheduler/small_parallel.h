@@ -1,0 +1,27 @@
+// The small-particle pipeline on the oneTBB pool (the cpu mode): the same
+// shared functions as the kernels, compiled for the host, over parallel
+// ranges. Each particle's result depends only on its own index, so the
+// output is the same whatever the thread count.
+#pragma once
+
+#include <span>
+#include <vector>
+
+#include "physics.h"
+#include "state.h"
+
+namespace hetsim {
+
+// Cells in parallel, then a serial counting sort (ascending index in each
+// cell, as every back end stores them).
+void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, CellGrid& out);
+
+void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
+                           const hs_small_params& params, std::vector<hs_float2>& force);
+
+// Returns the failure code (kNoFailure when all is well).
+unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
+                                      std::span<const hs_float2> external_force, const PhysicsParams& physics,
+                                      SmallState& next);
+
+}  // namespace hetsim
