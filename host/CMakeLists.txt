@@ -13,6 +13,7 @@ add_library(hetsim STATIC
   ${CMAKE_SOURCE_DIR}/scheduler/reference_step.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/gpu_step.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/cpu_step.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/hetero_step.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/small_parallel.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/large_parallel.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/large_broadphase.cpp

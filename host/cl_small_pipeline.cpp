@@ -57,6 +57,8 @@ void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const
   if (log) log->record("scan_chunk_write", e);
 }
 
+const char* memory_mode_name(MemoryMode mode) { return mode == MemoryMode::shared ? "shared" : "copy"; }
+
 unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls) {
   const unsigned long long per_particle = 4 * sizeof(hs_float2)    // position, velocity, twice
                                           + 2 * sizeof(hs_float2)  // force, external force
@@ -66,8 +68,10 @@ unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells
 }
 
 ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
-                                 std::size_t particle_count, std::size_t wall_count, bool profiling)
+                                 std::size_t particle_count, std::size_t wall_count, bool profiling,
+                                 MemoryMode memory)
     : device_(device),
+      memory_(memory),
       context_(device.device),
       queue_(context_, device.device, cl_command_queue_properties(profiling ? CL_QUEUE_PROFILING_ENABLE : 0)),
       program_(build_program(context_, device, "small_pipeline.cl")),
@@ -83,25 +87,71 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
       collide_(program_, "collide_small"),
       integrate_(program_, "integrate_small") {
   const std::size_t vec_bytes = count_ * sizeof(hs_float2);
+  // What the host reads or writes between the synchronisations is host-visible
+  // in shared mode; the rest is device-only in both modes.
   for (int b = 0; b < 2; ++b) {
-    position_[b] = device_buffer(context_, vec_bytes);
-    velocity_[b] = device_buffer(context_, vec_bytes);
+    position_[b] = make_buffer(vec_bytes, true);
+    velocity_[b] = make_buffer(vec_bytes, true);
   }
   force_ = device_buffer(context_, vec_bytes);
-  external_force_ = device_buffer(context_, vec_bytes);
+  external_force_ = make_buffer(vec_bytes, true);
   queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
   walls_ = device_buffer(context_, std::max<std::size_t>(wall_count, 1) * sizeof(hs_wall));
   cell_of_ = device_buffer(context_, count_ * sizeof(cl_int));
   rank_ = device_buffer(context_, count_ * sizeof(cl_uint));
-  cell_particles_ = device_buffer(context_, count_ * sizeof(cl_uint));
-  cell_count_ = device_buffer(context_, cells_ * sizeof(cl_uint));
-  cell_start_ = device_buffer(context_, cells_ * sizeof(cl_uint));
+  cell_particles_ = make_buffer(count_ * sizeof(cl_uint), true);
+  cell_count_ = make_buffer(cells_ * sizeof(cl_uint), true);
+  cell_start_ = make_buffer(cells_ * sizeof(cl_uint), true);
+  host_external_force_.assign(count_, hs_float2{0.0f, 0.0f});
   outside_ = device_buffer(context_, 2 * sizeof(cl_int));
   status_ = device_buffer(context_, sizeof(cl_uint));
   params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_small_params));
   params_host_.grid = grid_;
   params_host_.count = int(count_);
   set_params(params_host_);
+}
+
+cl::Buffer ClSmallPipeline::make_buffer(std::size_t bytes, bool host_visible) const {
+  const cl_mem_flags flags =
+      CL_MEM_READ_WRITE | (host_visible && memory_ == MemoryMode::shared ? CL_MEM_ALLOC_HOST_PTR : 0);
+  return cl::Buffer(context_, flags, std::max<std::size_t>(bytes, 4));
+}
+
+template <class T>
+std::span<T> ClSmallPipeline::map(const cl::Buffer& buffer, std::size_t count, cl_map_flags flags) {
+  void* p = queue_.enqueueMapBuffer(buffer, CL_TRUE, flags, 0, std::max<std::size_t>(count * sizeof(T), 4));
+  mapped_.emplace_back(buffer, p);
+  return {static_cast<T*>(p), count};
+}
+
+HostAccess ClSmallPipeline::open_host_access() {
+  HostAccess access;
+  access.small.grid = grid_;
+  if (memory_ == MemoryMode::shared) {
+    // Blocking maps: each waits for the grid build (sync 1), then hands out
+    // the buffer in place. The external force keeps its contents: the merge
+    // rewrites only what changed.
+    access.small.position = map<const hs_float2>(position_[current_], count_, CL_MAP_READ);
+    access.small.velocity = map<const hs_float2>(velocity_[current_], count_, CL_MAP_READ);
+    access.small.cell_start = map<const unsigned int>(cell_start_, cells_, CL_MAP_READ);
+    access.small.cell_count = map<const unsigned int>(cell_count_, cells_, CL_MAP_READ);
+    access.small.cell_particles = map<const unsigned int>(cell_particles_, count_, CL_MAP_READ);
+    access.external_force = map<hs_float2>(external_force_, count_, CL_MAP_READ | CL_MAP_WRITE);
+  } else {
+    read_for_host(host_small_, host_cells_);  // blocking reads: sync 1, then copies
+    access.small = view_of(host_small_, host_cells_);
+    access.external_force = host_external_force_;
+  }
+  return access;
+}
+
+void ClSmallPipeline::close_host_access() {
+  if (memory_ == MemoryMode::shared) {
+    for (auto& [buffer, pointer] : mapped_) queue_.enqueueUnmapMemObject(buffer, pointer);
+    mapped_.clear();
+  } else {
+    write_external_force(host_external_force_);
+  }
 }
 
 void ClSmallPipeline::set_params(const hs_small_params& params) {

@@ -8,6 +8,7 @@
 
 #include "cl_runtime.h"
 #include "hetsim_shared.h"
+#include "large_forces.h"
 #include "state.h"
 
 namespace hetsim {
@@ -36,11 +37,25 @@ class ClPrefixSum {
 // Bytes of device memory the pipeline needs.
 unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls);
 
+// How the host reaches the small particles and the grid between the two
+// synchronisations. shared: zero-copy buffers (CL_MEM_ALLOC_HOST_PTR),
+// mapped into host memory and read and written in place. copy: device-only
+// buffers, with explicit reads after sync 1 and an explicit write of the
+// external force before sync 2.
+enum class MemoryMode { shared, copy };
+const char* memory_mode_name(MemoryMode mode);
+
+// What the host sees between open_host_access() and close_host_access().
+struct HostAccess {
+  SmallGridView small;
+  std::span<hs_float2> external_force;  // all zero where no large particle touches
+};
+
 class ClSmallPipeline {
  public:
   // profiling: time every device command with events (see launch_log()).
   ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid, std::size_t particle_count,
-                  std::size_t wall_count, bool profiling = false);
+                  std::size_t wall_count, bool profiling = false, MemoryMode memory = MemoryMode::copy);
   // The grid, count and wall count in `params` must match the constructor's.
 
   void upload(const SmallState& state);
@@ -54,6 +69,14 @@ class ClSmallPipeline {
   // What the host needs for large-small collision (blocking reads).
   void read_for_host(SmallState& state, CellGrid& grid);
   void write_external_force(const std::vector<hs_float2>& force);
+  // After build_grid(): waits for it (the first synchronisation) and gives
+  // the host the current positions, velocities and grid, and the external
+  // force buffer to fill. Only kernels that neither write those buffers nor
+  // read the external force may run until close_host_access().
+  HostAccess open_host_access();
+  // Hands the external force to the device (before integrate()).
+  void close_host_access();
+  MemoryMode memory() const { return memory_; }
   void integrate();
   // Waits for the step; returns the integration status (kNoFailure when all
   // is well) and fills the grid's outside counters.
@@ -68,7 +91,12 @@ class ClSmallPipeline {
   const DeviceInfo& device() const { return device_; }
 
  private:
+  cl::Buffer make_buffer(std::size_t bytes, bool host_visible) const;
+  template <class T>
+  std::span<T> map(const cl::Buffer& buffer, std::size_t count, cl_map_flags flags);
+
   DeviceInfo device_;
+  MemoryMode memory_;
   cl::Context context_;
   cl::CommandQueue queue_;
   cl::Program program_;
@@ -84,6 +112,11 @@ class ClSmallPipeline {
   // Host memory read by non-blocking writes: it must outlive the enqueue.
   const cl_int outside_init_[2] = {0, 0x7fffffff};  // count, lowest index
   std::vector<hs_wall> walls_host_;
+  // Host side of the host access: mapped pointers (shared) or copies (copy).
+  std::vector<std::pair<cl::Buffer, void*>> mapped_;
+  SmallState host_small_;
+  CellGrid host_cells_;
+  std::vector<hs_float2> host_external_force_;
   hs_small_params params_host_{};
   cl::Buffer params_;
   cl::Buffer cell_of_, rank_, cell_count_, cell_start_, cell_particles_, outside_, status_;

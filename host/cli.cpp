@@ -21,13 +21,21 @@ using namespace hetsim;
 
 constexpr const char* kUsage =
     "usage:\n"
-    "  hetsim run SCENE [--steps N] [--mode gpu|reference] [--device D]\n"
+    "  hetsim run SCENE [--steps N] [--mode hetero|gpu|cpu|reference] [--memory shared|copy]\n"
+    "                   [--threads N] [--pocl-threads N] [--device D]\n"
     "                   [--out FILE.csv] [--report FILE.json] [--quiet]\n"
     "  hetsim devices\n"
     "\n"
     "run      simulate SCENE (a JSON file, see docs/scenes.md) for N steps (default 1000)\n"
-    "         --mode gpu        small particles on the OpenCL device (default)\n"
+    "         --mode hetero     small particles on the OpenCL device, driven by a control\n"
+    "                           thread, large ones on the oneTBB pool, concurrently (default)\n"
+    "         --mode gpu        the small pipeline on the device, large particles on the host\n"
+    "         --mode cpu        everything on the oneTBB pool\n"
     "         --mode reference  the single-threaded host reference\n"
+    "         --memory shared   hetero: zero-copy buffers read and written in place (default)\n"
+    "         --memory copy     hetero: device-only buffers and explicit copies\n"
+    "         --threads N       oneTBB worker threads (default: all cores)\n"
+    "         --pocl-threads N  PoCL's worker threads (sets POCL_MAX_PTHREAD_COUNT)\n"
     "         --device D        device index, type (gpu/cpu) or name part; default $HETSIM_DEVICE,\n"
     "                           else the first GPU, else the first CPU device\n"
     "         --out FILE.csv    final (or last good) state: group,id,x,y,vx,vy,radius\n"
@@ -43,7 +51,7 @@ struct UsageError : Error {
 struct RunOptions {
   std::string scene;
   long long steps = 1000;
-  SimulationOptions sim;
+  SimulationOptions sim{Mode::hetero};
   std::optional<std::string> out, report;
   bool quiet = false;
 };
@@ -75,6 +83,15 @@ RunOptions parse_run(const std::vector<std::string>& args) {
         throw UsageError(e.what());
       }
     } else if (a == "--device") o.sim.device = value();
+    else if (a == "--memory") {
+      const std::string m = value();
+      if (m != "shared" && m != "copy") throw UsageError("--memory expects shared or copy, got '" + m + "'");
+      o.sim.shared_memory = m == "shared";
+    } else if (a == "--threads") o.sim.threads = int(parse_count(a, value()));
+    else if (a == "--pocl-threads") {
+      // Read by PoCL when the platform first loads, which is after this.
+      setenv("POCL_MAX_PTHREAD_COUNT", std::to_string(parse_count(a, value())).c_str(), 1);
+    }
     else if (a == "--out") o.out = value();
     else if (a == "--report") o.report = value();
     else if (a == "--quiet") o.quiet = true;

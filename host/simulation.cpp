@@ -56,7 +56,13 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
   arena_ = options_.threads > 0 ? std::make_unique<tbb::task_arena>(options_.threads)
                                 : std::make_unique<tbb::task_arena>();
   switch (options_.mode) {
-    case Mode::hetero:
+    case Mode::hetero: {
+      const DeviceInfo device = select_device(options_.device);
+      check_device_memory(scene_, device);
+      stepper_ = make_hetero_stepper(scene_, physics_, device,
+                                     options_.shared_memory ? MemoryMode::shared : MemoryMode::copy);
+      break;
+    }
     case Mode::gpu: {
       const DeviceInfo device = select_device(options_.device);
       check_device_memory(scene_, device);

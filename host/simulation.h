@@ -31,9 +31,10 @@ const char* mode_name(Mode mode);
 Mode parse_mode(const std::string& text);  // throws Error naming the choices
 
 struct SimulationOptions {
-  Mode mode = Mode::gpu;
+  Mode mode = Mode::hetero;
   std::string device;  // selector, see select_device(); "" = default
   int threads = 0;     // oneTBB worker threads; 0 = all cores
+  bool shared_memory = true;  // hetero mode: zero-copy buffers (else explicit copies)
 };
 
 struct ParticleRecord {

@@ -1,0 +1,131 @@
+// The heterogeneous step (Harada, Fig. 2 and 3): the GPU control thread runs
+// the small pipeline on the device while the oneTBB pool runs the large
+// particles, with two synchronisations:
+//
+//   control thread   grid build ─┐ sync 1 ┌ small-small collision ─┐ sync 2 ┌ integrate small
+//   oneTBB pool                  └────────┴ large-small, large-large, merge ┴ integrate large
+//
+// Sync 1: the grid is built before large-small collision reads it.
+// Sync 2: the large-small forces are merged before integration reads them.
+#include "cl_small_pipeline.h"
+#include "control_thread.h"
+#include "large_parallel.h"
+#include "reference.h"
+#include "step_common.h"
+#include "stepper.h"
+
+namespace hetsim {
+namespace {
+
+class HeteroStepper final : public Stepper {
+ public:
+  HeteroStepper(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device, MemoryMode memory)
+      : physics_(physics),
+        domain_max_(scene.domain_max),
+        grid_(make_small_grid(scene)),
+        ids_(initial_small_state(scene).id),
+        large_(initial_large_state(scene)),
+        large_step_(large_, ids_.size(), physics) {
+    // The pipeline is created, and only ever used, on the control thread.
+    control_.post([&] {
+      pipeline_ = std::make_unique<ClSmallPipeline>(device, grid_, ids_.size(), walls_at(scene, 0.0).size(),
+                                                    false, memory);
+      pipeline_->upload(initial_small_state(scene));
+    }).get();
+  }
+  ~HeteroStepper() override {
+    control_.post([&] { pipeline_.reset(); }).get();
+  }
+
+  void step(const StepContext& context) override {
+    profile_.clear();
+    const hs_small_params params = small_params(physics_, grid_, int(ids_.size()), int(context.walls.size()));
+    const bool coupled = !large_.position.empty() && !ids_.empty();
+    std::future<HostAccess> grid_built = control_.post([&] {
+      pipeline_->set_walls(context.walls);
+      pipeline_->set_params(params);
+      pipeline_->build_grid();
+      HostAccess access = coupled ? pipeline_->open_host_access() : HostAccess{};
+      pipeline_->collide();
+      pipeline_->queue().flush();
+      return access;
+    });
+    HostAccess access;
+    {
+      PhaseTimer t(profile_, "sync 1: wait for the grid");
+      access = grid_built.get();
+    }
+    if (!coupled) access.small.grid = grid_;
+    {
+      PhaseTimer t(profile_, "large-small and large-large collision (pool)");
+      large_step_.collide(large_, access.small, context.walls);
+    }
+    {
+      PhaseTimer t(profile_, "merge large-small forces (pool)");
+      if (coupled) large_step_.merge(access.external_force);
+    }
+    std::future<unsigned int> integrated = control_.post([&] {
+      if (coupled) pipeline_->close_host_access();
+      pipeline_->integrate();
+      return pipeline_->finish(outside_count_, first_outside_);
+    });
+    unsigned int small_failure, large_failure;
+    {
+      PhaseTimer t(profile_, "integrate large (pool)");
+      large_failure = large_step_.integrate(large_, large_next_);
+    }
+    {
+      PhaseTimer t(profile_, "sync 2: wait for the small integration");
+      small_failure = integrated.get();
+    }
+    if (small_failure != kNoFailure || large_failure != kNoFailure) {
+      SmallState failed;
+      failed.id = ids_;
+      control_.post([&] {
+        pipeline_->commit();  // look at the failed values, then restore
+        pipeline_->download(failed);
+        pipeline_->commit();
+      }).get();
+      throw_if_blown_up(context.step, small_failure, large_failure, failed, large_next_, physics_);
+    }
+    control_.post([&] { pipeline_->commit(); }).get();
+    std::swap(large_, large_next_);
+    outside_.small_count = outside_count_;
+    outside_.first_small_id = first_outside_ < 0 ? -1 : ids_[std::size_t(first_outside_)];
+    count_large_outside(large_, grid_, domain_max_, outside_);
+  }
+
+  void read_state(SmallState& small, LargeState& large) override {
+    control_.post([&] { pipeline_->download(small); }).get();
+    small.id = ids_;
+    large = large_;
+  }
+  OutsideReport last_outside() const override { return outside_; }
+  const StepProfile& last_profile() const override { return profile_; }
+  std::string description() const override {
+    return std::string("hetero (OpenCL small pipeline on a control thread, large on the oneTBB pool, ") +
+           memory_mode_name(pipeline_->memory()) + " memory, device " + pipeline_->device().name + ")";
+  }
+
+ private:
+  PhysicsParams physics_;
+  std::array<float, 2> domain_max_;
+  hs_grid grid_;
+  std::vector<std::int32_t> ids_;
+  LargeState large_, large_next_;
+  LargeParallel large_step_;
+  int outside_count_ = 0, first_outside_ = -1;
+  OutsideReport outside_;
+  StepProfile profile_;
+  std::unique_ptr<ClSmallPipeline> pipeline_;
+  ControlThread control_;  // last: joined first, while the rest still exists
+};
+
+}  // namespace
+
+std::unique_ptr<Stepper> make_hetero_stepper(const Scene& scene, const PhysicsParams& physics,
+                                             const DeviceInfo& device, MemoryMode memory) {
+  return std::make_unique<HeteroStepper>(scene, physics, device, memory);
+}
+
+}  // namespace hetsim
