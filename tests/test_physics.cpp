@@ -11,7 +11,7 @@
 namespace hetsim {
 namespace {
 
-class BothModes : public ::testing::TestWithParam<Mode> {};
+class EachMode : public ::testing::TestWithParam<Mode> {};
 
 // Steps until the contact between records a and b (b < 0: a and the wall at
 // x = 0) is over, then returns -v_rel(after) / v_rel(before) along x.
@@ -86,14 +86,14 @@ TEST_P(Restitution, HeadOnCollisionsReboundWithTheMaterialsRestitution) {
 }
 
 INSTANTIATE_TEST_SUITE_P(ModesAndCoefficients, Restitution,
-                         ::testing::Combine(::testing::Values(Mode::gpu, Mode::reference),
+                         ::testing::Combine(::testing::Values(Mode::hetero, Mode::gpu, Mode::cpu, Mode::reference),
                                             ::testing::Values(0.2f, 0.5f, 0.8f, 1.0f)),
                          [](const auto& test_info) {
                            return std::string(mode_name(std::get<0>(test_info.param))) + "_e" +
                                   std::to_string(int(std::get<1>(test_info.param) * 100.0f + 0.5f));
                          });
 
-TEST_P(BothModes, MomentumIsConservedWithoutWallsAndGravity) {
+TEST_P(EachMode, MomentumIsConservedWithoutWallsAndGravity) {
   Scene s = test::random_scene(11, 2500, 40, /*walls=*/false, /*friction=*/0.3f);
   s.gravity = {0.0f, 0.0f};
   Simulation sim(s, {GetParam(), ""});
@@ -111,7 +111,7 @@ TEST_P(BothModes, MomentumIsConservedWithoutWallsAndGravity) {
   EXPECT_LT(sim.kinetic_energy(), e0);  // collisions happened and dissipated energy
 }
 
-TEST_P(BothModes, DtAboveTheStabilityLimitIsRefusedNamingTheLimit) {
+TEST_P(EachMode, DtAboveTheStabilityLimitIsRefusedNamingTheLimit) {
   Scene s = test::empty_scene(0.5f);
   s.small = {{0.0f, 0.0f, 0.0f, 0.0f}, {0.5f, 0.0f, 0.0f, 0.0f}};
   const PhysicsParams p = derive_physics(s);
@@ -131,7 +131,7 @@ TEST_P(BothModes, DtAboveTheStabilityLimitIsRefusedNamingTheLimit) {
   EXPECT_NO_THROW(Simulation(s, {GetParam(), ""}));
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, BothModes, ::testing::Values(Mode::gpu, Mode::reference),
+INSTANTIATE_TEST_SUITE_P(Modes, EachMode, ::testing::Values(Mode::hetero, Mode::gpu, Mode::cpu, Mode::reference),
                          [](const auto& test_info) { return std::string(mode_name(test_info.param)); });
 
 TEST(Physics, DampingRatioGivesTheRestitutionAnalytically) {

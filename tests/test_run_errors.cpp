@@ -81,7 +81,7 @@ TEST_P(RunErrors, ParticleLeavingTheDomainIsReported) {
   EXPECT_FLOAT_EQ(sim.small_particle(1).vx, 5.0f);
 }
 
-INSTANTIATE_TEST_SUITE_P(Modes, RunErrors, ::testing::Values(Mode::gpu, Mode::reference),
+INSTANTIATE_TEST_SUITE_P(Modes, RunErrors, ::testing::Values(Mode::hetero, Mode::gpu, Mode::cpu, Mode::reference),
                          [](const auto& test_info) { return std::string(mode_name(test_info.param)); });
 
 TEST(RunErrors, MoreSmallParticlesThanTheDeviceHoldsIsRefused) {

@@ -1,0 +1,152 @@
+// Every execution and memory mode against the reference, bit for bit;
+// determinism across thread counts and runs; the large-small merge under
+// contention; the large-particle broadphase.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "large_broadphase.h"
+#include "large_parallel.h"
+#include "reference.h"
+#include "test_support.h"
+
+namespace hetsim {
+namespace {
+
+struct ModeCase {
+  Mode mode;
+  bool shared_memory;
+  int threads;
+};
+
+std::string mode_case_name(const ModeCase& c) {
+  return std::string(mode_name(c.mode)) + (c.mode == Mode::hetero ? (c.shared_memory ? "_shared" : "_copy") : "") +
+         "_threads" + std::to_string(c.threads);
+}
+
+const ModeCase kModeCases[] = {
+    {Mode::hetero, true, 0}, {Mode::hetero, false, 0}, {Mode::hetero, true, 1},
+    {Mode::gpu, true, 0},    {Mode::cpu, true, 0},     {Mode::cpu, true, 1},
+};
+
+class EveryMode : public ::testing::TestWithParam<ModeCase> {};
+
+TEST_P(EveryMode, MatchesTheReferenceBitForBitOnRandomScenes) {
+  const ModeCase c = GetParam();
+  for (std::uint32_t seed : {21u, 22u, 23u}) {
+    const Scene scene = test::random_scene(seed, 2500, 40 * int(seed - 20), true, 0.3f);
+    Simulation sim(scene, {c.mode, "", c.threads, c.shared_memory});
+    Simulation reference(scene, {Mode::reference, ""});
+    for (int chunk = 0; chunk < 4; ++chunk) {
+      const auto a = test::run(sim, 50);
+      const auto b = test::run(reference, 50);
+      ASSERT_EQ(test::first_difference(a, b), "") << "seed " << seed << ", after " << (chunk + 1) * 50 << " steps";
+    }
+  }
+}
+
+TEST_P(EveryMode, MatchesTheReferenceOnTheWavemachine) {
+  const ModeCase c = GetParam();
+  const Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
+  Simulation sim(scene, {c.mode, "", c.threads, c.shared_memory});
+  Simulation reference(scene, {Mode::reference, ""});
+  ASSERT_EQ(test::first_difference(test::run(sim, 60), test::run(reference, 60)), "");
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, EveryMode, ::testing::ValuesIn(kModeCases),
+                         [](const auto& test_info) { return mode_case_name(test_info.param); });
+
+// FNV-1a over the bytes of every particle record.
+std::uint64_t state_hash(const std::vector<ParticleRecord>& particles) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const ParticleRecord& p : particles) {
+    const float values[5] = {p.x, p.y, p.vx, p.vy, p.radius};
+    const auto* bytes = reinterpret_cast<const unsigned char*>(values);
+    for (std::size_t b = 0; b < sizeof values; ++b) h = (h ^ bytes[b]) * 1099511628211ull;
+  }
+  return h;
+}
+
+TEST(Determinism, SameHashAcrossThreadCountsRunsAndModes) {
+  const Scene scene = test::random_scene(31, 3000, 150, true, 0.2f);
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::uint64_t expected = state_hash(test::run(reference, 150));
+  for (Mode mode : {Mode::cpu, Mode::hetero}) {
+    for (int threads : {1, 2, 3, 4, 8}) {
+      for (int run = 0; run < 2; ++run) {
+        Simulation sim(scene, {mode, "", threads, true});
+        EXPECT_EQ(state_hash(test::run(sim, 150)), expected)
+            << mode_name(mode) << " with " << threads << " threads, run " << run;
+      }
+    }
+  }
+}
+
+// Many large particles pressed onto the same small ones: each small particle
+// receives reactions from several groups, which the merge must sum in
+// ascending large index.
+TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
+  Scene s = test::empty_scene(0.3f, 0.1f);
+  s.small_radius = 0.01f;
+  for (int i = 0; i < 400; ++i)
+    s.small.push_back({-0.1f + 0.02f * float(i % 20), -0.1f + 0.02f * float(i / 20), 0.0f, 0.0f});
+  std::mt19937 rng(5);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  // 200 large disks of radius 0.012..0.04 all over the 0.4 x 0.4 block:
+  // several dozen groups overlap every small particle's neighbourhood.
+  for (int i = 0; i < 200; ++i) s.large.push_back({uniform(-0.1f, 0.3f), uniform(-0.1f, 0.3f), 0.0f, 0.0f, uniform(0.012f, 0.04f)});
+  s.dt = derive_physics(s).dt * 0.5f;
+  Simulation reference(s, {Mode::reference, ""});
+  reference.step();
+  for (Mode mode : {Mode::cpu, Mode::hetero}) {
+    for (int threads : {1, 2, 4}) {
+      Simulation sim(s, {mode, "", threads, true});
+      sim.step();
+      ASSERT_EQ(test::first_difference(sim.particles(), reference.particles()), "")
+          << mode_name(mode) << ", " << threads << " threads";
+    }
+  }
+  // The contention is real: small particles with reactions from several groups.
+  const PhysicsParams physics = derive_physics(s);
+  SmallState small = initial_small_state(s);
+  CellGrid cells;
+  build_grid_reference(make_small_grid(s), small.position, cells);
+  LargeParallel large(initial_large_state(s), small.position.size(), physics);
+  large.collide(initial_large_state(s), view_of(small, cells), {});
+  std::vector<hs_float2> external(small.position.size(), hs_float2{0.0f, 0.0f});
+  large.merge(external);
+  EXPECT_GT(large.reactions_last_step(), 3 * small.position.size());
+}
+
+TEST(Broadphase, FindsEveryTouchingPairAtRadiusRatio50WithoutAllPairs) {
+  std::mt19937 rng(9);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  const std::size_t n = 5000;
+  std::vector<float> radius(n);
+  std::vector<hs_float2> position(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    radius[i] = i % 100 == 0 ? 0.5f : uniform(0.01f, 0.05f);  // ratio 50 between extremes
+    position[i] = {uniform(0.0f, 10.0f), uniform(0.0f, 10.0f)};
+  }
+  LargeBroadphase broadphase(radius);
+  broadphase.build(position);
+  std::vector<std::uint32_t> candidates;
+  std::size_t total = 0, touching = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    broadphase.candidates(i, position, candidates);
+    ASSERT_TRUE(std::is_sorted(candidates.begin(), candidates.end()));
+    total += candidates.size();
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i || !hs_touching(position[j] - position[i], radius[i] + radius[j])) continue;
+      ++touching;
+      ASSERT_TRUE(std::binary_search(candidates.begin(), candidates.end(), std::uint32_t(j)))
+          << "missed pair " << i << "-" << j;
+    }
+  }
+  EXPECT_GT(touching, 0u);
+  EXPECT_LT(total, n * n / 50) << "the broadphase is close to all-pairs";
+}
+
+}  // namespace
+}  // namespace hetsim
