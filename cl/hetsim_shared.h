@@ -169,6 +169,35 @@ HS_FN int hs_cell_index(hs_grid g, hs_float2 p) {
   return (cx < 0 || cy < 0) ? -1 : cy * g.nx + cx;
 }
 
+/* First and last cell along one axis under [lo, hi], clipped to the grid.
+ * Clamped in float first (NaN counts as below), so a far-away particle
+ * cannot overflow the int conversion. */
+HS_FN void hs_cell_span(float lo, float hi, float origin, float inv_cell, int cells, int* first, int* last) {
+  float a = hs_floor((lo - origin) * inv_cell);
+  float b = hs_floor((hi - origin) * inv_cell);
+  a = a > -1.0f ? a : -1.0f;
+  a = a < (float)cells ? a : (float)cells;
+  b = b > -1.0f ? b : -1.0f;
+  b = b < (float)cells ? b : (float)cells;
+  *first = (int)a < 0 ? 0 : (int)a;
+  *last = (int)b > cells - 1 ? cells - 1 : (int)b;
+}
+
+/* Everything the large-particle kernels of the gpu mode need. 48 bytes. */
+typedef struct {
+  int count;
+  int small_count;
+  float small_radius;
+  float stiffness;
+  float friction;
+  float dt;
+  float inv_dt;
+  float two_zeta_sqrt_k;
+  float damping_offset;
+  float gravity_x, gravity_y;
+  int wall_count;
+} hs_large_params;
+
 /* ---- small particles: the per-particle gather ---- */
 
 /* Force on small particle i from the small particles in its 3x3 block of

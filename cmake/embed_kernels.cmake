@@ -1,11 +1,11 @@
 # Writes OUTPUT: a C++ file defining hetsim::embedded_kernel_source(name) for
 # each file in SOURCES, with every `#include "X"` line replaced by the text of
 # SHARED_DIR/X (one level, which is all the kernels use).
+string(REPLACE "," ";" SOURCES "${SOURCES}")
 set(body "")
 set(table "")
 foreach(src IN LISTS SOURCES)
   get_filename_component(name ${src} NAME)
-  file(STRINGS ${src} lines)
   set(text "")
   file(READ ${src} raw)
   string(REGEX MATCHALL "#include \"[^\"]+\"" includes "${raw}")

@@ -1,11 +1,14 @@
 # The custom command lives in the directory of the target that uses it.
+# The list travels as one argument, ','-separated (a ';' would split it).
+string(REPLACE ";" "," HETSIM_KERNEL_SOURCE_ARG "${HETSIM_KERNEL_SOURCES}")
 set(HETSIM_EMBEDDED_CPP ${CMAKE_BINARY_DIR}/generated/embedded_kernels.cpp)
 add_custom_command(
   OUTPUT ${HETSIM_EMBEDDED_CPP}
   COMMAND ${CMAKE_COMMAND} -DOUTPUT=${HETSIM_EMBEDDED_CPP} -DSHARED_DIR=${CMAKE_SOURCE_DIR}/cl
-          "-DSOURCES=${HETSIM_KERNEL_SOURCES}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
+          "-DSOURCES=${HETSIM_KERNEL_SOURCE_ARG}" -P ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
   DEPENDS ${HETSIM_KERNEL_SOURCES} ${HETSIM_SHARED_HEADER} ${CMAKE_SOURCE_DIR}/cmake/embed_kernels.cmake
-  COMMENT "Embedding OpenCL kernels")
+  COMMENT "Embedding OpenCL kernels"
+  VERBATIM)
 
 add_library(hetsim STATIC
   physics.cpp reference.cpp cl_runtime.cpp cl_small_pipeline.cpp simulation.cpp output.cpp

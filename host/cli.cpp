@@ -51,7 +51,7 @@ struct UsageError : Error {
 struct RunOptions {
   std::string scene;
   long long steps = 1000;
-  SimulationOptions sim{Mode::hetero};
+  SimulationOptions sim;  // hetero by default
   std::optional<std::string> out, report;
   bool quiet = false;
 };

@@ -29,14 +29,6 @@ inline SmallGridView view_of(const SmallState& small, const CellGrid& cells) {
           cells.cell_particles};
 }
 
-// First and last cell along one axis under [lo, hi], clipped to the grid;
-// clamped in float first so a far-away particle cannot overflow the int.
-inline void cell_span(float lo, float hi, float origin, float inv_cell, int cells, int& first, int& last) {
-  auto cell = [&](float v) { return int(std::clamp(hs_floor((v - origin) * inv_cell), -1.0f, float(cells))); };
-  first = std::max(0, cell(lo));
-  last = std::min(cells - 1, cell(hi));
-}
-
 template <class Others, class OnSmall>
 hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Others& others,
                                const SmallGridView& small, std::span<const hs_wall> walls,
@@ -59,8 +51,8 @@ hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Oth
   const hs_grid& g = small.grid;
   const float reach = ri + physics.small_radius;
   int x0, x1, y0, y1;
-  cell_span(xi.x - reach, xi.x + reach, g.origin_x, g.inv_cell_size, g.nx, x0, x1);
-  cell_span(xi.y - reach, xi.y + reach, g.origin_y, g.inv_cell_size, g.ny, y0, y1);
+  hs_cell_span(xi.x - reach, xi.x + reach, g.origin_x, g.inv_cell_size, g.nx, &x0, &x1);
+  hs_cell_span(xi.y - reach, xi.y + reach, g.origin_y, g.inv_cell_size, g.ny, &y0, &y1);
   for (int y = y0; y <= y1; ++y) {
     for (int x = x0; x <= x1; ++x) {
       const std::size_t c = std::size_t(y) * std::size_t(g.nx) + std::size_t(x);

@@ -5,6 +5,7 @@
 #include "cl_runtime.h"
 #include "cl_small_pipeline.h"
 #include "errors.h"
+#include "parallel.h"
 #include "stepper.h"
 
 namespace hetsim {
@@ -55,6 +56,9 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
   if (options_.threads < 0) throw Error("threads must be >= 0 (0 = all cores), got " + std::to_string(options_.threads));
   arena_ = options_.threads > 0 ? std::make_unique<tbb::task_arena>(options_.threads)
                                 : std::make_unique<tbb::task_arena>();
+#ifdef HETSIM_PARALLEL_STD_THREADS
+  if (options_.threads > 0) parallel::std_thread_count() = options_.threads;
+#endif
   switch (options_.mode) {
     case Mode::hetero: {
       const DeviceInfo device = select_device(options_.device);

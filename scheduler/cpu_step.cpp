@@ -1,9 +1,8 @@
 // The cpu step: everything on the oneTBB pool, the small pipeline included.
 //   grid build -> (small-small ∥ large-large and large-small) -> merge
 //   -> (integrate small ∥ integrate large)
-#include <tbb/parallel_invoke.h>
-
 #include "large_parallel.h"
+#include "parallel.h"
 #include "reference.h"
 #include "small_parallel.h"
 #include "step_common.h"
@@ -34,7 +33,7 @@ class CpuStepper final : public Stepper {
     }
     {
       PhaseTimer t(profile_, "small collision ∥ large collision");
-      tbb::parallel_invoke([&] { small_forces_parallel(small_, cells_, context.walls, params, small_force_); },
+      parallel::invoke([&] { small_forces_parallel(small_, cells_, context.walls, params, small_force_); },
                            [&] { large_step_.collide(large_, view_of(small_, cells_), context.walls); });
     }
     {
@@ -44,7 +43,7 @@ class CpuStepper final : public Stepper {
     unsigned int small_failure = kNoFailure, large_failure = kNoFailure;
     {
       PhaseTimer t(profile_, "integration");
-      tbb::parallel_invoke(
+      parallel::invoke(
           [&] { small_failure = integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_); },
           [&] { large_failure = large_step_.integrate(large_, large_next_); });
     }

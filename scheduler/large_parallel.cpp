@@ -1,9 +1,6 @@
 #include "large_parallel.h"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/parallel_reduce.h>
-
+#include "parallel.h"
 #include "step_common.h"
 
 namespace hetsim {
@@ -19,9 +16,9 @@ LargeParallel::LargeParallel(const LargeState& initial, std::size_t small_count,
 
 void LargeParallel::collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls) {
   broadphase_.build(large.position);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, groups_, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+  parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
     std::vector<std::uint32_t> others;
-    for (std::size_t g = r.begin(); g != r.end(); ++g) {
+    for (std::size_t g = first_group; g != last_group; ++g) {
       std::vector<Reaction>* buckets = &reactions_by_group_bucket_[g * kBuckets];
       for (std::size_t b = 0; b < kBuckets; ++b) buckets[b].clear();
       const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
@@ -35,10 +32,10 @@ void LargeParallel::collide(const LargeState& large, const SmallGridView& small,
 }
 
 void LargeParallel::merge(std::span<hs_float2> external_force) {
-  reactions_ = tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, kBuckets, 1), std::size_t(0),
-      [&](const tbb::blocked_range<std::size_t>& r, std::size_t count) {
-        for (std::size_t b = r.begin(); b != r.end(); ++b) {
+  reactions_ = parallel::reduce(
+      0, kBuckets, 1, std::size_t(0),
+      [&](std::size_t first_bucket, std::size_t last_bucket, std::size_t count) {
+        for (std::size_t b = first_bucket; b != last_bucket; ++b) {
           std::vector<std::uint32_t>& touched = touched_[b];
           for (std::uint32_t j : touched) external_force[j] = hs_float2{0.0f, 0.0f};
           touched.clear();
@@ -60,10 +57,10 @@ unsigned int LargeParallel::integrate(const LargeState& current, LargeState& nex
   next.radius = current.radius;
   // min() is exact, associative and commutative: the result does not depend
   // on how the range is split.
-  return tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, current.position.size(), 256), kNoFailure,
-      [&](const tbb::blocked_range<std::size_t>& r, unsigned int failure) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+  return parallel::reduce(
+      0, current.position.size(), 256, kNoFailure,
+      [&](std::size_t lo, std::size_t hi, unsigned int failure) {
+        for (std::size_t i = lo; i != hi; ++i) {
           next.position[i] = current.position[i];
           next.velocity[i] = current.velocity[i];
           const int code = hs_integrate(&next.position[i], &next.velocity[i], force_[i], physics_.large_inv_mass[i],

@@ -1,9 +1,6 @@
 #include "small_parallel.h"
 
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/parallel_reduce.h>
-
+#include "parallel.h"
 #include "step_common.h"
 
 namespace hetsim {
@@ -15,10 +12,9 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
   out.grid = grid;
   out.cell_of.resize(position.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, position.size(), kGrain),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) out.cell_of[i] = hs_cell_index(grid, position[i]);
-                    });
+  parallel::for_range(0, position.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i != hi; ++i) out.cell_of[i] = hs_cell_index(grid, position[i]);
+  });
   out.cell_count.assign(cells, 0u);
   out.outside_count = 0;
   out.first_outside = -1;
@@ -46,13 +42,12 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
                            const hs_small_params& params, std::vector<hs_float2>& force) {
   force.resize(small.position.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, small.position.size(), kGrain),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i)
-                        force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(),
-                                                  grid.cell_of.data(), grid.cell_start.data(), grid.cell_count.data(),
-                                                  grid.cell_particles.data(), walls.data(), params);
-                    });
+  parallel::for_range(0, small.position.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i != hi; ++i)
+      force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
+                                grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
+                                walls.data(), params);
+  });
 }
 
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
@@ -61,10 +56,10 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
   next.position.resize(current.position.size());
   next.velocity.resize(current.velocity.size());
   next.id = current.id;
-  return tbb::parallel_reduce(
-      tbb::blocked_range<std::size_t>(0, current.position.size(), kGrain), kNoFailure,
-      [&](const tbb::blocked_range<std::size_t>& r, unsigned int failure) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+  return parallel::reduce(
+      0, current.position.size(), kGrain, kNoFailure,
+      [&](std::size_t lo, std::size_t hi, unsigned int failure) {
+        for (std::size_t i = lo; i != hi; ++i) {
           next.position[i] = current.position[i];
           next.velocity[i] = current.velocity[i];
           const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],

@@ -1,0 +1,99 @@
+// The one dispatch point for parallel work on the CPU. Two back ends:
+//   - oneTBB (the default);
+//   - std::thread (build with -DHETSIM_PARALLEL_STD_THREADS=ON), whose
+//     synchronisation ThreadSanitizer sees; the race-check build uses it,
+//     since the distribution's libtbb is not instrumented.
+// Every body depends only on its own range, and reductions combine in a
+// fixed order, so results never depend on the back end or thread count.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+
+#ifdef HETSIM_PARALLEL_STD_THREADS
+#include <atomic>
+#include <thread>
+#include <vector>
+#else
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
+#include <tbb/parallel_reduce.h>
+#endif
+
+namespace hetsim::parallel {
+
+#ifdef HETSIM_PARALLEL_STD_THREADS
+
+// Threads per parallel call in the std back end (set by the Simulation).
+inline std::atomic<int>& std_thread_count() {
+  static std::atomic<int> count{int(std::max(2u, std::thread::hardware_concurrency()))};
+  return count;
+}
+
+// Calls body(chunk) for every chunk in [0, chunks), spread over threads.
+template <class F>
+void run_chunks(std::size_t chunks, F&& body) {
+  const std::size_t threads = std::min<std::size_t>(chunks, std::size_t(std::max(1, std_thread_count().load())));
+  std::atomic<std::size_t> next{0};
+  auto work = [&] {
+    for (std::size_t c; (c = next.fetch_add(1)) < chunks;) body(c);
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+}
+
+template <class F>
+void for_range(std::size_t begin, std::size_t end, std::size_t grain, F&& body) {
+  if (end <= begin) return;
+  const std::size_t chunks = (end - begin + grain - 1) / grain;
+  run_chunks(chunks, [&](std::size_t c) { body(begin + c * grain, std::min(end, begin + (c + 1) * grain)); });
+}
+
+template <class A, class B>
+void invoke(A&& a, B&& b) {
+  std::thread other([&] { a(); });
+  b();
+  other.join();
+}
+
+template <class T, class F, class C>
+T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine) {
+  if (end <= begin) return identity;
+  const std::size_t chunks = (end - begin + grain - 1) / grain;
+  std::vector<T> partial(chunks, identity);
+  run_chunks(chunks, [&](std::size_t c) {
+    partial[c] = body(begin + c * grain, std::min(end, begin + (c + 1) * grain), identity);
+  });
+  T result = identity;
+  for (const T& p : partial) result = combine(result, p);
+  return result;
+}
+
+#else
+
+template <class F>
+void for_range(std::size_t begin, std::size_t end, std::size_t grain, F&& body) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, grain),
+                    [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+}
+
+template <class A, class B>
+void invoke(A&& a, B&& b) {
+  tbb::parallel_invoke(a, b);
+}
+
+// Only for exact, associative and commutative combines (min, integer sums):
+// oneTBB's split points vary from run to run.
+template <class T, class F, class C>
+T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine) {
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(begin, end, grain), identity,
+      [&](const tbb::blocked_range<std::size_t>& r, T value) { return body(r.begin(), r.end(), value); }, combine);
+}
+
+#endif
+
+}  // namespace hetsim::parallel
