@@ -91,6 +91,7 @@ class ClSmallPipeline {
   const DeviceInfo& device() const { return device_; }
 
  private:
+  friend class ClLargePipeline;  // runs on the same queue, over these buffers
   cl::Buffer make_buffer(std::size_t bytes, bool host_visible) const;
   template <class T>
   std::span<T> map(const cl::Buffer& buffer, std::size_t count, cl_map_flags flags);

@@ -1,7 +1,9 @@
-// The gpu step (issue 2): the small-particle pipeline runs as OpenCL kernels;
-// large particles step on the host with the reference's code, reading the
-// device's grid back for large-small collision and writing the reaction
-// forces to the device before integration.
+// The gpu step: everything as OpenCL kernels on one in-order queue, the large
+// particles too, one work-item per large particle (the naive mapping whose
+// uneven work the paper argues against; the baseline for the hetero mode).
+//   grid build -> small-small -> large-large, large-small, reaction merge
+//   -> integrate small, integrate large
+#include "cl_large_pipeline.h"
 #include "cl_small_pipeline.h"
 #include "reference.h"
 #include "step_common.h"
@@ -16,80 +18,73 @@ class GpuStepper final : public Stepper {
       : physics_(physics),
         domain_max_(scene.domain_max),
         grid_(make_small_grid(scene)),
-        small_(initial_small_state(scene)),
-        large_(initial_large_state(scene)),
-        pipeline_(device, grid_, small_.position.size(), walls_at(scene, 0.0).size()) {
-    pipeline_.upload(small_);
-    external_force_.assign(small_.position.size(), hs_float2{0.0f, 0.0f});
+        ids_(initial_small_state(scene).id),
+        radius_(initial_large_state(scene).radius),
+        small_(device, grid_, ids_.size(), walls_at(scene, 0.0).size()),
+        large_(small_, initial_large_state(scene), physics) {
+    small_.upload(initial_small_state(scene));
   }
 
   void step(const StepContext& context) override {
     profile_.clear();
-    const hs_small_params params =
-        small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
-    const bool coupled = !large_.position.empty();
-    {
-      PhaseTimer t(profile_, "grid build (device)");
-      pipeline_.set_walls(context.walls);
-      pipeline_.set_params(params);
-      pipeline_.build_grid();
-      pipeline_.collide();
-    }
-    if (coupled) {
-      {
-        PhaseTimer t(profile_, "read small state and grid");
-        pipeline_.read_for_host(small_, cells_);
-      }
-      {
-        PhaseTimer t(profile_, "large collision (host)");
-        large_forces_reference(large_, small_, cells_, context.walls, physics_, large_force_,
-                               external_force_);
-        pipeline_.write_external_force(external_force_);
-      }
-    }
-    unsigned int small_failure, large_failure = kNoFailure;
+    const std::size_t walls = context.walls.size();
+    unsigned int small_failure, large_failure;
     int outside_count = 0, first_outside = -1;
     {
-      PhaseTimer t(profile_, "integration");
-      pipeline_.integrate();
-      if (coupled) large_failure = integrate_large(large_, large_force_, physics_, large_next_);
-      small_failure = pipeline_.finish(outside_count, first_outside);
+      PhaseTimer t(profile_, "step on the device");
+      small_.set_walls(context.walls);
+      small_.set_params(small_params(physics_, grid_, int(ids_.size()), int(walls)));
+      large_.set_params(large_params(physics_, radius_.size(), ids_.size(), walls));
+      small_.build_grid();
+      small_.collide();
+      large_.collide();
+      small_.integrate();
+      large_.integrate();
+      small_failure = small_.finish(outside_count, first_outside);
+      large_failure = large_.status();
     }
     if (small_failure != kNoFailure || large_failure != kNoFailure) {
-      SmallState failed;
-      failed.id = small_.id;
-      pipeline_.commit();  // look at the failed values, then restore
-      pipeline_.download(failed);
-      pipeline_.commit();
-      throw_if_blown_up(context.step, small_failure, large_failure, failed, large_next_, physics_);
+      SmallState small_failed;
+      LargeState large_failed;
+      small_failed.id = ids_;
+      small_.commit();  // look at the failed values, then restore
+      large_.commit();
+      small_.download(small_failed);
+      large_.download(large_failed);
+      small_.commit();
+      large_.commit();
+      throw_if_blown_up(context.step, small_failure, large_failure, small_failed, large_failed, physics_);
     }
-    pipeline_.commit();
-    if (coupled) std::swap(large_, large_next_);
+    small_.commit();
+    large_.commit();
     outside_.small_count = outside_count;
-    outside_.first_small_id = first_outside < 0 ? -1 : small_.id[std::size_t(first_outside)];
-    count_large_outside(large_, grid_, domain_max_, outside_);
+    outside_.first_small_id = first_outside < 0 ? -1 : ids_[std::size_t(first_outside)];
+    if (!radius_.empty()) {
+      large_.download(large_cache_);
+      count_large_outside(large_cache_, grid_, domain_max_, outside_);
+    }
   }
 
   void read_state(SmallState& small, LargeState& large) override {
-    pipeline_.download(small_);
-    small = small_;
-    large = large_;
+    small_.download(small);
+    small.id = ids_;
+    large_.download(large);
   }
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
   std::string description() const override {
-    return "gpu (OpenCL small pipeline on " + pipeline_.device().name + ", large on the host)";
+    return "gpu (OpenCL: small and large particles, one work-item per particle, on " + small_.device().name + ")";
   }
 
  private:
   PhysicsParams physics_;
   std::array<float, 2> domain_max_;
   hs_grid grid_;
-  SmallState small_;
-  LargeState large_, large_next_;
-  ClSmallPipeline pipeline_;
-  CellGrid cells_;
-  std::vector<hs_float2> external_force_, large_force_;
+  std::vector<std::int32_t> ids_;
+  std::vector<float> radius_;
+  ClSmallPipeline small_;
+  ClLargePipeline large_;
+  LargeState large_cache_;
   OutsideReport outside_;
   StepProfile profile_;
 };

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -16,19 +17,24 @@
 namespace hetsim {
 namespace {
 
-const std::set<std::string> kSmallPipelineKernels = {
-    "grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells",
-    "collide_small", "integrate_small"};
+const std::map<std::string, std::set<std::string>> kKernelsByFile = {
+    {"small_pipeline.cl",
+     {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "collide_small",
+      "integrate_small"}},
+    {"large_pipeline.cl", {"large_small_count", "large_forces", "reaction_rank", "merge_reactions", "integrate_large"}},
+};
 
 TEST(Kernels, EveryKernelBuildsAndIsNamed) {
   const DeviceInfo device = select_device("");
   cl::Context context(device.device);
-  cl::Program program = build_program(context, device, "small_pipeline.cl");
-  std::set<std::string> names;
-  std::stringstream list(program.getInfo<CL_PROGRAM_KERNEL_NAMES>());
-  for (std::string name; std::getline(list, name, ';');) names.insert(name);
-  EXPECT_EQ(names, kSmallPipelineKernels);
-  for (const std::string& name : kSmallPipelineKernels) EXPECT_NO_THROW(cl::Kernel(program, name.c_str()));
+  for (const auto& [file, expected] : kKernelsByFile) {
+    cl::Program program = build_program(context, device, file);
+    std::set<std::string> names;
+    std::stringstream list(program.getInfo<CL_PROGRAM_KERNEL_NAMES>());
+    for (std::string name; std::getline(list, name, ';');) names.insert(name);
+    EXPECT_EQ(names, expected) << file;
+    for (const std::string& name : expected) EXPECT_NO_THROW(cl::Kernel(program, name.c_str())) << name;
+  }
 }
 
 TEST(Kernels, BuildFailureNamesFileDeviceAndLog) {

@@ -1,0 +1,165 @@
+#include "cl_large_pipeline.h"
+
+namespace hetsim {
+namespace {
+
+std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
+
+cl::Buffer buffer(const cl::Context& context, std::size_t bytes) {
+  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
+}
+
+template <class T>
+cl::Buffer buffer_from(const cl::Context& context, cl::CommandQueue& queue, const std::vector<T>& data) {
+  cl::Buffer b = buffer(context, data.size() * sizeof(T));
+  if (!data.empty()) queue.enqueueWriteBuffer(b, CL_TRUE, 0, data.size() * sizeof(T), data.data());
+  return b;
+}
+
+}  // namespace
+
+hs_large_params large_params(const PhysicsParams& physics, std::size_t large_count, std::size_t small_count,
+                             std::size_t wall_count) {
+  hs_large_params p{};
+  p.count = int(large_count);
+  p.small_count = int(small_count);
+  p.small_radius = physics.small_radius;
+  p.stiffness = physics.stiffness;
+  p.friction = physics.friction;
+  p.dt = physics.dt;
+  p.inv_dt = physics.inv_dt;
+  p.two_zeta_sqrt_k = physics.two_zeta_sqrt_k;
+  p.damping_offset = physics.damping_offset;
+  p.gravity_x = physics.gravity.x;
+  p.gravity_y = physics.gravity.y;
+  p.wall_count = int(wall_count);
+  return p;
+}
+
+ClLargePipeline::ClLargePipeline(ClSmallPipeline& small, const LargeState& initial, const PhysicsParams& physics)
+    : small_(small),
+      program_(build_program(small.context_, small.device_, "large_pipeline.cl")),
+      count_(initial.position.size()),
+      group_(small.group_),
+      scan_large_(small.context_, small.program_, small.device_.device, count_),
+      scan_small_(small.context_, small.program_, small.device_.device, small.count_),
+      radius_(initial.radius),
+      count_contacts_(program_, "large_small_count"),
+      forces_(program_, "large_forces"),
+      rank_(program_, "reaction_rank"),
+      scatter_(small.program_, "grid_scatter"),
+      sort_(small.program_, "grid_sort_cells"),
+      merge_(program_, "merge_reactions"),
+      integrate_(program_, "integrate_large") {
+  const cl::Context& context = small.context_;
+  cl::CommandQueue& queue = small.queue_;
+  for (int b = 0; b < 2; ++b) {
+    position_[b] = buffer(context, count_ * sizeof(hs_float2));
+    velocity_[b] = buffer(context, count_ * sizeof(hs_float2));
+  }
+  if (count_ > 0) {
+    queue.enqueueWriteBuffer(position_[0], CL_TRUE, 0, count_ * sizeof(hs_float2), initial.position.data());
+    queue.enqueueWriteBuffer(velocity_[0], CL_TRUE, 0, count_ * sizeof(hs_float2), initial.velocity.data());
+  }
+  radius_buffer_ = buffer_from(context, queue, initial.radius);
+  inv_mass_ = buffer_from(context, queue, physics.large_inv_mass);
+  damping_small_ = buffer_from(context, queue, physics.damping_large_small);
+  damping_wall_ = buffer_from(context, queue, physics.damping_large_wall);
+  force_ = buffer(context, count_ * sizeof(hs_float2));
+  status_ = buffer(context, sizeof(cl_uint));
+  params_ = cl::Buffer(context, CL_MEM_READ_ONLY, sizeof(hs_large_params));
+  contact_count_ = buffer(context, count_ * sizeof(cl_uint));
+  contact_offset_ = buffer(context, count_ * sizeof(cl_uint));
+  per_small_count_ = buffer(context, small.count_ * sizeof(cl_uint));
+  per_small_start_ = buffer(context, small.count_ * sizeof(cl_uint));
+  reserve_reactions(16 * count_ + 16);
+}
+
+void ClLargePipeline::reserve_reactions(std::size_t count) {
+  if (count <= reaction_capacity_) return;
+  reaction_capacity_ = count + count / 2;
+  const cl::Context& context = small_.context_;
+  reaction_small_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  reaction_force_ = buffer(context, reaction_capacity_ * sizeof(hs_float2));
+  reaction_rank_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  sorted_reactions_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
+}
+
+void ClLargePipeline::set_params(const hs_large_params& params) {
+  params_host_ = params;  // read later by the non-blocking write
+  small_.queue_.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
+}
+
+void ClLargePipeline::collide() {
+  if (count_ == 0) return;
+  cl::CommandQueue& queue = small_.queue_;
+  LaunchLog& log = small_.log_;
+  const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
+  const std::size_t small_count = small_.count_;
+  const cl::Buffer& small_position = small_.position_[small_.current_];
+  const cl::Buffer& small_velocity = small_.velocity_[small_.current_];
+  std::size_t total = 0;
+  if (small_count > 0) {
+    log.record("large_small_count",
+               count_contacts_(per_large, position_[current_], velocity_[current_], radius_buffer_, damping_small_,
+                               small_position, small_velocity, small_.cell_start_, small_.cell_count_,
+                               small_.cell_particles_, small_.params_, params_, contact_count_));
+    scan_large_.run(queue, contact_count_, contact_offset_, count_, &log);
+    cl_uint last[2];  // the reactions' total sizes their buffers: a host round trip
+    queue.enqueueReadBuffer(contact_offset_, CL_FALSE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[0]);
+    queue.enqueueReadBuffer(contact_count_, CL_TRUE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[1]);
+    total = std::size_t(last[0]) + last[1];
+    reserve_reactions(total);
+  }
+  log.record("large_forces",
+             forces_(per_large, position_[current_], velocity_[current_], radius_buffer_, inv_mass_, damping_small_,
+                     damping_wall_, small_position, small_velocity, small_.cell_start_, small_.cell_count_,
+                     small_.cell_particles_, small_.walls_, small_.params_, params_, contact_offset_, reaction_small_,
+                     reaction_force_, force_));
+  if (small_count == 0) return;
+  cl::Event cleared;
+  queue.enqueueFillBuffer(per_small_count_, cl_uint(0), 0, small_count * sizeof(cl_uint), nullptr, &cleared);
+  log.record("clear_reaction_counts", cleared);
+  if (total > 0) {
+    const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
+    log.record("reaction_rank", rank_(per_reaction, reaction_small_, cl_uint(total), per_small_count_, reaction_rank_));
+  }
+  scan_small_.run(queue, per_small_count_, per_small_start_, small_count, &log);
+  if (total > 0) {
+    const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
+    log.record("reaction_scatter", scatter_(per_reaction, reaction_small_, reaction_rank_, per_small_start_,
+                                            cl_int(total), sorted_reactions_));
+  }
+  const cl::EnqueueArgs per_small(queue, cl::NDRange(round_up(small_count, group_)), cl::NDRange(group_));
+  log.record("reaction_sort", sort_(per_small, per_small_start_, per_small_count_, cl_int(small_count), sorted_reactions_));
+  log.record("merge_reactions", merge_(per_small, per_small_start_, per_small_count_, sorted_reactions_,
+                                       reaction_force_, cl_int(small_count), small_.external_force_));
+}
+
+void ClLargePipeline::integrate() {
+  if (count_ == 0) return;
+  cl::CommandQueue& queue = small_.queue_;
+  queue.enqueueFillBuffer(status_, cl_uint(0xffffffffu), 0, sizeof(cl_uint));
+  const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
+  small_.log_.record("integrate_large", integrate_(per_large, position_[current_], velocity_[current_], force_,
+                                                   inv_mass_, radius_buffer_, params_, position_[1 - current_],
+                                                   velocity_[1 - current_], status_));
+}
+
+unsigned int ClLargePipeline::status() {
+  if (count_ == 0) return 0xffffffffu;
+  cl_uint status = 0;
+  small_.queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
+  return status;
+}
+
+void ClLargePipeline::download(LargeState& state) {
+  state.position.resize(count_);
+  state.velocity.resize(count_);
+  state.radius = radius_;
+  if (count_ == 0) return;
+  small_.queue_.enqueueReadBuffer(position_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.position.data());
+  small_.queue_.enqueueReadBuffer(velocity_[current_], CL_TRUE, 0, count_ * sizeof(hs_float2), state.velocity.data());
+}
+
+}  // namespace hetsim

@@ -1,0 +1,66 @@
+// The gpu mode's large particles as OpenCL kernels, one work-item per large
+// particle (cl/large_pipeline.cl): large-large over all large particles,
+// walls, large-small through the small grid, reactions merged on the device
+// in ascending large index, and integration. Shares the small pipeline's
+// context, queue and buffers.
+#pragma once
+
+#include <CL/opencl.hpp>
+
+#include "cl_small_pipeline.h"
+#include "physics.h"
+
+namespace hetsim {
+
+class ClLargePipeline {
+ public:
+  ClLargePipeline(ClSmallPipeline& small, const LargeState& initial, const PhysicsParams& physics);
+
+  void set_params(const hs_large_params& params);
+  // Large forces, and the reactions merged into the small pipeline's external
+  // force. After the small pipeline's build_grid().
+  void collide();
+  void integrate();
+  // After the queue finished (the small pipeline's finish()): the failure code.
+  unsigned int status();
+  void commit() { current_ = 1 - current_; }
+  void download(LargeState& state);
+
+ private:
+  void reserve_reactions(std::size_t count);
+
+  ClSmallPipeline& small_;
+  cl::Program program_;
+  std::size_t count_;
+  std::size_t group_;
+  ClPrefixSum scan_large_, scan_small_;
+  std::vector<float> radius_;
+  cl::Buffer position_[2], velocity_[2];
+  int current_ = 0;
+  cl::Buffer radius_buffer_, inv_mass_, damping_small_, damping_wall_, force_, status_, params_;
+  cl::Buffer contact_count_, contact_offset_;
+  std::size_t reaction_capacity_ = 0;
+  cl::Buffer reaction_small_, reaction_force_, reaction_rank_, sorted_reactions_;
+  cl::Buffer per_small_count_, per_small_start_;
+  hs_large_params params_host_{};
+
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer>
+      count_contacts_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer>
+      forces_;
+  cl::KernelFunctor<cl::Buffer, cl_uint, cl::Buffer, cl::Buffer> rank_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> scatter_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl::Buffer> sort_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> merge_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer>
+      integrate_;
+};
+
+hs_large_params large_params(const PhysicsParams& physics, std::size_t large_count, std::size_t small_count,
+                             std::size_t wall_count);
+
+}  // namespace hetsim
