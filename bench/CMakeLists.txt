@@ -2,3 +2,8 @@ add_executable(bench_small_pipeline bench_small_pipeline.cpp)
 target_link_libraries(bench_small_pipeline PRIVATE hetsim)
 target_compile_definitions(bench_small_pipeline PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 set_target_properties(bench_small_pipeline PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+add_executable(bench_modes bench_modes.cpp)
+target_link_libraries(bench_modes PRIVATE hetsim)
+target_compile_definitions(bench_modes PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+set_target_properties(bench_modes PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

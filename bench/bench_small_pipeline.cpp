@@ -13,6 +13,7 @@
 #include <map>
 
 #include "cl_small_pipeline.h"
+#include "bench_common.h"
 #include "output.h"
 #include "physics.h"
 #include "reference.h"
@@ -21,27 +22,6 @@
 using namespace hetsim;
 
 namespace {
-
-struct Measurement {
-  std::string name;
-  Percentiles ms;
-  double particle_steps_per_s;
-};
-
-Measurement measure(const Scene& scene, Mode mode, const std::string& device, int warmup, int steps) {
-  Simulation sim(scene, {mode, device});
-  for (int i = 0; i < warmup; ++i) sim.step();
-  std::vector<double> ms;
-  for (int i = 0; i < steps; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    sim.step();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-  }
-  sim.particles();  // the state really is computed (forces a read back)
-  const Percentiles p = percentiles(ms);
-  return {sim.description(), p,
-          double(scene.small.size()) / (p.median * 1e-3)};
-}
 
 // Median device time of each kernel of the small pipeline over `steps` steps,
 // from OpenCL profiling events.
@@ -110,10 +90,10 @@ int main(int argc, char** argv) {
     scene.large.clear();  // the small-particle pipeline alone
     std::printf("scene %s: %zu small particles, %d timed steps after %d warm-up steps\n", scene_path.c_str(),
                 scene.small.size(), steps, warmup);
-    const Measurement gpu = measure(scene, Mode::gpu, device, warmup, steps);
-    const Measurement ref = measure(scene, Mode::reference, device, warmup, steps);
+    const bench::Measurement gpu = bench::measure(scene, {Mode::gpu, device}, warmup, steps);
+    const bench::Measurement ref = bench::measure(scene, {Mode::reference, device}, warmup, steps);
     std::printf("%-90s %10s %10s %10s %16s\n", "mode", "median ms", "p10 ms", "p90 ms", "particle-steps/s");
-    for (const Measurement& m : {gpu, ref})
+    for (const bench::Measurement& m : {gpu, ref})
       std::printf("%-90s %10.3f %10.3f %10.3f %16.3e\n", m.name.c_str(), m.ms.median, m.ms.p10, m.ms.p90,
                   m.particle_steps_per_s);
     std::printf("ratio reference / gpu (median ms): %.2f\n", ref.ms.median / gpu.ms.median);
@@ -121,7 +101,7 @@ int main(int argc, char** argv) {
     if (!csv.empty()) {
       std::ofstream out(csv);
       out << "mode,median_ms,p10_ms,p90_ms,particle_steps_per_s\n";
-      for (const Measurement& m : {gpu, ref})
+      for (const bench::Measurement& m : {gpu, ref})
         out << m.name << "," << m.ms.median << "," << m.ms.p10 << "," << m.ms.p90 << "," << m.particle_steps_per_s << "\n";
     }
   } catch (const std::exception& e) {

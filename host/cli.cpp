@@ -163,6 +163,7 @@ int run(const RunOptions& o) {
     summary.step_ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     summary.steps = sim.steps_taken();
+    summary.add_phases(sim.last_profile());
     const OutsideReport outside = sim.outside();
     if ((outside.small_count > 0 || outside.large_count > 0) && summary.outside_first_step < 0) {
       summary.outside_first_step = s;

@@ -46,6 +46,14 @@ void write_particles_csv(const std::string& path, Simulation& sim) {
   if (!out) throw Error("writing '" + path + "' failed (disk full?)");
 }
 
+void RunSummary::add_phases(const StepProfile& profile) {
+  for (const StepProfile::Phase& phase : profile.phases) {
+    auto it = std::find_if(phase_ms.begin(), phase_ms.end(), [&](const auto& p) { return p.first == phase.name; });
+    if (it == phase_ms.end()) it = phase_ms.insert(phase_ms.end(), {phase.name, {}});
+    it->second.push_back(phase.ms);
+  }
+}
+
 void write_report_json(const std::string& path, Simulation& sim, const RunSummary& summary) {
   const Percentiles ms = percentiles(summary.step_ms);
   const std::array<double, 2> momentum = sim.momentum();
@@ -69,6 +77,10 @@ void write_report_json(const std::string& path, Simulation& sim, const RunSummar
         {"max_large", summary.outside_max.large_count}}},
   };
   if (!summary.error.empty()) report["error"] = summary.error;
+  nlohmann::json phases = nlohmann::json::array();
+  for (const auto& [name, samples] : summary.phase_ms)
+    phases.push_back({{"name", name}, {"median_ms", percentiles(samples).median}});
+  report["phase_ms"] = phases;
   std::ofstream out = open_output(path);
   out << report.dump(2) << "\n";
   if (!out) throw Error("writing '" + path + "' failed (disk full?)");

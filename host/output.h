@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "simulation.h"
+#include "stepper.h"
 
 namespace hetsim {
 
@@ -18,6 +19,9 @@ Percentiles percentiles(std::vector<double> samples);
 void write_particles_csv(const std::string& path, Simulation& sim);
 
 struct RunSummary {
+  // Wall-clock ms of each named phase, per step, in the order phases ran.
+  std::vector<std::pair<std::string, std::vector<double>>> phase_ms;
+  void add_phases(const StepProfile& profile);
   std::string scene_path;
   long long steps = 0;
   std::vector<double> step_ms;

@@ -1,0 +1,89 @@
+// Execution-mode benchmark (issue 3): ms per step (median) of hetero-shared,
+// hetero-copy, gpu, cpu and reference on the wavemachine (50,000 small + 512
+// large) and on a large-heavy scene (50,000 small + 5,000 large of radius
+// 2-30x), all in one run, with the ratios.
+//
+//   bench_modes [--steps N] [--warmup N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "bench_common.h"
+
+using namespace hetsim;
+
+namespace {
+
+struct ModeChoice {
+  const char* label;
+  Mode mode;
+  bool shared;
+};
+
+const ModeChoice kModes[] = {{"hetero-shared", Mode::hetero, true},
+                             {"hetero-copy", Mode::hetero, false},
+                             {"gpu", Mode::gpu, true},
+                             {"cpu", Mode::cpu, true},
+                             {"reference", Mode::reference, true}};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> scenes;
+  std::string device, csv;
+  int steps = 60, warmup = 10, threads = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--steps") steps = std::stoi(next());
+    else if (a == "--warmup") warmup = std::stoi(next());
+    else if (a == "--threads") threads = std::stoi(next());
+    else if (a == "--device") device = next();
+    else if (a == "--csv") csv = next();
+    else if (a == "--scene") scenes.push_back(next());
+    else {
+      std::fprintf(stderr,
+                   "usage: %s [--steps N] [--warmup N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]\n",
+                   argv[0]);
+      return 2;
+    }
+  }
+  if (scenes.empty())
+    scenes = {std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json",
+              std::string(HETSIM_SOURCE_DIR) + "/scenes/large_heavy.json"};
+  std::ofstream out;
+  if (!csv.empty()) {
+    out.open(csv);
+    out << "scene,mode,median_ms,p10_ms,p90_ms,ratio_to_reference\n";
+  }
+  try {
+    for (const std::string& path : scenes) {
+      const Scene scene = load_scene(path);
+      std::printf("\n%s: %zu small + %zu large, %d timed steps after %d warm-up steps, threads %s\n", path.c_str(),
+                  scene.small.size(), scene.large.size(), steps, warmup,
+                  threads > 0 ? std::to_string(threads).c_str() : "all");
+      std::vector<bench::Measurement> results;
+      for (const ModeChoice& m : kModes) results.push_back(bench::measure(scene, {m.mode, device, threads, m.shared}, warmup, steps));
+      const double reference_ms = results.back().ms.median, shared_ms = results.front().ms.median;
+      std::printf("%-14s %10s %8s %8s %14s %16s\n", "mode", "median ms", "p10", "p90", "reference / x", "x / hetero-shared");
+      for (std::size_t k = 0; k < results.size(); ++k) {
+        const bench::Measurement& r = results[k];
+        std::printf("%-14s %10.3f %8.3f %8.3f %14.2f %16.2f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
+                    reference_ms / r.ms.median, r.ms.median / shared_ms);
+        if (out) out << path << "," << kModes[k].label << "," << r.ms.median << "," << r.ms.p10 << "," << r.ms.p90 << ","
+                     << reference_ms / r.ms.median << "\n";
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_modes: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Data-race check of the host code: the cpu and hetero paths under
+# ThreadSanitizer. The CPU phases run on std::thread here
+# (HETSIM_PARALLEL_STD_THREADS), since Debian's libtbb is not instrumented and
+# its synchronisation would be invisible to the sanitizer.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHETSIM_PARALLEL_STD_THREADS=ON \
+  -DCMAKE_CXX_FLAGS="-fsanitize=thread" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >/dev/null
+cmake --build build-tsan -j "$(nproc)" --target hetsim_tests
+mkdir -p build-tsan/pocl-cache
+POCL_CACHE_DIR="$PWD/build-tsan/pocl-cache" TSAN_OPTIONS="halt_on_error=1 exitcode=66" \
+  ./build-tsan/tests/hetsim_tests \
+  --gtest_filter='Determinism.*:Merge.*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/hetero*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/cpu*'
+echo "race check: no data race reported"
