@@ -148,5 +148,30 @@ TEST(Broadphase, FindsEveryTouchingPairAtRadiusRatio50WithoutAllPairs) {
   EXPECT_LT(total, n * n / 50) << "the broadphase is close to all-pairs";
 }
 
+// Near-linear: at 20,000 particles (radius ratio 50, the same density of
+// particles) each query still returns a bounded handful of candidates.
+TEST(Broadphase, CandidatesPerParticleStayBoundedAt20000) {
+  std::mt19937 rng(10);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  for (std::size_t n : {5000u, 20000u}) {
+    const float side = 10.0f * std::sqrt(float(n) / 5000.0f);
+    std::vector<float> radius(n);
+    std::vector<hs_float2> position(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      radius[i] = i % 100 == 0 ? 0.5f : uniform(0.01f, 0.05f);
+      position[i] = {uniform(0.0f, side), uniform(0.0f, side)};
+    }
+    LargeBroadphase broadphase(radius);
+    broadphase.build(position);
+    std::vector<std::uint32_t> candidates;
+    std::size_t total = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      broadphase.candidates(i, position, candidates);
+      total += candidates.size();
+    }
+    EXPECT_LT(double(total) / double(n), 30.0) << n << " particles";
+  }
+}
+
 }  // namespace
 }  // namespace hetsim
