@@ -3,7 +3,11 @@
 // large) and on a large-heavy scene (50,000 small + 5,000 large of radius
 // 2-30x), all in one run, with the ratios.
 //
-//   bench_modes [--steps N] [--warmup N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]
+// The machine is shared and noisy: the modes are measured in turn, the
+// whole round repeated (--repeats, default 3), and each mode reports the
+// median over the rounds of its per-round median.
+//
+//   bench_modes [--steps N] [--warmup N] [--repeats N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -32,7 +36,7 @@ const ModeChoice kModes[] = {{"hetero-shared", Mode::hetero, true},
 int main(int argc, char** argv) {
   std::vector<std::string> scenes;
   std::string device, csv;
-  int steps = 60, warmup = 10, threads = 0;
+  int steps = 60, warmup = 10, threads = 0, repeats = 3;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -45,12 +49,13 @@ int main(int argc, char** argv) {
     if (a == "--steps") steps = std::stoi(next());
     else if (a == "--warmup") warmup = std::stoi(next());
     else if (a == "--threads") threads = std::stoi(next());
+    else if (a == "--repeats") repeats = std::max(1, std::stoi(next()));
     else if (a == "--device") device = next();
     else if (a == "--csv") csv = next();
     else if (a == "--scene") scenes.push_back(next());
     else {
       std::fprintf(stderr,
-                   "usage: %s [--steps N] [--warmup N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]\n",
+                   "usage: %s [--steps N] [--warmup N] [--repeats N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]\n",
                    argv[0]);
       return 2;
     }
@@ -66,11 +71,24 @@ int main(int argc, char** argv) {
   try {
     for (const std::string& path : scenes) {
       const Scene scene = load_scene(path);
-      std::printf("\n%s: %zu small + %zu large, %d timed steps after %d warm-up steps, threads %s\n", path.c_str(),
-                  scene.small.size(), scene.large.size(), steps, warmup,
+      std::printf("\n%s: %zu small + %zu large, %d timed steps after %d warm-up steps, %d rounds, threads %s\n",
+                  path.c_str(), scene.small.size(), scene.large.size(), steps, warmup, repeats,
                   threads > 0 ? std::to_string(threads).c_str() : "all");
+      const std::size_t modes = std::size(kModes);
+      std::vector<std::vector<double>> medians(modes), p10(modes), p90(modes);
+      for (int round = 0; round < repeats; ++round)
+        for (std::size_t k = 0; k < modes; ++k) {
+          const bench::Measurement m =
+              bench::measure(scene, {kModes[k].mode, device, threads, kModes[k].shared}, warmup, steps);
+          medians[k].push_back(m.ms.median);
+          p10[k].push_back(m.ms.p10);
+          p90[k].push_back(m.ms.p90);
+        }
       std::vector<bench::Measurement> results;
-      for (const ModeChoice& m : kModes) results.push_back(bench::measure(scene, {m.mode, device, threads, m.shared}, warmup, steps));
+      for (std::size_t k = 0; k < modes; ++k)
+        results.push_back({kModes[k].label,
+                           {percentiles(medians[k]).median, percentiles(p10[k]).median, percentiles(p90[k]).median},
+                           0.0});
       const double reference_ms = results.back().ms.median, shared_ms = results.front().ms.median;
       std::printf("%-14s %10s %8s %8s %14s %16s\n", "mode", "median ms", "p10", "p90", "reference / x", "x / hetero-shared");
       for (std::size_t k = 0; k < results.size(); ++k) {

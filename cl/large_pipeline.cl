@@ -31,24 +31,24 @@ inline unsigned int large_small_contacts(int i, __global const float2* large_pos
   hs_cell_span(xi.x - reach, xi.x + reach, sp.grid.origin_x, sp.grid.inv_cell_size, sp.grid.nx, &x0, &x1);
   hs_cell_span(xi.y - reach, xi.y + reach, sp.grid.origin_y, sp.grid.inv_cell_size, sp.grid.ny, &y0, &y1);
   unsigned int n = 0;
+  if (x1 < x0) return 0u;
   for (int y = y0; y <= y1; ++y) {
-    for (int x = x0; x <= x1; ++x) {
-      int c = y * sp.grid.nx + x;
-      unsigned int begin = cell_start[c];
-      unsigned int end = begin + cell_count[c];
-      for (unsigned int s = begin; s < end; ++s) {
-        unsigned int j = cell_particles[s];
-        float2 d = small_position[j] - xi;
-        if (!hs_touching(d, reach)) continue;
-        if (out_small) {
-          float2 fs = hs_contact_force(d, small_velocity[j] - vi, reach, lp.stiffness, damping_small[i],
-                                       lp.friction, lp.inv_dt);
-          *force += fs;
-          out_small[offset + n] = j;
-          out_force[offset + n] = fs;
-        }
-        ++n;
+    /* A row's cells are consecutive in the cell order: one run of particles. */
+    int row = y * sp.grid.nx;
+    unsigned int begin = cell_start[row + x0];
+    unsigned int end = cell_start[row + x1] + cell_count[row + x1];
+    for (unsigned int s = begin; s < end; ++s) {
+      unsigned int j = cell_particles[s];
+      float2 d = small_position[j] - xi;
+      if (!hs_touching(d, reach)) continue;
+      if (out_small) {
+        float2 fs = hs_contact_force(d, small_velocity[j] - vi, reach, lp.stiffness, damping_small[i], lp.friction,
+                                     lp.inv_dt);
+        *force += fs;
+        out_small[offset + n] = j;
+        out_force[offset + n] = fs;
       }
+      ++n;
     }
   }
   return n;

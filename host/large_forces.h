@@ -53,19 +53,20 @@ hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Oth
   int x0, x1, y0, y1;
   hs_cell_span(xi.x - reach, xi.x + reach, g.origin_x, g.inv_cell_size, g.nx, &x0, &x1);
   hs_cell_span(xi.y - reach, xi.y + reach, g.origin_y, g.inv_cell_size, g.ny, &y0, &y1);
+  if (x1 < x0) return f;  // entirely left or right of the grid
   for (int y = y0; y <= y1; ++y) {
-    for (int x = x0; x <= x1; ++x) {
-      const std::size_t c = std::size_t(y) * std::size_t(g.nx) + std::size_t(x);
-      const unsigned int begin = small.cell_start[c], end = begin + small.cell_count[c];
-      for (unsigned int s = begin; s < end; ++s) {
-        const unsigned int j = small.cell_particles[s];
-        const hs_float2 d = small.position[j] - xi;
-        if (!hs_touching(d, reach)) continue;
-        const hs_float2 fs = hs_contact_force(d, small.velocity[j] - vi, reach, k,
-                                              physics.damping_large_small[i], mu, inv_dt);
-        f += fs;
-        on_small(j, fs);
-      }
+    // A row's cells are consecutive in the cell order: one run of particles.
+    const std::size_t row = std::size_t(y) * std::size_t(g.nx);
+    const unsigned int begin = small.cell_start[row + std::size_t(x0)];
+    const unsigned int end = small.cell_start[row + std::size_t(x1)] + small.cell_count[row + std::size_t(x1)];
+    for (unsigned int s = begin; s < end; ++s) {
+      const unsigned int j = small.cell_particles[s];
+      const hs_float2 d = small.position[j] - xi;
+      if (!hs_touching(d, reach)) continue;
+      const hs_float2 fs =
+          hs_contact_force(d, small.velocity[j] - vi, reach, k, physics.damping_large_small[i], mu, inv_dt);
+      f += fs;
+      on_small(j, fs);
     }
   }
   return f;
