@@ -7,19 +7,20 @@
 #include "hetsim_shared.h"
 
 /* Cell of each particle and its arrival rank within the cell. The rank order
- * depends on scheduling; grid_sort_cells restores ascending index order.
+ * depends on scheduling; grid_sort_cells restores ascending id order.
  * outside[0] counts particles outside the grid, outside[1] keeps the lowest
- * such index (initialised to INT_MAX by the host). */
-__kernel void grid_assign(__global const float2* position, __constant hs_small_params* params,
-                          __global int* cell_of, __global unsigned int* rank_in_cell,
-                          __global unsigned int* cell_count, __global int* outside) {
+ * such id (initialised to INT_MAX by the host). */
+__kernel void grid_assign(__global const float2* position, __global const int* ids,
+                          __constant hs_small_params* params, __global int* cell_of,
+                          __global unsigned int* rank_in_cell, __global unsigned int* cell_count,
+                          __global int* outside) {
   int i = get_global_id(0);
   if (i >= params->count) return;
   int cell = hs_cell_index(params->grid, position[i]);
   cell_of[i] = cell;
   if (cell < 0) {
     atomic_inc(&outside[0]);
-    atomic_min(&outside[1], i);
+    atomic_min(&outside[1], ids[i]);
     return;
   }
   rank_in_cell[i] = atomic_inc(&cell_count[cell]);
@@ -64,23 +65,45 @@ __kernel void grid_scatter(__global const int* cell_of, __global const unsigned 
   if (cell >= 0) cell_particles[cell_start[cell] + rank_in_cell[i]] = (unsigned int)i;
 }
 
-/* Insertion sort of each cell's particle indices: cells hold a handful of
- * particles, and a fixed order makes the collision sums deterministic. */
+/* Insertion sort of each cell's particles by id: cells hold a handful of
+ * particles, and an order that depends neither on scheduling nor on where
+ * particles sit in the arrays (Z-order sorting moves them) makes the
+ * collision sums the same on every back end. */
 __kernel void grid_sort_cells(__global const unsigned int* cell_start,
                               __global const unsigned int* cell_count, int cell_total,
-                              __global unsigned int* cell_particles) {
+                              __global const int* ids, __global unsigned int* cell_particles) {
   int c = get_global_id(0);
   if (c >= cell_total) return;
   unsigned int begin = cell_start[c];
   unsigned int end = begin + cell_count[c];
   for (unsigned int s = begin + 1; s < end; ++s) {
-    unsigned int key = cell_particles[s];
+    unsigned int slot = cell_particles[s];
+    int key = ids[slot];
     unsigned int t = s;
-    while (t > begin && cell_particles[t - 1] > key) {
+    while (t > begin && ids[cell_particles[t - 1]] > key) {
       cell_particles[t] = cell_particles[t - 1];
       --t;
     }
-    cell_particles[t] = key;
+    cell_particles[t] = slot;
+  }
+}
+
+/* Insertion sort of each run of values (the gpu mode's reactions, whose
+ * entry order is ascending large index). */
+__kernel void sort_runs(__global const unsigned int* start, __global const unsigned int* count, int runs,
+                        __global unsigned int* values) {
+  int r = get_global_id(0);
+  if (r >= runs) return;
+  unsigned int begin = start[r];
+  unsigned int end = begin + count[r];
+  for (unsigned int s = begin + 1; s < end; ++s) {
+    unsigned int key = values[s];
+    unsigned int t = s;
+    while (t > begin && values[t - 1] > key) {
+      values[t] = values[t - 1];
+      --t;
+    }
+    values[t] = key;
   }
 }
 
@@ -99,12 +122,13 @@ __kernel void collide_small(__global const float2* position, __global const floa
 
 /* Symplectic Euler with the external (large-small) force added. Writes to
  * separate output arrays so the last good state survives a blow-up.
- * status[0] keeps min(index * 4 + code) over failing particles: the lowest
- * failing index and its reason, whatever the scheduling. */
+ * status[0] keeps min(id * 4 + code) over failing particles: the lowest
+ * failing id and its reason, whatever the scheduling or the array order. */
 __kernel void integrate_small(__global const float2* position, __global const float2* velocity,
                               __global const float2* force, __global const float2* external_force,
-                              __constant hs_small_params* params, __global float2* position_out,
-                              __global float2* velocity_out, __global unsigned int* status) {
+                              __global const int* ids, __constant hs_small_params* params,
+                              __global float2* position_out, __global float2* velocity_out,
+                              __global unsigned int* status) {
   int i = get_global_id(0);
   hs_small_params p = *params;
   if (i >= p.count) return;
@@ -114,5 +138,5 @@ __kernel void integrate_small(__global const float2* position, __global const fl
                           (float2)(p.gravity_x, p.gravity_y), p.dt, p.radius);
   position_out[i] = x;
   velocity_out[i] = v;
-  if (code != HS_STEP_OK) atomic_min(&status[0], (unsigned int)i * 4u + (unsigned int)code);
+  if (code != HS_STEP_OK) atomic_min(&status[0], (unsigned int)ids[i] * 4u + (unsigned int)code);
 }

@@ -48,7 +48,7 @@ ClLargePipeline::ClLargePipeline(ClSmallPipeline& small, const LargeState& initi
       forces_(program_, "large_forces"),
       rank_(program_, "reaction_rank"),
       scatter_(small.program_, "grid_scatter"),
-      sort_(small.program_, "grid_sort_cells"),
+      sort_(small.program_, "sort_runs"),
       merge_(program_, "merge_reactions"),
       integrate_(program_, "integrate_large") {
   const cl::Context& context = small.context_;

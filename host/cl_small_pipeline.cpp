@@ -93,6 +93,7 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
     position_[b] = make_buffer(vec_bytes, true);
     velocity_[b] = make_buffer(vec_bytes, true);
   }
+  ids_ = device_buffer(context_, count_ * sizeof(cl_int));
   force_ = device_buffer(context_, vec_bytes);
   external_force_ = make_buffer(vec_bytes, true);
   queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
@@ -164,6 +165,7 @@ void ClSmallPipeline::upload(const SmallState& state) {
   if (bytes == 0) return;
   queue_.enqueueWriteBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
   queue_.enqueueWriteBuffer(velocity_[current_], CL_TRUE, 0, bytes, state.velocity.data());
+  queue_.enqueueWriteBuffer(ids_, CL_TRUE, 0, count_ * sizeof(cl_int), state.id.data());
 }
 
 void ClSmallPipeline::download(SmallState& state) {
@@ -189,13 +191,13 @@ void ClSmallPipeline::build_grid() {
   log_.record("clear_cell_counts", cleared);
   const cl::NDRange per_particle(round_up(count_, group_)), local(group_);
   log_.record("grid_assign", assign_(cl::EnqueueArgs(queue_, per_particle, local), position_[current_],
-                                     params_, cell_of_, rank_, cell_count_, outside_));
+                                     ids_, params_, cell_of_, rank_, cell_count_, outside_));
   scan_.run(queue_, cell_count_, cell_start_, cells_, &log_);
   log_.record("grid_scatter", scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
                                        cell_start_, cl_int(count_), cell_particles_));
   log_.record("grid_sort_cells",
               sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(cells_, group_)), local),
-                          cell_start_, cell_count_, cl_int(cells_), cell_particles_));
+                          cell_start_, cell_count_, cl_int(cells_), ids_, cell_particles_));
 }
 
 void ClSmallPipeline::collide() {
@@ -253,8 +255,8 @@ void ClSmallPipeline::integrate() {
   const int next = 1 - current_;
   log_.record("integrate_small",
               integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
-                         position_[current_], velocity_[current_], force_, external_force_, params_,
-                         position_[next], velocity_[next], status_));
+                         position_[current_], velocity_[current_], force_, external_force_, ids_,
+                         params_, position_[next], velocity_[next], status_));
 }
 
 unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {

@@ -108,6 +108,7 @@ class ClSmallPipeline {
   ClPrefixSum scan_;
 
   cl::Buffer position_[2], velocity_[2];  // [current], [1 - current]: double-buffered
+  cl::Buffer ids_;                        // id of the particle in each slot
   int current_ = 0;
   cl::Buffer force_, external_force_, walls_;
   // Host memory read by non-blocking writes: it must outlive the enqueue.
@@ -122,14 +123,14 @@ class ClSmallPipeline {
   cl::Buffer params_;
   cl::Buffer cell_of_, rank_, cell_count_, cell_start_, cell_particles_, outside_, status_;
 
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer> assign_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer> assign_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> scatter_;
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl::Buffer> sort_cells_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl::Buffer, cl::Buffer> sort_cells_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
                     cl::Buffer, cl::Buffer>
       collide_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
-                    cl::Buffer>
+                    cl::Buffer, cl::Buffer>
       integrate_;
 };
 

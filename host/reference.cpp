@@ -27,7 +27,8 @@ LargeState initial_large_state(const Scene& scene) {
   return s;
 }
 
-void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> position, CellGrid& out) {
+void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
+                          CellGrid& out) {
   const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
   out.grid = grid;
   out.cell_of.assign(position.size(), -1);
@@ -39,7 +40,8 @@ void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> positi
     const int c = hs_cell_index(grid, position[i]);
     out.cell_of[i] = c;
     if (c < 0) {
-      if (out.outside_count++ == 0) out.first_outside = int(i);
+      ++out.outside_count;
+      if (out.first_outside < 0 || id[i] < out.first_outside) out.first_outside = id[i];
       continue;
     }
     ++out.cell_count[std::size_t(c)];
@@ -53,6 +55,15 @@ void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> positi
   std::vector<unsigned int> cursor = out.cell_start;
   for (std::size_t i = 0; i < position.size(); ++i) {
     if (out.cell_of[i] >= 0) out.cell_particles[cursor[std::size_t(out.cell_of[i])]++] = unsigned(i);
+  }
+  sort_cells_by_id(id, out);
+}
+
+void sort_cells_by_id(std::span<const std::int32_t> id, CellGrid& grid) {
+  for (std::size_t c = 0; c < grid.cell_count.size(); ++c) {
+    if (grid.cell_count[c] < 2) continue;
+    unsigned int* first = grid.cell_particles.data() + grid.cell_start[c];
+    std::sort(first, first + grid.cell_count[c], [&](unsigned int a, unsigned int b) { return id[a] < id[b]; });
   }
 }
 

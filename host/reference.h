@@ -11,8 +11,11 @@
 
 namespace hetsim {
 
-// Counting sort of particles into cells (ascending index within a cell).
-void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> position, CellGrid& out);
+// Counting sort of particles into cells, then each cell in ascending id: the
+// order every back end uses, whatever the order of the arrays.
+void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
+                          CellGrid& out);
+void sort_cells_by_id(std::span<const std::int32_t> id, CellGrid& grid);
 
 // Force on every small particle from small particles and walls.
 void small_forces_reference(const SmallState& small, const CellGrid& grid,

@@ -25,14 +25,15 @@ struct LargeState {
 SmallState initial_small_state(const Scene& scene);
 LargeState initial_large_state(const Scene& scene);
 
-// The small-particle grid: particles of cell c are
-// cell_particles[cell_start[c] .. cell_start[c] + cell_count[c]), ascending.
+// The small-particle grid: the slots of cell c's particles are
+// cell_particles[cell_start[c] .. cell_start[c] + cell_count[c]), in
+// ascending particle id.
 struct CellGrid {
   hs_grid grid{};
   std::vector<int> cell_of;  // per particle; -1 outside the grid
   std::vector<unsigned int> cell_start, cell_count, cell_particles;
   int outside_count = 0;
-  int first_outside = -1;  // lowest slot outside the grid, -1 when none
+  int first_outside = -1;  // lowest id outside the grid, -1 when none
   std::vector<unsigned int> cell_cursor;  // scratch of the counting sort, kept to reuse its memory
 };
 

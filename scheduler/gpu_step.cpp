@@ -58,7 +58,7 @@ class GpuStepper final : public Stepper {
     small_.commit();
     large_.commit();
     outside_.small_count = outside_count;
-    outside_.first_small_id = first_outside < 0 ? -1 : ids_[std::size_t(first_outside)];
+    outside_.first_small_id = first_outside;
     if (!radius_.empty()) {
       large_.download(large_cache_);
       count_large_outside(large_cache_, grid_, domain_max_, outside_);

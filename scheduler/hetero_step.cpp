@@ -91,7 +91,7 @@ class HeteroStepper final : public Stepper {
     control_.post([&] { pipeline_->commit(); }).get();
     std::swap(large_, large_next_);
     outside_.small_count = outside_count_;
-    outside_.first_small_id = first_outside_ < 0 ? -1 : ids_[std::size_t(first_outside_)];
+    outside_.first_small_id = first_outside_;
     count_large_outside(large_, grid_, domain_max_, outside_);
   }
 

@@ -23,7 +23,7 @@ class ReferenceStepper final : public Stepper {
         small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
     {
       PhaseTimer t(profile_, "grid build");
-      build_grid_reference(grid_, small_.position, cells_);
+      build_grid_reference(grid_, small_.position, small_.id, cells_);
     }
     {
       PhaseTimer t(profile_, "small-small and small-wall collision");
@@ -44,7 +44,7 @@ class ReferenceStepper final : public Stepper {
     std::swap(small_, small_next_);
     std::swap(large_, large_next_);
     outside_.small_count = cells_.outside_count;
-    outside_.first_small_id = cells_.first_outside < 0 ? -1 : small_.id[std::size_t(cells_.first_outside)];
+    outside_.first_small_id = cells_.first_outside;
     count_large_outside(large_, grid_, domain_max_, outside_);
   }
 

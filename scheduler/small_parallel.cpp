@@ -1,6 +1,7 @@
 #include "small_parallel.h"
 
 #include "parallel.h"
+#include "reference.h"
 #include "step_common.h"
 
 namespace hetsim {
@@ -8,7 +9,8 @@ namespace {
 constexpr std::size_t kGrain = 1024;  // particles per task
 }
 
-void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, CellGrid& out) {
+void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
+                         CellGrid& out) {
   const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
   out.grid = grid;
   out.cell_of.resize(position.size());
@@ -22,8 +24,9 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
     const int c = out.cell_of[i];
     if (c >= 0) {
       ++out.cell_count[std::size_t(c)];
-    } else if (out.outside_count++ == 0) {
-      out.first_outside = int(i);
+    } else {
+      ++out.outside_count;
+      if (out.first_outside < 0 || id[i] < out.first_outside) out.first_outside = id[i];
     }
   }
   out.cell_start.resize(cells);
@@ -37,6 +40,7 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   cursor = out.cell_start;
   for (std::size_t i = 0; i < position.size(); ++i)
     if (out.cell_of[i] >= 0) out.cell_particles[cursor[std::size_t(out.cell_of[i])]++] = unsigned(i);
+  sort_cells_by_id(id, out);
 }
 
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
@@ -64,7 +68,7 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
           next.velocity[i] = current.velocity[i];
           const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
                                         physics.small_inv_mass, physics.gravity, physics.dt, physics.small_radius);
-          if (code != HS_STEP_OK) failure = std::min(failure, unsigned(i) * 4u + unsigned(code));
+          if (code != HS_STEP_OK) failure = std::min(failure, unsigned(current.id[i]) * 4u + unsigned(code));
         }
         return failure;
       },

@@ -14,7 +14,8 @@ namespace hetsim {
 
 // Cells in parallel, then a serial counting sort (ascending index in each
 // cell, as every back end stores them).
-void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, CellGrid& out);
+void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
+                         CellGrid& out);
 
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
                            const hs_small_params& params, std::vector<hs_float2>& force);

@@ -1,5 +1,6 @@
 #include "step_common.h"
 
+#include <algorithm>
 #include <cstdio>
 
 namespace hetsim {
@@ -49,7 +50,7 @@ unsigned int integrate_small_host(const SmallState& current, const std::vector<h
     const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
                                   physics.small_inv_mass, physics.gravity, physics.dt,
                                   physics.small_radius);
-    if (code != HS_STEP_OK) failure = std::min(failure, unsigned(i) * 4u + unsigned(code));
+    if (code != HS_STEP_OK) failure = std::min(failure, unsigned(current.id[i]) * 4u + unsigned(code));
   }
   return failure;
 }
@@ -65,14 +66,14 @@ void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int 
                 double(physics.dt), double(physics.dt_limit), double(physics.stiffness));
   const bool small = small_failure != kNoFailure;
   const unsigned int failure = small ? small_failure : large_failure;
-  const std::size_t slot = failure / 4u;
+  const int id = int(failure / 4u);
   const int code = int(failure % 4u);
-  if (small) {
-    throw BlowUpError(step, Group::small, small_next.id[slot], code, small_next.position[slot],
-                      small_next.velocity[slot], hint);
+  if (small) {  // small failures carry the id; find its slot
+    const std::size_t slot = std::size_t(std::find(small_next.id.begin(), small_next.id.end(), id) - small_next.id.begin());
+    throw BlowUpError(step, Group::small, id, code, small_next.position[slot], small_next.velocity[slot], hint);
   }
-  throw BlowUpError(step, Group::large, int(slot), code, large_next.position[slot],
-                    large_next.velocity[slot], hint);
+  throw BlowUpError(step, Group::large, id, code, large_next.position[std::size_t(id)],
+                    large_next.velocity[std::size_t(id)], hint);
 }
 
 void count_large_outside(const LargeState& large, const hs_grid& domain_grid,

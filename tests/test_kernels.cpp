@@ -19,7 +19,7 @@ namespace {
 
 const std::map<std::string, std::set<std::string>> kKernelsByFile = {
     {"small_pipeline.cl",
-     {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "collide_small",
+     {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "sort_runs", "collide_small",
       "integrate_small"}},
     {"large_pipeline.cl", {"large_small_count", "large_forces", "reaction_rank", "merge_reactions", "integrate_large"}},
 };
@@ -91,8 +91,8 @@ INSTANTIATE_TEST_SUITE_P(Sizes, PrefixSum,
                          ::testing::Values(1, 2, 31, 32, 33, 1023, 1024, 1025, 32769, 65537, 1234567));
 
 // Grid build on the device against the counting sort of the reference: the
-// same cells, starts, counts and per-cell order, crowded cells and particles
-// outside the domain included.
+// same cells, starts, counts and per-cell order (by id), crowded cells and
+// particles outside the domain included.
 TEST(Kernels, GridMatchesReferenceWithCrowdedCellsAndOutsiders) {
   const DeviceInfo device = select_device("");
   hs_grid grid{};
@@ -113,11 +113,13 @@ TEST(Kernels, GridMatchesReferenceWithCrowdedCellsAndOutsiders) {
   state.position.push_back({std::nanf(""), 0.0f});
   std::shuffle(state.position.begin(), state.position.end(), rng);
   state.velocity.assign(state.position.size(), hs_float2{0.0f, 0.0f});
+  // Ids in a shuffled order, as after Z-order sorting: cells are sorted by id.
   state.id.resize(state.position.size());
   std::iota(state.id.begin(), state.id.end(), 0);
+  std::shuffle(state.id.begin(), state.id.end(), rng);
 
   CellGrid expected, actual;
-  build_grid_reference(grid, state.position, expected);
+  build_grid_reference(grid, state.position, state.id, expected);
   ClSmallPipeline pipeline(device, grid, state.position.size(), 0);
   pipeline.upload(state);
   pipeline.build_grid();

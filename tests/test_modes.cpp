@@ -111,7 +111,7 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
   const PhysicsParams physics = derive_physics(s);
   SmallState small = initial_small_state(s);
   CellGrid cells;
-  build_grid_reference(make_small_grid(s), small.position, cells);
+  build_grid_reference(make_small_grid(s), small.position, small.id, cells);
   LargeParallel large(initial_large_state(s), small.position.size(), physics);
   large.collide(initial_large_state(s), view_of(small, cells), {});
   std::vector<hs_float2> external(small.position.size(), hs_float2{0.0f, 0.0f});
