@@ -140,3 +140,16 @@ __kernel void integrate_small(__global const float2* position, __global const fl
   velocity_out[i] = v;
   if (code != HS_STEP_OK) atomic_min(&status[0], (unsigned int)ids[i] * 4u + (unsigned int)code);
 }
+
+/* Applies a new particle order (Z-order sorting): slot k takes the particle
+ * of slot order[k]. Written to the spare arrays, which then become current. */
+__kernel void permute_small(__global const unsigned int* order, __global const float2* position,
+                            __global const float2* velocity, __global const int* ids, int count,
+                            __global float2* position_out, __global float2* velocity_out, __global int* ids_out) {
+  int k = get_global_id(0);
+  if (k >= count) return;
+  unsigned int from = order[k];
+  position_out[k] = position[from];
+  velocity_out[k] = velocity[from];
+  ids_out[k] = ids[from];
+}

@@ -85,7 +85,8 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
       scatter_(program_, "grid_scatter"),
       sort_cells_(program_, "grid_sort_cells"),
       collide_(program_, "collide_small"),
-      integrate_(program_, "integrate_small") {
+      integrate_(program_, "integrate_small"),
+      permute_(program_, "permute_small") {
   const std::size_t vec_bytes = count_ * sizeof(hs_float2);
   // What the host reads or writes between the synchronisations is host-visible
   // in shared mode; the rest is device-only in both modes.
@@ -94,6 +95,8 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
     velocity_[b] = make_buffer(vec_bytes, true);
   }
   ids_ = device_buffer(context_, count_ * sizeof(cl_int));
+  ids_spare_ = device_buffer(context_, count_ * sizeof(cl_int));
+  order_ = device_buffer(context_, count_ * sizeof(cl_uint));
   force_ = device_buffer(context_, vec_bytes);
   external_force_ = make_buffer(vec_bytes, true);
   queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
@@ -153,6 +156,36 @@ void ClSmallPipeline::close_host_access() {
   } else {
     write_external_force(host_external_force_);
   }
+}
+
+std::span<const hs_float2> ClSmallPipeline::positions_for_host() {
+  if (memory_ == MemoryMode::shared) {
+    mapped_positions_ = queue_.enqueueMapBuffer(position_[current_], CL_TRUE, CL_MAP_READ, 0,
+                                                std::max<std::size_t>(count_ * sizeof(hs_float2), 4));
+    return {static_cast<const hs_float2*>(mapped_positions_), count_};
+  }
+  host_small_.position.resize(count_);  // the copy mode's round trip, part 1
+  if (count_ > 0)
+    queue_.enqueueReadBuffer(position_[current_], CL_TRUE, 0, count_ * sizeof(hs_float2), host_small_.position.data());
+  return host_small_.position;
+}
+
+void ClSmallPipeline::release_positions() {
+  if (mapped_positions_) queue_.enqueueUnmapMemObject(position_[current_], mapped_positions_);
+  mapped_positions_ = nullptr;
+}
+
+void ClSmallPipeline::apply_order(const std::vector<std::uint32_t>& order) {
+  if (count_ == 0) return;
+  order_host_ = order;  // read later by the non-blocking write (part 2 of the round trip)
+  queue_.enqueueWriteBuffer(order_, CL_FALSE, 0, count_ * sizeof(cl_uint), order_host_.data());
+  const int next = 1 - current_;
+  log_.record("permute_small",
+              permute_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)), order_,
+                       position_[current_], velocity_[current_], ids_, cl_int(count_), position_[next],
+                       velocity_[next], ids_spare_));
+  current_ = next;
+  std::swap(ids_, ids_spare_);
 }
 
 void ClSmallPipeline::set_params(const hs_small_params& params) {

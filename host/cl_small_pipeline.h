@@ -77,6 +77,14 @@ class ClSmallPipeline {
   // Hands the external force to the device (before integrate()).
   void close_host_access();
   MemoryMode memory() const { return memory_; }
+
+  // Z-order sorting. The current positions for the CPU to sort (mapped in
+  // shared mode, read back in copy mode), valid until release_positions();
+  // only kernels that do not write them may run meanwhile.
+  std::span<const hs_float2> positions_for_host();
+  void release_positions();
+  // Enqueues the new order (slot k takes the particle of slot order[k]).
+  void apply_order(const std::vector<std::uint32_t>& order);
   void integrate();
   // Waits for the step; returns the integration status (kNoFailure when all
   // is well) and fills the grid's outside counters.
@@ -108,7 +116,10 @@ class ClSmallPipeline {
   ClPrefixSum scan_;
 
   cl::Buffer position_[2], velocity_[2];  // [current], [1 - current]: double-buffered
-  cl::Buffer ids_;                        // id of the particle in each slot
+  cl::Buffer ids_, ids_spare_;            // id of the particle in each slot
+  cl::Buffer order_;
+  std::vector<std::uint32_t> order_host_;
+  void* mapped_positions_ = nullptr;
   int current_ = 0;
   cl::Buffer force_, external_force_, walls_;
   // Host memory read by non-blocking writes: it must outlive the enqueue.
@@ -132,6 +143,7 @@ class ClSmallPipeline {
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
                     cl::Buffer, cl::Buffer>
       integrate_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer, cl::Buffer, cl::Buffer> permute_;
 };
 
 }  // namespace hetsim

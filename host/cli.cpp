@@ -22,7 +22,7 @@ using namespace hetsim;
 constexpr const char* kUsage =
     "usage:\n"
     "  hetsim run SCENE [--steps N] [--mode hetero|gpu|cpu|reference] [--memory shared|copy]\n"
-    "                   [--threads N] [--pocl-threads N] [--device D]\n"
+    "                   [--sort off|incremental|full] [--threads N] [--pocl-threads N] [--device D]\n"
     "                   [--out FILE.csv] [--report FILE.json] [--quiet]\n"
     "  hetsim devices\n"
     "\n"
@@ -34,6 +34,8 @@ constexpr const char* kUsage =
     "         --mode reference  the single-threaded host reference\n"
     "         --memory shared   hetero: zero-copy buffers read and written in place (default)\n"
     "         --memory copy     hetero: device-only buffers and explicit copies\n"
+    "         --sort S          Z-order sorting of small particles on the CPU threads, hetero and\n"
+    "                           cpu modes: off (default), incremental (block transition sort), full\n"
     "         --threads N       oneTBB worker threads (default: all cores)\n"
     "         --pocl-threads N  PoCL's worker threads (sets POCL_MAX_PTHREAD_COUNT)\n"
     "         --device D        device index, type (gpu/cpu) or name part; default $HETSIM_DEVICE,\n"
@@ -87,6 +89,12 @@ RunOptions parse_run(const std::vector<std::string>& args) {
       const std::string m = value();
       if (m != "shared" && m != "copy") throw UsageError("--memory expects shared or copy, got '" + m + "'");
       o.sim.shared_memory = m == "shared";
+    } else if (a == "--sort") {
+      const std::string m = value();
+      if (m == "off") o.sim.sort = SortMode::off;
+      else if (m == "incremental") o.sim.sort = SortMode::incremental;
+      else if (m == "full") o.sim.sort = SortMode::full;
+      else throw UsageError("--sort expects off, incremental or full, got '" + m + "'");
     } else if (a == "--threads") o.sim.threads = int(parse_count(a, value()));
     else if (a == "--pocl-threads") {
       // Read by PoCL when the platform first loads, which is after this.

@@ -59,12 +59,15 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
 #ifdef HETSIM_PARALLEL_STD_THREADS
   if (options_.threads > 0) parallel::std_thread_count() = options_.threads;
 #endif
+  if (options_.sort != SortMode::off && options_.mode != Mode::cpu && options_.mode != Mode::hetero)
+    throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
+                mode_name(options_.mode) + "; use --sort off");
   switch (options_.mode) {
     case Mode::hetero: {
       const DeviceInfo device = select_device(options_.device);
       check_device_memory(scene_, device);
       stepper_ = make_hetero_stepper(scene_, physics_, device,
-                                     options_.shared_memory ? MemoryMode::shared : MemoryMode::copy);
+                                     options_.shared_memory ? MemoryMode::shared : MemoryMode::copy, options_.sort);
       break;
     }
     case Mode::gpu: {
@@ -73,7 +76,7 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
       stepper_ = make_gpu_stepper(scene_, physics_, device);
       break;
     }
-    case Mode::cpu: stepper_ = make_cpu_stepper(scene_, physics_); break;
+    case Mode::cpu: stepper_ = make_cpu_stepper(scene_, physics_, options_.sort); break;
     case Mode::reference: stepper_ = make_reference_stepper(scene_, physics_); break;
   }
 }

@@ -10,6 +10,7 @@
 #include "physics.h"
 #include "scene.h"
 #include "step_types.h"
+#include "zorder_sort.h"
 
 namespace hetsim {
 
@@ -35,6 +36,7 @@ struct SimulationOptions {
   std::string device;  // selector, see select_device(); "" = default
   int threads = 0;     // oneTBB worker threads; 0 = all cores
   bool shared_memory = true;  // hetero mode: zero-copy buffers (else explicit copies)
+  SortMode sort = SortMode::off;  // Z-order sorting of small particles (hetero and cpu modes)
 };
 
 struct ParticleRecord {

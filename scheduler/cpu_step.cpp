@@ -7,14 +7,16 @@
 #include "small_parallel.h"
 #include "step_common.h"
 #include "stepper.h"
+#include "zorder_sort.h"
 
 namespace hetsim {
 namespace {
 
 class CpuStepper final : public Stepper {
  public:
-  CpuStepper(const Scene& scene, const PhysicsParams& physics)
+  CpuStepper(const Scene& scene, const PhysicsParams& physics, SortMode sort)
       : physics_(physics),
+        reorder_(sort),
         domain_max_(scene.domain_max),
         grid_(make_small_grid(scene)),
         small_(initial_small_state(scene)),
@@ -27,6 +29,14 @@ class CpuStepper final : public Stepper {
     profile_.clear();
     const hs_small_params params =
         small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
+    if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
+      // The safe point: nothing reads the small arrays until the grid build.
+      PhaseTimer t(profile_, "Z-order sort");
+      reorder_.find_order(grid_, small_.position, small_.id, new_order_);
+      apply_order<hs_float2>(new_order_, small_.position, scratch_vec_);
+      apply_order<hs_float2>(new_order_, small_.velocity, scratch_vec_);
+      apply_order<std::int32_t>(new_order_, small_.id, scratch_id_);
+    }
     {
       PhaseTimer t(profile_, "grid build");
       build_grid_parallel(grid_, small_.position, small_.id, cells_);
@@ -61,10 +71,16 @@ class CpuStepper final : public Stepper {
   }
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
-  std::string description() const override { return "cpu (oneTBB pool, small and large)"; }
+  std::string description() const override {
+    return std::string("cpu (oneTBB pool, small and large, sort ") + sort_mode_name(reorder_.mode()) + ")";
+  }
 
  private:
   PhysicsParams physics_;
+  SmallReorder reorder_;
+  std::vector<std::uint32_t> new_order_;
+  std::vector<hs_float2> scratch_vec_;
+  std::vector<std::int32_t> scratch_id_;
   std::array<float, 2> domain_max_;
   hs_grid grid_;
   SmallState small_, small_next_;
@@ -78,8 +94,8 @@ class CpuStepper final : public Stepper {
 
 }  // namespace
 
-std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics) {
-  return std::make_unique<CpuStepper>(scene, physics);
+std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics, SortMode sort) {
+  return std::make_unique<CpuStepper>(scene, physics, sort);
 }
 
 }  // namespace hetsim

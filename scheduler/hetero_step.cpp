@@ -7,20 +7,28 @@
 //
 // Sync 1: the grid is built before large-small collision reads it.
 // Sync 2: the large-small forces are merged before integration reads them.
+//
+// With Z-order sorting the pool, idle before sync 1, sorts the particles by
+// the positions the grid build is reading (both only read them); the new
+// order is applied at the start of the next step, before any kernel, by a
+// gather on the device.
 #include "cl_small_pipeline.h"
 #include "control_thread.h"
 #include "large_parallel.h"
 #include "reference.h"
 #include "step_common.h"
 #include "stepper.h"
+#include "zorder_sort.h"
 
 namespace hetsim {
 namespace {
 
 class HeteroStepper final : public Stepper {
  public:
-  HeteroStepper(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device, MemoryMode memory)
+  HeteroStepper(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device, MemoryMode memory,
+                SortMode sort)
       : physics_(physics),
+        reorder_(sort),
         domain_max_(scene.domain_max),
         grid_(make_small_grid(scene)),
         ids_(initial_small_state(scene).id),
@@ -41,11 +49,30 @@ class HeteroStepper final : public Stepper {
     profile_.clear();
     const hs_small_params params = small_params(physics_, grid_, int(ids_.size()), int(context.walls.size()));
     const bool coupled = !large_.position.empty() && !ids_.empty();
-    std::future<HostAccess> grid_built = control_.post([&] {
+    const bool sorting = reorder_.mode() != SortMode::off && !ids_.empty();
+    const bool reorder_now = order_pending_;  // read by both threads: a copy
+    std::future<std::span<const hs_float2>> grid_started = control_.post([&, reorder_now] {
+      if (reorder_now) pipeline_->apply_order(new_order_);  // the safe point: before any kernel of the step
       pipeline_->set_walls(context.walls);
       pipeline_->set_params(params);
+      const std::span<const hs_float2> positions = sorting ? pipeline_->positions_for_host() : std::span<const hs_float2>{};
       pipeline_->build_grid();
+      pipeline_->queue().flush();
+      return positions;
+    });
+    if (reorder_now) {
+      apply_order<std::int32_t>(new_order_, ids_, scratch_ids_);
+      order_pending_ = false;
+    }
+    const std::span<const hs_float2> positions = grid_started.get();
+    if (sorting) {
+      PhaseTimer t(profile_, "Z-order sort (pool, during the grid build)");
+      reorder_.find_order(grid_, positions, ids_, new_order_);
+      order_pending_ = true;
+    }
+    std::future<HostAccess> grid_built = control_.post([&] {
       HostAccess access = coupled ? pipeline_->open_host_access() : HostAccess{};
+      if (sorting) pipeline_->release_positions();
       pipeline_->collide();
       pipeline_->queue().flush();
       return access;
@@ -104,14 +131,19 @@ class HeteroStepper final : public Stepper {
   const StepProfile& last_profile() const override { return profile_; }
   std::string description() const override {
     return std::string("hetero (OpenCL small pipeline on a control thread, large on the oneTBB pool, ") +
-           memory_mode_name(pipeline_->memory()) + " memory, device " + pipeline_->device().name + ")";
+           memory_mode_name(pipeline_->memory()) + " memory, sort " + sort_mode_name(reorder_.mode()) + ", device " +
+           pipeline_->device().name + ")";
   }
 
  private:
   PhysicsParams physics_;
+  SmallReorder reorder_;
+  std::vector<std::uint32_t> new_order_;
+  bool order_pending_ = false;
+  std::vector<std::int32_t> scratch_ids_;
   std::array<float, 2> domain_max_;
   hs_grid grid_;
-  std::vector<std::int32_t> ids_;
+  std::vector<std::int32_t> ids_;  // id of each slot, following the device's order
   LargeState large_, large_next_;
   LargeParallel large_step_;
   int outside_count_ = 0, first_outside_ = -1;
@@ -124,8 +156,8 @@ class HeteroStepper final : public Stepper {
 }  // namespace
 
 std::unique_ptr<Stepper> make_hetero_stepper(const Scene& scene, const PhysicsParams& physics,
-                                             const DeviceInfo& device, MemoryMode memory) {
-  return std::make_unique<HeteroStepper>(scene, physics, device, memory);
+                                             const DeviceInfo& device, MemoryMode memory, SortMode sort) {
+  return std::make_unique<HeteroStepper>(scene, physics, device, memory, sort);
 }
 
 }  // namespace hetsim

@@ -63,9 +63,10 @@ class Stepper {
 struct DeviceInfo;
 enum class MemoryMode;
 std::unique_ptr<Stepper> make_reference_stepper(const Scene& scene, const PhysicsParams& physics);
+enum class SortMode;
 std::unique_ptr<Stepper> make_hetero_stepper(const Scene& scene, const PhysicsParams& physics,
-                                             const DeviceInfo& device, MemoryMode memory);
-std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics);
+                                             const DeviceInfo& device, MemoryMode memory, SortMode sort);
+std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics, SortMode sort);
 std::unique_ptr<Stepper> make_gpu_stepper(const Scene& scene, const PhysicsParams& physics,
                                           const DeviceInfo& device);
 

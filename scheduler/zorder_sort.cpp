@@ -26,6 +26,40 @@ std::uint64_t zorder_key(const hs_grid& grid, hs_float2 position, std::int32_t i
   return (cell << 32) | std::uint32_t(id);
 }
 
+const char* sort_mode_name(SortMode mode) {
+  switch (mode) {
+    case SortMode::off: return "off";
+    case SortMode::incremental: return "incremental";
+    case SortMode::full: return "full";
+  }
+  return "?";
+}
+
+SortStats SmallReorder::find_order(const hs_grid& grid, std::span<const hs_float2> position,
+                                   std::span<const std::int32_t> id, std::vector<std::uint32_t>& new_order) {
+  const std::size_t n = position.size();
+  keys_.resize(n);
+  slot_of_id_.resize(n);
+  parallel::for_range(0, n, 4096, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t s = lo; s != hi; ++s) {
+      keys_[s] = zorder_key(grid, position[s], id[s]);
+      slot_of_id_[std::size_t(id[s])] = std::uint32_t(s);
+    }
+  });
+  SortStats stats;
+  if (mode_ == SortMode::full) {
+    std::sort(keys_.begin(), keys_.end());
+    stats.sorted = true;
+  } else {
+    stats = BlockTransitionSort().sort(keys_, kMaxPasses);
+  }
+  new_order.resize(n);
+  parallel::for_range(0, n, 4096, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t k = lo; k != hi; ++k) new_order[k] = slot_of_id_[keys_[k] & 0xffffffffu];
+  });
+  return stats;
+}
+
 SortStats BlockTransitionSort::sort(std::span<std::uint64_t> keys, int max_passes) const {
   SortStats stats;
   const std::size_t n = keys.size();

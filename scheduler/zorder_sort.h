@@ -36,4 +36,33 @@ class BlockTransitionSort {
   SortStats sort(std::span<std::uint64_t> keys, int max_passes) const;
 };
 
+enum class SortMode { off, incremental, full };
+const char* sort_mode_name(SortMode mode);
+
+// Finds the Z order of the small particles each step: keys of the current
+// slots, sorted incrementally (block transition sort, up to kMaxPasses) or
+// from scratch (std::sort), as the slot each new slot takes its particle from.
+class SmallReorder {
+ public:
+  static constexpr int kMaxPasses = 8;
+  explicit SmallReorder(SortMode mode) : mode_(mode) {}
+  SortMode mode() const { return mode_; }
+  // new_order[k] = the current slot of the particle that goes to slot k.
+  SortStats find_order(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
+                       std::vector<std::uint32_t>& new_order);
+
+ private:
+  SortMode mode_;
+  std::vector<std::uint64_t> keys_;
+  std::vector<std::uint32_t> slot_of_id_;
+};
+
+// Gathers `values` into the new order (values[k] <- old[new_order[k]]).
+template <class T>
+void apply_order(std::span<const std::uint32_t> new_order, std::vector<T>& values, std::vector<T>& scratch) {
+  scratch.resize(values.size());
+  for (std::size_t k = 0; k < new_order.size(); ++k) scratch[k] = values[new_order[k]];
+  values.swap(scratch);
+}
+
 }  // namespace hetsim
