@@ -134,6 +134,13 @@ ParticleRecord Simulation::large_particle(int id) {
   return particles()[scene_.small.size() + std::size_t(id)];
 }
 
+std::vector<std::int32_t> Simulation::small_slot_ids() {
+  SmallState small;
+  LargeState large;
+  stepper_->read_state(small, large);
+  return small.id;
+}
+
 double Simulation::kinetic_energy() {
   double e = 0.0;
   for (const ParticleRecord& p : particles()) {

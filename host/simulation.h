@@ -69,6 +69,10 @@ class Simulation {
   ParticleRecord small_particle(int id);
   ParticleRecord large_particle(int id);
 
+  // The id of the small particle in each array slot (Z-order sorting
+  // permutes slots; ids never change).
+  std::vector<std::int32_t> small_slot_ids();
+
   double kinetic_energy();
   std::array<double, 2> momentum();
 

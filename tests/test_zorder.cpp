@@ -88,3 +88,111 @@ TEST(Morton, InterleavesBitsAndOrdersCellsAlongTheZCurve) {
 
 }  // namespace
 }  // namespace hetsim
+
+#include <numeric>
+
+#include "reference.h"
+#include "simulation.h"
+#include "test_support.h"
+
+namespace hetsim {
+namespace {
+
+struct SortCase {
+  Mode mode;
+  bool shared;
+  SortMode sort;
+};
+
+class WithSorting : public ::testing::TestWithParam<SortCase> {};
+
+// Sorting moves particles between slots but never changes a result: cells
+// hold their particles in id order and every sum runs in id or large-index
+// order, so the sorted run matches the unsorted reference bit for bit. After
+// every step the slots hold a permutation of the ids.
+TEST_P(WithSorting, KeepsEveryParticleAndMatchesTheReferenceBitForBit) {
+  const SortCase c = GetParam();
+  Scene scene = test::random_scene(41, 3000, 60, true, 0.2f);
+  // Start from a scrambled layout, so the first sorts have work to do.
+  std::mt19937 rng(42);
+  std::shuffle(scene.small.begin(), scene.small.end(), rng);
+  Simulation sorted(scene, {c.mode, "", 0, c.shared, c.sort});
+  Simulation reference(scene, {Mode::reference, ""});
+  bool moved = false;
+  for (int step = 0; step < 120; ++step) {
+    sorted.step();
+    reference.step();
+    std::vector<std::int32_t> ids = sorted.small_slot_ids();
+    std::vector<std::int32_t> identity(ids.size());
+    std::iota(identity.begin(), identity.end(), 0);
+    moved = moved || ids != identity;
+    std::sort(ids.begin(), ids.end());
+    ASSERT_EQ(ids, identity) << "not a permutation after step " << step;
+    if (step % 20 == 19) {
+      ASSERT_EQ(test::first_difference(sorted.particles(), reference.particles()), "") << "step " << step;
+    }
+  }
+  EXPECT_TRUE(moved) << "the sort never reordered anything";
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, WithSorting,
+                         ::testing::Values(SortCase{Mode::cpu, true, SortMode::incremental},
+                                           SortCase{Mode::cpu, true, SortMode::full},
+                                           SortCase{Mode::hetero, true, SortMode::incremental},
+                                           SortCase{Mode::hetero, false, SortMode::incremental},
+                                           SortCase{Mode::hetero, true, SortMode::full}),
+                         [](const auto& test_info) {
+                           const SortCase& c = test_info.param;
+                           return std::string(mode_name(c.mode)) + (c.mode == Mode::hetero ? (c.shared ? "_shared" : "_copy") : "") +
+                                  "_" + sort_mode_name(c.sort);
+                         });
+
+// The order found: a permutation whose keys are sorted (full, or incremental
+// once converged) or, for a bounded incremental run, sorted within blocks.
+TEST(SmallReorder, FindsAValidZOrder) {
+  const Scene scene = test::random_scene(43, 20000, 0, false);
+  const hs_grid grid = make_small_grid(scene);
+  SmallState state = initial_small_state(scene);
+  std::mt19937 rng(44);
+  std::vector<std::uint32_t> scramble(state.position.size());
+  std::iota(scramble.begin(), scramble.end(), 0u);
+  std::shuffle(scramble.begin(), scramble.end(), rng);
+  std::vector<hs_float2> scratch;
+  std::vector<std::int32_t> scratch_ids;
+  apply_order<hs_float2>(scramble, state.position, scratch);
+  apply_order<std::int32_t>(scramble, state.id, scratch_ids);
+  for (SortMode mode : {SortMode::full, SortMode::incremental}) {
+    SmallReorder reorder(mode);
+    SmallState s = state;
+    for (int round = 0; round < 8; ++round) {  // incremental: converges over steps
+      std::vector<std::uint32_t> order;
+      const SortStats stats = reorder.find_order(grid, s.position, s.id, order);
+      std::vector<std::uint32_t> check = order;
+      std::sort(check.begin(), check.end());
+      for (std::size_t k = 0; k < check.size(); ++k) ASSERT_EQ(check[k], k);
+      apply_order<hs_float2>(order, s.position, scratch);
+      apply_order<std::int32_t>(order, s.id, scratch_ids);
+      std::vector<std::uint64_t> keys(s.position.size());
+      for (std::size_t k = 0; k < keys.size(); ++k) keys[k] = zorder_key(grid, s.position[k], s.id[k]);
+      if (stats.sorted) {
+        EXPECT_TRUE(std::is_sorted(keys.begin(), keys.end())) << sort_mode_name(mode);
+        break;
+      }
+      for (std::size_t b = 0; b * BlockTransitionSort::kBlock < keys.size(); ++b) {
+        const auto first = keys.begin() + std::ptrdiff_t(b * BlockTransitionSort::kBlock);
+        const auto last = keys.begin() + std::ptrdiff_t(std::min(keys.size(), (b + 1) * BlockTransitionSort::kBlock));
+        ASSERT_TRUE(std::is_sorted(first, last));
+      }
+      ASSERT_LT(round, 7) << "incremental sorting did not converge in 8 rounds";
+    }
+  }
+}
+
+TEST(SmallReorder, SortingOutsideTheCpuModesIsRefused) {
+  const Scene scene = test::random_scene(45, 100, 0);
+  EXPECT_THROW(Simulation(scene, {Mode::gpu, "", 0, true, SortMode::incremental}), Error);
+  EXPECT_THROW(Simulation(scene, {Mode::reference, "", 0, true, SortMode::full}), Error);
+}
+
+}  // namespace
+}  // namespace hetsim
