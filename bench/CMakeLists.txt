@@ -7,3 +7,8 @@ add_executable(bench_modes bench_modes.cpp)
 target_link_libraries(bench_modes PRIVATE hetsim)
 target_compile_definitions(bench_modes PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 set_target_properties(bench_modes PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+add_executable(bench_sort bench_sort.cpp)
+target_link_libraries(bench_sort PRIVATE hetsim)
+target_compile_definitions(bench_sort PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+set_target_properties(bench_sort PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

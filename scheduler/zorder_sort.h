@@ -27,14 +27,20 @@ struct SortStats {
 };
 
 // Sorts keys in place. Blocks of kBlock keys are sorted first, then
-// transition passes merge neighbouring blocks until an even and an odd pass
-// in a row exchange nothing (sorted), or max_passes ran. Each pass runs its
-// block pairs in parallel.
+// transition passes merge neighbouring blocks until every block boundary is
+// in order (sorted), or max_passes ran. Each pass runs its block pairs in
+// parallel. A bounded run leaves every block sorted, and a key at most
+// max_passes blocks from where its block started.
 class BlockTransitionSort {
  public:
   static constexpr std::size_t kBlock = 1024;
   SortStats sort(std::span<std::uint64_t> keys, int max_passes) const;
 };
+
+// Parallel LSD radix sort of 64-bit keys (8 passes of 8 bits, passes whose
+// digit is the same for every key skipped): the full-sort baseline of the
+// sorting benchmark.
+void radix_sort_parallel(std::vector<std::uint64_t>& keys, std::vector<std::uint64_t>& scratch);
 
 enum class SortMode { off, incremental, full };
 const char* sort_mode_name(SortMode mode);

@@ -41,6 +41,16 @@ TEST(BlockTransitionSort, MatchesStdSortOnRandomNearlySortedAndAdversarialInputs
   }
 }
 
+TEST(RadixSort, MatchesStdSort) {
+  for (std::size_t n : {0u, 1u, 1000u, 50000u}) {
+    std::vector<std::uint64_t> keys = random_keys(n, 8), scratch;
+    std::vector<std::uint64_t> expected = keys;
+    std::sort(expected.begin(), expected.end());
+    radix_sort_parallel(keys, scratch);
+    EXPECT_EQ(keys, expected) << n;
+  }
+}
+
 TEST(BlockTransitionSort, NearlySortedDataConvergesInAFewPasses) {
   std::vector<std::uint64_t> keys = random_keys(50000, 5);
   std::sort(keys.begin(), keys.end());
