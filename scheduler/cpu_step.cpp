@@ -5,25 +5,16 @@
 #include "parallel.h"
 #include "reference.h"
 #include "small_parallel.h"
-#include "step_common.h"
-#include "stepper.h"
+#include "host_stepper.h"
 #include "zorder_sort.h"
 
 namespace hetsim {
 namespace {
 
-class CpuStepper final : public Stepper {
+class CpuStepper final : public HostStepper {
  public:
   CpuStepper(const Scene& scene, const PhysicsParams& physics, SortMode sort)
-      : physics_(physics),
-        reorder_(sort),
-        domain_max_(scene.domain_max),
-        grid_(make_small_grid(scene)),
-        small_(initial_small_state(scene)),
-        large_(initial_large_state(scene)),
-        large_step_(large_, small_.position.size(), physics) {
-    external_force_.assign(small_.position.size(), hs_float2{0.0f, 0.0f});
-  }
+      : HostStepper(scene, physics), reorder_(sort), large_step_(large_, small_.position.size(), physics) {}
 
   void step(const StepContext& context) override {
     profile_.clear();
@@ -57,39 +48,19 @@ class CpuStepper final : public Stepper {
           [&] { small_failure = integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_); },
           [&] { large_failure = large_step_.integrate(large_, large_next_); });
     }
-    throw_if_blown_up(context.step, small_failure, large_failure, small_next_, large_next_, physics_);
-    std::swap(small_, small_next_);
-    std::swap(large_, large_next_);
-    outside_.small_count = cells_.outside_count;
-    outside_.first_small_id = cells_.first_outside;
-    count_large_outside(large_, grid_, domain_max_, outside_);
+    finish_step(context.step, small_failure, large_failure);
   }
 
-  void read_state(SmallState& small, LargeState& large) override {
-    small = small_;
-    large = large_;
-  }
-  OutsideReport last_outside() const override { return outside_; }
-  const StepProfile& last_profile() const override { return profile_; }
   std::string description() const override {
     return std::string("cpu (oneTBB pool, small and large, sort ") + sort_mode_name(reorder_.mode()) + ")";
   }
 
  private:
-  PhysicsParams physics_;
   SmallReorder reorder_;
   std::vector<std::uint32_t> new_order_;
   std::vector<hs_float2> scratch_vec_;
   std::vector<std::int32_t> scratch_id_;
-  std::array<float, 2> domain_max_;
-  hs_grid grid_;
-  SmallState small_, small_next_;
-  LargeState large_, large_next_;
   LargeParallel large_step_;
-  CellGrid cells_;
-  std::vector<hs_float2> small_force_, external_force_;
-  OutsideReport outside_;
-  StepProfile profile_;
 };
 
 }  // namespace
