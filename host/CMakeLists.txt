@@ -21,6 +21,7 @@ add_library(hetsim STATIC
   ${CMAKE_SOURCE_DIR}/scheduler/large_parallel.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/large_broadphase.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/zorder_sort.cpp
+  ${CMAKE_SOURCE_DIR}/scheduler/trace.cpp
   ${HETSIM_EMBEDDED_CPP})
 add_library(hetsim::hetsim ALIAS hetsim)
 target_include_directories(hetsim PUBLIC ${CMAKE_SOURCE_DIR}/host ${CMAKE_SOURCE_DIR}/cl

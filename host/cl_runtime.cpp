@@ -56,8 +56,11 @@ LaunchLog::LaunchLog(cl::CommandQueue queue, bool profiling)
   sync_each_ = sync && std::string(sync) == "1";
 }
 
-void LaunchLog::record(const char* name, const cl::Event& event) {
-  if (profiling_) events_.emplace_back(name, event);
+void LaunchLog::record(const char* name, const cl::Event& event, std::int64_t enqueue_ns) {
+  if (profiling_) {
+    const std::int64_t after = trace_now_ns();
+    events_.push_back({name, event, enqueue_ns ? enqueue_ns : after, after});
+  }
   if (sync_each_) {
     try {
       queue_.finish();
@@ -70,13 +73,27 @@ void LaunchLog::record(const char* name, const cl::Event& event) {
 
 std::vector<LaunchLog::Timing> LaunchLog::collect() {
   std::vector<Timing> timings;
-  for (auto& [name, event] : events_) {
-    const auto start = event.getProfilingInfo<CL_PROFILING_COMMAND_START>();
-    const auto end = event.getProfilingInfo<CL_PROFILING_COMMAND_END>();
-    timings.push_back({name, double(end - start) * 1e-6});
+  for (Entry& e : events_) {
+    const auto start = e.event.getProfilingInfo<CL_PROFILING_COMMAND_START>();
+    const auto end = e.event.getProfilingInfo<CL_PROFILING_COMMAND_END>();
+    timings.push_back({e.name, double(end - start) * 1e-6});
   }
   events_.clear();
   return timings;
+}
+
+void LaunchLog::flush_to_trace(std::int64_t complete_ns) {
+  Trace& trace = Trace::instance();
+  const int track = trace.device_track();
+  for (Entry& e : events_) {
+    const auto queued = std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_QUEUED>());
+    const auto start = std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_START>());
+    const auto end = std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_END>());
+    const std::int64_t offset = e.after_ns - queued;
+    Span span{e.name, SpanKind::device, track, start + offset, end + offset, e.before_ns, complete_ns};
+    trace.record_device(span);
+  }
+  events_.clear();
 }
 
 void ensure_pocl_cache_dir() {

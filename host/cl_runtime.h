@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "trace.h"
+
 namespace hetsim {
 
 struct DeviceInfo {
@@ -54,15 +56,34 @@ class LaunchLog {
   };
   LaunchLog(cl::CommandQueue queue, bool profiling);
   bool profiling() const { return profiling_; }
-  void record(const char* name, const cl::Event& event);
+  // `enqueue_ns`: host time just before the command was enqueued (tracing).
+  void record(const char* name, const cl::Event& event, std::int64_t enqueue_ns = 0);
+  // Runs an enqueue and records its event with the host time before it.
+  template <class Enqueue>
+  void launch(const char* name, Enqueue&& enqueue) {
+    const std::int64_t before = trace_now_ns();
+    const cl::Event event = enqueue();
+    record(name, event, before);
+  }
   // After the queue finished: the step's timings, in launch order. Clears.
   std::vector<Timing> collect();
+  // After the queue finished, when tracing: the commands as device spans on
+  // the host clock. Each command is aligned by its own CL_PROFILING_COMMAND_
+  // QUEUED stamp, taken inside the enqueue call: host = device + (host time
+  // after the enqueue returned - QUEUED). The error is at most the enqueue
+  // call's duration. Clears.
+  void flush_to_trace(std::int64_t complete_ns);
 
  private:
+  struct Entry {
+    const char* name;
+    cl::Event event;
+    std::int64_t before_ns, after_ns;
+  };
   cl::CommandQueue queue_;
   bool profiling_;
   bool sync_each_;
-  std::vector<std::pair<const char*, cl::Event>> events_;
+  std::vector<Entry> events_;
 };
 
 // Gives PoCL a writable kernel cache: it aborts at start-up when its cache

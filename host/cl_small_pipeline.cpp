@@ -73,9 +73,10 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
     : device_(device),
       memory_(memory),
       context_(device.device),
-      queue_(context_, device.device, cl_command_queue_properties(profiling ? CL_QUEUE_PROFILING_ENABLE : 0)),
+      queue_(context_, device.device,
+             cl_command_queue_properties(profiling || Trace::instance().enabled() ? CL_QUEUE_PROFILING_ENABLE : 0)),
       program_(build_program(context_, device, "small_pipeline.cl")),
-      log_(queue_, profiling),
+      log_(queue_, profiling || Trace::instance().enabled()),
       grid_(grid),
       count_(particle_count),
       cells_(std::size_t(grid.nx) * std::size_t(grid.ny)),
@@ -132,6 +133,7 @@ HostAccess ClSmallPipeline::open_host_access() {
   HostAccess access;
   access.small.grid = grid_;
   if (memory_ == MemoryMode::shared) {
+    ScopedSpan span("sync 1: map the grid in place", SpanKind::wait);
     // Blocking maps: each waits for the grid build (sync 1), then hands out
     // the buffer in place. The external force keeps its contents: the merge
     // rewrites only what changed.
@@ -142,7 +144,12 @@ HostAccess ClSmallPipeline::open_host_access() {
     access.small.cell_particles = map<const unsigned int>(cell_particles_, count_, CL_MAP_READ);
     access.external_force = map<hs_float2>(external_force_, count_, CL_MAP_READ | CL_MAP_WRITE);
   } else {
-    read_for_host(host_small_, host_cells_);  // blocking reads: sync 1, then copies
+    {
+      ScopedSpan span("sync 1: wait for the grid", SpanKind::wait);
+      queue_.finish();
+    }
+    ScopedSpan span("copy the grid to the host", SpanKind::copy);
+    read_for_host(host_small_, host_cells_);
     access.small = view_of(host_small_, host_cells_);
     access.external_force = host_external_force_;
   }
@@ -151,10 +158,13 @@ HostAccess ClSmallPipeline::open_host_access() {
 
 void ClSmallPipeline::close_host_access() {
   if (memory_ == MemoryMode::shared) {
+    ScopedSpan span("unmap", SpanKind::cpu);
     for (auto& [buffer, pointer] : mapped_) queue_.enqueueUnmapMemObject(buffer, pointer);
     mapped_.clear();
   } else {
-    write_external_force(host_external_force_);
+    ScopedSpan span("copy the external force to the device", SpanKind::copy);
+    queue_.enqueueWriteBuffer(external_force_, CL_TRUE, 0, std::max<std::size_t>(count_ * sizeof(hs_float2), 4),
+                              host_external_force_.data());
   }
 }
 
@@ -296,12 +306,14 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   outside_count = 0;
   first_outside = -1;
   if (count_ == 0) return 0xffffffffu;
+  ScopedSpan span("wait for the device", SpanKind::wait);
   cl_uint status = 0;
   cl_int outside[2];
   queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
   queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
   outside_count = outside[0];
   first_outside = outside[0] > 0 ? outside[1] : -1;
+  if (Trace::instance().enabled()) log_.flush_to_trace(trace_now_ns());
   return status;
 }
 

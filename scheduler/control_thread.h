@@ -10,6 +10,8 @@
 #include <mutex>
 #include <thread>
 
+#include "trace.h"
+
 namespace hetsim {
 
 class ControlThread {
@@ -40,6 +42,7 @@ class ControlThread {
 
  private:
   void run() {
+    Trace::instance().name_this_thread("control");
     for (;;) {
       std::function<void()> job;
       {

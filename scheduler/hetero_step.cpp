@@ -79,7 +79,7 @@ class HeteroStepper final : public Stepper {
     });
     HostAccess access;
     {
-      PhaseTimer t(profile_, "sync 1: wait for the grid");
+      PhaseTimer t(profile_, "sync 1: wait for the grid", SpanKind::wait);
       access = grid_built.get();
     }
     if (!coupled) access.small.grid = grid_;
@@ -102,7 +102,7 @@ class HeteroStepper final : public Stepper {
       large_failure = large_step_.integrate(large_, large_next_);
     }
     {
-      PhaseTimer t(profile_, "sync 2: wait for the small integration");
+      PhaseTimer t(profile_, "sync 2: wait for the small integration", SpanKind::wait);
       small_failure = integrated.get();
     }
     if (small_failure != kNoFailure || large_failure != kNoFailure) {

@@ -28,7 +28,7 @@ void LargeParallel::collide(const LargeState& large, const SmallGridView& small,
                                          [&](std::uint32_t j, hs_float2 fs) { buckets[bucket_of(j)].push_back({j, fs}); });
       }
     }
-  });
+  }, "large-small and large-large");
 }
 
 void LargeParallel::merge(std::span<hs_float2> external_force) {
@@ -48,7 +48,7 @@ void LargeParallel::merge(std::span<hs_float2> external_force) {
         }
         return count;
       },
-      [](std::size_t a, std::size_t b) { return a + b; });
+      [](std::size_t a, std::size_t b) { return a + b; }, "merge large-small forces");
 }
 
 unsigned int LargeParallel::integrate(const LargeState& current, LargeState& next) const {
@@ -69,7 +69,7 @@ unsigned int LargeParallel::integrate(const LargeState& current, LargeState& nex
         }
         return failure;
       },
-      [](unsigned int a, unsigned int b) { return std::min(a, b); });
+      [](unsigned int a, unsigned int b) { return std::min(a, b); }, "integrate large");
 }
 
 }  // namespace hetsim

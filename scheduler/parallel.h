@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <cstddef>
 
+#include "trace.h"
+
 #ifdef HETSIM_PARALLEL_STD_THREADS
 #include <atomic>
 #include <thread>
@@ -46,10 +48,13 @@ void run_chunks(std::size_t chunks, F&& body) {
 }
 
 template <class F>
-void for_range(std::size_t begin, std::size_t end, std::size_t grain, F&& body) {
+void for_range(std::size_t begin, std::size_t end, std::size_t grain, F&& body, const char* span = nullptr) {
   if (end <= begin) return;
   const std::size_t chunks = (end - begin + grain - 1) / grain;
-  run_chunks(chunks, [&](std::size_t c) { body(begin + c * grain, std::min(end, begin + (c + 1) * grain)); });
+  run_chunks(chunks, [&](std::size_t c) {
+    ScopedSpan s(span ? span : "parallel work", SpanKind::cpu);
+    body(begin + c * grain, std::min(end, begin + (c + 1) * grain));
+  });
 }
 
 template <class A, class B>
@@ -60,11 +65,13 @@ void invoke(A&& a, B&& b) {
 }
 
 template <class T, class F, class C>
-T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine) {
+T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine,
+         const char* span = nullptr) {
   if (end <= begin) return identity;
   const std::size_t chunks = (end - begin + grain - 1) / grain;
   std::vector<T> partial(chunks, identity);
   run_chunks(chunks, [&](std::size_t c) {
+    ScopedSpan s(span ? span : "parallel work", SpanKind::cpu);
     partial[c] = body(begin + c * grain, std::min(end, begin + (c + 1) * grain), identity);
   });
   T result = identity;
@@ -74,10 +81,13 @@ T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& 
 
 #else
 
+// With `span`, each chunk is a span on the thread that ran it.
 template <class F>
-void for_range(std::size_t begin, std::size_t end, std::size_t grain, F&& body) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, grain),
-                    [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+void for_range(std::size_t begin, std::size_t end, std::size_t grain, F&& body, const char* span = nullptr) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(begin, end, grain), [&](const tbb::blocked_range<std::size_t>& r) {
+    ScopedSpan s(span ? span : "parallel work", SpanKind::cpu);
+    body(r.begin(), r.end());
+  });
 }
 
 template <class A, class B>
@@ -88,10 +98,15 @@ void invoke(A&& a, B&& b) {
 // Only for exact, associative and commutative combines (min, integer sums):
 // oneTBB's split points vary from run to run.
 template <class T, class F, class C>
-T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine) {
+T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine,
+         const char* span = nullptr) {
   return tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(begin, end, grain), identity,
-      [&](const tbb::blocked_range<std::size_t>& r, T value) { return body(r.begin(), r.end(), value); }, combine);
+      [&](const tbb::blocked_range<std::size_t>& r, T value) {
+        ScopedSpan s(span ? span : "parallel work", SpanKind::cpu);
+        return body(r.begin(), r.end(), value);
+      },
+      combine);
 }
 
 #endif

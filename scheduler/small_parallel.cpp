@@ -16,7 +16,7 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   out.cell_of.resize(position.size());
   parallel::for_range(0, position.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t i = lo; i != hi; ++i) out.cell_of[i] = hs_cell_index(grid, position[i]);
-  });
+  }, "grid cells");
   out.cell_count.assign(cells, 0u);
   out.outside_count = 0;
   out.first_outside = -1;
@@ -51,7 +51,7 @@ void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::s
       force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
                                 grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
                                 walls.data(), params);
-  });
+  }, "small-small collision");
 }
 
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
@@ -72,7 +72,7 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
         }
         return failure;
       },
-      [](unsigned int a, unsigned int b) { return std::min(a, b); });
+      [](unsigned int a, unsigned int b) { return std::min(a, b); }, "integrate small");
 }
 
 }  // namespace hetsim

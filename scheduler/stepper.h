@@ -10,6 +10,7 @@
 #include "physics.h"
 #include "state.h"
 #include "step_types.h"
+#include "trace.h"
 
 namespace hetsim {
 
@@ -23,14 +24,21 @@ struct StepProfile {
   void clear() { phases.clear(); }
 };
 
-// Times a phase into the profile when it goes out of scope.
+// Times a phase into the profile when it goes out of scope, and records it
+// as a span when tracing is on.
 class PhaseTimer {
  public:
-  PhaseTimer(StepProfile& profile, const char* name)
-      : profile_(profile), name_(name), start_(std::chrono::steady_clock::now()) {}
+  PhaseTimer(StepProfile& profile, const char* name, SpanKind kind = SpanKind::cpu)
+      : profile_(profile), name_(name), kind_(kind), start_(std::chrono::steady_clock::now()) {}
   ~PhaseTimer() {
     const auto end = std::chrono::steady_clock::now();
     profile_.phases.push_back({name_, std::chrono::duration<double, std::milli>(end - start_).count()});
+    if (Trace::instance().enabled()) {
+      auto ns = [](std::chrono::steady_clock::time_point t) {
+        return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+      };
+      Trace::instance().record(name_, kind_, ns(start_), ns(end));
+    }
   }
   PhaseTimer(const PhaseTimer&) = delete;
   PhaseTimer& operator=(const PhaseTimer&) = delete;
@@ -38,6 +46,7 @@ class PhaseTimer {
  private:
   StepProfile& profile_;
   const char* name_;
+  SpanKind kind_;
   std::chrono::steady_clock::time_point start_;
 };
 
