@@ -11,7 +11,7 @@ add_custom_command(
   VERBATIM)
 
 add_library(hetsim STATIC
-  physics.cpp reference.cpp cl_runtime.cpp cl_small_pipeline.cpp cl_large_pipeline.cpp simulation.cpp output.cpp
+  physics.cpp reference.cpp cl_runtime.cpp cl_small_pipeline.cpp cl_large_pipeline.cpp simulation.cpp output.cpp profile.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/step_common.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/reference_step.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/gpu_step.cpp

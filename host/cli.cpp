@@ -7,12 +7,14 @@
 #include <cstdio>
 #include <iostream>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "cl_runtime.h"
 #include "errors.h"
 #include "output.h"
+#include "profile.h"
 #include "simulation.h"
 
 namespace {
@@ -24,6 +26,7 @@ constexpr const char* kUsage =
     "  hetsim run SCENE [--steps N] [--mode hetero|gpu|cpu|reference] [--memory shared|copy]\n"
     "                   [--sort off|incremental|full] [--threads N] [--pocl-threads N] [--device D]\n"
     "                   [--out FILE.csv] [--report FILE.json] [--quiet]\n"
+    "  hetsim profile SCENE [--steps N] [--runs shared,copy,...] [--window-ms W] [--out DIR]\n"
     "  hetsim devices\n"
     "\n"
     "run      simulate SCENE (a JSON file, see docs/scenes.md) for N steps (default 1000)\n"
@@ -42,6 +45,11 @@ constexpr const char* kUsage =
     "                           else the first GPU, else the first CPU device\n"
     "         --out FILE.csv    final (or last good) state: group,id,x,y,vx,vy,radius\n"
     "         --report FILE.json  steps, dt, counts, step_ms, kinetic_energy, momentum\n"
+    "profile  trace SCENE in each run (default shared,copy: the hetero mode's memory modes;\n"
+    "         also gpu, cpu, reference, sorted) for N steps (default 20) and write to DIR\n"
+    "         (default profile-out): trace_RUN.json (Chrome Trace Event, for Perfetto),\n"
+    "         timeline.svg/.png (Fig. 4: a row per thread, W ms wide, default 33, 0 = fitted),\n"
+    "         summary.md and summary.json\n"
     "devices  list OpenCL platforms and devices\n"
     "\n"
     "exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up\n";
@@ -191,6 +199,47 @@ int run(const RunOptions& o) {
   return exit_code;
 }
 
+ProfileRun profile_run(const std::string& label) {
+  if (label == "shared") return {label, {Mode::hetero, "", 0, true}};
+  if (label == "copy") return {label, {Mode::hetero, "", 0, false}};
+  if (label == "sorted") return {label, {Mode::hetero, "", 0, true, SortMode::incremental}};
+  try {
+    return {label, {parse_mode(label), "", 0, true}};
+  } catch (const Error&) {
+    throw UsageError("--runs: unknown run '" + label + "' (expected shared, copy, sorted, gpu, cpu or reference)");
+  }
+}
+
+int profile(const std::vector<std::string>& args) {
+  ProfileOptions o;
+  o.out_dir = "profile-out";
+  std::string runs = "shared,copy";
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
+      return args[++i];
+    };
+    if (a == "--steps") o.steps = int(parse_count(a, value()));
+    else if (a == "--runs") runs = value();
+    else if (a == "--out") o.out_dir = value();
+    else if (a == "--window-ms") {
+      const std::string w = value();
+      char* end = nullptr;
+      o.window_ms = std::strtod(w.c_str(), &end);
+      if (end == w.c_str() || *end || !(o.window_ms >= 0.0)) throw UsageError("--window-ms expects a number >= 0, got '" + w + "'");
+    } else if (!a.empty() && a[0] == '-') throw UsageError("unknown option '" + a + "'");
+    else if (o.scene_path.empty()) o.scene_path = a;
+    else throw UsageError("unexpected argument '" + a + "'");
+  }
+  if (o.scene_path.empty()) throw UsageError("profile needs a SCENE file");
+  if (o.steps < 1) throw UsageError("--steps must be at least 1 for a profile");
+  std::stringstream list(runs);
+  for (std::string label; std::getline(list, label, ',');) o.runs.push_back(profile_run(label));
+  for (const std::string& path : run_profile(o)) std::printf("wrote %s\n", path.c_str());
+  return 0;
+}
+
 int devices() {
   for (const DeviceInfo& d : list_devices()) {
     std::printf("%d: %s\n   platform: %s\n   type: %s, compute units: %u, %s\n", d.index, d.name.c_str(),
@@ -216,6 +265,7 @@ int main(int argc, char** argv) {
     args.erase(args.begin());
     if (command == "run") return run(parse_run(args));
     if (command == "devices") return devices();
+    if (command == "profile") return profile(args);
     throw UsageError("unknown command '" + command + "'");
   } catch (const UsageError& e) {
     std::fprintf(stderr, "hetsim: %s\n\n%s", e.what(), kUsage);

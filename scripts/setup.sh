@@ -6,6 +6,7 @@ packages=(
   build-essential cmake pkg-config
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libtbb-dev nlohmann-json3-dev libgtest-dev
+  librsvg2-bin fonts-dejavu-core
 )
 missing=()
 for p in "${packages[@]}"; do
