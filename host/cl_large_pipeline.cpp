@@ -100,10 +100,9 @@ void ClLargePipeline::collide() {
   const cl::Buffer& small_velocity = small_.velocity_[small_.current_];
   std::size_t total = 0;
   if (small_count > 0) {
-    log.record("large_small_count",
-               count_contacts_(per_large, position_[current_], velocity_[current_], radius_buffer_, damping_small_,
+    log.launch("large_small_count", [&] { return count_contacts_(per_large, position_[current_], velocity_[current_], radius_buffer_, damping_small_,
                                small_position, small_velocity, small_.cell_start_, small_.cell_count_,
-                               small_.cell_particles_, small_.params_, params_, contact_count_));
+                               small_.cell_particles_, small_.params_, params_, contact_count_); });
     scan_large_.run(queue, contact_count_, contact_offset_, count_, &log);
     cl_uint last[2];  // the reactions' total sizes their buffers: a host round trip
     queue.enqueueReadBuffer(contact_offset_, CL_FALSE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[0]);
@@ -111,29 +110,30 @@ void ClLargePipeline::collide() {
     total = std::size_t(last[0]) + last[1];
     reserve_reactions(total);
   }
-  log.record("large_forces",
-             forces_(per_large, position_[current_], velocity_[current_], radius_buffer_, inv_mass_, damping_small_,
+  log.launch("large_forces", [&] { return forces_(per_large, position_[current_], velocity_[current_], radius_buffer_, inv_mass_, damping_small_,
                      damping_wall_, small_position, small_velocity, small_.cell_start_, small_.cell_count_,
                      small_.cell_particles_, small_.walls_, small_.params_, params_, contact_offset_, reaction_small_,
-                     reaction_force_, force_));
+                     reaction_force_, force_); });
   if (small_count == 0) return;
-  cl::Event cleared;
-  queue.enqueueFillBuffer(per_small_count_, cl_uint(0), 0, small_count * sizeof(cl_uint), nullptr, &cleared);
-  log.record("clear_reaction_counts", cleared);
+  log.launch("clear_reaction_counts", [&] {
+    cl::Event cleared;
+    queue.enqueueFillBuffer(per_small_count_, cl_uint(0), 0, small_count * sizeof(cl_uint), nullptr, &cleared);
+    return cleared;
+  });
   if (total > 0) {
     const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
-    log.record("reaction_rank", rank_(per_reaction, reaction_small_, cl_uint(total), per_small_count_, reaction_rank_));
+    log.launch("reaction_rank", [&] { return rank_(per_reaction, reaction_small_, cl_uint(total), per_small_count_, reaction_rank_); });
   }
   scan_small_.run(queue, per_small_count_, per_small_start_, small_count, &log);
   if (total > 0) {
     const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
-    log.record("reaction_scatter", scatter_(per_reaction, reaction_small_, reaction_rank_, per_small_start_,
-                                            cl_int(total), sorted_reactions_));
+    log.launch("reaction_scatter", [&] { return scatter_(per_reaction, reaction_small_, reaction_rank_, per_small_start_,
+                                            cl_int(total), sorted_reactions_); });
   }
   const cl::EnqueueArgs per_small(queue, cl::NDRange(round_up(small_count, group_)), cl::NDRange(group_));
-  log.record("reaction_sort", sort_(per_small, per_small_start_, per_small_count_, cl_int(small_count), sorted_reactions_));
-  log.record("merge_reactions", merge_(per_small, per_small_start_, per_small_count_, sorted_reactions_,
-                                       reaction_force_, cl_int(small_count), small_.external_force_));
+  log.launch("reaction_sort", [&] { return sort_(per_small, per_small_start_, per_small_count_, cl_int(small_count), sorted_reactions_); });
+  log.launch("merge_reactions", [&] { return merge_(per_small, per_small_start_, per_small_count_, sorted_reactions_,
+                                       reaction_force_, cl_int(small_count), small_.external_force_); });
 }
 
 void ClLargePipeline::integrate() {
@@ -141,9 +141,9 @@ void ClLargePipeline::integrate() {
   cl::CommandQueue& queue = small_.queue_;
   queue.enqueueFillBuffer(status_, cl_uint(0xffffffffu), 0, sizeof(cl_uint));
   const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
-  small_.log_.record("integrate_large", integrate_(per_large, position_[current_], velocity_[current_], force_,
+  small_.log_.launch("integrate_large", [&] { return integrate_(per_large, position_[current_], velocity_[current_], force_,
                                                    inv_mass_, radius_buffer_, params_, position_[1 - current_],
-                                                   velocity_[1 - current_], status_));
+                                                   velocity_[1 - current_], status_); });
 }
 
 unsigned int ClLargePipeline::status() {

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <climits>
 #include <cctype>
 #include <cstdlib>
 #include <filesystem>
@@ -83,15 +84,29 @@ std::vector<LaunchLog::Timing> LaunchLog::collect() {
 }
 
 void LaunchLog::flush_to_trace(std::int64_t complete_ns) {
+  // One offset for the step, host = device + offset. With T the true offset:
+  // each command was queued before its enqueue call returned, so
+  // after - QUEUED >= T; every command ended before the host saw the queue
+  // finish, so complete - END >= T. The smallest of these bounds is >= T and
+  // keeps every span inside [before the enqueue, completion seen], and one
+  // offset keeps the queue's order.
+  struct Times {
+    std::int64_t queued, start, end;
+  };
+  std::vector<Times> times;
+  std::int64_t offset = INT64_MAX;
+  for (Entry& e : events_) {
+    const Times t{std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_QUEUED>()),
+                  std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_START>()),
+                  std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_END>())};
+    offset = std::min({offset, e.after_ns - t.queued, complete_ns - t.end});
+    times.push_back(t);
+  }
   Trace& trace = Trace::instance();
   const int track = trace.device_track();
-  for (Entry& e : events_) {
-    const auto queued = std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_QUEUED>());
-    const auto start = std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_START>());
-    const auto end = std::int64_t(e.event.getProfilingInfo<CL_PROFILING_COMMAND_END>());
-    const std::int64_t offset = e.after_ns - queued;
-    Span span{e.name, SpanKind::device, track, start + offset, end + offset, e.before_ns, complete_ns};
-    trace.record_device(span);
+  for (std::size_t i = 0; i < events_.size(); ++i) {
+    trace.record_device(Span{events_[i].name, SpanKind::device, track, times[i].start + offset,
+                             times[i].end + offset, events_[i].before_ns, complete_ns});
   }
   events_.clear();
 }

@@ -68,10 +68,9 @@ class LaunchLog {
   // After the queue finished: the step's timings, in launch order. Clears.
   std::vector<Timing> collect();
   // After the queue finished, when tracing: the commands as device spans on
-  // the host clock. Each command is aligned by its own CL_PROFILING_COMMAND_
-  // QUEUED stamp, taken inside the enqueue call: host = device + (host time
-  // after the enqueue returned - QUEUED). The error is at most the enqueue
-  // call's duration. Clears.
+  // the host clock, with one offset per step bounded by the enqueue calls
+  // (QUEUED is stamped inside them) and by the time the host saw the queue
+  // finish (see the definition). Clears.
   void flush_to_trace(std::int64_t complete_ns);
 
  private:

@@ -47,14 +47,16 @@ void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const
   const std::size_t chunks = (count + kChunk - 1) / kChunk;
   const cl::EnqueueArgs args(queue, cl::NDRange(round_up(chunks, group_)), cl::NDRange(group_));
   const cl::Buffer* offsets = &zero_;
+  auto launch = [&](const char* name, auto&& enqueue) {
+    if (log) log->launch(name, enqueue);
+    else enqueue();
+  };
   if (chunks > 1) {
-    cl::Event e = chunk_sums_(args, in, sums_.at(level), cl_uint(count), cl_uint(kChunk));
-    if (log) log->record("scan_chunk_sums", e);
+    launch("scan_chunk_sums", [&] { return chunk_sums_(args, in, sums_.at(level), cl_uint(count), cl_uint(kChunk)); });
     run_level(queue, sums_[level], scanned_sums_[level], chunks, level + 1, log);
     offsets = &scanned_sums_[level];
   }
-  cl::Event e = chunk_write_(args, in, out, *offsets, cl_uint(count), cl_uint(kChunk));
-  if (log) log->record("scan_chunk_write", e);
+  launch("scan_chunk_write", [&] { return chunk_write_(args, in, out, *offsets, cl_uint(count), cl_uint(kChunk)); });
 }
 
 const char* memory_mode_name(MemoryMode mode) { return mode == MemoryMode::shared ? "shared" : "copy"; }
@@ -190,10 +192,9 @@ void ClSmallPipeline::apply_order(const std::vector<std::uint32_t>& order) {
   order_host_ = order;  // read later by the non-blocking write (part 2 of the round trip)
   queue_.enqueueWriteBuffer(order_, CL_FALSE, 0, count_ * sizeof(cl_uint), order_host_.data());
   const int next = 1 - current_;
-  log_.record("permute_small",
-              permute_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)), order_,
+  log_.launch("permute_small", [&] { return permute_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)), order_,
                        position_[current_], velocity_[current_], ids_, cl_int(count_), position_[next],
-                       velocity_[next], ids_spare_));
+                       velocity_[next], ids_spare_); });
   current_ = next;
   std::swap(ids_, ids_spare_);
 }
@@ -229,26 +230,26 @@ void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
 void ClSmallPipeline::build_grid() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   queue_.enqueueWriteBuffer(outside_, CL_FALSE, 0, sizeof outside_init_, outside_init_);
-  cl::Event cleared;
-  queue_.enqueueFillBuffer(cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint), nullptr, &cleared);
-  log_.record("clear_cell_counts", cleared);
+  log_.launch("clear_cell_counts", [&] {
+    cl::Event cleared;
+    queue_.enqueueFillBuffer(cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint), nullptr, &cleared);
+    return cleared;
+  });
   const cl::NDRange per_particle(round_up(count_, group_)), local(group_);
-  log_.record("grid_assign", assign_(cl::EnqueueArgs(queue_, per_particle, local), position_[current_],
-                                     ids_, params_, cell_of_, rank_, cell_count_, outside_));
+  log_.launch("grid_assign", [&] { return assign_(cl::EnqueueArgs(queue_, per_particle, local), position_[current_],
+                                     ids_, params_, cell_of_, rank_, cell_count_, outside_); });
   scan_.run(queue_, cell_count_, cell_start_, cells_, &log_);
-  log_.record("grid_scatter", scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
-                                       cell_start_, cl_int(count_), cell_particles_));
-  log_.record("grid_sort_cells",
-              sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(cells_, group_)), local),
-                          cell_start_, cell_count_, cl_int(cells_), ids_, cell_particles_));
+  log_.launch("grid_scatter", [&] { return scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
+                                       cell_start_, cl_int(count_), cell_particles_); });
+  log_.launch("grid_sort_cells", [&] { return sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(cells_, group_)), local),
+                          cell_start_, cell_count_, cl_int(cells_), ids_, cell_particles_); });
 }
 
 void ClSmallPipeline::collide() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
-  log_.record("collide_small",
-              collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
+  log_.launch("collide_small", [&] { return collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
                        position_[current_], velocity_[current_], cell_of_, cell_start_, cell_count_,
-                       cell_particles_, walls_, params_, force_));
+                       cell_particles_, walls_, params_, force_); });
 }
 
 void ClSmallPipeline::read_for_host(SmallState& state, CellGrid& grid) {
@@ -296,10 +297,9 @@ void ClSmallPipeline::integrate() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   queue_.enqueueFillBuffer(status_, cl_uint(0xffffffffu), 0, sizeof(cl_uint));
   const int next = 1 - current_;
-  log_.record("integrate_small",
-              integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
+  log_.launch("integrate_small", [&] { return integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
                          position_[current_], velocity_[current_], force_, external_force_, ids_,
-                         params_, position_[next], velocity_[next], status_));
+                         params_, position_[next], velocity_[next], status_); });
 }
 
 unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {

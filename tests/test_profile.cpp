@@ -122,7 +122,7 @@ TEST(Profile, SummaryAgreesWithTheSpans) {
       EXPECT_LE(t.busy_percent, 100.0 + 1e-9);
       EXPECT_NEAR(t.busy_percent + t.idle_percent, 100.0, 1e-9);
     }
-    EXPECT_LT(s.recording_percent, 2.0);
+    EXPECT_DOUBLE_EQ(s.spans_per_step, double(run.spans.size()) / 8.0);
   }
 }
 
