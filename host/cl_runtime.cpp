@@ -57,10 +57,10 @@ LaunchLog::LaunchLog(cl::CommandQueue queue, bool profiling)
   sync_each_ = sync && std::string(sync) == "1";
 }
 
-void LaunchLog::record(const char* name, const cl::Event& event, std::int64_t enqueue_ns) {
+void LaunchLog::record(const char* name, const cl::Event& event, std::int64_t enqueue_ns, SpanKind kind) {
   if (profiling_) {
     const std::int64_t after = trace_now_ns();
-    events_.push_back({name, event, enqueue_ns ? enqueue_ns : after, after});
+    events_.push_back({name, event, enqueue_ns ? enqueue_ns : after, after, kind});
   }
   if (sync_each_) {
     try {
@@ -105,7 +105,7 @@ void LaunchLog::flush_to_trace(std::int64_t complete_ns) {
   Trace& trace = Trace::instance();
   const int track = trace.device_track();
   for (std::size_t i = 0; i < events_.size(); ++i) {
-    trace.record_device(Span{events_[i].name, SpanKind::device, track, times[i].start + offset,
+    trace.record_device(Span{events_[i].name, events_[i].kind, track, times[i].start + offset,
                              times[i].end + offset, events_[i].before_ns, complete_ns});
   }
   events_.clear();

@@ -56,14 +56,16 @@ class LaunchLog {
   };
   LaunchLog(cl::CommandQueue queue, bool profiling);
   bool profiling() const { return profiling_; }
-  // `enqueue_ns`: host time just before the command was enqueued (tracing).
-  void record(const char* name, const cl::Event& event, std::int64_t enqueue_ns = 0);
+  // `enqueue_ns`: host time just before the command was enqueued (tracing);
+  // `kind`: device work, or a copy between host and device.
+  void record(const char* name, const cl::Event& event, std::int64_t enqueue_ns = 0,
+              SpanKind kind = SpanKind::device);
   // Runs an enqueue and records its event with the host time before it.
   template <class Enqueue>
-  void launch(const char* name, Enqueue&& enqueue) {
+  void launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
     const std::int64_t before = trace_now_ns();
     const cl::Event event = enqueue();
-    record(name, event, before);
+    record(name, event, before, kind);
   }
   // After the queue finished: the step's timings, in launch order. Clears.
   std::vector<Timing> collect();
@@ -78,6 +80,7 @@ class LaunchLog {
     const char* name;
     cl::Event event;
     std::int64_t before_ns, after_ns;
+    SpanKind kind;
   };
   cl::CommandQueue queue_;
   bool profiling_;

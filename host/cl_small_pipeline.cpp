@@ -135,7 +135,7 @@ HostAccess ClSmallPipeline::open_host_access() {
   HostAccess access;
   access.small.grid = grid_;
   if (memory_ == MemoryMode::shared) {
-    ScopedSpan span("sync 1: map the grid in place", SpanKind::wait);
+    ScopedSpan span("map the grid in place (waits for the grid build)", SpanKind::wait);
     // Blocking maps: each waits for the grid build (sync 1), then hands out
     // the buffer in place. The external force keeps its contents: the merge
     // rewrites only what changed.
@@ -147,7 +147,7 @@ HostAccess ClSmallPipeline::open_host_access() {
     access.external_force = map<hs_float2>(external_force_, count_, CL_MAP_READ | CL_MAP_WRITE);
   } else {
     {
-      ScopedSpan span("sync 1: wait for the grid", SpanKind::wait);
+      ScopedSpan span("wait for the grid build", SpanKind::wait);
       queue_.finish();
     }
     ScopedSpan span("copy the grid to the host", SpanKind::copy);
@@ -164,9 +164,13 @@ void ClSmallPipeline::close_host_access() {
     for (auto& [buffer, pointer] : mapped_) queue_.enqueueUnmapMemObject(buffer, pointer);
     mapped_.clear();
   } else {
-    ScopedSpan span("copy the external force to the device", SpanKind::copy);
-    queue_.enqueueWriteBuffer(external_force_, CL_TRUE, 0, std::max<std::size_t>(count_ * sizeof(hs_float2), 4),
-                              host_external_force_.data());
+    // Non-blocking (the host copy lives on): the device queue shows the copy.
+    log_.launch("copy the external force to the device", [&] {
+      cl::Event written;
+      queue_.enqueueWriteBuffer(external_force_, CL_FALSE, 0, std::max<std::size_t>(count_ * sizeof(hs_float2), 4),
+                                host_external_force_.data(), nullptr, &written);
+      return written;
+    }, SpanKind::copy);
   }
 }
 

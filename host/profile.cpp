@@ -193,7 +193,7 @@ std::string trace_event_json(const TracedRun& run) {
                         {"ph", "X"},               {"pid", 1},
                         {"tid", s.track},          {"ts", double(s.start_ns - t0) * 1e-3},
                         {"dur", double(s.end_ns - s.start_ns) * 1e-3}};
-    if (s.kind == SpanKind::device)
+    if (s.enqueue_ns != 0)  // a device-queue command
       e["args"] = {{"enqueued_us", double(s.enqueue_ns - t0) * 1e-3}, {"completion_seen_us", double(s.complete_ns - t0) * 1e-3}};
     events.push_back(e);
   }

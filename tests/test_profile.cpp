@@ -53,7 +53,7 @@ TEST(Profile, TraceIsValidTraceEventJsonWithTheExpectedTracksAndPhases) {
       EXPECT_TRUE(names.count("copy the grid to the host"));
       EXPECT_TRUE(names.count("copy the external force to the device"));
     } else {
-      EXPECT_TRUE(names.count("sync 1: map the grid in place"));
+      EXPECT_TRUE(names.count("map the grid in place (waits for the grid build)"));
     }
   }
 }
@@ -75,7 +75,7 @@ TEST(Profile, SpansNestWithinEachThreadAndDeviceCommandsNeverOverlap) {
               << run.label << ", track " << run.tracks[std::size_t(track)] << ": '" << s.name << "' overlaps '"
               << open.back()->name << "' without nesting";
         }
-        if (s.kind == SpanKind::device) {
+        if (track == Trace::instance().device_track()) {
           ASSERT_TRUE(open.empty()) << "device commands overlap on an in-order queue: " << s.name;
         }
         open.push_back(&s);
@@ -88,7 +88,7 @@ TEST(Profile, DeviceSpansFallInsideTheirHostEnqueueToCompletionWindow) {
   for (const TracedRun& run : runs()) {
     int device = 0;
     for (const Span& s : run.spans) {
-      if (s.kind != SpanKind::device) continue;
+      if (s.track != Trace::instance().device_track()) continue;
       ++device;
       EXPECT_GE(s.start_ns, s.enqueue_ns) << s.name;
       EXPECT_LE(s.end_ns, s.complete_ns) << s.name;
