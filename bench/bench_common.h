@@ -2,6 +2,8 @@
 #pragma once
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -31,5 +33,37 @@ inline Measurement measure(const Scene& scene, const SimulationOptions& options,
   const Percentiles p = percentiles(ms);
   return {sim.description(), p, double(scene.small.size() + scene.large.size()) / (p.median * 1e-3)};
 }
+
+// Command-line options of the benchmarks: `--name value` pairs.
+class Options {
+ public:
+  Options(int argc, char** argv, std::string usage) : argc_(argc), argv_(argv), usage_(std::move(usage)) {}
+  // Next option name, or "" at the end.
+  std::string next_name() { return ++i_ < argc_ ? argv_[i_] : ""; }
+  std::string value() {
+    if (i_ + 1 >= argc_) fail(std::string(argv_[i_]) + " needs a value");
+    return argv_[++i_];
+  }
+  int integer() {
+    const std::string v = value();
+    try {
+      std::size_t used = 0;
+      const int n = std::stoi(v, &used);
+      if (used == v.size()) return n;
+    } catch (const std::exception&) {
+    }
+    fail(std::string(argv_[i_ - 1]) + " expects a whole number, got '" + v + "'");
+  }
+  [[noreturn]] void fail(const std::string& why) const {
+    std::fprintf(stderr, "%s\nusage: %s %s\n", why.c_str(), argv_[0], usage_.c_str());
+    std::exit(2);
+  }
+
+ private:
+  int argc_;
+  char** argv_;
+  std::string usage_;
+  int i_ = 0;
+};
 
 }  // namespace hetsim::bench

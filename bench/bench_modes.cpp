@@ -37,28 +37,17 @@ int main(int argc, char** argv) {
   std::vector<std::string> scenes;
   std::string device, csv;
   int steps = 60, warmup = 10, threads = 0, repeats = 3;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--steps") steps = std::stoi(next());
-    else if (a == "--warmup") warmup = std::stoi(next());
-    else if (a == "--threads") threads = std::stoi(next());
-    else if (a == "--repeats") repeats = std::max(1, std::stoi(next()));
-    else if (a == "--device") device = next();
-    else if (a == "--csv") csv = next();
-    else if (a == "--scene") scenes.push_back(next());
-    else {
-      std::fprintf(stderr,
-                   "usage: %s [--steps N] [--warmup N] [--repeats N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]\n",
-                   argv[0]);
-      return 2;
-    }
+  bench::Options options(argc, argv,
+                         "[--steps N] [--warmup N] [--repeats N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]");
+  for (std::string a; !(a = options.next_name()).empty();) {
+    if (a == "--steps") steps = options.integer();
+    else if (a == "--warmup") warmup = options.integer();
+    else if (a == "--threads") threads = options.integer();
+    else if (a == "--repeats") repeats = std::max(1, options.integer());
+    else if (a == "--device") device = options.value();
+    else if (a == "--csv") csv = options.value();
+    else if (a == "--scene") scenes.push_back(options.value());
+    else options.fail("unknown option " + a);
   }
   if (scenes.empty())
     scenes = {std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json",

@@ -66,24 +66,14 @@ int main(int argc, char** argv) {
   std::string scene_path = std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json";
   std::string device, csv;
   int steps = 200, warmup = 20;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--scene") scene_path = next();
-    else if (a == "--steps") steps = std::stoi(next());
-    else if (a == "--warmup") warmup = std::stoi(next());
-    else if (a == "--device") device = next();
-    else if (a == "--csv") csv = next();
-    else {
-      std::fprintf(stderr, "usage: %s [--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]\n", argv[0]);
-      return 2;
-    }
+  bench::Options options(argc, argv, "[--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]");
+  for (std::string a; !(a = options.next_name()).empty();) {
+    if (a == "--scene") scene_path = options.value();
+    else if (a == "--steps") steps = options.integer();
+    else if (a == "--warmup") warmup = options.integer();
+    else if (a == "--device") device = options.value();
+    else if (a == "--csv") csv = options.value();
+    else options.fail("unknown option " + a);
   }
   try {
     Scene scene = load_scene(scene_path);

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.h"
 #include "cl_small_pipeline.h"
 #include "output.h"
 #include "physics.h"
@@ -80,19 +81,12 @@ CollisionTimes collision_times(const Scene& scene, const SmallState& state, cons
 int main(int argc, char** argv) {
   int steps = 50, mix_steps = 200;
   std::string device;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (i + 1 >= argc) {
-      std::fprintf(stderr, "usage: %s [--steps N] [--mix-steps N] [--device D]\n", argv[0]);
-      return 2;
-    }
-    if (a == "--steps") steps = std::stoi(argv[++i]);
-    else if (a == "--mix-steps") mix_steps = std::stoi(argv[++i]);
-    else if (a == "--device") device = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: %s [--steps N] [--mix-steps N] [--device D]\n", argv[0]);
-      return 2;
-    }
+  bench::Options options(argc, argv, "[--steps N] [--mix-steps N] [--device D]");
+  for (std::string a; !(a = options.next_name()).empty();) {
+    if (a == "--steps") steps = options.integer();
+    else if (a == "--mix-steps") mix_steps = options.integer();
+    else if (a == "--device") device = options.value();
+    else options.fail("unknown option " + a);
   }
   try {
     Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
