@@ -13,6 +13,9 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+find_package(SDL2 REQUIRED)  # the demo and its tests
+find_package(SDL2_image REQUIRED)
+find_package(SDL2_ttf REQUIRED)
 
 # The race-check build runs the CPU phases on std::thread, which
 # ThreadSanitizer sees (scheduler/parallel.h).
@@ -42,3 +45,4 @@ enable_testing()
 add_subdirectory(host)
 add_subdirectory(tests)
 add_subdirectory(bench)
+add_subdirectory(demos)

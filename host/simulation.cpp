@@ -1,5 +1,6 @@
 #include "simulation.h"
 
+#include <cmath>
 #include <cstdio>
 
 #include "cl_runtime.h"
@@ -158,6 +159,28 @@ std::array<double, 2> Simulation::momentum() {
     m[1] += mass * p.vy;
   }
   return m;
+}
+
+void Simulation::set_wall_motion(std::size_t group, const WallMotion& motion) {
+  if (group >= scene_.walls.size())
+    throw Error("no wall group " + std::to_string(group) + " (the scene has " + std::to_string(scene_.walls.size()) + ")");
+  scene_.walls[group].motion = motion;
+}
+
+Scene Simulation::scene_now() {
+  Scene s = scene_;
+  const double t = time();
+  for (WallGroup& g : s.walls) {
+    if (!g.motion) continue;
+    WallMotion& m = *g.motion;
+    if (m.period > 0.0f) m.phase = float(std::fmod(double(m.phase) + 2.0 * M_PI * t / m.period, 2.0 * M_PI));
+  }
+  for (const ParticleRecord& p : particles()) {
+    if (p.group == Group::small) s.small[std::size_t(p.id)] = {p.x, p.y, p.vx, p.vy};
+    else s.large[std::size_t(p.id)] = {p.x, p.y, p.vx, p.vy, p.radius};
+  }
+  s.dt = physics_.dt;
+  return s;
 }
 
 OutsideReport Simulation::outside() const { return stepper_->last_outside(); }

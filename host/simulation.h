@@ -76,6 +76,15 @@ class Simulation {
   double kinetic_energy();
   std::array<double, 2> momentum();
 
+  // Changes a wall group's motion from the next step on (the demo's rocking
+  // controls). The caller keeps the walls continuous (see wavemachine.cpp).
+  void set_wall_motion(std::size_t group, const WallMotion& motion);
+  // The current state as a scene that starts now: particles where they are,
+  // oscillating walls' phases advanced to the current time. A new
+  // Simulation from it continues this one (in another mode, say). Walls with
+  // a constant velocity are not advanced: they restart from the scene.
+  Scene scene_now();
+
   // Particles outside the domain during the last step.
   OutsideReport outside() const;
   const StepProfile& last_profile() const;

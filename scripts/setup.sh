@@ -7,6 +7,7 @@ packages=(
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libtbb-dev nlohmann-json3-dev libgtest-dev
   librsvg2-bin fonts-dejavu-core
+  libsdl2-dev libsdl2-image-dev libsdl2-ttf-dev
 )
 missing=()
 for p in "${packages[@]}"; do

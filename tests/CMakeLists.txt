@@ -18,3 +18,11 @@ add_test(NAME cli.no_opencl_platform COMMAND hetsim_cli devices)
 set_tests_properties(cli.no_opencl_platform PROPERTIES
   ENVIRONMENT "OCL_ICD_VENDORS=${CMAKE_BINARY_DIR}/no-icd-here;${HETSIM_TEST_ENV}"
   PASS_REGULAR_EXPRESSION "no OpenCL platform found.*pocl-opencl-icd")
+
+# The demo, headless (its own executable: it needs SDL2_image to read frames).
+add_executable(demo_tests test_demo.cpp)
+target_link_libraries(demo_tests PRIVATE SDL2::SDL2 SDL2_image::SDL2_image GTest::gtest_main)
+target_compile_definitions(demo_tests PRIVATE
+  HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" HETSIM_WAVEMACHINE="$<TARGET_FILE:wavemachine>")
+add_dependencies(demo_tests wavemachine)
+gtest_discover_tests(demo_tests PROPERTIES ENVIRONMENT "${HETSIM_TEST_ENV}" DISCOVERY_TIMEOUT 60)
