@@ -112,8 +112,8 @@ TracedRun trace_run(const Scene& scene, const ProfileRun& run, int warmup, int s
   return result;
 }
 
-RunSummary2 summarize(const TracedRun& run) {
-  RunSummary2 s;
+ProfileSummary summarize(const TracedRun& run) {
+  ProfileSummary s;
   s.label = run.label;
   const auto windows = step_windows(run);
   if (windows.empty()) return s;
@@ -203,10 +203,10 @@ std::string trace_event_json(const TracedRun& run) {
   return doc.dump(1);
 }
 
-std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<RunSummary2>& summaries,
+std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<ProfileSummary>& summaries,
                          double window_ms) {
   if (window_ms <= 0.0) {  // fitted: two of the slowest mode's median steps
-    for (const RunSummary2& s : summaries) window_ms = std::max(window_ms, 2.0 * s.step_ms);
+    for (const ProfileSummary& s : summaries) window_ms = std::max(window_ms, 2.0 * s.step_ms);
   }
   const double width = 1100, left = 170, right = 20, row_h = 18, gap = 34;
   const double scale = (width - left - right) / window_ms;
@@ -301,7 +301,7 @@ std::vector<std::string> run_profile(const ProfileOptions& options) {
   if (ec) throw Error("cannot create the output folder '" + options.out_dir + "': " + ec.message());
   const Scene scene = load_scene(options.scene_path);
   std::vector<TracedRun> runs;
-  std::vector<RunSummary2> summaries;
+  std::vector<ProfileSummary> summaries;
   std::vector<std::string> written;
   for (const ProfileRun& run : options.runs) {
     runs.push_back(trace_run(scene, run, options.warmup, options.steps));
@@ -326,7 +326,7 @@ std::vector<std::string> run_profile(const ProfileOptions& options) {
   md << "# Profile: " << options.scene_path << "\n\n" << options.steps << " traced steps after " << options.warmup
      << " warm-up steps per mode.\n\n";
   for (std::size_t r = 0; r < runs.size(); ++r) {
-    const RunSummary2& s = summaries[r];
+    const ProfileSummary& s = summaries[r];
     nlohmann::json j = {{"backend", runs[r].description},
                         {"step_ms", s.step_ms},
                         {"untraced_step_ms", s.untraced_step_ms},
@@ -368,12 +368,12 @@ std::vector<std::string> run_profile(const ProfileOptions& options) {
     md << "\n";
     json[s.label] = j;
   }
-  const auto find = [&](const char* label) -> const RunSummary2* {
-    for (const RunSummary2& s : summaries)
+  const auto find = [&](const char* label) -> const ProfileSummary* {
+    for (const ProfileSummary& s : summaries)
       if (s.label == label) return &s;
     return nullptr;
   };
-  if (const RunSummary2 *shared = find("shared"), *copy = find("copy"); shared && copy && shared->step_ms > 0) {
+  if (const ProfileSummary *shared = find("shared"), *copy = find("copy"); shared && copy && shared->step_ms > 0) {
     json["copy_over_shared"] = copy->step_ms / shared->step_ms;
     char line[128];
     std::snprintf(line, sizeof line, "Step time copy / shared: %.2f\n", copy->step_ms / shared->step_ms);

@@ -44,7 +44,7 @@ struct ThreadSummary {
   double idle_percent = 0.0;
 };
 
-struct RunSummary2 {
+struct ProfileSummary {
   std::string label;
   double step_ms = 0.0;      // median of the "step" spans
   double untraced_step_ms = 0.0;
@@ -58,9 +58,9 @@ struct RunSummary2 {
 };
 
 TracedRun trace_run(const Scene& scene, const ProfileRun& run, int warmup, int steps);
-RunSummary2 summarize(const TracedRun& run);
+ProfileSummary summarize(const TracedRun& run);
 std::string trace_event_json(const TracedRun& run);
-std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<RunSummary2>& summaries,
+std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<ProfileSummary>& summaries,
                          double window_ms);
 
 // The whole command: returns the files written.

@@ -99,7 +99,7 @@ TEST(Profile, DeviceSpansFallInsideTheirHostEnqueueToCompletionWindow) {
 
 TEST(Profile, SummaryAgreesWithTheSpans) {
   for (const TracedRun& run : runs()) {
-    const RunSummary2 s = summarize(run);
+    const ProfileSummary s = summarize(run);
     std::vector<double> steps;
     double copy_total = 0.0;
     for (const Span& span : run.spans) {
