@@ -4,7 +4,6 @@
 // steps), particle-steps per second and the ratio.
 //
 //   bench_small_pipeline [--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]
-#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <string>

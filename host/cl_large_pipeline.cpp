@@ -153,13 +153,15 @@ unsigned int ClLargePipeline::status() {
   return status;
 }
 
-void ClLargePipeline::download(LargeState& state) {
+void ClLargePipeline::download(LargeState& state, bool with_velocity) {
   state.position.resize(count_);
-  state.velocity.resize(count_);
+  state.velocity.resize(with_velocity ? count_ : 0);
   state.radius = radius_;
   if (count_ == 0) return;
   small_.queue_.enqueueReadBuffer(position_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.position.data());
-  small_.queue_.enqueueReadBuffer(velocity_[current_], CL_TRUE, 0, count_ * sizeof(hs_float2), state.velocity.data());
+  if (with_velocity)
+    small_.queue_.enqueueReadBuffer(velocity_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.velocity.data());
+  small_.queue_.finish();
 }
 
 }  // namespace hetsim

@@ -24,7 +24,8 @@ class ClLargePipeline {
   // After the queue finished (the small pipeline's finish()): the failure code.
   unsigned int status();
   void commit() { current_ = 1 - current_; }
-  void download(LargeState& state);
+  // Positions and velocities (the domain check each step needs positions only).
+  void download(LargeState& state, bool with_velocity = true);
 
  private:
   void reserve_reactions(std::size_t count);

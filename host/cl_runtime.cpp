@@ -60,7 +60,7 @@ LaunchLog::LaunchLog(cl::CommandQueue queue, bool profiling)
 void LaunchLog::record(const char* name, const cl::Event& event, std::int64_t enqueue_ns, SpanKind kind) {
   if (profiling_) {
     const std::int64_t after = trace_now_ns();
-    events_.push_back({name, event, enqueue_ns ? enqueue_ns : after, after, kind});
+    events_.push_back({name, event, enqueue_ns, after, kind});
   }
   if (sync_each_) {
     try {

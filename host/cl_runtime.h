@@ -56,11 +56,8 @@ class LaunchLog {
   };
   LaunchLog(cl::CommandQueue queue, bool profiling);
   bool profiling() const { return profiling_; }
-  // `enqueue_ns`: host time just before the command was enqueued (tracing);
+  // Runs an enqueue and records its event with the host time before it;
   // `kind`: device work, or a copy between host and device.
-  void record(const char* name, const cl::Event& event, std::int64_t enqueue_ns = 0,
-              SpanKind kind = SpanKind::device);
-  // Runs an enqueue and records its event with the host time before it.
   template <class Enqueue>
   void launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
     const std::int64_t before = trace_now_ns();
@@ -76,6 +73,7 @@ class LaunchLog {
   void flush_to_trace(std::int64_t complete_ns);
 
  private:
+  void record(const char* name, const cl::Event& event, std::int64_t enqueue_ns, SpanKind kind);
   struct Entry {
     const char* name;
     cl::Event event;

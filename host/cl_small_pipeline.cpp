@@ -4,6 +4,8 @@
 namespace hetsim {
 namespace {
 
+constexpr cl_uint kZero = 0;
+
 std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
 
 std::size_t pick_group_size(const cl::Device& device, std::size_t wanted) {
@@ -22,7 +24,7 @@ cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes) {
 ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
                          const cl::Device& device, std::size_t max_count)
     : group_(pick_group_size(device, 64)),
-      zero_(context, CL_MEM_READ_WRITE, sizeof(cl_uint)),
+      zero_(context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof(cl_uint), const_cast<cl_uint*>(&kZero)),
       chunk_sums_(program, "scan_chunk_sums"),
       chunk_write_(program, "scan_chunk_write") {
   for (std::size_t n = max_count; n > kChunk;) {
@@ -31,9 +33,6 @@ ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
     scanned_sums_.push_back(device_buffer(context, chunks * sizeof(cl_uint)));
     n = chunks;
   }
-  cl::CommandQueue queue(context, device);
-  queue.enqueueFillBuffer(zero_, cl_uint(0), 0, sizeof(cl_uint));
-  queue.finish();
 }
 
 void ClPrefixSum::run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
@@ -151,7 +150,8 @@ HostAccess ClSmallPipeline::open_host_access() {
       queue_.finish();
     }
     ScopedSpan span("copy the grid to the host", SpanKind::copy);
-    read_for_host(host_small_, host_cells_);
+    download(host_small_);
+    read_grid(host_cells_, false);
     access.small = view_of(host_small_, host_cells_);
     access.external_force = host_external_force_;
   }
@@ -256,12 +256,7 @@ void ClSmallPipeline::collide() {
                        cell_particles_, walls_, params_, force_); });
 }
 
-void ClSmallPipeline::read_for_host(SmallState& state, CellGrid& grid) {
-  download(state);
-  read_grid(grid);
-}
-
-void ClSmallPipeline::read_grid(CellGrid& grid) {
+void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {
   grid.grid = grid_;
   if (count_ == 0) {  // nothing was built
     grid.cell_of.clear();
@@ -272,7 +267,7 @@ void ClSmallPipeline::read_grid(CellGrid& grid) {
     grid.first_outside = -1;
     return;
   }
-  grid.cell_of.resize(count_);
+  grid.cell_of.resize(with_cell_of ? count_ : 0);
   grid.cell_start.resize(cells_);
   grid.cell_count.resize(cells_);
   grid.cell_particles.resize(count_);
@@ -280,21 +275,14 @@ void ClSmallPipeline::read_grid(CellGrid& grid) {
   queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
   queue_.enqueueReadBuffer(cell_start_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_start.data());
   queue_.enqueueReadBuffer(cell_count_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_count.data());
-  if (count_ > 0) {
+  if (with_cell_of)
     queue_.enqueueReadBuffer(cell_of_, CL_FALSE, 0, count_ * sizeof(cl_int), grid.cell_of.data());
-    queue_.enqueueReadBuffer(cell_particles_, CL_FALSE, 0, count_ * sizeof(cl_uint),
-                             grid.cell_particles.data());
-  }
+  queue_.enqueueReadBuffer(cell_particles_, CL_FALSE, 0, count_ * sizeof(cl_uint), grid.cell_particles.data());
   queue_.finish();
   grid.outside_count = outside[0];
   grid.first_outside = outside[0] > 0 ? outside[1] : -1;
   // The list holds only the particles inside the grid.
   grid.cell_particles.resize(count_ - std::size_t(outside[0]));
-}
-
-void ClSmallPipeline::write_external_force(const std::vector<hs_float2>& force) {
-  if (count_ == 0) return;
-  queue_.enqueueWriteBuffer(external_force_, CL_FALSE, 0, count_ * sizeof(hs_float2), force.data());
 }
 
 void ClSmallPipeline::integrate() {

@@ -66,9 +66,6 @@ class ClSmallPipeline {
   void set_params(const hs_small_params& params);
   void build_grid();
   void collide();
-  // What the host needs for large-small collision (blocking reads).
-  void read_for_host(SmallState& state, CellGrid& grid);
-  void write_external_force(const std::vector<hs_float2>& force);
   // After build_grid(): waits for it (the first synchronisation) and gives
   // the host the current positions, velocities and grid, and the external
   // force buffer to fill. Only kernels that neither write those buffers nor
@@ -92,8 +89,9 @@ class ClSmallPipeline {
   // Makes the integrated state current (after a successful finish).
   void commit();
 
-  // Test access: the grid as built on the device.
-  void read_grid(CellGrid& grid);
+  // The grid as built on the device (blocking). The copy mode's host access
+  // leaves out cell_of, which large-small collision does not read.
+  void read_grid(CellGrid& grid, bool with_cell_of = true);
   cl::CommandQueue& queue() { return queue_; }
   LaunchLog& launch_log() { return log_; }
   const DeviceInfo& device() const { return device_; }

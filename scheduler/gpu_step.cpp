@@ -60,7 +60,7 @@ class GpuStepper final : public Stepper {
     outside_.small_count = outside_count;
     outside_.first_small_id = first_outside;
     if (!radius_.empty()) {
-      large_.download(large_cache_);
+      large_.download(large_cache_, false);
       count_large_outside(large_cache_, grid_, domain_max_, outside_);
     }
   }
