@@ -13,6 +13,7 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
+find_package(box2d 2.4 REQUIRED)  # the rigid bodies
 find_package(SDL2 REQUIRED)  # the demo and its tests
 find_package(SDL2_image REQUIRED)
 find_package(SDL2_ttf REQUIRED)

@@ -70,7 +70,7 @@ CollisionTimes collision_times(const Scene& scene, const SmallState& state, cons
     for (const LaunchLog::Timing& t : pipeline.launch_log().collect())
       if (std::string(t.name) == "collide_small" && s >= 3) device_ms.push_back(t.ms);
     const auto start = std::chrono::steady_clock::now();
-    small_forces_parallel(state, cells, walls, params, force);
+    small_forces_parallel(state, cells, walls, BodyContacts{}, params, force);
     if (s >= 3) host_ms.push_back(ms_since(start));
   }
   return {percentiles(device_ms).median, percentiles(host_ms).median};

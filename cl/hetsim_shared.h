@@ -19,6 +19,7 @@ typedef float2 hs_float2;
 #define hs_floor(x) floor(x)
 #define hs_isfinite(x) isfinite(x)
 #else
+#include <atomic>
 #include <cmath>
 #define HS_FN inline
 #define HS_GLOBAL
@@ -80,24 +81,10 @@ typedef struct {
 /* ---- contact model: linear spring-dashpot with Coulomb-limited tangential
  * damping (docs/physics.md) ---- */
 
-/* Force on body i from a contact with body j.
- *   d     = x_j - x_i (for a wall: closest point on the wall - x_i)
- *   v_rel = v_j - v_i
- *   reach = r_i + r_j (for a wall: r_i)
- * The dashpot sees the normal speed capped at overlap / dt: in the step where
- * a contact begins or ends the disks overlap for only part of the step, and
- * an uncapped dashpot would act for all of it (an O(dt) error in the
- * restitution that depends on where in a step the contact starts).
- * Antisymmetric to the last bit: swapping i and j negates d and v_rel exactly,
- * hence negates the result exactly, so pair forces conserve momentum. */
-HS_FN hs_float2 hs_contact_force(hs_float2 d, hs_float2 v_rel, float reach, float stiffness,
-                                 float damping, float friction, float inv_dt) {
-  float dist2 = d.x * d.x + d.y * d.y;
-  if (dist2 >= reach * reach || dist2 == 0.0f) return hs_make_float2(0.0f, 0.0f);
-  float dist = hs_sqrt(dist2);
-  float inv_dist = 1.0f / dist;
-  hs_float2 n = d * inv_dist;                /* from i towards j */
-  float overlap = reach - dist;
+/* hs_contact_force from the unit normal n (from i towards j) and the
+ * overlap (> 0): the form a disk-polygon contact gives. */
+HS_FN hs_float2 hs_normal_contact_force(hs_float2 n, float overlap, hs_float2 v_rel, float stiffness,
+                                        float damping, float friction, float inv_dt) {
   float v_n = v_rel.x * n.x + v_rel.y * n.y; /* > 0 when separating */
   float v_cap = overlap * inv_dt;
   float v_damped = v_n > v_cap ? v_cap : (v_n < -v_cap ? -v_cap : v_n);
@@ -115,6 +102,26 @@ HS_FN hs_float2 hs_contact_force(hs_float2 d, hs_float2 v_rel, float reach, floa
     }
   }
   return force;
+}
+
+/* Force on body i from a contact with body j.
+ *   d     = x_j - x_i (for a wall: closest point on the wall - x_i)
+ *   v_rel = v_j - v_i
+ *   reach = r_i + r_j (for a wall: r_i)
+ * The dashpot sees the normal speed capped at overlap / dt: in the step where
+ * a contact begins or ends the disks overlap for only part of the step, and
+ * an uncapped dashpot would act for all of it (an O(dt) error in the
+ * restitution that depends on where in a step the contact starts).
+ * Antisymmetric to the last bit: swapping i and j negates d and v_rel exactly,
+ * hence negates the result exactly, so pair forces conserve momentum. */
+HS_FN hs_float2 hs_contact_force(hs_float2 d, hs_float2 v_rel, float reach, float stiffness,
+                                 float damping, float friction, float inv_dt) {
+  float dist2 = d.x * d.x + d.y * d.y;
+  if (dist2 >= reach * reach || dist2 == 0.0f) return hs_make_float2(0.0f, 0.0f);
+  float dist = hs_sqrt(dist2);
+  float inv_dist = 1.0f / dist;
+  hs_float2 n = d * inv_dist; /* from i towards j */
+  return hs_normal_contact_force(n, reach - dist, v_rel, stiffness, damping, friction, inv_dt);
 }
 
 /* Whether a contact exists: exactly the case where hs_contact_force can be
@@ -149,6 +156,147 @@ HS_FN hs_float2 hs_wall_force(hs_wall w, hs_float2 p, hs_float2 v, float radius,
   hs_float2 wall_velocity =
       hs_make_float2(w.vx - w.angular_velocity * arm.y, w.vy + w.angular_velocity * arm.x);
   return hs_contact_force(q - p, wall_velocity - v, radius, stiffness, damping, friction, inv_dt);
+}
+
+/* ---- rigid bodies (Box2D's side; docs/physics.md, "Rigid bodies") ---- */
+
+#define HS_MAX_POLYGON_VERTICES 8
+
+/* One convex shape of a rigid body at the current time, in world space. A
+ * polygon lists its vertices counter-clockwise with each edge's outward unit
+ * normal; a circle has vertex_count 0, its centre in x[0], y[0] and its
+ * radius. 160 bytes. */
+typedef struct {
+  float x[HS_MAX_POLYGON_VERTICES], y[HS_MAX_POLYGON_VERTICES];
+  float normal_x[HS_MAX_POLYGON_VERTICES], normal_y[HS_MAX_POLYGON_VERTICES];
+  float radius;
+  float min_x, min_y, max_x, max_y; /* bounding box of the shape */
+  float centre_x, centre_y;         /* the body's centre of mass */
+  float vx, vy, angular_velocity;   /* the body's velocity at its centre of mass */
+  float inv_mass;                   /* the body's, for the damping's effective mass */
+  int body;
+  int vertex_count;
+  int pad[3];
+} hs_body_shape;
+
+/* What the body contacts need besides the shapes. Reactions are summed as
+ * 64-bit fixed-point integers (value * scale, truncated), because integer
+ * addition does not depend on the order: the sums are the same bits whatever
+ * the thread count or the array order. The scales are powers of two, so
+ * value * scale is exact. 32 bytes. */
+typedef struct {
+  int shape_count;
+  float stiffness;
+  float friction;
+  float inv_dt;
+  float two_zeta_sqrt_k;
+  float damping_offset;
+  float force_scale;
+  float torque_scale;
+} hs_body_params;
+
+#ifdef __OPENCL_VERSION__
+typedef long hs_long;
+typedef ulong hs_ulong;
+#define HS_ATOMIC_ADD_U32(p, v) atomic_add((p), (v))
+#else
+typedef long long hs_long;
+typedef unsigned long long hs_ulong;
+#define HS_ATOMIC_ADD_U32(p, v) std::atomic_ref<unsigned int>(*(p)).fetch_add((v), std::memory_order_relaxed)
+#endif
+
+/* sum[0..1] is a two's-complement 64-bit integer, low word first; adds
+ * `value` to it with 32-bit atomics only (no int64 atomics extension needed):
+ * each add's carry out of the low word follows from the low word it saw. */
+HS_FN void hs_fixed_add(HS_GLOBAL unsigned int* sum, hs_long value) {
+  unsigned int lo = (unsigned int)value;
+  unsigned int hi = (unsigned int)((hs_ulong)value >> 32);
+  unsigned int old = HS_ATOMIC_ADD_U32(&sum[0], lo);
+  unsigned int carry = (unsigned int)(old + lo) < old ? 1u : 0u;
+  if (hi + carry != 0u) HS_ATOMIC_ADD_U32(&sum[1], hi + carry);
+}
+
+/* Contact of a disk (centre p, radius r) with a shape: the unit normal n
+ * from p into the shape and the signed separation of p from the shape's
+ * surface (negative inside a polygon). Returns 0 when they do not touch.
+ * Polygons follow Box2D's circle-polygon test: the edge of greatest
+ * separation, then its face or one of its two vertices. */
+HS_FN int hs_shape_contact(HS_GLOBAL const hs_body_shape* s, hs_float2 p, float r, hs_float2* n, float* separation) {
+  if (s->vertex_count == 0) {
+    hs_float2 d = hs_make_float2(s->x[0] - p.x, s->y[0] - p.y);
+    float reach = r + s->radius;
+    if (!hs_touching(d, reach)) return 0;
+    float dist = hs_sqrt(d.x * d.x + d.y * d.y);
+    *n = d * (1.0f / dist);
+    *separation = dist - s->radius;
+    return 1;
+  }
+  int best_edge = 0;
+  float best = -3.0e38f;
+  for (int e = 0; e < s->vertex_count; ++e) {
+    float sep = s->normal_x[e] * (p.x - s->x[e]) + s->normal_y[e] * (p.y - s->y[e]);
+    if (sep > best) {
+      best = sep;
+      best_edge = e;
+    }
+  }
+  if (best >= r) return 0;
+  hs_float2 face_normal = hs_make_float2(s->normal_x[best_edge], s->normal_y[best_edge]);
+  if (best <= 0.0f) { /* centre inside: out through the nearest face */
+    *n = -face_normal;
+    *separation = best;
+    return 1;
+  }
+  int next = best_edge + 1 < s->vertex_count ? best_edge + 1 : 0;
+  hs_float2 v1 = hs_make_float2(s->x[best_edge], s->y[best_edge]);
+  hs_float2 v2 = hs_make_float2(s->x[next], s->y[next]);
+  hs_float2 q;
+  hs_float2 e12 = v2 - v1;
+  hs_float2 p1 = p - v1, p2 = p - v2;
+  if (p1.x * e12.x + p1.y * e12.y <= 0.0f) q = v1;
+  else if (-(p2.x * e12.x + p2.y * e12.y) <= 0.0f) q = v2;
+  else {
+    *n = -face_normal;
+    *separation = best;
+    return 1;
+  }
+  hs_float2 d = q - p;
+  if (!hs_touching(d, r)) return 0;
+  float dist = hs_sqrt(d.x * d.x + d.y * d.y);
+  *n = d * (1.0f / dist);
+  *separation = dist;
+  return 1;
+}
+
+/* `force` plus the forces on a disk (position p, velocity v, radius r,
+ * inverse mass inv_mass) from every shape, in shape order. Each contact's
+ * reaction, the force and its torque about the body's centre of mass, is
+ * added to body_sums[3 * body + {0, 1, 2}] (each two words, see
+ * hs_fixed_add). With no shape touching, `force` comes back unchanged. */
+HS_FN hs_float2 hs_add_body_forces(hs_float2 force, hs_float2 p, hs_float2 v, float r, float inv_mass,
+                                   HS_GLOBAL const hs_body_shape* shapes, hs_body_params bp,
+                                   HS_GLOBAL unsigned int* body_sums) {
+  for (int k = 0; k < bp.shape_count; ++k) {
+    HS_GLOBAL const hs_body_shape* s = &shapes[k];
+    if (p.x + r <= s->min_x || p.x - r >= s->max_x || p.y + r <= s->min_y || p.y - r >= s->max_y) continue;
+    hs_float2 n;
+    float separation;
+    if (!hs_shape_contact(s, p, r, &n, &separation)) continue;
+    hs_float2 q = p + n * separation; /* the contact point, on the shape's surface */
+    hs_float2 arm = q - hs_make_float2(s->centre_x, s->centre_y);
+    hs_float2 body_velocity =
+        hs_make_float2(s->vx - s->angular_velocity * arm.y, s->vy + s->angular_velocity * arm.x);
+    float damping = hs_pair_damping(bp.two_zeta_sqrt_k, bp.damping_offset, inv_mass, s->inv_mass);
+    hs_float2 f = hs_normal_contact_force(n, r - separation, body_velocity - v, bp.stiffness, damping,
+                                          bp.friction, bp.inv_dt);
+    force += f;
+    float torque = arm.y * f.x - arm.x * f.y; /* arm x (-f) */
+    HS_GLOBAL unsigned int* sum = body_sums + 6 * s->body;
+    hs_fixed_add(sum, (hs_long)(-f.x * bp.force_scale));
+    hs_fixed_add(sum + 2, (hs_long)(-f.y * bp.force_scale));
+    hs_fixed_add(sum + 4, (hs_long)(torque * bp.torque_scale));
+  }
+  return force;
 }
 
 /* ---- grid ---- */

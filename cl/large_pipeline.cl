@@ -70,7 +70,7 @@ __kernel void large_small_count(__global const float2* large_position, __global 
 }
 
 /* Force on large particle i, in the order of every other path: large-large
- * over all large particles ascending, walls, then large-small. */
+ * over all large particles ascending, walls, bodies, then large-small. */
 __kernel void large_forces(__global const float2* large_position, __global const float2* large_velocity,
                            __global const float* large_radius, __global const float* large_inv_mass,
                            __global const float* damping_small, __global const float* damping_wall,
@@ -79,7 +79,9 @@ __kernel void large_forces(__global const float2* large_position, __global const
                            __global const unsigned int* cell_particles, __global const hs_wall* walls,
                            __constant hs_small_params* small_params, __constant hs_large_params* large_params,
                            __global const unsigned int* offsets, __global unsigned int* reaction_small,
-                           __global float2* reaction_force, __global float2* force) {
+                           __global float2* reaction_force, __global const hs_body_shape* shapes,
+                           __constant hs_body_params* body_params, __global unsigned int* body_sums,
+                           __global float2* force) {
   int i = get_global_id(0);
   hs_large_params lp = *large_params;
   if (i >= lp.count) return;
@@ -96,6 +98,8 @@ __kernel void large_forces(__global const float2* large_position, __global const
   }
   for (int w = 0; w < lp.wall_count; ++w)
     f += hs_wall_force(walls[w], xi, vi, ri, lp.stiffness, damping_wall[i], lp.friction, lp.inv_dt);
+  hs_body_params bp = *body_params;
+  if (bp.shape_count > 0) f = hs_add_body_forces(f, xi, vi, ri, large_inv_mass[i], shapes, bp, body_sums);
   if (lp.small_count > 0)
     large_small_contacts(i, large_position, large_velocity, large_radius, damping_small, small_position,
                          small_velocity, cell_start, cell_count, cell_particles, *small_params, lp, reaction_small,

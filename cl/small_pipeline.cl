@@ -112,12 +112,16 @@ __kernel void collide_small(__global const float2* position, __global const floa
                             __global const unsigned int* cell_count,
                             __global const unsigned int* cell_particles,
                             __global const hs_wall* walls, __constant hs_small_params* params,
-                            __global float2* force) {
+                            __global const hs_body_shape* shapes, __constant hs_body_params* body_params,
+                            __global unsigned int* body_sums, __global float2* force) {
   int i = get_global_id(0);
   hs_small_params p = *params;
   if (i >= p.count) return;
-  force[i] = hs_small_force(i, position, velocity, cell_of, cell_start, cell_count,
-                            cell_particles, walls, p);
+  hs_float2 f = hs_small_force(i, position, velocity, cell_of, cell_start, cell_count, cell_particles, walls, p);
+  hs_body_params bp = *body_params;
+  if (bp.shape_count > 0)
+    f = hs_add_body_forces(f, position[i], velocity[i], p.radius, p.inv_mass, shapes, bp, body_sums);
+  force[i] = f;
 }
 
 /* Symplectic Euler with the external (large-small) force added. Writes to

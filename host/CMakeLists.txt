@@ -11,7 +11,7 @@ add_custom_command(
   VERBATIM)
 
 add_library(hetsim STATIC
-  physics.cpp reference.cpp cl_runtime.cpp cl_small_pipeline.cpp cl_large_pipeline.cpp simulation.cpp output.cpp profile.cpp
+  physics.cpp reference.cpp rigid_bodies.cpp cl_runtime.cpp cl_small_pipeline.cpp cl_large_pipeline.cpp simulation.cpp output.cpp profile.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/step_common.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/reference_step.cpp
   ${CMAKE_SOURCE_DIR}/scheduler/gpu_step.cpp
@@ -27,7 +27,7 @@ add_library(hetsim::hetsim ALIAS hetsim)
 target_include_directories(hetsim PUBLIC ${CMAKE_SOURCE_DIR}/host ${CMAKE_SOURCE_DIR}/cl
                                          ${CMAKE_SOURCE_DIR}/scheduler)
 target_link_libraries(hetsim PUBLIC hetsim_scene hetsim_options OpenCL::OpenCL TBB::tbb Threads::Threads
-                             PRIVATE nlohmann_json::nlohmann_json)
+                             PRIVATE nlohmann_json::nlohmann_json box2d::box2d)
 
 add_executable(hetsim_cli cli.cpp)
 set_target_properties(hetsim_cli PROPERTIES OUTPUT_NAME hetsim RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -113,7 +113,7 @@ void ClLargePipeline::collide() {
   log.launch("large_forces", [&] { return forces_(per_large, position_[current_], velocity_[current_], radius_buffer_, inv_mass_, damping_small_,
                      damping_wall_, small_position, small_velocity, small_.cell_start_, small_.cell_count_,
                      small_.cell_particles_, small_.walls_, small_.params_, params_, contact_offset_, reaction_small_,
-                     reaction_force_, force_); });
+                     reaction_force_, small_.shapes_, small_.body_params_, small_.body_sums_, force_); });
   if (small_count == 0) return;
   log.launch("clear_reaction_counts", [&] {
     cl::Event cleared;

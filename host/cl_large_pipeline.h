@@ -50,7 +50,7 @@ class ClLargePipeline {
       count_contacts_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
                     cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
-                    cl::Buffer, cl::Buffer>
+                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer>
       forces_;
   cl::KernelFunctor<cl::Buffer, cl_uint, cl::Buffer, cl::Buffer> rank_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> scatter_;

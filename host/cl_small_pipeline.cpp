@@ -103,6 +103,10 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
   external_force_ = make_buffer(vec_bytes, true);
   queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
   walls_ = device_buffer(context_, std::max<std::size_t>(wall_count, 1) * sizeof(hs_wall));
+  shapes_ = device_buffer(context_, sizeof(hs_body_shape));
+  body_sums_ = device_buffer(context_, 6 * sizeof(cl_uint));
+  body_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_body_params));
+  queue_.enqueueWriteBuffer(body_params_, CL_TRUE, 0, sizeof body_params_host_, &body_params_host_);
   cell_of_ = device_buffer(context_, count_ * sizeof(cl_int));
   rank_ = device_buffer(context_, count_ * sizeof(cl_uint));
   cell_particles_ = make_buffer(count_ * sizeof(cl_uint), true);
@@ -231,6 +235,33 @@ void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
   queue_.enqueueWriteBuffer(walls_, CL_FALSE, 0, walls_host_.size() * sizeof(hs_wall), walls_host_.data());
 }
 
+void ClSmallPipeline::set_bodies(std::span<const hs_body_shape> shapes, const hs_body_params& params,
+                                 std::size_t body_count) {
+  // The counts are fixed for a run: the buffers grow once.
+  if (shapes.size() > shape_capacity_) {
+    shape_capacity_ = shapes.size();
+    shapes_ = device_buffer(context_, shape_capacity_ * sizeof(hs_body_shape));
+  }
+  if (body_count > body_capacity_) {
+    body_capacity_ = body_count;
+    body_sums_ = device_buffer(context_, 6 * body_capacity_ * sizeof(cl_uint));
+  }
+  shapes_host_.assign(shapes.begin(), shapes.end());  // non-blocking writes read the host memory later
+  body_params_host_ = params;
+  body_params_host_.shape_count = int(shapes.size());
+  if (!shapes.empty())
+    queue_.enqueueWriteBuffer(shapes_, CL_FALSE, 0, shapes.size() * sizeof(hs_body_shape), shapes_host_.data());
+  queue_.enqueueWriteBuffer(body_params_, CL_FALSE, 0, sizeof body_params_host_, &body_params_host_);
+  queue_.enqueueFillBuffer(body_sums_, cl_uint(0), 0, 6 * body_capacity_ * sizeof(cl_uint));
+}
+
+cl::Event ClSmallPipeline::read_body_sums(std::vector<unsigned int>& out) {
+  out.resize(6 * body_capacity_);
+  cl::Event read;
+  queue_.enqueueReadBuffer(body_sums_, CL_FALSE, 0, out.size() * sizeof(cl_uint), out.data(), nullptr, &read);
+  return read;
+}
+
 void ClSmallPipeline::build_grid() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   queue_.enqueueWriteBuffer(outside_, CL_FALSE, 0, sizeof outside_init_, outside_init_);
@@ -253,7 +284,7 @@ void ClSmallPipeline::collide() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   log_.launch("collide_small", [&] { return collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
                        position_[current_], velocity_[current_], cell_of_, cell_start_, cell_count_,
-                       cell_particles_, walls_, params_, force_); });
+                       cell_particles_, walls_, params_, shapes_, body_params_, body_sums_, force_); });
 }
 
 void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {

@@ -2,7 +2,8 @@
 // and the oneTBB pool), so they sum the same terms in the same order:
 //   1. large-large, over `others` in ascending index (touching pairs only);
 //   2. walls, in order;
-//   3. large-small, over the small grid's cells under the bounding box of
+//   3. rigid bodies' shapes, in order (their reactions go to bodies.sums);
+//   4. large-small, over the small grid's cells under the bounding box of
 //      the reach, row by row, particles ascending within a cell; each
 //      touching contact's force on the large particle is added, and its
 //      reaction is handed to `on_small(j, force_on_large)`.
@@ -32,7 +33,7 @@ inline SmallGridView view_of(const SmallState& small, const CellGrid& cells) {
 template <class Others, class OnSmall>
 hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Others& others,
                                const SmallGridView& small, std::span<const hs_wall> walls,
-                               const PhysicsParams& physics, OnSmall&& on_small) {
+                               const BodyContacts& bodies, const PhysicsParams& physics, OnSmall&& on_small) {
   const hs_float2 xi = large.position[i], vi = large.velocity[i];
   const float ri = large.radius[i];
   const float k = physics.stiffness, mu = physics.friction, inv_dt = physics.inv_dt;
@@ -47,6 +48,7 @@ hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Oth
     f += hs_contact_force(d, large.velocity[j] - vi, reach, k, c, mu, inv_dt);
   }
   for (const hs_wall& w : walls) f += hs_wall_force(w, xi, vi, ri, k, physics.damping_large_wall[i], mu, inv_dt);
+  f = bodies.add(f, xi, vi, ri, physics.large_inv_mass[i]);
   if (small.position.empty()) return f;
   const hs_grid& g = small.grid;
   const float reach = ri + physics.small_radius;

@@ -150,48 +150,56 @@ PhysicsParams derive_physics(const Scene& scene) {
   return p;
 }
 
+std::array<float, 2> wall_pivot(const WallGroup& group) {
+  return group.motion ? group.motion->pivot : std::array<float, 2>{0.0f, 0.0f};
+}
+
+WallPose wall_pose(const WallGroup& group, double t) {
+  const std::array<float, 2> pivot = wall_pivot(group);
+  WallPose pose{pivot[0], pivot[1], 0.0, 0.0, 0.0, 0.0};
+  if (!group.motion) return pose;
+  const WallMotion& m = *group.motion;
+  double s = 0.0, ds = 0.0;  // sin(2 pi t / T + phase) and its time derivative
+  if (m.period > 0.0f) {
+    const double w = 2.0 * kPi / m.period;
+    s = std::sin(w * t + m.phase);
+    ds = w * std::cos(w * t + m.phase);
+  }
+  pose.angle = m.angular_velocity * t + m.rotation_amplitude * s;
+  pose.omega = m.angular_velocity + m.rotation_amplitude * ds;
+  pose.x += m.velocity[0] * t + m.translation_amplitude[0] * s;
+  pose.y += m.velocity[1] * t + m.translation_amplitude[1] * s;
+  pose.vx = m.velocity[0] + m.translation_amplitude[0] * ds;
+  pose.vy = m.velocity[1] + m.translation_amplitude[1] * ds;
+  return pose;
+}
+
+void place_walls(const WallGroup& group, const WallPose& pose, std::vector<hs_wall>& walls) {
+  const std::array<float, 2> pivot = wall_pivot(group);
+  const double c = std::cos(pose.angle), sn = std::sin(pose.angle);
+  auto place = [&](const std::array<float, 2>& q, float& x, float& y) {
+    const double dx = q[0] - pivot[0], dy = q[1] - pivot[1];
+    x = float(pose.x + c * dx - sn * dy);
+    y = float(pose.y + sn * dx + c * dy);
+  };
+  for (const Segment& s : group.segments) {
+    hs_wall w{};
+    place(s.a, w.ax, w.ay);
+    place(s.b, w.bx, w.by);
+    const float ex = w.bx - w.ax, ey = w.by - w.ay;
+    w.inv_length2 = 1.0f / (ex * ex + ey * ey);
+    w.vx = float(pose.vx);
+    w.vy = float(pose.vy);
+    w.angular_velocity = float(pose.omega);
+    w.pivot_x = float(pose.x);
+    w.pivot_y = float(pose.y);
+    walls.push_back(w);
+  }
+}
+
 std::vector<hs_wall> walls_at(const Scene& scene, double t) {
   std::vector<hs_wall> walls;
-  for (const WallGroup& group : scene.walls) {
-    double angle = 0.0, omega = 0.0, ox = 0.0, oy = 0.0, vx = 0.0, vy = 0.0;
-    double px = 0.0, py = 0.0;
-    if (group.motion) {
-      const WallMotion& m = *group.motion;
-      px = m.pivot[0];
-      py = m.pivot[1];
-      double s = 0.0, ds = 0.0;  // sin(2 pi t / T + phase) and its time derivative
-      if (m.period > 0.0f) {
-        const double w = 2.0 * kPi / m.period;
-        s = std::sin(w * t + m.phase);
-        ds = w * std::cos(w * t + m.phase);
-      }
-      angle = m.angular_velocity * t + m.rotation_amplitude * s;
-      omega = m.angular_velocity + m.rotation_amplitude * ds;
-      ox = m.velocity[0] * t + m.translation_amplitude[0] * s;
-      oy = m.velocity[1] * t + m.translation_amplitude[1] * s;
-      vx = m.velocity[0] + m.translation_amplitude[0] * ds;
-      vy = m.velocity[1] + m.translation_amplitude[1] * ds;
-    }
-    const double c = std::cos(angle), sn = std::sin(angle);
-    auto place = [&](const std::array<float, 2>& q, float& x, float& y) {
-      const double dx = q[0] - px, dy = q[1] - py;
-      x = float(px + ox + c * dx - sn * dy);
-      y = float(py + oy + sn * dx + c * dy);
-    };
-    for (const Segment& s : group.segments) {
-      hs_wall w{};
-      place(s.a, w.ax, w.ay);
-      place(s.b, w.bx, w.by);
-      const float ex = w.bx - w.ax, ey = w.by - w.ay;
-      w.inv_length2 = 1.0f / (ex * ex + ey * ey);
-      w.vx = float(vx);
-      w.vy = float(vy);
-      w.angular_velocity = float(omega);
-      w.pivot_x = float(px + ox);
-      w.pivot_y = float(py + oy);
-      walls.push_back(w);
-    }
-  }
+  for (const WallGroup& group : scene.walls) place_walls(group, wall_pose(group, t), walls);
   return walls;
 }
 

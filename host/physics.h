@@ -52,6 +52,16 @@ double calibrated_damping_ratio(double restitution, double omega_dt);
 // Wall segments at time t, with each group's rigid velocity.
 std::vector<hs_wall> walls_at(const Scene& scene, double t);
 
+// Where a wall group's motion puts it at time t: its pivot (which the group
+// rotates about), its angle, and their rates.
+struct WallPose {
+  double x, y, angle, vx, vy, omega;
+};
+WallPose wall_pose(const WallGroup& group, double t);
+std::array<float, 2> wall_pivot(const WallGroup& group);  // in the scene's coordinates
+// Appends the group's segments placed at `pose`.
+void place_walls(const WallGroup& group, const WallPose& pose, std::vector<hs_wall>& walls);
+
 // The small-particle grid over the scene's domain (cell = small diameter).
 // Throws SceneError (field "domain") when it would exceed max_cells.
 hs_grid make_small_grid(const Scene& scene, long long max_cells = 1ll << 28);

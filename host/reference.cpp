@@ -68,20 +68,21 @@ void sort_cells_by_id(std::span<const std::int32_t> id, CellGrid& grid) {
 }
 
 void small_forces_reference(const SmallState& small, const CellGrid& grid,
-                            std::span<const hs_wall> walls, const hs_small_params& params,
-                            std::vector<hs_float2>& force) {
+                            std::span<const hs_wall> walls, const BodyContacts& bodies,
+                            const hs_small_params& params, std::vector<hs_float2>& force) {
   force.resize(small.position.size());
   for (int i = 0; i < params.count; ++i) {
-    force[std::size_t(i)] = hs_small_force(i, small.position.data(), small.velocity.data(),
-                                           grid.cell_of.data(), grid.cell_start.data(),
-                                           grid.cell_count.data(), grid.cell_particles.data(),
-                                           walls.data(), params);
+    const std::size_t s = std::size_t(i);
+    force[s] = bodies.add(hs_small_force(i, small.position.data(), small.velocity.data(), grid.cell_of.data(),
+                                         grid.cell_start.data(), grid.cell_count.data(),
+                                         grid.cell_particles.data(), walls.data(), params),
+                          small.position[s], small.velocity[s], params.radius, params.inv_mass);
   }
 }
 
 void large_forces_reference(const LargeState& large, const SmallState& small, const CellGrid& grid,
-                            std::span<const hs_wall> walls, const PhysicsParams& physics,
-                            std::vector<hs_float2>& large_force,
+                            std::span<const hs_wall> walls, const BodyContacts& bodies,
+                            const PhysicsParams& physics, std::vector<hs_float2>& large_force,
                             std::vector<hs_float2>& small_external_force) {
   const std::size_t n = large.position.size();
   large_force.assign(n, hs_float2{0.0f, 0.0f});
@@ -91,7 +92,7 @@ void large_forces_reference(const LargeState& large, const SmallState& small, co
   std::vector<std::size_t> everyone(n);
   for (std::size_t j = 0; j < n; ++j) everyone[j] = j;
   for (std::size_t i = 0; i < n; ++i) {
-    large_force[i] = large_particle_force(i, large, everyone, view, walls, physics,
+    large_force[i] = large_particle_force(i, large, everyone, view, walls, bodies, physics,
                                           [&](unsigned int j, hs_float2 fs) { small_external_force[j] -= fs; });
   }
 }

@@ -17,18 +17,18 @@ void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> positi
                           CellGrid& out);
 void sort_cells_by_id(std::span<const std::int32_t> id, CellGrid& grid);
 
-// Force on every small particle from small particles and walls.
+// Force on every small particle from small particles, walls and bodies.
 void small_forces_reference(const SmallState& small, const CellGrid& grid,
-                            std::span<const hs_wall> walls, const hs_small_params& params,
-                            std::vector<hs_float2>& force);
+                            std::span<const hs_wall> walls, const BodyContacts& bodies,
+                            const hs_small_params& params, std::vector<hs_float2>& force);
 
-// Forces on large particles (from large particles, walls and small particles)
+// Forces on large particles (from large particles, walls, bodies and small particles)
 // and the reaction on small particles. Small particles are found through the
 // small grid: for each large particle, the cells its bounding box overlaps.
 // small_external_force must be sized to the small count; it is overwritten.
 void large_forces_reference(const LargeState& large, const SmallState& small, const CellGrid& grid,
-                            std::span<const hs_wall> walls, const PhysicsParams& physics,
-                            std::vector<hs_float2>& large_force,
+                            std::span<const hs_wall> walls, const BodyContacts& bodies,
+                            const PhysicsParams& physics, std::vector<hs_float2>& large_force,
                             std::vector<hs_float2>& small_external_force);
 
 }  // namespace hetsim

@@ -321,12 +321,13 @@ class SceneReader {
 
   // One use per reader: the scene is moved out at the end.
   Scene read(const json& root) {
-    in_.object(root, "", {"domain", "gravity", "dt", "material", "walls", "small", "large"});
+    in_.object(root, "", {"domain", "gravity", "dt", "material", "walls", "bodies", "small", "large"});
     read_domain(in_.require(root, "", "domain"));
     scene_.gravity = in_.optional_point(root, "", "gravity");
     if (const json* dt = Reader::find(root, "dt")) scene_.dt = in_.number(*dt, "dt", kPositive);
     read_material(in_.require(root, "", "material"));
     if (const json* walls = Reader::find(root, "walls")) read_walls(*walls);
+    if (const json* bodies = Reader::find(root, "bodies")) read_bodies(*bodies);
 
     // Both sections are validated before anything is expanded; large particles
     // are placed before small fills, which step around them.
@@ -399,6 +400,121 @@ class SceneReader {
       in_.fail(join(path, "period"), Reader::find(v, "period"),
                "must be > 0 when translation_amplitude or rotation_amplitude_deg is nonzero");
     return m;
+  }
+
+  // Box2D welds polygon vertices closer than half its linear slop (5 mm), so
+  // shorter edges would silently change the shape.
+  static constexpr float kMinBodyEdge = 0.005f;
+
+  void read_bodies(const json& v) {
+    in_.array(v, "bodies", "rigid bodies");
+    for (std::size_t b = 0; b < v.size(); ++b) {
+      const std::string path = at("bodies", b);
+      const json& body = in_.object(v[b], path,
+                                    {"shape", "size", "vertices", "radius", "position", "angle_deg", "velocity",
+                                     "angular_velocity_deg", "density", "friction", "restitution"});
+      RigidBody out;
+      const json& shape = in_.require(body, path, "shape");
+      const std::string shape_path = join(path, "shape");
+      const std::string name = shape.is_string() ? shape.get<std::string>() : "";
+      auto allow_only = [&](const char* key) {
+        for (const char* other : {"size", "vertices", "radius"})
+          if (std::strcmp(other, key) != 0 && Reader::find(body, other))
+            in_.fail(join(path, other), Reader::find(body, other), "does not apply to shape '" + name + "' (give " + key + ")");
+      };
+      if (name == "box") {
+        allow_only("size");
+        const std::string size_path = join(path, "size");
+        auto [w, h] = in_.numbers<2>(in_.require(body, path, "size"), size_path, "[width, height]");
+        if (!(w >= kMinBodyEdge && h >= kMinBodyEdge))
+          in_.fail(size_path, &body["size"], "both sides must be >= " + fmt(kMinBodyEdge) + " m (Box2D's smallest edge)");
+        out.shape = BodyShape::box;
+        out.vertices = {{-w / 2, -h / 2}, {w / 2, -h / 2}, {w / 2, h / 2}, {-w / 2, h / 2}};
+      } else if (name == "polygon") {
+        allow_only("vertices");
+        out.shape = BodyShape::polygon;
+        out.vertices = read_polygon(in_.require(body, path, "vertices"), join(path, "vertices"));
+      } else if (name == "circle") {
+        allow_only("radius");
+        out.shape = BodyShape::circle;
+        out.radius = in_.required_number(body, path, "radius", kPositive);
+        if (out.radius < kMinBodyEdge)
+          in_.fail(join(path, "radius"), &body["radius"], "must be >= " + fmt(kMinBodyEdge) + " m (Box2D's smallest size)");
+      } else {
+        in_.fail(shape_path, &shape, "must be \"box\", \"polygon\" or \"circle\"");
+      }
+      auto radians = [](float deg) { return static_cast<float>(deg * (std::numbers::pi / 180.0)); };
+      const std::string position_path = join(path, "position");
+      out.position = in_.numbers<2>(in_.require(body, path, "position"), position_path, "[x, y]");
+      check_in_domain(out.position[0], out.position[1], position_path, body["position"]);
+      out.angle = radians(in_.optional_number(body, path, "angle_deg", 0.0f, kAnyNumber));
+      out.velocity = in_.optional_point(body, path, "velocity");
+      out.angular_velocity = radians(in_.optional_number(body, path, "angular_velocity_deg", 0.0f, kAnyNumber));
+      out.density = in_.required_number(body, path, "density", kPositive);
+      out.friction = in_.optional_number(body, path, "friction", scene_.material.friction, kNonNegative);
+      out.restitution = in_.optional_number(body, path, "restitution", scene_.material.restitution, kUnitClosed);
+      scene_.bodies.push_back(std::move(out));
+    }
+  }
+
+  // 3 to 8 points (Box2D's limit) of a strictly convex polygon, in either
+  // winding; returned counter-clockwise.
+  std::vector<std::array<float, 2>> read_polygon(const json& v, const std::string& path) const {
+    if (!v.is_array() || v.size() < 3 || v.size() > 8)
+      in_.fail(path, &v, "must be an array of 3 to 8 points [x, y] (Box2D's polygon limit)");
+    std::vector<std::array<float, 2>> points;
+    for (std::size_t i = 0; i < v.size(); ++i) points.push_back(in_.numbers<2>(v[i], at(path, i), "[x, y]"));
+    const std::size_t n = points.size();
+    auto edge = [&](std::size_t i) {
+      const auto& a = points[i];
+      const auto& b = points[(i + 1) % n];
+      return std::array<double, 2>{double(b[0]) - a[0], double(b[1]) - a[1]};
+    };
+    double area2 = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& a = points[i];
+      const auto& b = points[(i + 1) % n];
+      area2 += double(a[0]) * b[1] - double(b[0]) * a[1];
+      const auto e = edge(i);
+      if (std::hypot(e[0], e[1]) < kMinBodyEdge)
+        in_.fail(at(path, (i + 1) % n), &v[(i + 1) % n],
+                 "is closer than " + fmt(kMinBodyEdge) + " m to the point before it (Box2D would merge them)");
+    }
+    const double sign = area2 > 0 ? 1.0 : -1.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto e0 = edge(i), e1 = edge((i + 1) % n);
+      if (sign * (e0[0] * e1[1] - e0[1] * e1[0]) <= 0)
+        in_.fail(at(path, (i + 1) % n), &v[(i + 1) % n], "makes the polygon non-convex or degenerate (Box2D needs a strictly convex polygon)");
+    }
+    if (sign < 0) std::reverse(points.begin(), points.end());
+    return points;
+  }
+
+  // Whether a disk overlaps a body (particle fills leave bodies free).
+  bool overlaps_body(double x, double y, double r) const {
+    for (const RigidBody& b : scene_.bodies) {
+      const double c = std::cos(double(b.angle)), sn = std::sin(double(b.angle));
+      // The disk's centre in the body's frame.
+      const double dx = x - b.position[0], dy = y - b.position[1];
+      const double lx = c * dx + sn * dy, ly = -sn * dx + c * dy;
+      if (b.shape == BodyShape::circle) {
+        if (std::hypot(lx, ly) < r + b.radius) return true;
+        continue;
+      }
+      bool inside = true;
+      double nearest = std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < b.vertices.size(); ++i) {
+        const auto& p = b.vertices[i];
+        const auto& q = b.vertices[(i + 1) % b.vertices.size()];
+        const double ex = double(q[0]) - p[0], ey = double(q[1]) - p[1];
+        const double px = lx - p[0], py = ly - p[1];
+        if (ex * py - ey * px < 0) inside = false;  // right of a CCW edge
+        const double t = std::clamp((px * ex + py * ey) / (ex * ex + ey * ey), 0.0, 1.0);
+        nearest = std::min(nearest, std::hypot(px - t * ex, py - t * ey));
+      }
+      if (inside || nearest < r) return true;
+    }
+    return false;
   }
 
   std::vector<SmallFill> read_small(const json& v) {
@@ -568,7 +684,7 @@ class SceneReader {
       for (int attempt = 0; attempt < kLargeAttempts && !done; ++attempt) {
         float x = static_cast<float>(f.rect.x0 + r + uniform01(rng) * (f.rect.width() - 2.0 * r));
         float y = static_cast<float>(f.rect.y0 + r + uniform01(rng) * (f.rect.height() - 2.0 * r));
-        if (grid.overlaps(x, y, r)) continue;
+        if (grid.overlaps(x, y, r) || overlaps_body(x, y, r)) continue;
         LargeParticle p{x, y, f.velocity[0], f.velocity[1], r};
         grid.insert(p);
         scene_.large.push_back(p);
@@ -624,7 +740,7 @@ class SceneReader {
         double cy = f.rect.y0 + s / 2 + static_cast<double>(j) * s;
         float x = static_cast<float>(jittered(cx, f.rect.x0, f.rect.x1));
         float y = static_cast<float>(jittered(cy, f.rect.y0, f.rect.y1));
-        if (grid.overlaps(x, y, r)) continue;
+        if (grid.overlaps(x, y, r) || overlaps_body(x, y, r)) continue;
         scene_.small.push_back({x, y, f.velocity[0], f.velocity[1]});
         ++taken;
       }
@@ -632,10 +748,10 @@ class SceneReader {
     if (f.count && taken < *f.count)
       in_.fail(count_path, count_json,
                "the rect holds only " + fmt_count(taken) + " particles at spacing " + fmt(s) +
-                   " after leaving room for large particles");
+                   " after leaving room for large particles and bodies");
     if (taken == 0)
       in_.fail(rect_path, rect_json,
-               "holds no particle at spacing " + fmt(s) + " (too small, or covered by large particles)");
+               "holds no particle at spacing " + fmt(s) + " (too small, or covered by large particles or bodies)");
   }
 
   Reader in_;
@@ -695,6 +811,15 @@ json parse_json(const std::string& text, const std::string& source) {
 }
 
 }  // namespace
+
+const char* body_shape_name(BodyShape shape) {
+  switch (shape) {
+    case BodyShape::box: return "box";
+    case BodyShape::polygon: return "polygon";
+    case BodyShape::circle: return "circle";
+  }
+  return "?";
+}
 
 Scene parse_scene(const std::string& json_text, const std::string& source_name) {
   json root = parse_json(json_text, source_name);

@@ -48,6 +48,24 @@ struct LargeParticle {
   float x, y, vx, vy, radius;
 };
 
+// A free rigid body, simulated by Box2D: one convex shape, a box or a polygon
+// (kept as its vertices, counter-clockwise, in the body's frame) or a circle.
+enum class BodyShape { box, polygon, circle };
+const char* body_shape_name(BodyShape shape);
+
+struct RigidBody {
+  BodyShape shape = BodyShape::box;
+  std::vector<std::array<float, 2>> vertices;  // box and polygon, body frame, CCW
+  float radius = 0.0f;                         // circle
+  std::array<float, 2> position{0.0f, 0.0f};   // of the body's origin
+  float angle = 0.0f;                          // rad
+  std::array<float, 2> velocity{0.0f, 0.0f};
+  float angular_velocity = 0.0f;  // rad/s
+  float density = 0.0f;           // areal, kg/m^2
+  float friction = 0.0f;          // between bodies and against walls, in Box2D
+  float restitution = 0.0f;       // likewise
+};
+
 struct Scene {
   std::string source;  // file name used in messages ("<string>" when parsed from text)
   std::array<float, 2> domain_min{}, domain_max{};
@@ -62,6 +80,8 @@ struct Scene {
 
   float large_density = 0.0f;
   std::vector<LargeParticle> large;
+
+  std::vector<RigidBody> bodies;  // with any, wall groups become Box2D bodies too
 };
 
 // Reads and validates a scene. Throws SceneError naming the file, the field

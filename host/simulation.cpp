@@ -80,6 +80,7 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     case Mode::cpu: stepper_ = make_cpu_stepper(scene_, physics_, options_.sort); break;
     case Mode::reference: stepper_ = make_reference_stepper(scene_, physics_); break;
   }
+  if (!scene_.bodies.empty()) rigid_ = std::make_unique<RigidWorld>(scene_, physics_);
 }
 
 Simulation::~Simulation() = default;
@@ -92,9 +93,36 @@ void Simulation::step() {
   StepContext context;
   context.step = steps_;
   context.time = time();
-  context.walls = walls_at(scene_, context.time);
-  arena_->execute([&] { stepper_->step(context); });
+  if (!rigid_) {
+    context.walls = walls_at(scene_, context.time);
+    arena_->execute([&] { stepper_->step(context); });
+    ++steps_;
+    return;
+  }
+  context.walls = rigid_->walls();
+  context.body_count = rigid_->body_count();
+  body_sums_.assign(6 * context.body_count, 0u);
+  context.bodies = BodyContacts{rigid_->shapes(), rigid_->contact_params(), body_sums_.data()};
+  const double t_next = double(steps_ + 1) * double(physics_.dt);
+  rigid_->save();
+  context.advance_bodies = [&] { rigid_->advance(body_sums_, scene_.walls, t_next); };
+  try {
+    arena_->execute([&] { stepper_->step(context); });
+  } catch (...) {
+    rigid_->restore();  // the last good state, bodies included
+    throw;
+  }
   ++steps_;
+}
+
+std::vector<BodyRecord> Simulation::bodies() const { return rigid_ ? rigid_->records() : std::vector<BodyRecord>{}; }
+
+std::vector<hs_wall> Simulation::walls_now() const { return rigid_ ? rigid_->walls() : walls_at(scene_, time()); }
+
+std::array<double, 3> Simulation::body_reaction(std::size_t b) const {
+  if (!rigid_ || b >= rigid_->body_count())
+    throw Error("no body " + std::to_string(b) + " (the scene has " + std::to_string(scene_.bodies.size()) + ")");
+  return rigid_->last_reaction(b);
 }
 
 void Simulation::refresh_snapshot() {
@@ -174,6 +202,13 @@ Scene Simulation::scene_now() {
     if (!g.motion) continue;
     WallMotion& m = *g.motion;
     if (m.period > 0.0f) m.phase = float(std::fmod(double(m.phase) + 2.0 * M_PI * t / m.period, 2.0 * M_PI));
+  }
+  const std::vector<BodyRecord> now = bodies();
+  for (std::size_t b = 0; b < now.size(); ++b) {
+    s.bodies[b].position = now[b].position;
+    s.bodies[b].angle = now[b].angle;
+    s.bodies[b].velocity = now[b].velocity;
+    s.bodies[b].angular_velocity = now[b].angular_velocity;
   }
   for (const ParticleRecord& p : particles()) {
     if (p.group == Group::small) s.small[std::size_t(p.id)] = {p.x, p.y, p.vx, p.vy};

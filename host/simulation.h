@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "physics.h"
+#include "rigid_bodies.h"
 #include "scene.h"
 #include "step_types.h"
 #include "zorder_sort.h"
@@ -74,7 +75,15 @@ class Simulation {
   std::vector<std::int32_t> small_slot_ids();
 
   double kinetic_energy();
-  std::array<double, 2> momentum();
+  std::array<double, 2> momentum();  // of the particles
+
+  // The free rigid bodies now (empty when the scene has none), and the
+  // reaction the particles put on body b in the last step (force x, y and
+  // torque about its centre of mass).
+  std::vector<BodyRecord> bodies() const;
+  std::array<double, 3> body_reaction(std::size_t b) const;
+  // The wall segments now (where Box2D has them, in a scene with bodies).
+  std::vector<hs_wall> walls_now() const;
 
   // Changes a wall group's motion from the next step on (the demo's rocking
   // controls). The caller keeps the walls continuous (see wavemachine.cpp).
@@ -96,6 +105,8 @@ class Simulation {
   PhysicsParams physics_;
   std::unique_ptr<tbb::task_arena> arena_;  // caps the pool at options.threads
   std::unique_ptr<Stepper> stepper_;
+  std::unique_ptr<RigidWorld> rigid_;  // with bodies only
+  std::vector<unsigned int> body_sums_;
   long long steps_ = 0;
   long long snapshot_step_ = -1;
   std::vector<ParticleRecord> snapshot_;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "hetsim_shared.h"
@@ -35,6 +36,21 @@ struct CellGrid {
   int outside_count = 0;
   int first_outside = -1;  // lowest id outside the grid, -1 when none
   std::vector<unsigned int> cell_cursor;  // scratch of the counting sort, kept to reuse its memory
+};
+
+// The rigid bodies as the particles see them during one step: their shapes,
+// the contact parameters, and where each contact's reaction is summed
+// (6 words per body: force x, force y, torque, each a 64-bit fixed-point
+// integer, see hs_add_body_forces). Empty without bodies.
+struct BodyContacts {
+  std::span<const hs_body_shape> shapes;
+  hs_body_params params{};
+  unsigned int* sums = nullptr;
+  bool empty() const { return shapes.empty(); }
+  // `force` plus the forces from every shape on a disk (host paths).
+  hs_float2 add(hs_float2 force, hs_float2 p, hs_float2 v, float radius, float inv_mass) const {
+    return empty() ? force : hs_add_body_forces(force, p, v, radius, inv_mass, shapes.data(), params, sums);
+  }
 };
 
 }  // namespace hetsim

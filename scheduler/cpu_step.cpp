@@ -34,8 +34,9 @@ class CpuStepper final : public HostStepper {
     }
     {
       PhaseTimer t(profile_, "small collision ∥ large collision");
-      parallel::invoke([&] { small_forces_parallel(small_, cells_, context.walls, params, small_force_); },
-                           [&] { large_step_.collide(large_, view_of(small_, cells_), context.walls); });
+      parallel::invoke(
+          [&] { small_forces_parallel(small_, cells_, context.walls, context.bodies, params, small_force_); },
+          [&] { large_step_.collide(large_, view_of(small_, cells_), context.walls, context.bodies); });
     }
     {
       PhaseTimer t(profile_, "merge large-small forces");
@@ -46,7 +47,10 @@ class CpuStepper final : public HostStepper {
       PhaseTimer t(profile_, "integration");
       parallel::invoke(
           [&] { small_failure = integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_); },
-          [&] { large_failure = large_step_.integrate(large_, large_next_); });
+          [&] {
+            large_failure = large_step_.integrate(large_, large_next_);
+            context.advance_bodies();  // Box2D, in the integration's idle time
+          });
     }
     finish_step(context.step, small_failure, large_failure);
   }

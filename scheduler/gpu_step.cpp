@@ -35,11 +35,21 @@ class GpuStepper final : public Stepper {
       small_.set_walls(context.walls);
       small_.set_params(small_params(physics_, grid_, int(ids_.size()), int(walls)));
       large_.set_params(large_params(physics_, radius_.size(), ids_.size(), walls));
+      small_.set_bodies(context.bodies.shapes, context.bodies.params, context.body_count);
       small_.build_grid();
       small_.collide();
       large_.collide();
+      const bool has_bodies = !context.bodies.empty();
+      cl::Event read;
+      if (has_bodies) read = small_.read_body_sums(device_body_sums_);
       small_.integrate();
       large_.integrate();
+      small_.queue().flush();
+      if (has_bodies) {  // Box2D runs while the device integrates
+        read.wait();
+        add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
+      }
+      context.advance_bodies();
       small_failure = small_.finish(outside_count, first_outside);
       large_failure = large_.status();
     }
@@ -85,6 +95,7 @@ class GpuStepper final : public Stepper {
   ClSmallPipeline small_;
   ClLargePipeline large_;
   LargeState large_cache_;
+  std::vector<unsigned int> device_body_sums_;
   OutsideReport outside_;
   StepProfile profile_;
 };

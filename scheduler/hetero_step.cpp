@@ -3,7 +3,7 @@
 // particles, with two synchronisations:
 //
 //   control thread   grid build ─┐ sync 1 ┌ small-small collision ─┐ sync 2 ┌ integrate small
-//   oneTBB pool                  └────────┴ large-small, large-large, merge ┴ integrate large
+//   oneTBB pool                  └────────┴ large-small, large-large, merge ┴ integrate large, Box2D
 //
 // Sync 1: the grid is built before large-small collision reads it.
 // Sync 2: the large-small forces are merged before integration reads them.
@@ -55,6 +55,7 @@ class HeteroStepper final : public Stepper {
       if (reorder_now) pipeline_->apply_order(new_order_);  // the safe point: before any kernel of the step
       pipeline_->set_walls(context.walls);
       pipeline_->set_params(params);
+      pipeline_->set_bodies(context.bodies.shapes, context.bodies.params, context.body_count);
       const std::span<const hs_float2> positions = sorting ? pipeline_->positions_for_host() : std::span<const hs_float2>{};
       pipeline_->build_grid();
       pipeline_->queue().flush();
@@ -85,21 +86,35 @@ class HeteroStepper final : public Stepper {
     if (!coupled) access.small.grid = grid_;
     {
       PhaseTimer t(profile_, "large-small and large-large collision (pool)");
-      large_step_.collide(large_, access.small, context.walls);
+      large_step_.collide(large_, access.small, context.walls, context.bodies);
     }
     {
       PhaseTimer t(profile_, "merge large-small forces (pool)");
       if (coupled) large_step_.merge(access.external_force);
     }
-    std::future<unsigned int> integrated = control_.post([&] {
+    const bool has_bodies = !context.bodies.empty();
+    std::future<void> body_sums_read = control_.post([&] {
       if (coupled) pipeline_->close_host_access();
+      // Read before the integration is enqueued, so it waits for the
+      // collision only.
+      cl::Event read;
+      if (has_bodies) read = pipeline_->read_body_sums(device_body_sums_);
       pipeline_->integrate();
-      return pipeline_->finish(outside_count_, first_outside_);
+      pipeline_->queue().flush();
+      if (has_bodies) read.wait();
     });
+    std::future<unsigned int> integrated =
+        control_.post([&] { return pipeline_->finish(outside_count_, first_outside_); });
     unsigned int small_failure, large_failure;
     {
       PhaseTimer t(profile_, "integrate large (pool)");
       large_failure = large_step_.integrate(large_, large_next_);
+    }
+    body_sums_read.get();
+    if (has_bodies) {
+      PhaseTimer t(profile_, "rigid bodies: Box2D step (pool)");
+      add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
+      context.advance_bodies();
     }
     {
       PhaseTimer t(profile_, "sync 2: wait for the small integration", SpanKind::wait);
@@ -146,6 +161,7 @@ class HeteroStepper final : public Stepper {
   std::vector<std::int32_t> ids_;  // id of each slot, following the device's order
   LargeState large_, large_next_;
   LargeParallel large_step_;
+  std::vector<unsigned int> device_body_sums_;
   int outside_count_ = 0, first_outside_ = -1;
   OutsideReport outside_;
   StepProfile profile_;

@@ -14,7 +14,8 @@ LargeParallel::LargeParallel(const LargeState& initial, std::size_t small_count,
       reactions_by_group_bucket_(groups_ * kBuckets),
       touched_(kBuckets) {}
 
-void LargeParallel::collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls) {
+void LargeParallel::collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls,
+                            const BodyContacts& bodies) {
   broadphase_.build(large.position);
   parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
     std::vector<std::uint32_t> others;
@@ -24,7 +25,7 @@ void LargeParallel::collide(const LargeState& large, const SmallGridView& small,
       const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
       for (std::size_t i = g * kGroupSize; i < end; ++i) {
         broadphase_.candidates(i, large.position, others);
-        force_[i] = large_particle_force(i, large, others, small, walls, physics_,
+        force_[i] = large_particle_force(i, large, others, small, walls, bodies, physics_,
                                          [&](std::uint32_t j, hs_float2 fs) { buckets[bucket_of(j)].push_back({j, fs}); });
       }
     }

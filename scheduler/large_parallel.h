@@ -1,7 +1,7 @@
 // Large particles on the oneTBB pool. The work is split into fixed groups of
 // kGroupSize large particles (never by thread count), each group writing
 // only its own buffers:
-//   - the force on each of its large particles (large-large, walls,
+//   - the force on each of its large particles (large-large, walls, bodies,
 //     large-small, see large_forces.h);
 //   - the reactions on small particles, as (small index, force) entries
 //     sorted into kBuckets lists by small-index range.
@@ -29,7 +29,8 @@ class LargeParallel {
 
   // Large-large, large-wall and large-small forces; reactions into the
   // groups' buffers.
-  void collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls);
+  void collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls,
+               const BodyContacts& bodies);
   // Reactions into the dense external-force buffer the small integration
   // reads; entries no longer touched are cleared.
   void merge(std::span<hs_float2> external_force);

@@ -19,11 +19,11 @@ class ReferenceStepper final : public HostStepper {
     }
     {
       PhaseTimer t(profile_, "small-small and small-wall collision");
-      small_forces_reference(small_, cells_, context.walls, params, small_force_);
+      small_forces_reference(small_, cells_, context.walls, context.bodies, params, small_force_);
     }
     {
       PhaseTimer t(profile_, "large collision");
-      large_forces_reference(large_, small_, cells_, context.walls, physics_, large_force_,
+      large_forces_reference(large_, small_, cells_, context.walls, context.bodies, physics_, large_force_,
                              external_force_);
     }
     unsigned int small_failure, large_failure;
@@ -32,6 +32,7 @@ class ReferenceStepper final : public HostStepper {
       small_failure = integrate_small_host(small_, small_force_, external_force_, physics_, small_next_);
       large_failure = integrate_large(large_, large_force_, physics_, large_next_);
     }
+    context.advance_bodies();
     finish_step(context.step, small_failure, large_failure);
   }
 

@@ -44,13 +44,14 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
 }
 
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
-                           const hs_small_params& params, std::vector<hs_float2>& force) {
+                           const BodyContacts& bodies, const hs_small_params& params, std::vector<hs_float2>& force) {
   force.resize(small.position.size());
   parallel::for_range(0, small.position.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t i = lo; i != hi; ++i)
-      force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
-                                grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
-                                walls.data(), params);
+      force[i] = bodies.add(hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
+                                           grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
+                                           walls.data(), params),
+                            small.position[i], small.velocity[i], params.radius, params.inv_mass);
   }, "small-small collision");
 }
 

@@ -18,7 +18,7 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
                          CellGrid& out);
 
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
-                           const hs_small_params& params, std::vector<hs_float2>& force);
+                           const BodyContacts& bodies, const hs_small_params& params, std::vector<hs_float2>& force);
 
 // Returns the failure code (kNoFailure when all is well).
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,

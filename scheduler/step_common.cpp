@@ -76,6 +76,21 @@ void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int 
                     large_next.velocity[std::size_t(id)], hint);
 }
 
+void add_fixed_sums(std::span<unsigned int> into, std::span<const unsigned int> from) {
+  for (std::size_t k = 0; k + 1 < std::min(into.size(), from.size()); k += 2) {
+    const std::uint64_t a = std::uint64_t(into[k]) | (std::uint64_t(into[k + 1]) << 32);
+    const std::uint64_t b = std::uint64_t(from[k]) | (std::uint64_t(from[k + 1]) << 32);
+    const std::uint64_t sum = a + b;  // modulo 2^64: two's-complement addition
+    into[k] = unsigned(sum);
+    into[k + 1] = unsigned(sum >> 32);
+  }
+}
+
+double fixed_value(const unsigned int* words, float scale) {
+  const std::uint64_t bits = std::uint64_t(words[0]) | (std::uint64_t(words[1]) << 32);
+  return double(std::int64_t(bits)) / double(scale);
+}
+
 void count_large_outside(const LargeState& large, const hs_grid& domain_grid,
                          const std::array<float, 2>& domain_max, OutsideReport& report) {
   report.large_count = 0;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -55,6 +56,13 @@ struct StepContext {
   long long step = 0;  // index of the step being taken (0 for the first)
   double time = 0.0;   // simulated time at its start
   std::vector<hs_wall> walls;
+  // Rigid bodies: shapes and reaction sums (empty without bodies). Every
+  // stepper calls advance_bodies() exactly once, after all reactions are in
+  // bodies.sums (device totals added with add_fixed_sums), while the
+  // integration runs: Box2D's step then fills the step's idle time.
+  BodyContacts bodies;
+  std::size_t body_count = 0;
+  std::function<void()> advance_bodies = [] {};
 };
 
 class Stepper {

@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   build-essential cmake pkg-config
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
-  libtbb-dev nlohmann-json3-dev libgtest-dev
+  libtbb-dev nlohmann-json3-dev libgtest-dev libbox2d-dev
   librsvg2-bin fonts-dejavu-core
   libsdl2-dev libsdl2-image-dev libsdl2-ttf-dev
 )

@@ -2,7 +2,7 @@ include(GoogleTest)
 
 add_executable(hetsim_tests
   test_support.cpp test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
-  test_cli.cpp test_modes.cpp test_zorder.cpp test_profile.cpp)
+  test_cli.cpp test_modes.cpp test_zorder.cpp test_profile.cpp test_bodies.cpp)
 target_link_libraries(hetsim_tests PRIVATE hetsim nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(hetsim_tests PRIVATE
   HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}" HETSIM_CLI="$<TARGET_FILE:hetsim_cli>")

@@ -240,6 +240,38 @@ const BadCase kBadCases[] = {
      "large.fills[1].count", "6000000"},
     {"small_total_over_limit", R"({"small": {"fills": [{"rect": [0, 0, 1, 1], "count": 100000001}]}})",
      "small.fills[0].count", "100000001"},
+    // rigid bodies
+    {"bodies_not_array", R"({"bodies": 3})", "bodies", "3"},
+    {"body_unknown_shape", R"({"bodies": [{"shape": "star", "position": [0.2, 0.2], "density": 1}]})", "bodies[0].shape",
+     R"("star")"},
+    {"body_missing_density", R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [0.2, 0.2]}]})",
+     "bodies[0].density", ""},
+    {"body_missing_position", R"({"bodies": [{"shape": "circle", "radius": 0.1, "density": 1}]})", "bodies[0].position", ""},
+    {"body_outside_domain", R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [2, 0.2], "density": 1}]})",
+     "bodies[0].position", "[2,0.2]"},
+    {"box_without_size", R"({"bodies": [{"shape": "box", "position": [0.2, 0.2], "density": 1}]})", "bodies[0].size", ""},
+    {"box_too_thin", R"({"bodies": [{"shape": "box", "size": [0.1, 0.001], "position": [0.2, 0.2], "density": 1}]})",
+     "bodies[0].size", "[0.1,0.001]"},
+    {"box_with_radius", R"({"bodies": [{"shape": "box", "size": [0.1, 0.1], "radius": 1, "position": [0.2, 0.2], "density": 1}]})",
+     "bodies[0].radius", "1"},
+    {"circle_negative_radius", R"({"bodies": [{"shape": "circle", "radius": -1, "position": [0.2, 0.2], "density": 1}]})",
+     "bodies[0].radius", "-1"},
+    {"polygon_two_points", R"({"bodies": [{"shape": "polygon", "vertices": [[0, 0], [1, 0]], "position": [0.2, 0.2], "density": 1}]})",
+     "bodies[0].vertices", "[[0,0],[1,0]]"},
+    {"polygon_nine_points",
+     R"({"bodies": [{"shape": "polygon", "vertices": [[0,0],[1,0],[2,1],[2,2],[1,3],[0,3],[-1,2],[-1,1],[-0.5,0.2]], "position": [0.2, 0.2], "density": 1}]})",
+     "bodies[0].vertices", "[[0,0],[1,0],[2,1],[2,2],[1,3],[0,3],[-1,2],[-1,1],[-0.5,..."},
+    {"polygon_not_convex",
+     R"({"bodies": [{"shape": "polygon", "vertices": [[0, 0], [0.1, 0], [0.05, 0.02], [0.1, 0.1], [0, 0.1]], "position": [0.2, 0.2], "density": 1}]})",
+     "bodies[0].vertices[2]", "[0.05,0.02]"},
+    {"polygon_close_points",
+     R"({"bodies": [{"shape": "polygon", "vertices": [[0, 0], [0.1, 0], [0.1, 0.001], [0, 0.1]], "position": [0.2, 0.2], "density": 1}]})",
+     "bodies[0].vertices[2]", "[0.1,0.001]"},
+    {"body_unknown_field", R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [0.2, 0.2], "density": 1, "mass": 2}]})",
+     "bodies[0].mass", "2"},
+    {"body_restitution_above_one",
+     R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [0.2, 0.2], "density": 1, "restitution": 1.5}]})",
+     "bodies[0].restitution", "1.5"},
     // nothing to simulate
     {"empty_scene", R"({"small": {"particles": null}})", "", ""},
     {"empty_particle_list", R"({"small": {"particles": []}})", "", ""},
@@ -493,6 +525,24 @@ TEST(GoodScene, SmallFillSkipsLargeParticles) {
   EXPECT_LT(s.small.size(), 100u);
   EXPECT_GT(s.small.size(), 80u);
   expect_no_overlaps(s);
+}
+
+TEST(GoodScene, FillsLeaveBodiesFreeAndPolygonsTurnCounterClockwise) {
+  const Scene s = parse_patched(R"({"small": {"particles": null, "fills": [{"rect": [0, 0, 1, 1]}]},
+    "bodies": [{"shape": "polygon", "vertices": [[0, 0.1], [0.1, -0.1], [-0.1, -0.1]], "position": [0.3, 0.3], "density": 1},
+               {"shape": "circle", "radius": 0.1, "position": [0.7, 0.7], "density": 1}]})");
+  ASSERT_EQ(s.bodies.size(), 2u);
+  const auto& v = s.bodies[0].vertices;  // given clockwise
+  const double area2 = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1]) - (v[2][0] - v[0][0]) * (v[1][1] - v[0][1]);
+  EXPECT_GT(area2, 0.0);
+  std::size_t near_circle = 0;
+  for (const auto& p : s.small) {
+    EXPECT_GE(std::hypot(p.x - 0.7, p.y - 0.7), 0.1 + 0.01 - 1e-6);
+    EXPECT_FALSE(p.x > 0.29 && p.x < 0.31 && p.y > 0.25 && p.y < 0.35) << "inside the triangle";
+    near_circle += std::hypot(p.x - 0.7, p.y - 0.7) < 0.13;
+  }
+  EXPECT_GT(near_circle, 5u);  // the fill reaches up to the body
+  EXPECT_LT(s.small.size(), 2500u);
 }
 
 TEST(GoodScene, LargeFillCountsRadiiAndNoOverlaps) {

@@ -1,0 +1,85 @@
+// The rigid-body side, simulated by Box2D 2.4: the scene's free bodies and,
+// with them, its wall groups. A rocking group (rotation about a fixed pivot)
+// becomes a heavy body on a motorised revolute joint whose motor drives it
+// along the group's motion; a translating group, a kinematic body; a static
+// group, a static body. The particles see the bodies' shapes and the walls
+// where Box2D has them, and each step's reactions from the particles go back
+// to the free bodies as a force and a torque before Box2D steps.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "hetsim_shared.h"
+#include "physics.h"
+#include "scene.h"
+
+class b2World;
+class b2Body;
+class b2RevoluteJoint;
+
+namespace hetsim {
+
+// A free body now, for drawing, tests and scene_now().
+struct BodyRecord {
+  BodyShape shape;
+  std::vector<std::array<float, 2>> outline;  // world vertices (box, polygon); empty for a circle
+  std::array<float, 2> position;              // of the body's origin (a circle's centre)
+  float angle;
+  float radius;  // circle
+  std::array<float, 2> centre;  // of mass
+  std::array<float, 2> velocity;  // of the centre of mass
+  float angular_velocity;
+  float mass, inertia;  // inertia about the centre of mass
+};
+
+class RigidWorld {
+ public:
+  RigidWorld(const Scene& scene, const PhysicsParams& physics);
+  ~RigidWorld();
+  RigidWorld(const RigidWorld&) = delete;
+  RigidWorld& operator=(const RigidWorld&) = delete;
+
+  std::size_t body_count() const { return free_.size(); }
+  // The wall segments where the wall group bodies are now.
+  std::vector<hs_wall> walls() const;
+  // The free bodies' shapes now, and the contact parameters.
+  const std::vector<hs_body_shape>& shapes();
+  const hs_body_params& contact_params() const { return params_; }
+
+  // Applies the reactions (6 words per body, see hs_add_body_forces) to the
+  // free bodies, drives the wall groups to their motion at time t_next, and
+  // steps Box2D by dt. save() first: restore() undoes the step.
+  void advance(std::span<const unsigned int> sums, const std::vector<WallGroup>& groups, double t_next);
+  void save();
+  void restore();
+
+  // The reaction of the last advance() on free body b: force x, y, torque.
+  std::array<double, 3> last_reaction(std::size_t b) const { return last_reaction_[b]; }
+  std::vector<BodyRecord> records() const;
+
+ private:
+  struct GroupBody {
+    b2Body* body;
+    b2RevoluteJoint* motor;  // rocking groups only
+  };
+  struct Saved {
+    float x, y, angle, vx, vy, omega;
+  };
+
+  PhysicsParams physics_;
+  hs_body_params params_{};
+  std::unique_ptr<b2World> world_;
+  b2Body* ground_ = nullptr;
+  std::vector<GroupBody> groups_;
+  std::vector<WallGroup> wall_groups_;  // their segments and pivots
+  std::vector<b2Body*> free_;
+  std::vector<BodyShape> free_shapes_;
+  std::vector<hs_body_shape> shapes_;
+  std::vector<std::array<double, 3>> last_reaction_;
+  std::vector<Saved> saved_;
+};
+
+}  // namespace hetsim
