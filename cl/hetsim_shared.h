@@ -195,6 +195,13 @@ typedef struct {
   float torque_scale;
 } hs_body_params;
 
+/* Cells first..last of one grid row: small particles in them may touch a
+ * shape. The runs of a step are disjoint, so each small particle's body
+ * forces are added by one work-item. 16 bytes. */
+typedef struct {
+  int row, first, last, pad;
+} hs_cell_run;
+
 #ifdef __OPENCL_VERSION__
 typedef long hs_long;
 typedef ulong hs_ulong;

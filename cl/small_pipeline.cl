@@ -112,16 +112,37 @@ __kernel void collide_small(__global const float2* position, __global const floa
                             __global const unsigned int* cell_count,
                             __global const unsigned int* cell_particles,
                             __global const hs_wall* walls, __constant hs_small_params* params,
-                            __global const hs_body_shape* shapes, __constant hs_body_params* body_params,
-                            __global unsigned int* body_sums, __global float2* force) {
+                            __global float2* force) {
   int i = get_global_id(0);
   hs_small_params p = *params;
   if (i >= p.count) return;
-  hs_float2 f = hs_small_force(i, position, velocity, cell_of, cell_start, cell_count, cell_particles, walls, p);
-  hs_body_params bp = *body_params;
-  if (bp.shape_count > 0)
-    f = hs_add_body_forces(f, position[i], velocity[i], p.radius, p.inv_mass, shapes, bp, body_sums);
-  force[i] = f;
+  force[i] = hs_small_force(i, position, velocity, cell_of, cell_start, cell_count,
+                            cell_particles, walls, p);
+}
+
+/* Adds the rigid bodies' forces after collide_small, only for the small
+ * particles in the cells under the shapes: HS_RUN_LANES work-items per run
+ * of cells, each taking every HS_RUN_LANES-th particle of the run. */
+#define HS_RUN_LANES 64
+__kernel void collide_bodies_small(__global const float2* position, __global const float2* velocity,
+                                   __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                                   __global const unsigned int* cell_particles, __global const hs_cell_run* runs,
+                                   int run_count, __constant hs_small_params* params,
+                                   __global const hs_body_shape* shapes, __constant hs_body_params* body_params,
+                                   __global unsigned int* body_sums, __global float2* force) {
+  int r = get_global_id(0) / HS_RUN_LANES;
+  int lane = get_global_id(0) % HS_RUN_LANES;
+  if (r >= run_count) return;
+  hs_small_params p = *params;
+  hs_cell_run run = runs[r];
+  int row = run.row * p.grid.nx;
+  unsigned int begin = cell_start[row + run.first];
+  unsigned int end = cell_start[row + run.last] + cell_count[row + run.last];
+  for (unsigned int s = begin + (unsigned int)lane; s < end; s += HS_RUN_LANES) {
+    unsigned int j = cell_particles[s];
+    force[j] = hs_add_body_forces(force[j], position[j], velocity[j], p.radius, p.inv_mass, shapes, *body_params,
+                                  body_sums);
+  }
 }
 
 /* Symplectic Euler with the external (large-small) force added. Writes to

@@ -87,6 +87,7 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
       scatter_(program_, "grid_scatter"),
       sort_cells_(program_, "grid_sort_cells"),
       collide_(program_, "collide_small"),
+      collide_bodies_(program_, "collide_bodies_small"),
       integrate_(program_, "integrate_small"),
       permute_(program_, "permute_small") {
   const std::size_t vec_bytes = count_ * sizeof(hs_float2);
@@ -105,6 +106,7 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
   walls_ = device_buffer(context_, std::max<std::size_t>(wall_count, 1) * sizeof(hs_wall));
   shapes_ = device_buffer(context_, sizeof(hs_body_shape));
   body_sums_ = device_buffer(context_, 6 * sizeof(cl_uint));
+  runs_ = device_buffer(context_, sizeof(hs_cell_run));
   body_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_body_params));
   queue_.enqueueWriteBuffer(body_params_, CL_TRUE, 0, sizeof body_params_host_, &body_params_host_);
   cell_of_ = device_buffer(context_, count_ * sizeof(cl_int));
@@ -235,8 +237,8 @@ void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
   queue_.enqueueWriteBuffer(walls_, CL_FALSE, 0, walls_host_.size() * sizeof(hs_wall), walls_host_.data());
 }
 
-void ClSmallPipeline::set_bodies(std::span<const hs_body_shape> shapes, const hs_body_params& params,
-                                 std::size_t body_count) {
+void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_count) {
+  const std::span<const hs_body_shape> shapes = bodies.shapes;
   // The counts are fixed for a run: the buffers grow once.
   if (shapes.size() > shape_capacity_) {
     shape_capacity_ = shapes.size();
@@ -246,8 +248,15 @@ void ClSmallPipeline::set_bodies(std::span<const hs_body_shape> shapes, const hs
     body_capacity_ = body_count;
     body_sums_ = device_buffer(context_, 6 * body_capacity_ * sizeof(cl_uint));
   }
+  if (bodies.runs.size() > run_capacity_) {  // grows with the bodies' reach; never shrinks
+    run_capacity_ = bodies.runs.size();
+    runs_ = device_buffer(context_, run_capacity_ * sizeof(hs_cell_run));
+  }
   shapes_host_.assign(shapes.begin(), shapes.end());  // non-blocking writes read the host memory later
-  body_params_host_ = params;
+  runs_host_.assign(bodies.runs.begin(), bodies.runs.end());
+  if (!runs_host_.empty())
+    queue_.enqueueWriteBuffer(runs_, CL_FALSE, 0, runs_host_.size() * sizeof(hs_cell_run), runs_host_.data());
+  body_params_host_ = bodies.params;
   body_params_host_.shape_count = int(shapes.size());
   if (!shapes.empty())
     queue_.enqueueWriteBuffer(shapes_, CL_FALSE, 0, shapes.size() * sizeof(hs_body_shape), shapes_host_.data());
@@ -284,7 +293,14 @@ void ClSmallPipeline::collide() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   log_.launch("collide_small", [&] { return collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
                        position_[current_], velocity_[current_], cell_of_, cell_start_, cell_count_,
-                       cell_particles_, walls_, params_, shapes_, body_params_, body_sums_, force_); });
+                       cell_particles_, walls_, params_, force_); });
+  if (body_params_host_.shape_count > 0 && !runs_host_.empty())
+    log_.launch("collide_bodies_small", [&] {
+      constexpr std::size_t kLanes = 64;  // HS_RUN_LANES in the kernel
+      return collide_bodies_(cl::EnqueueArgs(queue_, cl::NDRange(runs_host_.size() * kLanes), cl::NDRange(kLanes)),
+                             position_[current_], velocity_[current_], cell_start_, cell_count_, cell_particles_,
+                             runs_, cl_int(runs_host_.size()), params_, shapes_, body_params_, body_sums_, force_);
+    });
 }
 
 void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {

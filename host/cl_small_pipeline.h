@@ -63,7 +63,7 @@ class ClSmallPipeline {
   void set_walls(const std::vector<hs_wall>& walls);
   // The rigid bodies' shapes for this step, and zeroed reaction sums (6
   // words per body, see hs_add_body_forces). Without a call, no shapes.
-  void set_bodies(std::span<const hs_body_shape> shapes, const hs_body_params& params, std::size_t body_count);
+  void set_bodies(const BodyContacts& bodies, std::size_t body_count);
   // Enqueues a read of the reaction sums of the kernels enqueued so far
   // (non-blocking: `out` must live until the returned event completes).
   cl::Event read_body_sums(std::vector<unsigned int>& out);
@@ -126,9 +126,10 @@ class ClSmallPipeline {
   void* mapped_positions_ = nullptr;
   int current_ = 0;
   cl::Buffer force_, external_force_, walls_;
-  cl::Buffer shapes_, body_params_, body_sums_;
-  std::size_t shape_capacity_ = 1, body_capacity_ = 1;
+  cl::Buffer shapes_, body_params_, body_sums_, runs_;
+  std::size_t shape_capacity_ = 1, body_capacity_ = 1, run_capacity_ = 1;
   std::vector<hs_body_shape> shapes_host_;
+  std::vector<hs_cell_run> runs_host_;
   hs_body_params body_params_host_{};
   // Host memory read by non-blocking writes: it must outlive the enqueue.
   const cl_int outside_init_[2] = {0, 0x7fffffff};  // count, lowest index
@@ -146,8 +147,11 @@ class ClSmallPipeline {
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> scatter_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl::Buffer, cl::Buffer> sort_cells_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
-                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer>
+                    cl::Buffer, cl::Buffer>
       collide_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer>
+      collide_bodies_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
                     cl::Buffer, cl::Buffer>
       integrate_;

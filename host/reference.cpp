@@ -72,11 +72,22 @@ void small_forces_reference(const SmallState& small, const CellGrid& grid,
                             const hs_small_params& params, std::vector<hs_float2>& force) {
   force.resize(small.position.size());
   for (int i = 0; i < params.count; ++i) {
-    const std::size_t s = std::size_t(i);
-    force[s] = bodies.add(hs_small_force(i, small.position.data(), small.velocity.data(), grid.cell_of.data(),
-                                         grid.cell_start.data(), grid.cell_count.data(),
-                                         grid.cell_particles.data(), walls.data(), params),
-                          small.position[s], small.velocity[s], params.radius, params.inv_mass);
+    force[std::size_t(i)] = hs_small_force(i, small.position.data(), small.velocity.data(),
+                                           grid.cell_of.data(), grid.cell_start.data(),
+                                           grid.cell_count.data(), grid.cell_particles.data(),
+                                           walls.data(), params);
+  }
+  for (const hs_cell_run& run : bodies.runs) add_body_forces_in_run(small, grid, bodies, params, run, force);
+}
+
+void add_body_forces_in_run(const SmallState& small, const CellGrid& grid, const BodyContacts& bodies,
+                            const hs_small_params& params, const hs_cell_run& run, std::vector<hs_float2>& force) {
+  const std::size_t row = std::size_t(run.row) * std::size_t(grid.grid.nx);
+  const unsigned int begin = grid.cell_start[row + std::size_t(run.first)];
+  const unsigned int end = grid.cell_start[row + std::size_t(run.last)] + grid.cell_count[row + std::size_t(run.last)];
+  for (unsigned int s = begin; s < end; ++s) {
+    const unsigned int j = grid.cell_particles[s];
+    force[j] = bodies.add(force[j], small.position[j], small.velocity[j], params.radius, params.inv_mass);
   }
 }
 

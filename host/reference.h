@@ -22,6 +22,11 @@ void small_forces_reference(const SmallState& small, const CellGrid& grid,
                             std::span<const hs_wall> walls, const BodyContacts& bodies,
                             const hs_small_params& params, std::vector<hs_float2>& force);
 
+// Adds the bodies' forces to the small particles in one run of cells
+// (after the small-small forces; the order every back end uses).
+void add_body_forces_in_run(const SmallState& small, const CellGrid& grid, const BodyContacts& bodies,
+                            const hs_small_params& params, const hs_cell_run& run, std::vector<hs_float2>& force);
+
 // Forces on large particles (from large particles, walls, bodies and small particles)
 // and the reaction on small particles. Small particles are found through the
 // small grid: for each large particle, the cells its bounding box overlaps.

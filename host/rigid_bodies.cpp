@@ -32,6 +32,30 @@ float fixed_scale(double unit) {
 
 }  // namespace
 
+void body_cell_runs(const hs_grid& grid, std::span<const hs_body_shape> shapes, float small_radius,
+                    std::vector<hs_cell_run>& runs) {
+  runs.clear();
+  for (const hs_body_shape& s : shapes) {
+    int x0, x1, y0, y1;
+    hs_cell_span(s.min_x - small_radius, s.max_x + small_radius, grid.origin_x, grid.inv_cell_size, grid.nx, &x0, &x1);
+    hs_cell_span(s.min_y - small_radius, s.max_y + small_radius, grid.origin_y, grid.inv_cell_size, grid.ny, &y0, &y1);
+    if (x1 < x0) continue;
+    for (int y = y0; y <= y1; ++y) runs.push_back({y, x0, x1, 0});
+  }
+  std::sort(runs.begin(), runs.end(), [](const hs_cell_run& a, const hs_cell_run& b) {
+    return a.row != b.row ? a.row < b.row : a.first < b.first;
+  });
+  std::size_t kept = 0;  // merge overlapping or adjacent spans of a row
+  for (const hs_cell_run& r : runs) {
+    if (kept > 0 && runs[kept - 1].row == r.row && r.first <= runs[kept - 1].last + 1) {
+      runs[kept - 1].last = std::max(runs[kept - 1].last, r.last);
+    } else {
+      runs[kept++] = r;
+    }
+  }
+  runs.resize(kept);
+}
+
 RigidWorld::RigidWorld(const Scene& scene, const PhysicsParams& physics)
     : physics_(physics), world_(std::make_unique<b2World>(b2Vec2(scene.gravity[0], scene.gravity[1]))) {
   world_->SetAllowSleeping(false);  // reactions arrive every step

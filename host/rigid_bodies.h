@@ -35,6 +35,11 @@ struct BodyRecord {
   float mass, inertia;  // inertia about the centre of mass
 };
 
+// The runs of small-grid cells whose particles may touch a shape: per row,
+// the merged cell spans of the shapes' boxes grown by the small radius.
+void body_cell_runs(const hs_grid& grid, std::span<const hs_body_shape> shapes, float small_radius,
+                    std::vector<hs_cell_run>& runs);
+
 class RigidWorld {
  public:
   RigidWorld(const Scene& scene, const PhysicsParams& physics);

@@ -102,7 +102,9 @@ void Simulation::step() {
   context.walls = rigid_->walls();
   context.body_count = rigid_->body_count();
   body_sums_.assign(6 * context.body_count, 0u);
-  context.bodies = BodyContacts{rigid_->shapes(), rigid_->contact_params(), body_sums_.data()};
+  const std::vector<hs_body_shape>& shapes = rigid_->shapes();
+  body_cell_runs(make_small_grid(scene_), shapes, scene_.small.empty() ? 0.0f : scene_.small_radius, body_runs_);
+  context.bodies = BodyContacts{shapes, rigid_->contact_params(), body_sums_.data(), body_runs_};
   const double t_next = double(steps_ + 1) * double(physics_.dt);
   rigid_->save();
   context.advance_bodies = [&] { rigid_->advance(body_sums_, scene_.walls, t_next); };

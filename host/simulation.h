@@ -107,6 +107,7 @@ class Simulation {
   std::unique_ptr<Stepper> stepper_;
   std::unique_ptr<RigidWorld> rigid_;  // with bodies only
   std::vector<unsigned int> body_sums_;
+  std::vector<hs_cell_run> body_runs_;
   long long steps_ = 0;
   long long snapshot_step_ = -1;
   std::vector<ParticleRecord> snapshot_;

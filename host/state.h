@@ -46,6 +46,9 @@ struct BodyContacts {
   std::span<const hs_body_shape> shapes;
   hs_body_params params{};
   unsigned int* sums = nullptr;
+  // The small grid's cells under the shapes: only small particles there can
+  // touch one (see body_cell_runs).
+  std::span<const hs_cell_run> runs;
   bool empty() const { return shapes.empty(); }
   // `force` plus the forces from every shape on a disk (host paths).
   hs_float2 add(hs_float2 force, hs_float2 p, hs_float2 v, float radius, float inv_mass) const {

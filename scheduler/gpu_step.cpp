@@ -35,7 +35,7 @@ class GpuStepper final : public Stepper {
       small_.set_walls(context.walls);
       small_.set_params(small_params(physics_, grid_, int(ids_.size()), int(walls)));
       large_.set_params(large_params(physics_, radius_.size(), ids_.size(), walls));
-      small_.set_bodies(context.bodies.shapes, context.bodies.params, context.body_count);
+      small_.set_bodies(context.bodies, context.body_count);
       small_.build_grid();
       small_.collide();
       large_.collide();

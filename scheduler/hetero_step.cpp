@@ -55,7 +55,7 @@ class HeteroStepper final : public Stepper {
       if (reorder_now) pipeline_->apply_order(new_order_);  // the safe point: before any kernel of the step
       pipeline_->set_walls(context.walls);
       pipeline_->set_params(params);
-      pipeline_->set_bodies(context.bodies.shapes, context.bodies.params, context.body_count);
+      pipeline_->set_bodies(context.bodies, context.body_count);
       const std::span<const hs_float2> positions = sorting ? pipeline_->positions_for_host() : std::span<const hs_float2>{};
       pipeline_->build_grid();
       pipeline_->queue().flush();

@@ -2,6 +2,7 @@
 
 #include "parallel.h"
 #include "reference.h"
+#include "reference.h"
 #include "step_common.h"
 
 namespace hetsim {
@@ -48,11 +49,14 @@ void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::s
   force.resize(small.position.size());
   parallel::for_range(0, small.position.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t i = lo; i != hi; ++i)
-      force[i] = bodies.add(hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
-                                           grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
-                                           walls.data(), params),
-                            small.position[i], small.velocity[i], params.radius, params.inv_mass);
+      force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
+                                grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
+                                walls.data(), params);
   }, "small-small collision");
+  // Runs are disjoint: each particle's body forces are added by one task.
+  parallel::for_range(0, bodies.runs.size(), 1, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t r = lo; r != hi; ++r) add_body_forces_in_run(small, grid, bodies, params, bodies.runs[r], force);
+  }, "small-body collision");
 }
 
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,

@@ -11,5 +11,5 @@ cmake --build build-tsan -j "$(nproc)" --target hetsim_tests
 mkdir -p build-tsan/pocl-cache
 POCL_CACHE_DIR="$PWD/build-tsan/pocl-cache" TSAN_OPTIONS="halt_on_error=1 exitcode=66" \
   ./build-tsan/tests/hetsim_tests \
-  --gtest_filter='Determinism.*:Merge.*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/hetero*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/cpu*:Modes/WithSorting.*'
+  --gtest_filter='Determinism.*:Merge.*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/hetero*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/cpu*:Modes/WithSorting.*:Bodies.EveryModeMatchesTheReferenceBitForBit'
 echo "race check: no data race reported"

@@ -6,11 +6,71 @@
 #include <cmath>
 #include <cstring>
 
+#include <random>
+
 #include "errors.h"
+#include "step_common.h"
 #include "test_support.h"
 
 namespace hetsim {
 namespace {
+
+hs_body_shape unit_square() {  // [-1, 1]^2, counter-clockwise, as Box2D stores it
+  hs_body_shape s{};
+  const float x[] = {-1, 1, 1, -1}, y[] = {-1, -1, 1, 1};
+  const float nx[] = {0, 1, 0, -1}, ny[] = {-1, 0, 1, 0};
+  for (int k = 0; k < 4; ++k) {
+    s.x[k] = x[k];
+    s.y[k] = y[k];
+    s.normal_x[k] = nx[k];
+    s.normal_y[k] = ny[k];
+  }
+  s.vertex_count = 4;
+  return s;
+}
+
+TEST(Bodies, DiskShapeContactsGiveTheNormalAndSeparation) {
+  const hs_body_shape square = unit_square();
+  hs_float2 n{};
+  float sep = 0.0f;
+  ASSERT_TRUE(hs_shape_contact(&square, {1.5f, 0.0f}, 1.0f, &n, &sep));  // face
+  EXPECT_FLOAT_EQ(n.x, -1.0f);
+  EXPECT_FLOAT_EQ(n.y, 0.0f);
+  EXPECT_FLOAT_EQ(sep, 0.5f);
+  ASSERT_TRUE(hs_shape_contact(&square, {1.5f, 1.5f}, 1.0f, &n, &sep));  // vertex
+  EXPECT_NEAR(n.x, -std::sqrt(0.5f), 1e-6f);
+  EXPECT_NEAR(n.y, -std::sqrt(0.5f), 1e-6f);
+  EXPECT_NEAR(sep, std::sqrt(0.5f), 1e-6f);
+  ASSERT_TRUE(hs_shape_contact(&square, {0.5f, 0.2f}, 0.1f, &n, &sep));  // centre inside
+  EXPECT_FLOAT_EQ(n.x, -1.0f);
+  EXPECT_FLOAT_EQ(sep, -0.5f);
+  EXPECT_FALSE(hs_shape_contact(&square, {2.1f, 0.0f}, 1.0f, &n, &sep));
+  EXPECT_FALSE(hs_shape_contact(&square, {1.75f, 1.75f}, 1.0f, &n, &sep));  // inside the face bands, past the vertex
+  hs_body_shape circle{};
+  circle.radius = 1.0f;
+  ASSERT_TRUE(hs_shape_contact(&circle, {0.0f, 1.5f}, 1.0f, &n, &sep));
+  EXPECT_FLOAT_EQ(n.y, -1.0f);
+  EXPECT_FLOAT_EQ(sep, 0.5f);
+  EXPECT_FALSE(hs_shape_contact(&circle, {0.0f, 2.0f}, 1.0f, &n, &sep));
+}
+
+TEST(Bodies, FixedPointSumsCarryAcrossWordsInAnyOrder) {
+  std::mt19937_64 rng(3);
+  std::vector<hs_long> values;
+  for (int i = 0; i < 2000; ++i) values.push_back(hs_long(rng()) >> (rng() % 40));  // both signs, all sizes
+  unsigned int forward[2] = {0, 0}, backward[2] = {0, 0};
+  std::uint64_t expected = 0;
+  for (hs_long v : values) {
+    hs_fixed_add(forward, v);
+    expected += std::uint64_t(v);
+  }
+  for (auto it = values.rbegin(); it != values.rend(); ++it) hs_fixed_add(backward, *it);
+  EXPECT_EQ(forward[0], backward[0]);
+  EXPECT_EQ(forward[1], backward[1]);
+  EXPECT_EQ(forward[0], unsigned(expected));
+  EXPECT_EQ(forward[1], unsigned(expected >> 32));
+  EXPECT_EQ(fixed_value(forward, 1.0f), double(std::int64_t(expected)));
+}
 
 // A 1 m wide container with a bed of frictionless small particles, its
 // surface at about y = -0.08 (bulk areal density about 800 kg/m^2), and two
