@@ -173,8 +173,8 @@ typedef struct {
   float min_x, min_y, max_x, max_y; /* bounding box of the shape */
   float centre_x, centre_y;         /* the body's centre of mass */
   float vx, vy, angular_velocity;   /* the body's velocity at its centre of mass */
-  float inv_mass;                   /* the body's, for the damping's effective mass */
-  int body;
+  float inv_mass;                   /* the body's, for the damping's effective mass; 0 if kinematic */
+  int body;                         /* index of its reaction sums; -1: none (kinematic) */
   int vertex_count;
   int pad[3];
 } hs_body_shape;
@@ -297,6 +297,7 @@ HS_FN hs_float2 hs_add_body_forces(hs_float2 force, hs_float2 p, hs_float2 v, fl
     hs_float2 f = hs_normal_contact_force(n, r - separation, body_velocity - v, bp.stiffness, damping,
                                           bp.friction, bp.inv_dt);
     force += f;
+    if (s->body < 0) continue; /* a kinematic shape (the demo's pointer) takes no reaction */
     float torque = arm.y * f.x - arm.x * f.y; /* arm x (-f) */
     HS_GLOBAL unsigned int* sum = body_sums + 6 * s->body;
     hs_fixed_add(sum, (hs_long)(-f.x * bp.force_scale));

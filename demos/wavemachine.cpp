@@ -7,7 +7,10 @@
 //
 // In a window: space pauses, S steps one frame, R resets, M switches the
 // memory mode, E cycles the execution mode, Up/Down change the rocking
-// amplitude, Left/Right its period, Esc or closing the window quits.
+// amplitude, Left/Right its period, T toggles the live mini-timeline, P saves
+// a screenshot, Esc or closing the window quits. The left mouse button drags a large particle
+// (press on one) or stirs the fluid with a disk that pushes particles and
+// bodies (press anywhere else).
 // Headless (no display, or --headless) it writes PNG frames to DIR, and an
 // animated GIF where ImageMagick is installed.
 #include <SDL.h>
@@ -31,6 +34,7 @@
 #include "output.h"
 #include "simulation.h"
 #include "stepper.h"
+#include "trace.h"
 
 using namespace hetsim;
 
@@ -117,6 +121,9 @@ struct View {
   float wy(float py) const { return (0.5f * height - py) / scale + cy; }
 };
 
+// The mouse's stirring disk, in metres.
+constexpr float kStirRadius = 0.06f;
+
 // Draws the particles into a pixel buffer (a splat per disk: 50,000 small
 // particles a frame cost far less than a step), then the walls and the
 // panel with SDL on top.
@@ -164,15 +171,59 @@ class Renderer {
     const double particles_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     SDL_SetRenderDrawColor(renderer_, 30, 30, 30, 255);
-    for (const hs_wall& wall : walls_at(sim.scene(), sim.time())) {
+    for (const hs_wall& wall : sim.walls_now()) {
       for (int o = -1; o <= 1; ++o)  // 3 px thick
         SDL_RenderDrawLineF(renderer_, view.x(wall.ax), view.y(wall.ay) + float(o), view.x(wall.bx),
                             view.y(wall.by) + float(o));
+    }
+    for (const BodyRecord& body : sim.bodies()) draw_body(body, view);
+    if (const auto pointer = sim.pointer()) {
+      SDL_SetRenderDrawColor(renderer_, 120, 40, 160, 255);
+      outline(circle_points(*pointer, kStirRadius, 0.0f, view), false);
     }
     int y = 8;
     for (const std::string& line : panel) y += text(line, 10, y) + 2;
     return particles_ms;
   }
+
+  // The last step's spans, a row per thread, over the step's wall time.
+  void draw_timeline(const std::vector<Span>& spans, const std::vector<std::string>& tracks, std::int64_t t0,
+                     std::int64_t t1, const View& view) {
+    if (spans.empty() || t1 <= t0) return;
+    std::vector<int> rows;  // tracks with spans, in track order
+    for (const Span& s : spans)
+      if (std::find(rows.begin(), rows.end(), s.track) == rows.end()) rows.push_back(s.track);
+    std::sort(rows.begin(), rows.end());
+    const float row_h = 16.0f, label_w = 110.0f, width = std::min(720.0f, view.width - 20.0f) - label_w;
+    const float top = view.height - 10.0f - row_h * float(rows.size()) - 16.0f;
+    SDL_SetRenderDrawBlendMode(renderer_, SDL_BLENDMODE_BLEND);
+    SDL_SetRenderDrawColor(renderer_, 255, 255, 255, 215);
+    const SDL_FRect box{6.0f, top - 4.0f, label_w + width + 12.0f, row_h * float(rows.size()) + 24.0f};
+    SDL_RenderFillRectF(renderer_, &box);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      const float y = top + row_h * float(r);
+      const int track = rows[r];
+      text(std::size_t(track) < tracks.size() ? tracks[std::size_t(track)] : "?", 10, int(y));
+      for (const Span& s : spans) {
+        if (s.track != track) continue;
+        const float x0 = 10.0f + label_w + width * float(double(std::max(s.start_ns, t0) - t0) / double(t1 - t0));
+        const float x1 = 10.0f + label_w + width * float(double(std::min(s.end_ns, t1) - t0) / double(t1 - t0));
+        switch (s.kind) {
+          case SpanKind::cpu: SDL_SetRenderDrawColor(renderer_, 70, 160, 70, 255); break;
+          case SpanKind::device: SDL_SetRenderDrawColor(renderer_, 50, 100, 210, 255); break;
+          case SpanKind::copy: SDL_SetRenderDrawColor(renderer_, 230, 140, 30, 255); break;
+          case SpanKind::wait: SDL_SetRenderDrawColor(renderer_, 190, 190, 190, 255); break;
+        }
+        const SDL_FRect bar{x0, y + 2.0f, std::max(1.0f, x1 - x0), row_h - 4.0f};
+        SDL_RenderFillRectF(renderer_, &bar);
+      }
+    }
+    char caption[128];
+    std::snprintf(caption, sizeof caption, "last step: %.2f ms   green cpu, blue device, orange copy, grey wait",
+                  double(t1 - t0) * 1e-6);
+    text(caption, 10, int(top + row_h * float(rows.size())));
+  }
+
   ~Renderer() {
     if (texture_) SDL_DestroyTexture(texture_);
   }
@@ -180,6 +231,46 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
  private:
+  static std::vector<SDL_FPoint> circle_points(std::array<float, 2> centre, float radius, float angle, const View& view) {
+    std::vector<SDL_FPoint> points;
+    for (int k = 0; k < 32; ++k) {
+      const float a = angle + float(k) * (2.0f * float(M_PI) / 32.0f);
+      points.push_back({view.x(centre[0] + radius * std::cos(a)), view.y(centre[1] + radius * std::sin(a))});
+    }
+    return points;
+  }
+  // A closed outline, 2 px thick; with `spoke`, a line from the first point to the centre of all.
+  void outline(std::vector<SDL_FPoint> points, bool spoke) {
+    if (points.empty()) return;
+    SDL_FPoint centre{0.0f, 0.0f};
+    for (const SDL_FPoint& p : points) centre = {centre.x + p.x / float(points.size()), centre.y + p.y / float(points.size())};
+    const SDL_FPoint first = points.front();
+    points.push_back(first);
+    for (float o : {0.0f, 1.0f}) {
+      std::vector<SDL_FPoint> shifted = points;
+      for (SDL_FPoint& p : shifted) p.y += o;
+      SDL_RenderDrawLinesF(renderer_, shifted.data(), int(shifted.size()));
+    }
+    if (spoke) SDL_RenderDrawLineF(renderer_, centre.x, centre.y, first.x, first.y);
+  }
+  // A body: filled (a triangle fan) and outlined; circles get a spoke so they are seen to roll.
+  void draw_body(const BodyRecord& body, const View& view) {
+    std::vector<SDL_FPoint> points;
+    if (body.shape == BodyShape::circle) {
+      points = circle_points(body.position, body.radius, body.angle, view);
+    } else {
+      for (const auto& v : body.outline) points.push_back({view.x(v[0]), view.y(v[1])});
+    }
+    std::vector<SDL_Vertex> fan;
+    const SDL_Color fill{222, 184, 120, 235};
+    for (std::size_t k = 1; k + 1 < points.size(); ++k)
+      for (const SDL_FPoint& p : {points[0], points[k], points[k + 1]}) fan.push_back({p, fill, {0.0f, 0.0f}});
+    SDL_SetRenderDrawBlendMode(renderer_, SDL_BLENDMODE_BLEND);
+    SDL_RenderGeometry(renderer_, nullptr, fan.data(), int(fan.size()), nullptr, 0);
+    SDL_SetRenderDrawColor(renderer_, 110, 70, 25, 255);
+    outline(points, body.shape == BodyShape::circle);
+  }
+
   static void disk(std::uint32_t* pixels, int pitch, float cx, float cy, float r, std::uint32_t colour, int w, int h) {
     const int y0 = std::max(0, int(cy - r)), y1 = std::min(h - 1, int(cy + r));
     for (int y = y0; y <= y1; ++y) {
@@ -226,11 +317,11 @@ std::vector<std::string> panel_lines(Simulation& sim, double fps, double step_ms
   std::vector<std::string> lines;
   std::snprintf(line, sizeof line, "%s", sim.description().c_str());
   lines.push_back(line);
-  std::snprintf(line, sizeof line, "%zu small + %zu large particles   t = %.3f s   step %.2f ms   %.1f frames/s",
-                sim.scene().small.size(), sim.scene().large.size(), sim.time(), step_ms, fps);
+  std::snprintf(line, sizeof line, "%zu small + %zu large particles, %zu bodies   t = %.3f s   step %.2f ms   %.1f frames/s",
+                sim.scene().small.size(), sim.scene().large.size(), sim.scene().bodies.size(), sim.time(), step_ms, fps);
   lines.push_back(line);
   std::snprintf(line, sizeof line, "rocking %.1f deg, period %.1f s   [space] pause [S] step [R] reset [M] memory [E] mode "
-                "[arrows] rocking", amplitude_deg, period);
+                "[arrows] rocking [T] timeline [P] screenshot; mouse: drag a large particle or stir", amplitude_deg, period);
   lines.push_back(line);
   for (const StepProfile::Phase& p : sim.last_profile().phases) {
     std::snprintf(line, sizeof line, "  %-48s %6.2f ms", p.name, p.ms);
@@ -244,14 +335,17 @@ struct Demo {
   Scene scene;
   std::unique_ptr<Simulation> sim;
   std::vector<double> step_ms;
+  std::int64_t last_step_start_ns = 0, last_step_end_ns = 0;  // for the mini-timeline
 
   void start(const Scene& from) { sim = std::make_unique<Simulation>(from, SimulationOptions{options.mode, "", 0, options.shared}); }
   // Steps one frame; false after a blow-up (reported, the last good state stays).
   bool advance() {
     for (int k = 0; k < options.steps_per_frame; ++k) {
       const auto t0 = std::chrono::steady_clock::now();
+      last_step_start_ns = trace_now_ns();
       try {
         sim->step();
+        last_step_end_ns = trace_now_ns();
       } catch (const BlowUpError& e) {
         std::fprintf(stderr, "wavemachine: %s\n", e.what());
         return false;
@@ -353,7 +447,11 @@ int run_window(Demo& demo, SDL_Window* window) {
   }
   TTF_Font* font = open_font();
   Renderer renderer(sdl_renderer, font);
-  bool paused = false, quit = false, single = false;
+  bool paused = false, quit = false, single = false, timeline = false, screenshot = false;
+  int screenshots = 0;
+  int dragged = -1;          // the large particle the mouse holds
+  bool stirring = false;
+  std::vector<Span> last_spans;
   float target_amplitude = rocking_amplitude_deg(*demo.sim), period = rocking_period(*demo.sim);
   auto last = std::chrono::steady_clock::now();
   double fps = 0.0;
@@ -363,12 +461,38 @@ int run_window(Demo& demo, SDL_Window* window) {
     const View view(demo.scene, w, h);
     for (SDL_Event e; SDL_PollEvent(&e);) {
       if (e.type == SDL_QUIT) quit = true;
+      // The window's points may not be the renderer's pixels (high DPI).
+      int window_w = 0, window_h = 0;
+      SDL_GetWindowSize(window, &window_w, &window_h);
+      auto world = [&](int px, int py) {
+        const float sx = window_w > 0 ? float(w) / float(window_w) : 1.0f, sy = window_h > 0 ? float(h) / float(window_h) : 1.0f;
+        return std::array<float, 2>{view.wx(float(px) * sx), view.wy(float(py) * sy)};
+      };
+      if (e.type == SDL_MOUSEBUTTONDOWN && e.button.button == SDL_BUTTON_LEFT) {
+        const std::array<float, 2> at = world(e.button.x, e.button.y);
+        dragged = demo.sim->large_particle_at(at, 4.0f / view.scale);
+        if (dragged >= 0) {
+          demo.sim->drag_large(dragged, at);
+        } else {
+          stirring = true;
+          demo.sim->set_pointer(at, kStirRadius);
+        }
+      } else if (e.type == SDL_MOUSEMOTION && (dragged >= 0 || stirring)) {
+        const std::array<float, 2> at = world(e.motion.x, e.motion.y);
+        if (dragged >= 0) demo.sim->drag_large(dragged, at);
+        else demo.sim->set_pointer(at, kStirRadius);
+      } else if (e.type == SDL_MOUSEBUTTONUP && e.button.button == SDL_BUTTON_LEFT) {
+        demo.sim->drag_large(-1, std::nullopt);
+        demo.sim->set_pointer(std::nullopt, kStirRadius);
+        dragged = -1;
+        stirring = false;
+      }
       if (e.type != SDL_KEYDOWN) continue;
       switch (e.key.keysym.sym) {
         case SDLK_ESCAPE: quit = true; break;
         case SDLK_SPACE: paused = !paused; break;
         case SDLK_s: single = true; break;
-        case SDLK_r: demo.start(demo.scene); target_amplitude = rocking_amplitude_deg(*demo.sim); period = rocking_period(*demo.sim); break;
+        case SDLK_r: demo.start(demo.scene); dragged = -1; stirring = false; target_amplitude = rocking_amplitude_deg(*demo.sim); period = rocking_period(*demo.sim); break;
         case SDLK_m: demo.options.shared = !demo.options.shared; demo.start(demo.sim->scene_now()); break;
         case SDLK_e: {
           const Mode order[] = {Mode::hetero, Mode::gpu, Mode::cpu, Mode::reference};
@@ -378,6 +502,14 @@ int run_window(Demo& demo, SDL_Window* window) {
           demo.start(demo.sim->scene_now());
           break;
         }
+        case SDLK_p: screenshot = true; break;
+        case SDLK_t:
+          // The queue times its commands only when tracing is on as it is made: restart.
+          timeline = !timeline;
+          Trace::instance().set_enabled(timeline);
+          Trace::instance().collect();
+          demo.start(demo.sim->scene_now());
+          break;
         case SDLK_UP: target_amplitude = std::min(45.0f, target_amplitude + 1.0f); break;
         case SDLK_DOWN: target_amplitude = std::max(0.0f, target_amplitude - 1.0f); break;
         case SDLK_RIGHT: period = std::min(20.0f, period + 0.5f); set_rocking(*demo.sim, rocking_amplitude_deg(*demo.sim), period); break;
@@ -396,6 +528,27 @@ int run_window(Demo& demo, SDL_Window* window) {
     last = now;
     fps = 0.9 * fps + 0.1 * (dt > 0 ? 1.0 / dt : 0.0);
     renderer.draw(*demo.sim, view, panel_lines(*demo.sim, fps, demo.recent_step_ms(), amplitude, period));
+    if (timeline) {
+      std::vector<Span> spans = Trace::instance().collect();
+      if (!spans.empty()) {  // keep the last step's (kept while paused)
+        last_spans.clear();
+        for (const Span& s : spans)
+          if (s.end_ns > demo.last_step_start_ns && s.start_ns < demo.last_step_end_ns) last_spans.push_back(s);
+      }
+      renderer.draw_timeline(last_spans, Trace::instance().tracks(), demo.last_step_start_ns, demo.last_step_end_ns, view);
+    }
+    if (screenshot) {  // before presenting: the back buffer is this frame
+      screenshot = false;
+      SDL_Surface* shot = SDL_CreateRGBSurfaceWithFormat(0, w, h, 32, SDL_PIXELFORMAT_RGBA32);
+      char name[64];
+      std::snprintf(name, sizeof name, "wavemachine-screenshot-%d.png", ++screenshots);
+      if (shot && SDL_RenderReadPixels(sdl_renderer, nullptr, SDL_PIXELFORMAT_RGBA32, shot->pixels, shot->pitch) == 0 &&
+          IMG_SavePNG(shot, name) == 0)
+        std::printf("wavemachine: wrote %s\n", name);
+      else
+        std::fprintf(stderr, "wavemachine: cannot save %s: %s\n", name, SDL_GetError());
+      if (shot) SDL_FreeSurface(shot);
+    }
     SDL_RenderPresent(sdl_renderer);
   }
   if (font) TTF_CloseFont(font);

@@ -153,6 +153,10 @@ unsigned int ClLargePipeline::status() {
   return status;
 }
 
+void ClLargePipeline::set_velocity(std::size_t i, hs_float2 v) {
+  small_.queue_.enqueueWriteBuffer(velocity_[current_], CL_TRUE, i * sizeof(hs_float2), sizeof v, &v);
+}
+
 void ClLargePipeline::download(LargeState& state, bool with_velocity) {
   state.position.resize(count_);
   state.velocity.resize(with_velocity ? count_ : 0);

@@ -26,6 +26,7 @@ class ClLargePipeline {
   void commit() { current_ = 1 - current_; }
   // Positions and velocities (the domain check each step needs positions only).
   void download(LargeState& state, bool with_velocity = true);
+  void set_velocity(std::size_t i, hs_float2 v);  // between steps
 
  private:
   void reserve_reactions(std::size_t count);

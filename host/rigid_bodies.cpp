@@ -56,7 +56,7 @@ void body_cell_runs(const hs_grid& grid, std::span<const hs_body_shape> shapes, 
   runs.resize(kept);
 }
 
-RigidWorld::RigidWorld(const Scene& scene, const PhysicsParams& physics)
+RigidWorld::RigidWorld(const Scene& scene, const PhysicsParams& physics, double t0)
     : physics_(physics), world_(std::make_unique<b2World>(b2Vec2(scene.gravity[0], scene.gravity[1]))) {
   world_->SetAllowSleeping(false);  // reactions arrive every step
   b2BodyDef ground_def;
@@ -108,7 +108,7 @@ RigidWorld::RigidWorld(const Scene& scene, const PhysicsParams& physics)
   const double group_mass = 1e3 * std::max(particle_mass + body_mass, 1.0);
   for (const WallGroup& group : scene.walls) {
     const std::array<float, 2> pivot = wall_pivot(group);
-    const WallPose pose = wall_pose(group, 0.0);
+    const WallPose pose = wall_pose(group, t0);
     b2BodyDef def;
     def.position.Set(float(pose.x), float(pose.y));
     def.angle = float(pose.angle);
@@ -170,7 +170,53 @@ std::vector<hs_wall> RigidWorld::walls() const {
   return walls;
 }
 
+void RigidWorld::set_pointer(std::optional<std::array<float, 2>> target, float radius) {
+  pointer_target_ = target;
+  if (!target) {
+    if (pointer_) world_->DestroyBody(pointer_);
+    pointer_ = nullptr;
+    shapes_.resize(free_.size());
+    return;
+  }
+  if (pointer_ && pointer_->GetFixtureList()->GetShape()->m_radius != radius) {
+    world_->DestroyBody(pointer_);
+    pointer_ = nullptr;
+  }
+  if (!pointer_) {
+    b2BodyDef def;
+    def.type = b2_kinematicBody;
+    def.position.Set((*target)[0], (*target)[1]);
+    pointer_ = world_->CreateBody(&def);
+    b2CircleShape circle;
+    circle.m_radius = radius;
+    pointer_->CreateFixture(&circle, 0.0f);
+    shapes_.resize(free_.size() + 1);
+  }
+}
+
+std::optional<std::array<float, 2>> RigidWorld::pointer() const {
+  if (!pointer_) return std::nullopt;
+  const b2Vec2 p = pointer_->GetPosition();
+  return std::array<float, 2>{p.x, p.y};
+}
+
 const std::vector<hs_body_shape>& RigidWorld::shapes() {
+  if (pointer_) {
+    const b2Vec2 p = pointer_->GetPosition(), v = pointer_->GetLinearVelocity();
+    const float r = pointer_->GetFixtureList()->GetShape()->m_radius;
+    hs_body_shape& s = shapes_.back();
+    s = hs_body_shape{};
+    s.body = -1;
+    s.x[0] = s.centre_x = p.x;
+    s.y[0] = s.centre_y = p.y;
+    s.vx = v.x;
+    s.vy = v.y;
+    s.radius = r;
+    s.min_x = p.x - r;
+    s.max_x = p.x + r;
+    s.min_y = p.y - r;
+    s.max_y = p.y + r;
+  }
   for (std::size_t b = 0; b < free_.size(); ++b) {
     const b2Body* body = free_[b];
     const b2Transform& xf = body->GetTransform();
@@ -242,6 +288,12 @@ void RigidWorld::advance(std::span<const unsigned int> sums, const std::vector<W
       body.body->SetLinearVelocity(b2Vec2(float((target.x - p.x) / dt), float((target.y - p.y) / dt)));
       body.body->SetAngularVelocity(turn);
     }
+  }
+  if (pointer_ && pointer_target_) {
+    const b2Vec2 to = b2Vec2((*pointer_target_)[0], (*pointer_target_)[1]) - pointer_->GetPosition();
+    b2Vec2 v = (1.0f / kPointerLag) * to;
+    if (v.Length() > kPointerSpeed) v *= kPointerSpeed / v.Length();
+    pointer_->SetLinearVelocity(v);
   }
   world_->Step(dt, kVelocityIterations, kPositionIterations);
 }

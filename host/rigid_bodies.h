@@ -9,6 +9,7 @@
 
 #include <array>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -42,7 +43,8 @@ void body_cell_runs(const hs_grid& grid, std::span<const hs_body_shape> shapes, 
 
 class RigidWorld {
  public:
-  RigidWorld(const Scene& scene, const PhysicsParams& physics);
+  // At time t0 (the wall groups start where their motion has them then).
+  RigidWorld(const Scene& scene, const PhysicsParams& physics, double t0 = 0.0);
   ~RigidWorld();
   RigidWorld(const RigidWorld&) = delete;
   RigidWorld& operator=(const RigidWorld&) = delete;
@@ -60,6 +62,14 @@ class RigidWorld {
   void advance(std::span<const unsigned int> sums, const std::vector<WallGroup>& groups, double t_next);
   void save();
   void restore();
+
+  // A kinematic disk that follows `target` (at most kPointerSpeed, easing in
+  // over kPointerLag), pushing particles and bodies: the demo's mouse. An
+  // empty target removes it.
+  void set_pointer(std::optional<std::array<float, 2>> target, float radius);
+  static constexpr float kPointerSpeed = 3.0f;  // m/s
+  static constexpr float kPointerLag = 0.03f;   // s
+  std::optional<std::array<float, 2>> pointer() const;
 
   // The reaction of the last advance() on free body b: force x, y, torque.
   std::array<double, 3> last_reaction(std::size_t b) const { return last_reaction_[b]; }
@@ -85,6 +95,8 @@ class RigidWorld {
   std::vector<hs_body_shape> shapes_;
   std::vector<std::array<double, 3>> last_reaction_;
   std::vector<Saved> saved_;
+  b2Body* pointer_ = nullptr;
+  std::optional<std::array<float, 2>> pointer_target_;
 };
 
 }  // namespace hetsim

@@ -89,7 +89,50 @@ Simulation& Simulation::operator=(Simulation&&) noexcept = default;
 
 std::string Simulation::description() const { return stepper_->description(); }
 
+void Simulation::set_pointer(std::optional<std::array<float, 2>> target, float radius) {
+  if (!target && !rigid_) return;
+  if (!(radius > 0.0f)) throw Error("the pointer's radius must be > 0, got " + std::to_string(radius));
+  if (!rigid_) rigid_ = std::make_unique<RigidWorld>(scene_, physics_, time());
+  rigid_->set_pointer(target, radius);
+}
+
+std::optional<std::array<float, 2>> Simulation::pointer() const { return rigid_ ? rigid_->pointer() : std::nullopt; }
+
+void Simulation::drag_large(int id, std::optional<std::array<float, 2>> target) {
+  if (!target) {
+    dragged_ = -1;
+    return;
+  }
+  if (id < 0 || std::size_t(id) >= scene_.large.size())
+    throw Error("no large particle with id " + std::to_string(id) + " (the scene has " +
+                std::to_string(scene_.large.size()) + ")");
+  dragged_ = id;
+  drag_target_ = *target;
+}
+
+int Simulation::large_particle_at(std::array<float, 2> point, float slack) {
+  int best = -1;
+  float best_d = 0.0f;
+  for (const ParticleRecord& p : particles()) {
+    if (p.group != Group::large) continue;
+    const float d = std::hypot(p.x - point[0], p.y - point[1]);
+    if (d <= p.radius + slack && (best < 0 || d < best_d)) {
+      best = p.id;
+      best_d = d;
+    }
+  }
+  return best;
+}
+
 void Simulation::step() {
+  if (dragged_ >= 0) {
+    const hs_float2 x = stepper_->large_position(std::size_t(dragged_));
+    hs_float2 v{(drag_target_[0] - x.x) / kDragLag, (drag_target_[1] - x.y) / kDragLag};
+    const float speed = std::hypot(v.x, v.y);
+    if (speed > kDragSpeed) v = v * (kDragSpeed / speed);
+    stepper_->set_large_velocity(std::size_t(dragged_), v);
+    snapshot_step_ = -1;
+  }
   StepContext context;
   context.step = steps_;
   context.time = time();
@@ -104,7 +147,9 @@ void Simulation::step() {
   body_sums_.assign(6 * context.body_count, 0u);
   const std::vector<hs_body_shape>& shapes = rigid_->shapes();
   body_cell_runs(make_small_grid(scene_), shapes, scene_.small.empty() ? 0.0f : scene_.small_radius, body_runs_);
-  context.bodies = BodyContacts{shapes, rigid_->contact_params(), body_sums_.data(), body_runs_};
+  hs_body_params contact = rigid_->contact_params();
+  contact.shape_count = int(shapes.size());  // the pointer too
+  context.bodies = BodyContacts{shapes, contact, body_sums_.data(), body_runs_};
   const double t_next = double(steps_ + 1) * double(physics_.dt);
   rigid_->save();
   context.advance_bodies = [&] { rigid_->advance(body_sums_, scene_.walls, t_next); };

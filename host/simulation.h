@@ -3,6 +3,7 @@
 
 #include <array>
 #include <memory>
+#include <optional>
 #include <tbb/task_arena.h>
 #include <string>
 #include <vector>
@@ -82,6 +83,21 @@ class Simulation {
   // torque about its centre of mass).
   std::vector<BodyRecord> bodies() const;
   std::array<double, 3> body_reaction(std::size_t b) const;
+  // Interaction (the demo's mouse), on every back end. A kinematic disk of
+  // `radius` that follows `target` and pushes particles and bodies; an empty
+  // target removes it. In a scene without bodies the first call brings in
+  // Box2D (walls then follow its bodies, see rigid_bodies.h).
+  void set_pointer(std::optional<std::array<float, 2>> target, float radius);
+  std::optional<std::array<float, 2>> pointer() const;
+  // Large particle `id` is pulled towards `target` from the next step on:
+  // its velocity is set each step to (target - x) / kDragLag, at most
+  // kDragSpeed. An empty target lets it go.
+  void drag_large(int id, std::optional<std::array<float, 2>> target);
+  static constexpr float kDragLag = 0.05f;   // s
+  static constexpr float kDragSpeed = 3.0f;  // m/s
+  // The large particle nearest `point` whose disk (grown by `slack`) holds it, or -1.
+  int large_particle_at(std::array<float, 2> point, float slack);
+
   // The wall segments now (where Box2D has them, in a scene with bodies).
   std::vector<hs_wall> walls_now() const;
 
@@ -108,6 +124,8 @@ class Simulation {
   std::unique_ptr<RigidWorld> rigid_;  // with bodies only
   std::vector<unsigned int> body_sums_;
   std::vector<hs_cell_run> body_runs_;
+  int dragged_ = -1;
+  std::array<float, 2> drag_target_{};
   long long steps_ = 0;
   long long snapshot_step_ = -1;
   std::vector<ParticleRecord> snapshot_;

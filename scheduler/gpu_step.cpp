@@ -80,6 +80,11 @@ class GpuStepper final : public Stepper {
     small.id = ids_;
     large_.download(large);
   }
+  hs_float2 large_position(std::size_t i) override {
+    if (large_cache_.position.empty()) large_.download(large_cache_, false);
+    return large_cache_.position[i];
+  }
+  void set_large_velocity(std::size_t i, hs_float2 v) override { large_.set_velocity(i, v); }
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
   std::string description() const override {

@@ -111,10 +111,10 @@ class HeteroStepper final : public Stepper {
       large_failure = large_step_.integrate(large_, large_next_);
     }
     body_sums_read.get();
-    if (has_bodies) {
+    {
       PhaseTimer t(profile_, "rigid bodies: Box2D step (pool)");
-      add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
-      context.advance_bodies();
+      if (has_bodies) add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
+      context.advance_bodies();  // a no-op without Box2D
     }
     {
       PhaseTimer t(profile_, "sync 2: wait for the small integration", SpanKind::wait);
@@ -142,6 +142,8 @@ class HeteroStepper final : public Stepper {
     small.id = ids_;
     large = large_;
   }
+  hs_float2 large_position(std::size_t i) override { return large_.position[i]; }
+  void set_large_velocity(std::size_t i, hs_float2 v) override { large_.velocity[i] = v; }
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
   std::string description() const override {

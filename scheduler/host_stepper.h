@@ -21,6 +21,8 @@ class HostStepper : public Stepper {
     small = small_;
     large = large_;
   }
+  hs_float2 large_position(std::size_t i) override { return large_.position[i]; }
+  void set_large_velocity(std::size_t i, hs_float2 v) override { large_.velocity[i] = v; }
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
 

@@ -57,9 +57,10 @@ struct StepContext {
   double time = 0.0;   // simulated time at its start
   std::vector<hs_wall> walls;
   // Rigid bodies: shapes and reaction sums (empty without bodies). Every
-  // stepper calls advance_bodies() exactly once, after all reactions are in
-  // bodies.sums (device totals added with add_fixed_sums), while the
-  // integration runs: Box2D's step then fills the step's idle time.
+  // stepper calls advance_bodies() exactly once a step, shapes or not (Box2D
+  // also moves the walls), after all reactions are in bodies.sums (device
+  // totals added with add_fixed_sums), while the integration runs: Box2D's
+  // step then fills the step's idle time.
   BodyContacts bodies;
   std::size_t body_count = 0;
   std::function<void()> advance_bodies = [] {};
@@ -72,6 +73,9 @@ class Stepper {
   virtual void step(const StepContext& context) = 0;
   // Copies the current state out (from the device where it lives there).
   virtual void read_state(SmallState& small, LargeState& large) = 0;
+  // One large particle, between steps (the demo drags it).
+  virtual hs_float2 large_position(std::size_t i) = 0;
+  virtual void set_large_velocity(std::size_t i, hs_float2 v) = 0;
   virtual OutsideReport last_outside() const = 0;
   virtual const StepProfile& last_profile() const = 0;
   virtual std::string description() const = 0;

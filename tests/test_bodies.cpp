@@ -237,5 +237,42 @@ TEST(Bodies, TheTankFollowsItsMotionOnTheMotorisedJoint) {
   EXPECT_GT(std::fabs(expected[0].angular_velocity), 0.1f);
 }
 
+TEST(Bodies, ThePointerStirsAndADraggedParticleFollowsInEveryMode) {
+  // A scene without bodies (dt 2e-5 s): the pointer brings Box2D in.
+  const Scene scene = test::random_scene(5, 2500, 20, true, 0.2f);
+  const int steps = 3000;  // 0.06 s
+  const float speed_per_step = 2.0f * 2e-5f;  // the target moves at 2 m/s
+  std::vector<std::vector<ParticleRecord>> results;
+  for (Mode mode : {Mode::reference, Mode::cpu, Mode::hetero, Mode::gpu}) {
+    Simulation sim(scene, {mode, ""});
+    test::run(sim, 20);
+    const std::vector<ParticleRecord> before = sim.particles();
+    const ParticleRecord start = sim.large_particle(3);
+    const std::array<float, 2> target{start.x + 0.02f, start.y + 0.01f};
+    sim.drag_large(3, target);
+    for (int i = 0; i < steps; ++i) {
+      sim.set_pointer(std::array<float, 2>{-0.3f + speed_per_step * float(i), 0.0f}, 0.05f);
+      sim.step();
+    }
+    const std::vector<ParticleRecord> after = sim.particles();
+    const ParticleRecord dragged = sim.large_particle(3);
+    ASSERT_TRUE(sim.pointer());
+    const std::array<float, 2> pointer = *sim.pointer();
+    // It lags its target by speed * kPointerLag = 6 cm.
+    EXPECT_NEAR(pointer[0], -0.3f + speed_per_step * float(steps) - 0.06f, 0.01f) << mode_name(mode);
+    EXPECT_LT(std::hypot(dragged.x - target[0], dragged.y - target[1]), 0.01f) << mode_name(mode);
+    // No small particle is left inside the swept pointer.
+    for (const ParticleRecord& p : after)
+      if (p.group == Group::small)
+        EXPECT_GE(std::hypot(p.x - pointer[0], p.y - pointer[1]), 0.05f) << "small " << p.id << " inside the pointer";
+    sim.set_pointer(std::nullopt, 0.05f);
+    sim.drag_large(-1, std::nullopt);
+    EXPECT_FALSE(sim.pointer());
+    test::run(sim, 10);
+    results.push_back(sim.particles());
+  }
+  for (std::size_t m = 1; m < results.size(); ++m) EXPECT_EQ(test::first_difference(results[m], results[0]), "") << m;
+}
+
 }  // namespace
 }  // namespace hetsim
