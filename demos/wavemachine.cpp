@@ -158,7 +158,10 @@ class Renderer {
       pitch /= 4;
     }
     for (int y = 0; y < h; ++y) std::fill(pixels + std::size_t(y) * std::size_t(pitch), pixels + std::size_t(y) * std::size_t(pitch) + w, 0xfff7fafau);
-    for (const ParticleRecord& p : sim.particles()) {
+    const auto read_start = std::chrono::steady_clock::now();
+    const std::vector<ParticleRecord>& particles = sim.particles();  // from the device where they live there
+    last_read_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - read_start).count();
+    for (const ParticleRecord& p : particles) {
       const std::uint32_t colour = p.group == Group::small ? 0xffdc6428u : (p.id % 2 ? 0xff2d32d7u : 0xff46a028u);
       disk(pixels, pitch, view.x(p.x), view.y(p.y), std::max(1.0f, p.radius * view.scale), colour, w, h);
     }
@@ -187,6 +190,8 @@ class Renderer {
   }
 
   // The last step's spans, a row per thread, over the step's wall time.
+  double last_read_ms() const { return last_read_ms_; }
+
   void draw_timeline(const std::vector<Span>& spans, const std::vector<std::string>& tracks, std::int64_t t0,
                      std::int64_t t1, const View& view) {
     if (spans.empty() || t1 <= t0) return;
@@ -302,6 +307,7 @@ class Renderer {
   SDL_Surface* target_;
   SDL_Texture* texture_ = nullptr;
   int texture_w_ = 0, texture_h_ = 0;
+  double last_read_ms_ = 0.0;
 };
 
 TTF_Font* open_font() {
@@ -401,7 +407,7 @@ int run_headless(Demo& demo) {
   TTF_Font* font = open_font();
   Renderer renderer(sdl_renderer, font, surface);
   const View view(demo.scene, o.width, o.height);
-  std::vector<double> draw_ms, particles_ms;
+  std::vector<double> draw_ms, particles_ms, read_ms;
   int written = 0;
   for (int frame = 0; frame < o.frames && !g_interrupted; ++frame) {
     if (frame > 0 && !demo.advance()) break;
@@ -410,6 +416,7 @@ int run_headless(Demo& demo) {
         *demo.sim, view,
         panel_lines(*demo.sim, 0.0, demo.recent_step_ms(), rocking_amplitude_deg(*demo.sim), rocking_period(*demo.sim))));
     draw_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    read_ms.push_back(renderer.last_read_ms());
     char name[64];
     std::snprintf(name, sizeof name, "/frame_%05d.png", frame);
     if (IMG_SavePNG(surface, (o.out + name).c_str()) != 0) {
@@ -421,10 +428,10 @@ int run_headless(Demo& demo) {
   std::printf("wavemachine: wrote %d frames to %s (%d steps a frame, t = %.3f s)\n", written, o.out.c_str(),
               o.steps_per_frame, demo.sim->time());
   if (o.bench) {
-    std::printf("wavemachine: drawing %zu particles %.3f ms a frame, the whole frame with the panel %.3f ms, "
-                "a simulation step %.3f ms (medians)\n",
-                demo.sim->particles().size(), percentiles(particles_ms).median, percentiles(draw_ms).median,
-                percentiles(demo.step_ms).median);
+    std::printf("wavemachine: drawing %zu particles %.3f ms a frame (of which %.3f ms reading them back), the "
+                "whole frame with the panel %.3f ms, a simulation step %.3f ms (medians)\n",
+                demo.sim->particles().size(), percentiles(particles_ms).median, percentiles(read_ms).median,
+                percentiles(draw_ms).median, percentiles(demo.step_ms).median);
   }
   if (std::system("command -v convert >/dev/null 2>&1 && convert -version 2>/dev/null | grep -q ImageMagick") == 0 &&
       written > 1) {
