@@ -12,3 +12,15 @@ add_executable(bench_sort bench_sort.cpp)
 target_link_libraries(bench_sort PRIVATE hetsim)
 target_compile_definitions(bench_sort PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 set_target_properties(bench_sort PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# The suite: scenes x modes x thread counts, with Box2D as the peer.
+add_executable(bench_suite bench_suite.cpp)
+target_link_libraries(bench_suite PRIVATE hetsim box2d::box2d nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_suite PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+set_target_properties(bench_suite PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# Bandwidth, traffic and arithmetic per particle-step against the floors.
+add_executable(bench_traffic bench_traffic.cpp)
+target_link_libraries(bench_traffic PRIVATE hetsim nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_traffic PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+set_target_properties(bench_traffic PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

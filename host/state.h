@@ -36,6 +36,9 @@ struct CellGrid {
   int outside_count = 0;
   int first_outside = -1;  // lowest id outside the grid, -1 when none
   std::vector<unsigned int> cell_cursor;  // scratch of the counting sort, kept to reuse its memory
+  // The cpu mode's build fills only the cells of occupied rows,
+  // [window_first, window_last); all others hold count 0 and start 0.
+  std::size_t window_first = 0, window_last = 0;
 };
 
 // The rigid bodies as the particles see them during one step: their shapes,

@@ -1,7 +1,8 @@
 #include "small_parallel.h"
 
 #include "parallel.h"
-#include "reference.h"
+#include <algorithm>
+
 #include "reference.h"
 #include "step_common.h"
 
@@ -13,12 +14,40 @@ constexpr std::size_t kGrain = 1024;  // particles per task
 void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
                          CellGrid& out) {
   const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
+  const std::size_t nx = std::size_t(grid.nx);
   out.grid = grid;
   out.cell_of.resize(position.size());
-  parallel::for_range(0, position.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
-    for (std::size_t i = lo; i != hi; ++i) out.cell_of[i] = hs_cell_index(grid, position[i]);
-  }, "grid cells");
-  out.cell_count.assign(cells, 0u);
+  // Cells, and the rows that hold any particle.
+  struct Rows {
+    std::size_t first, last;  // [first, last): none when first >= last
+  };
+  const Rows occupied = parallel::reduce(
+      0, position.size(), kGrain, Rows{~std::size_t(0), 0},
+      [&](std::size_t lo, std::size_t hi, Rows rows) {
+        for (std::size_t i = lo; i != hi; ++i) {
+          const int c = hs_cell_index(grid, position[i]);
+          out.cell_of[i] = c;
+          if (c < 0) continue;
+          rows.first = std::min(rows.first, std::size_t(c) / nx);
+          rows.last = std::max(rows.last, std::size_t(c) / nx + 1);
+        }
+        return rows;
+      },
+      [](Rows a, Rows b) { return Rows{std::min(a.first, b.first), std::max(a.last, b.last)}; }, "grid cells");
+  // Only the occupied rows are counted, scanned and sorted. Every other row
+  // keeps count 0 and start 0: an empty run wherever it is read, the same as
+  // the full prefix sum gives (docs/performance.md, "Row window").
+  if (out.cell_count.size() != cells) {
+    out.cell_count.assign(cells, 0u);
+    out.cell_start.assign(cells, 0u);
+    out.window_first = out.window_last = 0;
+  }
+  std::fill(out.cell_count.begin() + std::ptrdiff_t(out.window_first), out.cell_count.begin() + std::ptrdiff_t(out.window_last), 0u);
+  std::fill(out.cell_start.begin() + std::ptrdiff_t(out.window_first), out.cell_start.begin() + std::ptrdiff_t(out.window_last), 0u);
+  const std::size_t first = occupied.first < occupied.last ? occupied.first * nx : 0;
+  const std::size_t last = occupied.first < occupied.last ? occupied.last * nx : 0;
+  out.window_first = first;
+  out.window_last = last;
   out.outside_count = 0;
   out.first_outside = -1;
   for (std::size_t i = 0; i < position.size(); ++i) {
@@ -30,18 +59,21 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
       if (out.first_outside < 0 || id[i] < out.first_outside) out.first_outside = id[i];
     }
   }
-  out.cell_start.resize(cells);
+  // Each cell's end, then the particles placed backwards from it: the start
+  // is what remains, with no cursor array to copy.
   unsigned int running = 0;
-  for (std::size_t c = 0; c < cells; ++c) {
-    out.cell_start[c] = running;
+  for (std::size_t c = first; c < last; ++c) {
     running += out.cell_count[c];
+    out.cell_start[c] = running;
   }
   out.cell_particles.resize(running);
-  std::vector<unsigned int>& cursor = out.cell_cursor;
-  cursor = out.cell_start;
-  for (std::size_t i = 0; i < position.size(); ++i)
-    if (out.cell_of[i] >= 0) out.cell_particles[cursor[std::size_t(out.cell_of[i])]++] = unsigned(i);
-  sort_cells_by_id(id, out);
+  for (std::size_t i = position.size(); i-- > 0;)
+    if (out.cell_of[i] >= 0) out.cell_particles[--out.cell_start[std::size_t(out.cell_of[i])]] = unsigned(i);
+  for (std::size_t c = first; c < last; ++c) {
+    if (out.cell_count[c] < 2) continue;
+    unsigned int* begin = out.cell_particles.data() + out.cell_start[c];
+    std::sort(begin, begin + out.cell_count[c], [&](unsigned int a, unsigned int b) { return id[a] < id[b]; });
+  }
 }
 
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,

@@ -12,8 +12,9 @@
 
 namespace hetsim {
 
-// Cells in parallel, then a serial counting sort (ascending index in each
-// cell, as every back end stores them).
+// Cells in parallel, then a serial counting sort (ascending id in each
+// cell, as every back end stores them) over the occupied rows only: empty
+// rows hold count 0 and start 0, an empty run like the full prefix sum's.
 void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
                          CellGrid& out);
 

@@ -1,0 +1,340 @@
+// The benchmark suite (issue 7): scenes x modes x pool thread counts, medians
+// of repeated rounds after warm-up, and Box2D 2.4 as the peer, all in one
+// run. Writes results.csv, results.json, results.md and plot.png (ms per
+// step and particle-steps per second against N) to --out.
+//
+//   bench_suite [--quick] [--out DIR] [--steps N] [--warmup N] [--repeats N]
+//               [--sizes N,N,...] [--device D] [--no-peer]
+//
+// --quick: the wave machine at 10K and 50K, the large-heavy and radius-50
+// scenes, pool threads = all cores only, fewer steps (under 2 minutes here).
+// The machine is shared and noisy: within a round the configurations run in
+// turn, and each reports the median over the rounds of its per-round median.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "bench_common.h"
+#include "box2d_peer.h"
+#include "cl_runtime.h"
+#include "suite_scenes.h"
+
+using namespace hetsim;
+
+namespace {
+
+struct ModeChoice {
+  const char* label;
+  Mode mode;
+  bool shared;
+  bool uses_pool;  // its CPU work runs on the oneTBB pool: swept over thread counts
+};
+
+const ModeChoice kModes[] = {{"hetero-shared", Mode::hetero, true, true},
+                             {"hetero-copy", Mode::hetero, false, true},
+                             {"gpu", Mode::gpu, true, false},
+                             {"cpu", Mode::cpu, true, true},
+                             {"reference", Mode::reference, true, false}};
+
+struct SuiteScene {
+  std::string name;
+  bool is_wavemachine;  // a point of the N sweep (and the peer's scene)
+  Scene scene;
+};
+
+struct Row {
+  std::string scene;
+  std::size_t small = 0, large = 0;
+  std::string mode;
+  int threads = 0;  // pool threads; 0 = all cores
+  Percentiles ms;
+  double particle_steps_per_s() const { return double(small + large) / (ms.median * 1e-3); }
+  double ns_per_particle_step() const { return ms.median * 1e6 / double(small + large); }
+};
+
+struct PeerRow {
+  std::string scene;
+  float scale;
+  std::size_t bodies;
+  bench::PeerResult box2d;
+  double hetsim_best_ms;
+  std::string hetsim_best_mode;
+  double hetsim_dt;
+};
+
+std::vector<long long> parse_sizes(const std::string& text, bench::Options& options) {
+  std::vector<long long> sizes;
+  std::stringstream list(text);
+  for (std::string item; std::getline(list, item, ',');) {
+    try {
+      std::size_t used = 0;
+      const long long n = std::stoll(item, &used);
+      if (used == item.size() && n >= 1000) {
+        sizes.push_back(n);
+        continue;
+      }
+    } catch (const std::exception&) {
+    }
+    options.fail("--sizes expects whole numbers >= 1000, comma-separated, got '" + item + "'");
+  }
+  return sizes;
+}
+
+std::string label(long long n) {
+  return n >= 1000000 && n % 1000000 == 0 ? std::to_string(n / 1000000) + "M" : std::to_string(n / 1000) + "K";
+}
+
+// ms per step (left) and particle-steps per second (right) against N, log-log,
+// one line per configuration of the wave machine sweep.
+void write_plot(const std::vector<Row>& rows, const std::string& dir) {
+  std::map<std::string, std::vector<const Row*>> series;
+  for (const Row& r : rows)
+    if (r.scene.rfind("wavemachine-", 0) == 0)
+      series[r.mode + (r.threads ? " (" + std::to_string(r.threads) + " thr)" : "")].push_back(&r);
+  if (series.empty()) return;
+  double n_lo = 1e30, n_hi = 0, ms_lo = 1e30, ms_hi = 0, ps_lo = 1e30, ps_hi = 0;
+  for (const auto& [name, points] : series)
+    for (const Row* r : points) {
+      const double n = double(r->small + r->large);
+      n_lo = std::min(n_lo, n);
+      n_hi = std::max(n_hi, n);
+      ms_lo = std::min(ms_lo, r->ms.median);
+      ms_hi = std::max(ms_hi, r->ms.median);
+      ps_lo = std::min(ps_lo, r->particle_steps_per_s());
+      ps_hi = std::max(ps_hi, r->particle_steps_per_s());
+    }
+  const double W = 460, H = 320, left = 70, top = 40, gap = 90;
+  auto lx = [&](double n) { return left + (n_hi > n_lo ? (std::log10(n) - std::log10(n_lo)) / (std::log10(n_hi) - std::log10(n_lo)) : 0.5) * W; };
+  auto ly = [&](double v, double lo, double hi) {
+    const double a = std::floor(std::log10(lo)), b = std::ceil(std::log10(hi));
+    return top + H - (std::log10(v) - a) / std::max(b - a, 1.0) * H;
+  };
+  const char* colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
+  std::ostringstream svg;
+  svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << 2 * W + left * 2 + gap + 190 << "' height='" << H + top + 70
+      << "' font-family='DejaVu Sans' font-size='12'><rect width='100%' height='100%' fill='white'/>\n";
+  for (int panel = 0; panel < 2; ++panel) {
+    const double ox = panel * (W + left + gap);
+    const double lo = panel == 0 ? ms_lo : ps_lo, hi = panel == 0 ? ms_hi : ps_hi;
+    svg << "<g transform='translate(" << ox << ",0)'>";
+    svg << "<text x='" << left << "' y='22' font-size='14'>"
+        << (panel == 0 ? "ms per step (median)" : "particle-steps per second") << " against N</text>";
+    svg << "<rect x='" << left << "' y='" << top << "' width='" << W << "' height='" << H
+        << "' fill='none' stroke='#444'/>";
+    for (double e = std::floor(std::log10(lo)); e <= std::ceil(std::log10(hi)); ++e) {
+      const double y = ly(std::pow(10.0, e), lo, hi);
+      svg << "<line x1='" << left << "' x2='" << left + W << "' y1='" << y << "' y2='" << y << "' stroke='#ddd'/>";
+      svg << "<text x='" << left - 6 << "' y='" << y + 4 << "' text-anchor='end'>1e" << int(e) << "</text>";
+    }
+    std::vector<double> ns;
+    for (const auto& [name, points] : series)
+      for (const Row* r : points) ns.push_back(double(r->small + r->large));
+    std::sort(ns.begin(), ns.end());
+    ns.erase(std::unique(ns.begin(), ns.end()), ns.end());
+    for (double n : ns)
+      svg << "<text x='" << lx(n) << "' y='" << top + H + 16 << "' text-anchor='middle'>" << label((long long)(n / 1.01 + 0.5))
+          << "</text>";
+    svg << "<text x='" << left + W / 2 << "' y='" << top + H + 34 << "' text-anchor='middle'>N (small + about 1% large)</text>";
+    std::size_t k = 0;
+    for (const auto& [name, points] : series) {
+      const char* colour = colours[k++ % 8];
+      svg << "<polyline fill='none' stroke='" << colour << "' stroke-width='2' points='";
+      for (const Row* r : points)
+        svg << lx(double(r->small + r->large)) << "," << ly(panel == 0 ? r->ms.median : r->particle_steps_per_s(), lo, hi) << " ";
+      svg << "'/>";
+      for (const Row* r : points)
+        svg << "<circle r='3' fill='" << colour << "' cx='" << lx(double(r->small + r->large)) << "' cy='"
+            << ly(panel == 0 ? r->ms.median : r->particle_steps_per_s(), lo, hi) << "'/>";
+      if (panel == 1)
+        svg << "<text x='" << left + W + 12 << "' y='" << top + 14 + 16 * double(k - 1) << "' fill='" << colour << "'>" << name
+            << "</text>";
+    }
+    svg << "</g>\n";
+  }
+  svg << "</svg>\n";
+  const std::string svg_path = dir + "/plot.svg", png_path = dir + "/plot.png";
+  std::ofstream(svg_path) << svg.str();
+  const std::string convert = "rsvg-convert -o '" + png_path + "' '" + svg_path + "' 2>/dev/null";
+  if (std::system("command -v rsvg-convert >/dev/null 2>&1") == 0 && std::system(convert.c_str()) == 0)
+    std::printf("bench_suite: wrote %s\n", png_path.c_str());
+  else
+    std::fprintf(stderr, "bench_suite: no PNG: rsvg-convert is missing (apt-get install librsvg2-bin); wrote %s\n",
+                 svg_path.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool quick = false, peer = true;
+  std::string out_dir = "bench-results", device, sizes_text;
+  int steps = -1, warmup = -1, repeats = -1;
+  bench::Options options(argc, argv,
+                         "[--quick] [--out DIR] [--steps N] [--warmup N] [--repeats N] [--sizes N,N,...] [--device D] [--no-peer]");
+  for (std::string a; !(a = options.next_name()).empty();) {
+    if (a == "--quick") quick = true;
+    else if (a == "--no-peer") peer = false;
+    else if (a == "--out") out_dir = options.value();
+    else if (a == "--device") device = options.value();
+    else if (a == "--sizes") sizes_text = options.value();
+    else if (a == "--steps") steps = std::max(1, options.integer());
+    else if (a == "--warmup") warmup = std::max(0, options.integer());
+    else if (a == "--repeats") repeats = std::max(1, options.integer());
+    else options.fail("unknown option " + a);
+  }
+  const std::vector<long long> sizes = !sizes_text.empty() ? parse_sizes(sizes_text, options)
+                                       : quick ? std::vector<long long>{10000, 50000}
+                                               : std::vector<long long>{10000, 50000, 200000, 1000000};
+  if (steps < 0) steps = quick ? 15 : 30;
+  if (warmup < 0) warmup = quick ? 3 : 5;
+  if (repeats < 0) repeats = quick ? 2 : 3;
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<int> thread_counts = {0};  // 0: all cores
+  if (!quick && cores > 1) thread_counts.insert(thread_counts.begin(), 1);
+
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) {
+    std::fprintf(stderr, "bench_suite: cannot create '%s': %s\n", out_dir.c_str(), ec.message().c_str());
+    return 1;
+  }
+  const auto suite_start = std::chrono::steady_clock::now();
+  std::vector<Row> rows;
+  std::vector<PeerRow> peers;
+  std::string device_name;
+  try {
+    device_name = select_device(device).name;
+    std::vector<SuiteScene> scenes;
+    for (long long n : sizes) scenes.push_back({"wavemachine-" + label(n), true, bench::scaled_wavemachine(n)});
+    scenes.push_back({"large-heavy", false, load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/large_heavy.json")});
+    scenes.push_back({"radius-ratio-50", false, bench::radius_ratio_50_scene()});
+    std::printf("bench_suite: %u cores, device %s; %d timed steps after %d warm-up steps, %d rounds%s\n", cores,
+                device_name.c_str(), steps, warmup, repeats, quick ? " (quick)" : "");
+    for (const SuiteScene& s : scenes) {
+      struct Config {
+        const ModeChoice* mode;
+        int threads;
+      };
+      std::vector<Config> configs;
+      for (const ModeChoice& m : kModes)
+        for (int t : m.uses_pool ? thread_counts : std::vector<int>{0}) configs.push_back({&m, t});
+      std::vector<std::vector<Percentiles>> per_round(configs.size());
+      for (int round = 0; round < repeats; ++round)
+        for (std::size_t c = 0; c < configs.size(); ++c)
+          per_round[c].push_back(bench::measure(s.scene, {configs[c].mode->mode, device, configs[c].threads,
+                                                          configs[c].mode->shared},
+                                                warmup, steps)
+                                     .ms);
+      std::printf("\n%s: %zu small + %zu large\n%-14s %8s %10s %8s %8s %14s %10s\n", s.name.c_str(), s.scene.small.size(),
+                  s.scene.large.size(), "mode", "threads", "median ms", "p10", "p90", "particle-st/s", "ns/p-step");
+      for (std::size_t c = 0; c < configs.size(); ++c) {
+        std::vector<double> med, lo, hi;
+        for (const Percentiles& p : per_round[c]) {
+          med.push_back(p.median);
+          lo.push_back(p.p10);
+          hi.push_back(p.p90);
+        }
+        Row r{s.name, s.scene.small.size(), s.scene.large.size(), configs[c].mode->label, configs[c].threads,
+              {percentiles(med).median, percentiles(lo).median, percentiles(hi).median}};
+        std::printf("%-14s %8s %10.3f %8.3f %8.3f %14.3e %10.1f\n", r.mode.c_str(),
+                    r.threads ? std::to_string(r.threads).c_str() : "all", r.ms.median, r.ms.p10, r.ms.p90,
+                    r.particle_steps_per_s(), r.ns_per_particle_step());
+        rows.push_back(r);
+      }
+      if (peer && s.is_wavemachine && s.scene.small.size() <= (quick ? 10000u : 50000u)) {
+        const Row* best = nullptr;
+        for (const Row& r : rows)
+          if (r.scene == s.name && (!best || r.ms.median < best->ms.median)) best = &r;
+        const double dt = derive_physics(s.scene).dt;
+        for (float scale : {1.0f, 20.0f}) {
+          const bench::PeerResult b = bench::measure_box2d_peer(s.scene, 3, quick ? 5 : 10, scale);
+          peers.push_back({s.name, scale, b.bodies, b, best->ms.median, best->mode, dt});
+          std::printf("Box2D 2.4 peer (%zu circles%s, dt 1/60 s, 8+3 iterations, continuous collision off): %.3f ms a "
+                      "step, %.2fx hetsim's fastest (%s, %.3f ms at dt %.3g s)\n",
+                      b.bodies, scale == 1.0f ? "" : ", lengths x20", b.ms.median, b.ms.median / best->ms.median,
+                      best->mode.c_str(), best->ms.median, dt);
+        }
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_suite: error: %s\n", e.what());
+    return 1;
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - suite_start).count();
+
+  // CSV, JSON and Markdown.
+  std::ofstream csv(out_dir + "/results.csv");
+  csv << "scene,small,large,mode,threads,median_ms,p10_ms,p90_ms,particle_steps_per_s,ns_per_particle_step\n";
+  for (const Row& r : rows)
+    csv << r.scene << "," << r.small << "," << r.large << "," << r.mode << "," << (r.threads ? std::to_string(r.threads) : "all")
+        << "," << r.ms.median << "," << r.ms.p10 << "," << r.ms.p90 << "," << r.particle_steps_per_s() << ","
+        << r.ns_per_particle_step() << "\n";
+  nlohmann::json j;
+  const std::time_t now = std::time(nullptr);
+  char date[32];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  j["date"] = date;
+  j["cores"] = cores;
+  j["device"] = device_name;
+  j["quick"] = quick;
+  j["steps"] = steps;
+  j["warmup"] = warmup;
+  j["repeats"] = repeats;
+  j["seconds"] = seconds;
+  for (const Row& r : rows)
+    j["rows"].push_back({{"scene", r.scene}, {"small", r.small}, {"large", r.large}, {"mode", r.mode},
+                         {"threads", r.threads ? std::to_string(r.threads) : "all"}, {"median_ms", r.ms.median},
+                         {"p10_ms", r.ms.p10}, {"p90_ms", r.ms.p90}, {"particle_steps_per_s", r.particle_steps_per_s()},
+                         {"ns_per_particle_step", r.ns_per_particle_step()}});
+  for (const PeerRow& p : peers)
+    j["peer"].push_back({{"scene", p.scene}, {"box2d_length_scale", p.scale}, {"box2d_bodies", p.bodies}, {"box2d_ms", p.box2d.ms.median},
+                         {"box2d_dt", p.box2d.dt}, {"hetsim_best_mode", p.hetsim_best_mode},
+                         {"hetsim_best_ms", p.hetsim_best_ms}, {"hetsim_dt", p.hetsim_dt},
+                         {"box2d_over_hetsim_per_step", p.box2d.ms.median / p.hetsim_best_ms}});
+  std::ofstream(out_dir + "/results.json") << j.dump(2) << "\n";
+  std::ofstream md(out_dir + "/results.md");
+  md << "# Benchmark suite\n\n" << date << ", " << cores << " cores, OpenCL device " << device_name << "; " << steps
+     << " timed steps after " << warmup << " warm-up steps, median of " << repeats << " rounds"
+     << (quick ? " (`--quick`)" : "") << "; the whole run took " << int(seconds + 0.5) << " s.\n\n";
+  std::string scene;
+  for (const Row& r : rows) {
+    if (r.scene != scene) {
+      scene = r.scene;
+      md << "\n## " << scene << ": " << r.small << " small + " << r.large << " large\n\n"
+         << "| mode | pool threads | ms per step (median) | p10 | p90 | particle-steps/s | ns per particle-step |\n"
+         << "|---|---|---:|---:|---:|---:|---:|\n";
+    }
+    char line[256];
+    std::snprintf(line, sizeof line, "| %s | %s | %.3f | %.3f | %.3f | %.3g | %.1f |\n", r.mode.c_str(),
+                  r.threads ? std::to_string(r.threads).c_str() : "all", r.ms.median, r.ms.p10, r.ms.p90,
+                  r.particle_steps_per_s(), r.ns_per_particle_step());
+    md << line;
+  }
+  if (!peers.empty()) {
+    md << "\n## Peer: Box2D 2.4\n\nThe same circles as Box2D bodies in the same rocking tank, continuous collision off, "
+          "dt = 1/60 s, 8 velocity and 3 position iterations.\n\n"
+          "Lengths x20 puts the same motion (gravity scaled alike) into Box2D's working range.\n\n"
+          "| scene | Box2D lengths | bodies | Box2D ms per step | hetsim fastest (mode) | ms per step | Box2D / hetsim per step | "
+          "steps per simulated second, Box2D / hetsim |\n|---|---|---:|---:|---|---:|---:|---:|\n";
+    for (const PeerRow& p : peers) {
+      char line[256];
+      std::snprintf(line, sizeof line, "| %s | %s | %zu | %.3f | %s | %.3f | %.2f | %.0f / %.0f |\n", p.scene.c_str(),
+                    p.scale == 1.0f ? "as is" : "x20", p.bodies,
+                    p.box2d.ms.median, p.hetsim_best_mode.c_str(), p.hetsim_best_ms, p.box2d.ms.median / p.hetsim_best_ms,
+                    1.0 / p.box2d.dt, 1.0 / p.hetsim_dt);
+      md << line;
+    }
+  }
+  write_plot(rows, out_dir);
+  std::printf("\nbench_suite: wrote %s/results.{csv,json,md} in %.0f s\n", out_dir.c_str(), seconds);
+  return 0;
+}
