@@ -26,34 +26,54 @@ __kernel void grid_assign(__global const float2* position, __global const int* i
   rank_in_cell[i] = atomic_inc(&cell_count[cell]);
 }
 
-/* Exclusive prefix sum in chunks: each work-item owns `chunk` consecutive
- * elements, so no local memory or barriers are needed (barriers are slow on
+/* Exclusive prefix sum of in[first .. first + n) in chunks: each work-item
+ * owns `chunk` consecutive elements, so no local memory or barriers are needed (barriers are slow on
  * PoCL's CPU devices). Pass 1 sums each chunk; the chunk sums are scanned by
  * the next level; pass 2 writes each chunk's running sum from its offset. */
 __kernel void scan_chunk_sums(__global const unsigned int* in, __global unsigned int* sums,
-                              unsigned int n, unsigned int chunk) {
+                              unsigned int first, unsigned int n, unsigned int chunk) {
   unsigned int g = get_global_id(0);
-  unsigned int begin = g * chunk;
-  if (begin >= n) return;
-  unsigned int end = min(begin + chunk, n);
+  if (g * chunk >= n) return;
+  unsigned int begin = first + g * chunk;
+  unsigned int end = first + min(g * chunk + chunk, n);
   unsigned int total = 0u;
   for (unsigned int k = begin; k < end; ++k) total += in[k];
   sums[g] = total;
 }
 
 __kernel void scan_chunk_write(__global const unsigned int* in, __global unsigned int* out,
-                               __global const unsigned int* offsets, unsigned int n,
+                               __global const unsigned int* offsets, unsigned int first, unsigned int n,
                                unsigned int chunk) {
   unsigned int g = get_global_id(0);
-  unsigned int begin = g * chunk;
-  if (begin >= n) return;
-  unsigned int end = min(begin + chunk, n);
+  if (g * chunk >= n) return;
+  unsigned int begin = first + g * chunk;
+  unsigned int end = first + min(g * chunk + chunk, n);
   unsigned int running = offsets[g];
   for (unsigned int k = begin; k < end; ++k) {
     unsigned int value = in[k];
     out[k] = running;
     running += value;
   }
+}
+
+/* The rows holding particles, per chunk of `chunk` particles: rows[2g] is
+ * the lowest row and rows[2g + 1] one past the highest (INT_MAX and 0 for a
+ * chunk with none). The host takes the next step's row window from them. */
+__kernel void grid_rows(__global const int* cell_of, int count, int nx, int chunk, __global int* rows) {
+  int g = get_global_id(0);
+  int begin = g * chunk;
+  if (begin >= count) return;
+  int end = min(begin + chunk, count);
+  int lo = 0x7fffffff, hi = 0;
+  for (int i = begin; i < end; ++i) {
+    int c = cell_of[i];
+    if (c < 0) continue;
+    int r = c / nx;
+    lo = min(lo, r);
+    hi = max(hi, r + 1);
+  }
+  rows[2 * g] = lo;
+  rows[2 * g + 1] = hi;
 }
 
 __kernel void grid_scatter(__global const int* cell_of, __global const unsigned int* rank_in_cell,
@@ -70,10 +90,10 @@ __kernel void grid_scatter(__global const int* cell_of, __global const unsigned 
  * particles sit in the arrays (Z-order sorting moves them) makes the
  * collision sums the same on every back end. */
 __kernel void grid_sort_cells(__global const unsigned int* cell_start,
-                              __global const unsigned int* cell_count, int cell_total,
+                              __global const unsigned int* cell_count, int first_cell, int cell_total,
                               __global const int* ids, __global unsigned int* cell_particles) {
-  int c = get_global_id(0);
-  if (c >= cell_total) return;
+  int c = first_cell + (int)get_global_id(0);
+  if (c >= first_cell + cell_total) return;
   unsigned int begin = cell_start[c];
   unsigned int end = begin + cell_count[c];
   for (unsigned int s = begin + 1; s < end; ++s) {

@@ -1,5 +1,6 @@
 #include "cl_small_pipeline.h"
 
+#include "errors.h"
 
 namespace hetsim {
 namespace {
@@ -36,13 +37,13 @@ ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
 }
 
 void ClPrefixSum::run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                      std::size_t count, LaunchLog* log) {
+                      std::size_t count, LaunchLog* log, std::size_t first) {
   if (count == 0) return;
-  run_level(queue, in, out, count, 0, log);
+  run_level(queue, in, out, count, 0, log, first);
 }
 
 void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                            std::size_t count, std::size_t level, LaunchLog* log) {
+                            std::size_t count, std::size_t level, LaunchLog* log, std::size_t first) {
   const std::size_t chunks = (count + kChunk - 1) / kChunk;
   const cl::EnqueueArgs args(queue, cl::NDRange(round_up(chunks, group_)), cl::NDRange(group_));
   const cl::Buffer* offsets = &zero_;
@@ -51,11 +52,13 @@ void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const
     else enqueue();
   };
   if (chunks > 1) {
-    launch("scan_chunk_sums", [&] { return chunk_sums_(args, in, sums_.at(level), cl_uint(count), cl_uint(kChunk)); });
-    run_level(queue, sums_[level], scanned_sums_[level], chunks, level + 1, log);
+    launch("scan_chunk_sums",
+           [&] { return chunk_sums_(args, in, sums_.at(level), cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
+    run_level(queue, sums_[level], scanned_sums_[level], chunks, level + 1, log, 0);
     offsets = &scanned_sums_[level];
   }
-  launch("scan_chunk_write", [&] { return chunk_write_(args, in, out, *offsets, cl_uint(count), cl_uint(kChunk)); });
+  launch("scan_chunk_write",
+         [&] { return chunk_write_(args, in, out, *offsets, cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
 }
 
 const char* memory_mode_name(MemoryMode mode) { return mode == MemoryMode::shared ? "shared" : "copy"; }
@@ -86,6 +89,7 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
       assign_(program_, "grid_assign"),
       scatter_(program_, "grid_scatter"),
       sort_cells_(program_, "grid_sort_cells"),
+      grid_rows_(program_, "grid_rows"),
       collide_(program_, "collide_small"),
       collide_bodies_(program_, "collide_bodies_small"),
       integrate_(program_, "integrate_small"),
@@ -118,6 +122,8 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
   outside_ = device_buffer(context_, 2 * sizeof(cl_int));
   status_ = device_buffer(context_, sizeof(cl_uint));
   params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_small_params));
+  rows_ = device_buffer(context_, 2 * ((count_ + kRowChunk - 1) / kRowChunk) * sizeof(cl_int));
+  set_full_window();
   params_host_.grid = grid_;
   params_host_.count = int(count_);
   set_params(params_host_);
@@ -214,7 +220,15 @@ void ClSmallPipeline::set_params(const hs_small_params& params) {
   queue_.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
 }
 
+void ClSmallPipeline::set_full_window() {
+  window_first_row_ = 0;
+  window_last_row_ = std::size_t(grid_.ny);
+  cleared_first_ = 0;  // nothing known about the cell arrays: clear them all
+  cleared_last_ = cells_;
+}
+
 void ClSmallPipeline::upload(const SmallState& state) {
+  set_full_window();
   const std::size_t bytes = count_ * sizeof(hs_float2);
   if (bytes == 0) return;
   queue_.enqueueWriteBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
@@ -274,19 +288,34 @@ cl::Event ClSmallPipeline::read_body_sums(std::vector<unsigned int>& out) {
 void ClSmallPipeline::build_grid() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
   queue_.enqueueWriteBuffer(outside_, CL_FALSE, 0, sizeof outside_init_, outside_init_);
-  log_.launch("clear_cell_counts", [&] {
-    cl::Event cleared;
-    queue_.enqueueFillBuffer(cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint), nullptr, &cleared);
-    return cleared;
-  });
+  // Only the cells the last build wrote can be nonzero: clear those.
+  const std::size_t first = window_first_row_ * std::size_t(grid_.nx), last = window_last_row_ * std::size_t(grid_.nx);
+  if (cleared_last_ > cleared_first_) {
+    const std::size_t offset = cleared_first_ * sizeof(cl_uint), bytes = (cleared_last_ - cleared_first_) * sizeof(cl_uint);
+    log_.launch("clear_cell_counts", [&] {
+      cl::Event cleared;
+      queue_.enqueueFillBuffer(cell_count_, cl_uint(0), offset, bytes, nullptr, &cleared);
+      return cleared;
+    });
+    log_.launch("clear_cell_starts", [&] {
+      cl::Event cleared;
+      queue_.enqueueFillBuffer(cell_start_, cl_uint(0), offset, bytes, nullptr, &cleared);
+      return cleared;
+    });
+  }
+  cleared_first_ = first;
+  cleared_last_ = last;
   const cl::NDRange per_particle(round_up(count_, group_)), local(group_);
   log_.launch("grid_assign", [&] { return assign_(cl::EnqueueArgs(queue_, per_particle, local), position_[current_],
                                      ids_, params_, cell_of_, rank_, cell_count_, outside_); });
-  scan_.run(queue_, cell_count_, cell_start_, cells_, &log_);
+  const std::size_t chunks = (count_ + kRowChunk - 1) / kRowChunk;
+  log_.launch("grid_rows", [&] { return grid_rows_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(chunks, group_)), local),
+                                   cell_of_, cl_int(count_), cl_int(grid_.nx), cl_int(kRowChunk), rows_); });
+  scan_.run(queue_, cell_count_, cell_start_, last - first, &log_, first);
   log_.launch("grid_scatter", [&] { return scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
                                        cell_start_, cl_int(count_), cell_particles_); });
-  log_.launch("grid_sort_cells", [&] { return sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(cells_, group_)), local),
-                          cell_start_, cell_count_, cl_int(cells_), ids_, cell_particles_); });
+  log_.launch("grid_sort_cells", [&] { return sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(last - first, group_)), local),
+                          cell_start_, cell_count_, cl_int(first), cl_int(last - first), ids_, cell_particles_); });
 }
 
 void ClSmallPipeline::collide() {
@@ -348,10 +377,29 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   ScopedSpan span("wait for the device", SpanKind::wait);
   cl_uint status = 0;
   cl_int outside[2];
+  rows_host_.resize(2 * ((count_ + kRowChunk - 1) / kRowChunk));
   queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
+  queue_.enqueueReadBuffer(rows_, CL_FALSE, 0, rows_host_.size() * sizeof(cl_int), rows_host_.data());
   queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
   outside_count = outside[0];
   first_outside = outside[0] > 0 ? outside[1] : -1;
+  // The next step's row window (see window_first_row_).
+  std::size_t lo = std::size_t(grid_.ny), hi = 0;
+  for (std::size_t k = 0; k < rows_host_.size(); k += 2) {
+    lo = std::min(lo, std::size_t(std::min(rows_host_[k], grid_.ny)));
+    hi = std::max(hi, std::size_t(rows_host_[k + 1]));
+  }
+  if (lo < hi && (lo < window_first_row_ || hi > window_last_row_))
+    throw Error("internal error: a small particle was outside the grid's row window (rows " + std::to_string(lo) + ".." +
+                std::to_string(hi) + ", window " + std::to_string(window_first_row_) + ".." +
+                std::to_string(window_last_row_) + "); please report it with the scene");
+  if (outside_count > 0 || lo >= hi) {
+    window_first_row_ = 0;
+    window_last_row_ = std::size_t(grid_.ny);
+  } else {
+    window_first_row_ = lo > 0 ? lo - 1 : 0;
+    window_last_row_ = std::min(std::size_t(grid_.ny), hi + 1);
+  }
   if (Trace::instance().enabled()) log_.flush_to_trace(trace_now_ns());
   return status;
 }

@@ -20,18 +20,19 @@ class ClPrefixSum {
  public:
   ClPrefixSum(const cl::Context& context, const cl::Program& program, const cl::Device& device,
               std::size_t max_count);
+  // Scans in[first .. first + count) into out[first ..].
   void run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out, std::size_t count,
-           LaunchLog* log = nullptr);
+           LaunchLog* log = nullptr, std::size_t first = 0);
   static constexpr std::size_t kChunk = 32;
 
  private:
   void run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                 std::size_t count, std::size_t level, LaunchLog* log);
+                 std::size_t count, std::size_t level, LaunchLog* log, std::size_t first);
   std::size_t group_;
   std::vector<cl::Buffer> sums_, scanned_sums_;  // one pair per level
   cl::Buffer zero_;                              // the offset of the only chunk of the top level
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_uint, cl_uint> chunk_sums_;
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_uint, cl_uint> chunk_write_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_uint, cl_uint, cl_uint> chunk_sums_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_uint, cl_uint, cl_uint> chunk_write_;
 };
 
 // Bytes of device memory the pipeline needs.
@@ -145,7 +146,21 @@ class ClSmallPipeline {
 
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer> assign_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> scatter_;
-  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl::Buffer, cl::Buffer> sort_cells_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl_int, cl::Buffer, cl::Buffer> sort_cells_;
+  cl::KernelFunctor<cl::Buffer, cl_int, cl_int, cl_int, cl::Buffer> grid_rows_;
+  // Row window: only cells of rows [window_first_row_, window_last_row_) are
+  // counted, scanned and sorted; every other cell holds count 0 and start 0
+  // (an empty run wherever it is read). The window is the rows that held
+  // particles in the last step, one row wider on each side: no particle
+  // moves farther than its radius (half a cell) in a step, or the step is a
+  // blow-up. After an upload, or when a particle was outside the grid, it is
+  // the whole grid.
+  static constexpr int kRowChunk = 32;
+  std::size_t window_first_row_ = 0, window_last_row_ = 0;
+  std::size_t cleared_first_ = 0, cleared_last_ = 0;  // the cells the last build may have written
+  cl::Buffer rows_;
+  std::vector<cl_int> rows_host_;
+  void set_full_window();
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
                     cl::Buffer, cl::Buffer>
       collide_;

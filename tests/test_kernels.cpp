@@ -19,7 +19,7 @@ namespace {
 
 const std::map<std::string, std::set<std::string>> kKernelsByFile = {
     {"small_pipeline.cl",
-     {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "sort_runs", "collide_small", "collide_bodies_small", "permute_small",
+     {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "grid_rows", "sort_runs", "collide_small", "collide_bodies_small", "permute_small",
       "integrate_small"}},
     {"large_pipeline.cl", {"large_small_count", "large_forces", "reaction_rank", "merge_reactions", "integrate_large"}},
 };
