@@ -175,6 +175,7 @@ void write_plot(const std::vector<Row>& rows, const std::string& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows when piped to a file
   bool quick = false, peer = true;
   std::string out_dir = "bench-results", device, sizes_text;
   int steps = -1, warmup = -1, repeats = -1;
@@ -255,7 +256,10 @@ int main(int argc, char** argv) {
         for (const Row& r : rows)
           if (r.scene == s.name && (!best || r.ms.median < best->ms.median)) best = &r;
         const double dt = derive_physics(s.scene).dt;
+        // As is, Box2D takes minutes a step from 50K circles on (60 s here): that
+        // case runs at 10K only.
         for (float scale : {1.0f, 20.0f}) {
+          if (scale == 1.0f && s.scene.small.size() > 10000u) continue;
           const bench::PeerResult b = bench::measure_box2d_peer(s.scene, 3, quick ? 5 : 10, scale);
           peers.push_back({s.name, scale, b.bodies, b, best->ms.median, best->mode, dt});
           std::printf("Box2D 2.4 peer (%zu circles%s, dt 1/60 s, 8+3 iterations, continuous collision off): %.3f ms a "

@@ -48,6 +48,7 @@ double stream_triad_gb_per_s() {
 
 struct Counts {
   double cells = 0, small = 0, large = 0;
+  double window_cells = 0;  // the row window's (occupied rows, one more each side)
   double candidates = 0, contacts = 0;              // small-small, per step (ordered pairs)
   double large_candidates = 0, large_contacts = 0;  // large-small
   double walls = 0;
@@ -62,6 +63,13 @@ Counts count_work(const Scene& scene, const SmallState& small, const LargeState&
   k.small = double(small.position.size());
   k.large = double(large.position.size());
   k.walls = double(walls_at(scene, 0.0).size());
+  int row_lo = grid.ny, row_hi = -1;
+  for (int c : cells.cell_of)
+    if (c >= 0) {
+      row_lo = std::min(row_lo, c / grid.nx);
+      row_hi = std::max(row_hi, c / grid.nx);
+    }
+  k.window_cells = row_hi < row_lo ? 0.0 : double(std::min(grid.ny, row_hi + 2) - std::max(0, row_lo - 1)) * grid.nx;
   const float reach = 2.0f * scene.small_radius;
   for (std::size_t i = 0; i < small.position.size(); ++i) {
     const int c = cells.cell_of[i];
@@ -125,22 +133,25 @@ int main(int argc, char** argv) {
     LargeState large = initial_large_state(scene);
     const Counts k = count_work(scene, small, large);
     const double n = k.small + k.large;
-    std::printf("%s after %d steps: %.0f small + %.0f large, %.0f cells (%.1f per small particle)\n", start.source.c_str(),
-                settle, k.small, k.large, k.cells, k.cells / k.small);
+    std::printf("%s after %d steps: %.0f small + %.0f large, %.0f cells (%.1f per small particle), %.0f in the row "
+                "window (%.1f per small particle)\n",
+                start.source.c_str(), settle, k.small, k.large, k.cells, k.cells / k.small, k.window_cells,
+                k.window_cells / k.small);
     std::printf("per small particle: %.2f candidates, %.2f contacts; per large: %.1f small candidates, %.1f contacts\n",
                 k.candidates / k.small, k.contacts / k.small, k.large_candidates / std::max(k.large, 1.0),
                 k.large_contacts / std::max(k.large, 1.0));
 
     // Bytes each pass of the device's small pipeline must move (each array
     // touched once; 4-byte ints, 8-byte float2):
-    const double P = k.small, C = k.cells;
+    const double P = k.small, C = k.window_cells;  // the device's passes cover the row window
     struct Pass {
       const char* name;
       double bytes;
     };
     const Pass passes[] = {
-        {"clear cell counts", 4 * C},
+        {"clear cell counts and starts (row window)", 8 * C},
         {"grid_assign (pos, id in; cell, rank out; count RMW)", P * (8 + 4 + 4 + 4 + 8)},
+        {"grid_rows (cell in)", P * 4},
         {"prefix sum of counts (2 reads, 1 write)", 12 * C},
         {"grid_scatter", P * (4 + 4 + 4 + 4)},
         {"grid_sort_cells (start, count per cell; ids, list per particle)", 8 * C + P * (4 + 8)},
@@ -153,7 +164,7 @@ int main(int argc, char** argv) {
       std::printf("  %-70s %8.2f MB  %6.1f B/particle\n", p.name, p.bytes * 1e-6, p.bytes / P);
       bytes += p.bytes;
     }
-    const double cell_bytes = 4 * C + 12 * C + 8 * C;
+    const double cell_bytes = 8 * C + 12 * C + 8 * C;
     // Neighbour gathers: every candidate reads its index, position and velocity.
     const double gathered = k.candidates * (4 + 8 + 8) + k.large_candidates * (4 + 8 + 8);
     // Arithmetic (float operations in cl/hetsim_shared.h): a candidate costs
