@@ -148,9 +148,13 @@ HS_FN hs_float2 hs_wall_closest_point(hs_wall w, hs_float2 p) {
   return hs_make_float2(w.ax + t * ex, w.ay + t * ey);
 }
 
-/* Force on a disk (position p, velocity v, radius r) from one wall. */
+/* Force on a disk (position p, velocity v, radius r) from one wall. Most
+ * disks are far from most walls: the distance to the wall's line, which is
+ * no more than the distance to the segment, rules them out first. */
 HS_FN hs_float2 hs_wall_force(hs_wall w, hs_float2 p, hs_float2 v, float radius, float stiffness,
                               float damping, float friction, float inv_dt) {
+  float cross = (w.bx - w.ax) * (p.y - w.ay) - (w.by - w.ay) * (p.x - w.ax);
+  if (cross * cross * w.inv_length2 >= radius * radius) return hs_make_float2(0.0f, 0.0f);
   hs_float2 q = hs_wall_closest_point(w, p);
   hs_float2 arm = q - hs_make_float2(w.pivot_x, w.pivot_y);
   hs_float2 wall_velocity =

@@ -69,10 +69,19 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   out.cell_particles.resize(running);
   for (std::size_t i = position.size(); i-- > 0;)
     if (out.cell_of[i] >= 0) out.cell_particles[--out.cell_start[std::size_t(out.cell_of[i])]] = unsigned(i);
+  // Insertion sort by id: cells hold a handful of particles, already in id
+  // order unless Z-order sorting moved them, and then nearly so.
   for (std::size_t c = first; c < last; ++c) {
-    if (out.cell_count[c] < 2) continue;
-    unsigned int* begin = out.cell_particles.data() + out.cell_start[c];
-    std::sort(begin, begin + out.cell_count[c], [&](unsigned int a, unsigned int b) { return id[a] < id[b]; });
+    const unsigned int n = out.cell_count[c];
+    if (n < 2) continue;
+    unsigned int* cell = out.cell_particles.data() + out.cell_start[c];
+    for (unsigned int s = 1; s < n; ++s) {
+      const unsigned int slot = cell[s];
+      const std::int32_t key = id[slot];
+      unsigned int t = s;
+      for (; t > 0 && id[cell[t - 1]] > key; --t) cell[t] = cell[t - 1];
+      cell[t] = slot;
+    }
   }
 }
 
