@@ -262,9 +262,10 @@ TEST(Bodies, ThePointerStirsAndADraggedParticleFollowsInEveryMode) {
     EXPECT_NEAR(pointer[0], -0.3f + speed_per_step * float(steps) - 0.06f, 0.01f) << mode_name(mode);
     EXPECT_LT(std::hypot(dragged.x - target[0], dragged.y - target[1]), 0.01f) << mode_name(mode);
     // No small particle is left inside the swept pointer.
-    for (const ParticleRecord& p : after)
-      if (p.group == Group::small)
-        EXPECT_GE(std::hypot(p.x - pointer[0], p.y - pointer[1]), 0.05f) << "small " << p.id << " inside the pointer";
+    for (const ParticleRecord& p : after) {
+      if (p.group != Group::small) continue;
+      EXPECT_GE(std::hypot(p.x - pointer[0], p.y - pointer[1]), 0.05f) << "small " << p.id << " inside the pointer";
+    }
     sim.set_pointer(std::nullopt, 0.05f);
     sim.drag_large(-1, std::nullopt);
     EXPECT_FALSE(sim.pointer());
