@@ -253,6 +253,7 @@ void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
 
 void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_count) {
   const std::span<const hs_body_shape> shapes = bodies.shapes;
+  if (shapes.empty() && body_params_host_.shape_count == 0) return;  // no bodies, as in the last step
   // The counts are fixed for a run: the buffers grow once.
   if (shapes.size() > shape_capacity_) {
     shape_capacity_ = shapes.size();

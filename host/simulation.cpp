@@ -53,7 +53,7 @@ Mode parse_mode(const std::string& text) {
 
 Simulation::Simulation(Scene scene, SimulationOptions options)
     : scene_(std::move(scene)), options_(std::move(options)), physics_(derive_physics(scene_)) {
-  make_small_grid(scene_);  // validates the domain against the grid size
+  small_grid_ = make_small_grid(scene_);  // also validates the domain against the grid size
   if (options_.threads < 0) throw Error("threads must be >= 0 (0 = all cores), got " + std::to_string(options_.threads));
   arena_ = options_.threads > 0 ? std::make_unique<tbb::task_arena>(options_.threads)
                                 : std::make_unique<tbb::task_arena>();
@@ -146,7 +146,7 @@ void Simulation::step() {
   context.body_count = rigid_->body_count();
   body_sums_.assign(6 * context.body_count, 0u);
   const std::vector<hs_body_shape>& shapes = rigid_->shapes();
-  body_cell_runs(make_small_grid(scene_), shapes, scene_.small.empty() ? 0.0f : scene_.small_radius, body_runs_);
+  body_cell_runs(small_grid_, shapes, scene_.small.empty() ? 0.0f : scene_.small_radius, body_runs_);
   hs_body_params contact = rigid_->contact_params();
   contact.shape_count = int(shapes.size());  // the pointer too
   context.bodies = BodyContacts{shapes, contact, body_sums_.data(), body_runs_};

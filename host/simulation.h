@@ -124,6 +124,7 @@ class Simulation {
   std::unique_ptr<RigidWorld> rigid_;  // with bodies only
   std::vector<unsigned int> body_sums_;
   std::vector<hs_cell_run> body_runs_;
+  hs_grid small_grid_{};
   int dragged_ = -1;
   std::array<float, 2> drag_target_{};
   long long steps_ = 0;
