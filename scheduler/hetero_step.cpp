@@ -110,11 +110,17 @@ class HeteroStepper final : public Stepper {
       PhaseTimer t(profile_, "integrate large (pool)");
       large_failure = large_step_.integrate(large_, large_next_);
     }
-    body_sums_read.get();
-    {
+    if (has_bodies) {
+      {
+        PhaseTimer t(profile_, "wait for the device's body reactions", SpanKind::wait);
+        body_sums_read.get();
+      }
       PhaseTimer t(profile_, "rigid bodies: Box2D step (pool)");
-      if (has_bodies) add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
-      context.advance_bodies();  // a no-op without Box2D
+      add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
+      context.advance_bodies();
+    } else {
+      body_sums_read.get();
+      context.advance_bodies();  // walls only, where Box2D moves them; a no-op without Box2D
     }
     {
       PhaseTimer t(profile_, "sync 2: wait for the small integration", SpanKind::wait);
