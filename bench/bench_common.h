@@ -18,6 +18,32 @@ struct Measurement {
   double particle_steps_per_s = 0.0;
 };
 
+// The execution and memory modes the benchmarks compare, in the order they
+// report them.
+struct ModeChoice {
+  const char* label;
+  Mode mode;
+  bool shared;     // hetero mode: zero-copy buffers (else explicit copies)
+  bool uses_pool;  // its CPU work runs on the oneTBB pool: worth a thread sweep
+};
+inline constexpr ModeChoice kModes[] = {{"hetero-shared", Mode::hetero, true, true},
+                                        {"hetero-copy", Mode::hetero, false, true},
+                                        {"gpu", Mode::gpu, true, false},
+                                        {"cpu", Mode::cpu, true, true},
+                                        {"reference", Mode::reference, true, false}};
+
+// Repeated rounds on a noisy machine: the median over the rounds of each
+// round's median, p10 and p90.
+inline Percentiles median_of_rounds(const std::vector<Percentiles>& rounds) {
+  std::vector<double> median, p10, p90;
+  for (const Percentiles& r : rounds) {
+    median.push_back(r.median);
+    p10.push_back(r.p10);
+    p90.push_back(r.p90);
+  }
+  return {percentiles(median).median, percentiles(p10).median, percentiles(p90).median};
+}
+
 // Median (and p10/p90) wall-clock ms per step over `steps` steps after
 // `warmup` steps; the final state is read back, so all work is done.
 inline Measurement measure(const Scene& scene, const SimulationOptions& options, int warmup, int steps) {

@@ -17,21 +17,7 @@
 
 using namespace hetsim;
 
-namespace {
-
-struct ModeChoice {
-  const char* label;
-  Mode mode;
-  bool shared;
-};
-
-const ModeChoice kModes[] = {{"hetero-shared", Mode::hetero, true},
-                             {"hetero-copy", Mode::hetero, false},
-                             {"gpu", Mode::gpu, true},
-                             {"cpu", Mode::cpu, true},
-                             {"reference", Mode::reference, true}};
-
-}  // namespace
+using bench::kModes;
 
 int main(int argc, char** argv) {
   std::vector<std::string> scenes;
@@ -64,20 +50,14 @@ int main(int argc, char** argv) {
                   path.c_str(), scene.small.size(), scene.large.size(), steps, warmup, repeats,
                   threads > 0 ? std::to_string(threads).c_str() : "all");
       const std::size_t modes = std::size(kModes);
-      std::vector<std::vector<double>> medians(modes), p10(modes), p90(modes);
+      std::vector<std::vector<Percentiles>> rounds(modes);
       for (int round = 0; round < repeats; ++round)
-        for (std::size_t k = 0; k < modes; ++k) {
-          const bench::Measurement m =
-              bench::measure(scene, {kModes[k].mode, device, threads, kModes[k].shared}, warmup, steps);
-          medians[k].push_back(m.ms.median);
-          p10[k].push_back(m.ms.p10);
-          p90[k].push_back(m.ms.p90);
-        }
+        for (std::size_t k = 0; k < modes; ++k)
+          rounds[k].push_back(
+              bench::measure(scene, {kModes[k].mode, device, threads, kModes[k].shared}, warmup, steps).ms);
       std::vector<bench::Measurement> results;
       for (std::size_t k = 0; k < modes; ++k)
-        results.push_back({kModes[k].label,
-                           {percentiles(medians[k]).median, percentiles(p10[k]).median, percentiles(p90[k]).median},
-                           0.0});
+        results.push_back({kModes[k].label, bench::median_of_rounds(rounds[k]), 0.0});
       const double reference_ms = results.back().ms.median, shared_ms = results.front().ms.median;
       std::printf("%-14s %10s %8s %8s %14s %16s\n", "mode", "median ms", "p10", "p90", "reference / x", "x / hetero-shared");
       for (std::size_t k = 0; k < results.size(); ++k) {

@@ -33,18 +33,8 @@ using namespace hetsim;
 
 namespace {
 
-struct ModeChoice {
-  const char* label;
-  Mode mode;
-  bool shared;
-  bool uses_pool;  // its CPU work runs on the oneTBB pool: swept over thread counts
-};
-
-const ModeChoice kModes[] = {{"hetero-shared", Mode::hetero, true, true},
-                             {"hetero-copy", Mode::hetero, false, true},
-                             {"gpu", Mode::gpu, true, false},
-                             {"cpu", Mode::cpu, true, true},
-                             {"reference", Mode::reference, true, false}};
+using bench::kModes;
+using bench::ModeChoice;
 
 struct SuiteScene {
   std::string name;
@@ -238,14 +228,8 @@ int main(int argc, char** argv) {
       std::printf("\n%s: %zu small + %zu large\n%-14s %8s %10s %8s %8s %14s %10s\n", s.name.c_str(), s.scene.small.size(),
                   s.scene.large.size(), "mode", "threads", "median ms", "p10", "p90", "particle-st/s", "ns/p-step");
       for (std::size_t c = 0; c < configs.size(); ++c) {
-        std::vector<double> med, lo, hi;
-        for (const Percentiles& p : per_round[c]) {
-          med.push_back(p.median);
-          lo.push_back(p.p10);
-          hi.push_back(p.p90);
-        }
         Row r{s.name, s.scene.small.size(), s.scene.large.size(), configs[c].mode->label, configs[c].threads,
-              {percentiles(med).median, percentiles(lo).median, percentiles(hi).median}};
+              bench::median_of_rounds(per_round[c])};
         std::printf("%-14s %8s %10.3f %8.3f %8.3f %14.3e %10.1f\n", r.mode.c_str(),
                     r.threads ? std::to_string(r.threads).c_str() : "all", r.ms.median, r.ms.p10, r.ms.p90,
                     r.particle_steps_per_s(), r.ns_per_particle_step());

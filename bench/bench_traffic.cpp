@@ -186,13 +186,8 @@ int main(int argc, char** argv) {
                 "2.1 GHz x 16 lanes x 2 ports)\n",
                 floor_bw, bandwidth, floor_flops, peak_gflops, cores);
     std::printf("\n%-14s %10s %14s %14s\n", "mode", "ms a step", "x bw floor", "achieved GB/s");
-    const struct {
-      const char* label;
-      Mode mode;
-      bool shared;
-    } modes[] = {{"hetero-shared", Mode::hetero, true}, {"gpu", Mode::gpu, true}, {"cpu", Mode::cpu, true},
-                 {"reference", Mode::reference, true}};
-    for (const auto& m : modes) {
+    for (const bench::ModeChoice& m : bench::kModes) {
+      if (m.mode == Mode::hetero && !m.shared) continue;  // same traffic model as shared
       const bench::Measurement r = bench::measure(scene, {m.mode, device, 0, m.shared}, 5, steps);
       std::printf("%-14s %10.3f %14.1f %14.2f\n", m.label, r.ms.median, r.ms.median / floor_bw,
                   bytes / (r.ms.median * 1e-3) * 1e-9);
