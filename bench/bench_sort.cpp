@@ -62,6 +62,7 @@ CollisionTimes collision_times(const Scene& scene, const SmallState& state, cons
   std::vector<double> device_ms, host_ms;
   CellGrid cells;
   std::vector<hs_float2> force;
+  CellOrderedCopy copy;
   build_grid_parallel(grid, state.position, state.id, cells);
   for (int s = 0; s < steps + 3; ++s) {
     pipeline.build_grid();
@@ -70,7 +71,7 @@ CollisionTimes collision_times(const Scene& scene, const SmallState& state, cons
     for (const LaunchLog::Timing& t : pipeline.launch_log().collect())
       if (std::string(t.name) == "collide_small" && s >= 3) device_ms.push_back(t.ms);
     const auto start = std::chrono::steady_clock::now();
-    small_forces_parallel(state, cells, walls, BodyContacts{}, params, force);
+    small_forces_parallel(state, cells, walls, BodyContacts{}, params, copy, force);
     if (s >= 3) host_ms.push_back(ms_since(start));
   }
   return {percentiles(device_ms).median, percentiles(host_ms).median};

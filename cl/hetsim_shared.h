@@ -314,11 +314,12 @@ HS_FN hs_float2 hs_add_body_forces(hs_float2 force, hs_float2 p, hs_float2 v, fl
 /* ---- grid ---- */
 
 /* Cell coordinate along one axis, or -1 outside the grid (and for NaN):
- * particles outside the domain are reported, never clamped into a border. */
+ * particles outside the domain are reported, never clamped into a border.
+ * f >= 0 here, where truncation is the floor (and needs no libm call). */
 HS_FN int hs_cell_coord(float x, float origin, float inv_cell_size, int n) {
   float f = (x - origin) * inv_cell_size;
   if (!(f >= 0.0f && f < (float)n)) return -1;
-  int c = (int)hs_floor(f);
+  int c = (int)f;
   return c < n ? c : -1;
 }
 

@@ -35,7 +35,7 @@ class CpuStepper final : public HostStepper {
     {
       PhaseTimer t(profile_, "small collision ∥ large collision");
       parallel::invoke(
-          [&] { small_forces_parallel(small_, cells_, context.walls, context.bodies, params, small_force_); },
+          [&] { small_forces_parallel(small_, cells_, context.walls, context.bodies, params, cell_copy_, small_force_); },
           [&] { large_step_.collide(large_, view_of(small_, cells_), context.walls, context.bodies); });
     }
     {
@@ -65,6 +65,7 @@ class CpuStepper final : public HostStepper {
   std::vector<hs_float2> scratch_vec_;
   std::vector<std::int32_t> scratch_id_;
   LargeParallel large_step_;
+  CellOrderedCopy cell_copy_;
 };
 
 }  // namespace

@@ -1,7 +1,13 @@
 #include "small_parallel.h"
 
 #include "parallel.h"
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <algorithm>
+#include <bit>
+#include <limits>
 
 #include "reference.h"
 #include "step_common.h"
@@ -17,23 +23,24 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   const std::size_t nx = std::size_t(grid.nx);
   out.grid = grid;
   out.cell_of.resize(position.size());
-  // Cells, and the rows that hold any particle.
-  struct Rows {
-    std::size_t first, last;  // [first, last): none when first >= last
+  // Cells, and the lowest and highest occupied cell: their rows bound the
+  // window (one division after the reduction, none per particle).
+  struct OccupiedCells {
+    int lowest, highest;  // none when lowest > highest
   };
-  const Rows occupied = parallel::reduce(
-      0, position.size(), kGrain, Rows{~std::size_t(0), 0},
-      [&](std::size_t lo, std::size_t hi, Rows rows) {
+  const OccupiedCells occupied = parallel::reduce(
+      0, position.size(), kGrain, OccupiedCells{std::numeric_limits<int>::max(), -1},
+      [&](std::size_t lo, std::size_t hi, OccupiedCells seen) {
         for (std::size_t i = lo; i != hi; ++i) {
           const int c = hs_cell_index(grid, position[i]);
           out.cell_of[i] = c;
           if (c < 0) continue;
-          rows.first = std::min(rows.first, std::size_t(c) / nx);
-          rows.last = std::max(rows.last, std::size_t(c) / nx + 1);
+          seen.lowest = std::min(seen.lowest, c);
+          seen.highest = std::max(seen.highest, c);
         }
-        return rows;
+        return seen;
       },
-      [](Rows a, Rows b) { return Rows{std::min(a.first, b.first), std::max(a.last, b.last)}; }, "grid cells");
+      [](OccupiedCells a, OccupiedCells b) { return OccupiedCells{std::min(a.lowest, b.lowest), std::max(a.highest, b.highest)}; }, "grid cells");
   // Only the occupied rows are counted, scanned and sorted. Every other row
   // keeps count 0 and start 0: an empty run wherever it is read, the same as
   // the full prefix sum gives (docs/performance.md, "Row window").
@@ -42,16 +49,26 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
     out.cell_start.assign(cells, 0u);
     out.window_first = out.window_last = 0;
   }
-  std::fill(out.cell_count.begin() + std::ptrdiff_t(out.window_first), out.cell_count.begin() + std::ptrdiff_t(out.window_last), 0u);
-  std::fill(out.cell_start.begin() + std::ptrdiff_t(out.window_first), out.cell_start.begin() + std::ptrdiff_t(out.window_last), 0u);
-  const std::size_t first = occupied.first < occupied.last ? occupied.first * nx : 0;
-  const std::size_t last = occupied.first < occupied.last ? occupied.last * nx : 0;
+  const bool any = occupied.lowest <= occupied.highest;
+  const std::size_t first = any ? std::size_t(occupied.lowest) / nx * nx : 0;
+  const std::size_t last = any ? (std::size_t(occupied.highest) / nx + 1) * nx : 0;
+  // Counts restart from zero in the new window; the last window's cells
+  // outside it go back to count 0 and start 0 (the scan rewrites every start
+  // inside the new window).
+  const auto clear = [&](std::vector<unsigned int>& v, std::size_t lo, std::size_t hi) {
+    if (lo < hi) std::fill(v.begin() + std::ptrdiff_t(lo), v.begin() + std::ptrdiff_t(hi), 0u);
+  };
+  clear(out.cell_count, std::min(out.window_first, first), std::max(out.window_last, last));
+  clear(out.cell_start, out.window_first, std::min(out.window_last, first));
+  clear(out.cell_start, std::max(out.window_first, last), out.window_last);
   out.window_first = first;
   out.window_last = last;
   out.outside_count = 0;
   out.first_outside = -1;
+  bool ids_ascending = true;  // then every cell is filled in id order already
   for (std::size_t i = 0; i < position.size(); ++i) {
     const int c = out.cell_of[i];
+    if (i > 0 && id[i] < id[i - 1]) ids_ascending = false;
     if (c >= 0) {
       ++out.cell_count[std::size_t(c)];
     } else {
@@ -69,8 +86,10 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   out.cell_particles.resize(running);
   for (std::size_t i = position.size(); i-- > 0;)
     if (out.cell_of[i] >= 0) out.cell_particles[--out.cell_start[std::size_t(out.cell_of[i])]] = unsigned(i);
-  // Insertion sort by id: cells hold a handful of particles, already in id
-  // order unless Z-order sorting moved them, and then nearly so.
+  // Each cell now holds its slots in ascending order, which is id order
+  // unless Z-order sorting moved the particles. Then, insertion sort by id:
+  // cells hold a handful of particles, and they are nearly in id order.
+  if (ids_ascending) return;
   for (std::size_t c = first; c < last; ++c) {
     const unsigned int n = out.cell_count[c];
     if (n < 2) continue;
@@ -85,15 +104,158 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   }
 }
 
+namespace {
+
+constexpr unsigned int kLanes = 4;  // candidates tested at once
+
+// Bit k set where candidate first + k (k < 4) of the cell-ordered copy may
+// touch a disk at xi: not (dist2 >= reach2) and dist2 != 0, the negation of
+// hs_contact_force's early return, NaN included, computed with the same
+// float operations in the same order, so the set holds every candidate for
+// which hs_contact_force can return nonzero.
+unsigned int maybe_touching(const CellOrderedCopy& copy, unsigned int first, hs_float2 xi, float reach2) {
+#if defined(__SSE2__)
+  const __m128 dx = _mm_sub_ps(_mm_loadu_ps(copy.x.data() + first), _mm_set1_ps(xi.x));
+  const __m128 dy = _mm_sub_ps(_mm_loadu_ps(copy.y.data() + first), _mm_set1_ps(xi.y));
+  const __m128 dist2 = _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy));
+  const __m128 may = _mm_and_ps(_mm_cmpnge_ps(dist2, _mm_set1_ps(reach2)), _mm_cmpneq_ps(dist2, _mm_setzero_ps()));
+  return unsigned(_mm_movemask_ps(may));
+#else
+  unsigned int mask = 0;
+  for (unsigned int k = 0; k < kLanes; ++k) {
+    const float dx = copy.x[first + k] - xi.x, dy = copy.y[first + k] - xi.y;
+    const float dist2 = dx * dx + dy * dy;
+    if (!(dist2 >= reach2) && dist2 != 0.0f) mask |= 1u << k;
+  }
+  return mask;
+#endif
+}
+
+// The walls' lines as separate coordinates, four to a vector, for
+// hs_wall_force's first test (padding lanes are never tested).
+struct WallLines {
+  std::vector<float> ax, ay, ex, ey, inv_length2;
+  std::size_t count = 0;
+  explicit WallLines(std::span<const hs_wall> walls) : count(walls.size()) {
+    const std::size_t padded = (walls.size() + kLanes - 1) / kLanes * kLanes;
+    for (std::vector<float>* v : {&ax, &ay, &ex, &ey, &inv_length2}) v->assign(padded, 0.0f);
+    for (std::size_t w = 0; w != walls.size(); ++w) {
+      ax[w] = walls[w].ax;
+      ay[w] = walls[w].ay;
+      ex[w] = walls[w].bx - walls[w].ax;
+      ey[w] = walls[w].by - walls[w].ay;
+      inv_length2[w] = walls[w].inv_length2;
+    }
+  }
+};
+
+// Bit k set where wall first + k may touch a disk at p (radius2 = r * r): where
+// hs_wall_force's test against the wall's line does not rule it out (the
+// same operations, NaN included).
+unsigned int walls_maybe_touching(const WallLines& lines, std::size_t first, hs_float2 p, float radius2) {
+#if defined(__SSE2__)
+  const __m128 cross = _mm_sub_ps(
+      _mm_mul_ps(_mm_loadu_ps(lines.ex.data() + first), _mm_sub_ps(_mm_set1_ps(p.y), _mm_loadu_ps(lines.ay.data() + first))),
+      _mm_mul_ps(_mm_loadu_ps(lines.ey.data() + first), _mm_sub_ps(_mm_set1_ps(p.x), _mm_loadu_ps(lines.ax.data() + first))));
+  const __m128 distance2 = _mm_mul_ps(_mm_mul_ps(cross, cross), _mm_loadu_ps(lines.inv_length2.data() + first));
+  return unsigned(_mm_movemask_ps(_mm_cmpnge_ps(distance2, _mm_set1_ps(radius2))));
+#else
+  unsigned int mask = 0;
+  for (std::size_t k = 0; k < kLanes; ++k) {
+    const float cross = lines.ex[first + k] * (p.y - lines.ay[first + k]) - lines.ey[first + k] * (p.x - lines.ax[first + k]);
+    if (!(cross * cross * lines.inv_length2[first + k] >= radius2)) mask |= 1u << k;
+  }
+  return mask;
+#endif
+}
+
+// The lanes of the four-wide batch at `first` that lie below `count`.
+inline unsigned int lanes_below(std::size_t count, std::size_t first) {
+  return count - first < kLanes ? (1u << (count - first)) - 1u : (1u << kLanes) - 1u;
+}
+
+// hs_small_force for the particle in slot s of the cell-ordered copy, whose
+// cell is (cx, cy): the same candidates in the same order, and the same
+// function for each pair. Candidates that cannot touch would add +0, which
+// leaves the sum's bits unchanged (it starts at +0 and round-to-nearest
+// never makes -0 from a nonzero operand), so they are skipped.
+hs_float2 gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid, unsigned int s, int cx, int cy,
+                             std::span<const hs_wall> walls, const WallLines& lines, const hs_small_params& p) {
+  const hs_float2 xi{copy.x[s], copy.y[s]};
+  const hs_float2 vi{copy.vx[s], copy.vy[s]};
+  const float reach = p.radius + p.radius;
+  const float reach2 = reach * reach;
+  hs_float2 force{0.0f, 0.0f};
+  const int x0 = cx > 0 ? cx - 1 : 0;
+  const int x1 = cx + 1 < p.grid.nx ? cx + 1 : p.grid.nx - 1;
+  for (int y = cy - 1; y <= cy + 1; ++y) {
+    if (y < 0 || y >= p.grid.ny) continue;
+    const std::size_t row = std::size_t(y) * std::size_t(p.grid.nx);
+    const unsigned int begin = grid.cell_start[row + std::size_t(x0)];
+    const unsigned int end = grid.cell_start[row + std::size_t(x1)] + grid.cell_count[row + std::size_t(x1)];
+    for (unsigned int first = begin; first < end; first += kLanes) {
+      for (unsigned int lanes = maybe_touching(copy, first, xi, reach2) & lanes_below(end, first); lanes != 0;
+           lanes &= lanes - 1) {
+        const unsigned int j = first + unsigned(std::countr_zero(lanes));
+        force += hs_contact_force(hs_float2{copy.x[j], copy.y[j]} - xi, hs_float2{copy.vx[j], copy.vy[j]} - vi,
+                                  reach, p.stiffness, p.damping_pair, p.friction, p.inv_dt);
+      }
+    }
+  }
+  const float radius2 = p.radius * p.radius;
+  for (std::size_t first = 0; first < lines.count; first += kLanes) {
+    for (unsigned int lanes = walls_maybe_touching(lines, first, xi, radius2) & lanes_below(lines.count, first);
+         lanes != 0; lanes &= lanes - 1) {
+      const std::size_t w = first + std::size_t(std::countr_zero(lanes));
+      force += hs_wall_force(walls[w], xi, vi, p.radius, p.stiffness, p.damping_wall, p.friction, p.inv_dt);
+    }
+  }
+  return force;
+}
+
+}  // namespace
+
+void CellOrderedCopy::fill(const SmallState& small, const CellGrid& grid) {
+  const std::size_t n = grid.cell_particles.size();
+  for (std::vector<float>* v : {&x, &y, &vx, &vy}) {
+    v->resize(n + kLanes);
+    std::fill(v->begin() + std::ptrdiff_t(n), v->end(), 0.0f);  // padding for the last vector load
+  }
+  parallel::for_range(0, n, 4 * kGrain, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t s = lo; s != hi; ++s) {
+      const unsigned int i = grid.cell_particles[s];
+      x[s] = small.position[i].x;
+      y[s] = small.position[i].y;
+      vx[s] = small.velocity[i].x;
+      vy[s] = small.velocity[i].y;
+    }
+  }, "cell-ordered copy");
+}
+
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
-                           const BodyContacts& bodies, const hs_small_params& params, std::vector<hs_float2>& force) {
+                           const BodyContacts& bodies, const hs_small_params& params, CellOrderedCopy& copy,
+                           std::vector<hs_float2>& force) {
   force.resize(small.position.size());
-  parallel::for_range(0, small.position.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
-    for (std::size_t i = lo; i != hi; ++i)
-      force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
-                                grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
-                                walls.data(), params);
+  copy.fill(small, grid);
+  // Slot by slot in cell order: a particle's candidates are contiguous in
+  // the copy, and its cell is the one the build found from the same position.
+  const WallLines lines(walls);
+  const hs_grid& g = grid.grid;
+  parallel::for_range(0, grid.cell_particles.size(), kGrain, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t s = lo; s != hi; ++s) {
+      const int cx = hs_cell_coord(copy.x[s], g.origin_x, g.inv_cell_size, g.nx);
+      const int cy = hs_cell_coord(copy.y[s], g.origin_y, g.inv_cell_size, g.ny);
+      force[grid.cell_particles[s]] = gather_small_force(copy, grid, unsigned(s), cx, cy, walls, lines, params);
+    }
   }, "small-small collision");
+  // Particles outside the grid meet only the walls (a blow-up on its way to
+  // be reported; rare, so serial).
+  if (grid.outside_count > 0)
+    for (std::size_t i = 0; i != small.position.size(); ++i)
+      if (grid.cell_of[i] < 0)
+        force[i] = hs_small_force(int(i), small.position.data(), small.velocity.data(), grid.cell_of.data(),
+                                  grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
+                                  walls.data(), params);
   // Runs are disjoint: each particle's body forces are added by one task.
   parallel::for_range(0, bodies.runs.size(), 1, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t r = lo; r != hi; ++r) add_body_forces_in_run(small, grid, bodies, params, bodies.runs[r], force);
