@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <span>
+#include <utility>
 
 #include "physics.h"
 #include "state.h"
@@ -30,10 +31,11 @@ inline SmallGridView view_of(const SmallState& small, const CellGrid& cells) {
           cells.cell_particles};
 }
 
-template <class Others, class OnSmall>
-hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Others& others,
-                               const SmallGridView& small, std::span<const hs_wall> walls,
-                               const BodyContacts& bodies, const PhysicsParams& physics, OnSmall&& on_small) {
+// Terms 1 to 3: everything but the small particles, which need the grid.
+template <class Others>
+hs_float2 large_force_without_small(std::size_t i, const LargeState& large, const Others& others,
+                                    std::span<const hs_wall> walls, const BodyContacts& bodies,
+                                    const PhysicsParams& physics) {
   const hs_float2 xi = large.position[i], vi = large.velocity[i];
   const float ri = large.radius[i];
   const float k = physics.stiffness, mu = physics.friction, inv_dt = physics.inv_dt;
@@ -48,8 +50,18 @@ hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Oth
     f += hs_contact_force(d, large.velocity[j] - vi, reach, k, c, mu, inv_dt);
   }
   for (const hs_wall& w : walls) f += hs_wall_force(w, xi, vi, ri, k, physics.damping_large_wall[i], mu, inv_dt);
-  f = bodies.add(f, xi, vi, ri, physics.large_inv_mass[i]);
+  return bodies.add(f, xi, vi, ri, physics.large_inv_mass[i]);
+}
+
+// Term 4, added to f (terms 1 to 3): continuing the same sum, so a path may
+// compute the two parts at different times and get the same bits.
+template <class OnSmall>
+hs_float2 add_large_small_forces(std::size_t i, hs_float2 f, const LargeState& large, const SmallGridView& small,
+                                 const PhysicsParams& physics, OnSmall&& on_small) {
   if (small.position.empty()) return f;
+  const hs_float2 xi = large.position[i], vi = large.velocity[i];
+  const float ri = large.radius[i];
+  const float k = physics.stiffness, mu = physics.friction, inv_dt = physics.inv_dt;
   const hs_grid& g = small.grid;
   const float reach = ri + physics.small_radius;
   int x0, x1, y0, y1;
@@ -72,6 +84,14 @@ hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Oth
     }
   }
   return f;
+}
+
+template <class Others, class OnSmall>
+hs_float2 large_particle_force(std::size_t i, const LargeState& large, const Others& others,
+                               const SmallGridView& small, std::span<const hs_wall> walls,
+                               const BodyContacts& bodies, const PhysicsParams& physics, OnSmall&& on_small) {
+  return add_large_small_forces(i, large_force_without_small(i, large, others, walls, bodies, physics), large, small,
+                                physics, std::forward<OnSmall>(on_small));
 }
 
 }  // namespace hetsim

@@ -1,5 +1,5 @@
 // The cpu step: everything on the oneTBB pool, the small pipeline included.
-//   grid build -> (small-small ∥ large-large and large-small) -> merge
+//   (grid build ∥ large-large) -> (small-small ∥ large-small) -> merge
 //   -> (integrate small ∥ integrate large)
 #include "large_parallel.h"
 #include "parallel.h"
@@ -29,14 +29,17 @@ class CpuStepper final : public HostStepper {
       apply_order<std::int32_t>(new_order_, small_.id, scratch_id_);
     }
     {
-      PhaseTimer t(profile_, "grid build");
-      build_grid_parallel(grid_, small_.position, small_.id, cells_);
+      // The grid build's counting sort is serial: the other thread meanwhile
+      // takes the large particles' forces that do not need the grid.
+      PhaseTimer t(profile_, "grid build ∥ large-large collision");
+      parallel::invoke([&] { build_grid_parallel(grid_, small_.position, small_.id, cells_); },
+                       [&] { large_step_.collide_without_small(large_, context.walls, context.bodies); });
     }
     {
-      PhaseTimer t(profile_, "small collision ∥ large collision");
+      PhaseTimer t(profile_, "small collision ∥ large-small collision");
       parallel::invoke(
           [&] { small_forces_parallel(small_, cells_, context.walls, context.bodies, params, cell_copy_, small_force_); },
-          [&] { large_step_.collide(large_, view_of(small_, cells_), context.walls, context.bodies); });
+          [&] { large_step_.collide_with_small(large_, view_of(small_, cells_)); });
     }
     {
       PhaseTimer t(profile_, "merge large-small forces");

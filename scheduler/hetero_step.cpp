@@ -2,16 +2,17 @@
 // the small pipeline on the device while the oneTBB pool runs the large
 // particles, with two synchronisations:
 //
-//   control thread   grid build ─┐ sync 1 ┌ small-small collision ─┐ sync 2 ┌ integrate small
-//   oneTBB pool                  └────────┴ large-small, large-large, merge ┴ integrate large, Box2D
+//   control thread   grid build ─────┐ sync 1 ┌ small-small collision ─┐ sync 2 ┌ integrate small
+//   oneTBB pool      large-large ────┴────────┴ large-small, merge ─────┴ integrate large, Box2D
 //
 // Sync 1: the grid is built before large-small collision reads it.
 // Sync 2: the large-small forces are merged before integration reads them.
 //
-// With Z-order sorting the pool, idle before sync 1, sorts the particles by
-// the positions the grid build is reading (both only read them); the new
-// order is applied at the start of the next step, before any kernel, by a
-// gather on the device.
+// Large-large, large-wall and large-body forces need no grid: the pool takes
+// them while the device builds it. With Z-order sorting the pool first sorts
+// the particles by the positions the grid build is reading (both only read
+// them); the new order is applied at the start of the next step, before any
+// kernel, by a gather on the device.
 #include "cl_small_pipeline.h"
 #include "control_thread.h"
 #include "large_parallel.h"
@@ -78,6 +79,10 @@ class HeteroStepper final : public Stepper {
       pipeline_->queue().flush();
       return access;
     });
+    {
+      PhaseTimer t(profile_, "large-large collision (pool, during the grid build)");
+      large_step_.collide_without_small(large_, context.walls, context.bodies);
+    }
     HostAccess access;
     {
       PhaseTimer t(profile_, "sync 1: wait for the grid", SpanKind::wait);
@@ -85,8 +90,8 @@ class HeteroStepper final : public Stepper {
     }
     if (!coupled) access.small.grid = grid_;
     {
-      PhaseTimer t(profile_, "large-small and large-large collision (pool)");
-      large_step_.collide(large_, access.small, context.walls, context.bodies);
+      PhaseTimer t(profile_, "large-small collision (pool)");
+      large_step_.collide_with_small(large_, access.small);
     }
     {
       PhaseTimer t(profile_, "merge large-small forces (pool)");

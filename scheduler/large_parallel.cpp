@@ -14,22 +14,33 @@ LargeParallel::LargeParallel(const LargeState& initial, std::size_t small_count,
       reactions_by_group_bucket_(groups_ * kBuckets),
       touched_(kBuckets) {}
 
-void LargeParallel::collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls,
-                            const BodyContacts& bodies) {
+void LargeParallel::collide_without_small(const LargeState& large, std::span<const hs_wall> walls,
+                                          const BodyContacts& bodies) {
   broadphase_.build(large.position);
   parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
     std::vector<std::uint32_t> others;
     for (std::size_t g = first_group; g != last_group; ++g) {
-      std::vector<Reaction>* buckets = &reactions_by_group_bucket_[g * kBuckets];
-      for (std::size_t b = 0; b < kBuckets; ++b) buckets[b].clear();
       const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
       for (std::size_t i = g * kGroupSize; i < end; ++i) {
         broadphase_.candidates(i, large.position, others);
-        force_[i] = large_particle_force(i, large, others, small, walls, bodies, physics_,
-                                         [&](std::uint32_t j, hs_float2 fs) { buckets[bucket_of(j)].push_back({j, fs}); });
+        force_[i] = large_force_without_small(i, large, others, walls, bodies, physics_);
       }
     }
-  }, "large-small and large-large");
+  }, "large-large collision");
+}
+
+void LargeParallel::collide_with_small(const LargeState& large, const SmallGridView& small) {
+  parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
+    for (std::size_t g = first_group; g != last_group; ++g) {
+      std::vector<Reaction>* buckets = &reactions_by_group_bucket_[g * kBuckets];
+      for (std::size_t b = 0; b < kBuckets; ++b) buckets[b].clear();
+      const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
+      for (std::size_t i = g * kGroupSize; i < end; ++i)
+        force_[i] = add_large_small_forces(i, force_[i], large, small, physics_, [&](std::uint32_t j, hs_float2 fs) {
+          buckets[bucket_of(j)].push_back({j, fs});
+        });
+    }
+  }, "large-small collision");
 }
 
 void LargeParallel::merge(std::span<hs_float2> external_force) {

@@ -27,10 +27,11 @@ class LargeParallel {
 
   LargeParallel(const LargeState& initial, std::size_t small_count, const PhysicsParams& physics);
 
-  // Large-large, large-wall and large-small forces; reactions into the
-  // groups' buffers.
-  void collide(const LargeState& large, const SmallGridView& small, std::span<const hs_wall> walls,
-               const BodyContacts& bodies);
+  // The forces in two parts (large_forces.h), so that the first can run
+  // before the small grid exists: large-large, walls and bodies, then
+  // large-small added to them, with the reactions into the groups' buffers.
+  void collide_without_small(const LargeState& large, std::span<const hs_wall> walls, const BodyContacts& bodies);
+  void collide_with_small(const LargeState& large, const SmallGridView& small);
   // Reactions into the dense external-force buffer the small integration
   // reads; entries no longer touched are cleared.
   void merge(std::span<hs_float2> external_force);

@@ -113,7 +113,8 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
   CellGrid cells;
   build_grid_reference(make_small_grid(s), small.position, small.id, cells);
   LargeParallel large(initial_large_state(s), small.position.size(), physics);
-  large.collide(initial_large_state(s), view_of(small, cells), {}, BodyContacts{});
+  large.collide_without_small(initial_large_state(s), {}, BodyContacts{});
+  large.collide_with_small(initial_large_state(s), view_of(small, cells));
   std::vector<hs_float2> external(small.position.size(), hs_float2{0.0f, 0.0f});
   large.merge(external);
   EXPECT_GT(large.reactions_last_step(), 3 * small.position.size());
