@@ -188,19 +188,37 @@ hs_float2 gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid, 
   hs_float2 force{0.0f, 0.0f};
   const int x0 = cx > 0 ? cx - 1 : 0;
   const int x1 = cx + 1 < p.grid.nx ? cx + 1 : p.grid.nx - 1;
-  for (int y = cy - 1; y <= cy + 1; ++y) {
+  // The three rows' runs; a row outside the grid is an empty run.
+  unsigned int begin[3], end[3];
+  bool short_runs = true;  // every run fits one four-wide test
+  for (int r = 0; r < 3; ++r) {
+    const int y = cy - 1 + r;
+    begin[r] = end[r] = 0;
     if (y < 0 || y >= p.grid.ny) continue;
     const std::size_t row = std::size_t(y) * std::size_t(p.grid.nx);
-    const unsigned int begin = grid.cell_start[row + std::size_t(x0)];
-    const unsigned int end = grid.cell_start[row + std::size_t(x1)] + grid.cell_count[row + std::size_t(x1)];
-    for (unsigned int first = begin; first < end; first += kLanes) {
-      for (unsigned int lanes = maybe_touching(copy, first, xi, reach2) & lanes_below(end, first); lanes != 0;
-           lanes &= lanes - 1) {
-        const unsigned int j = first + unsigned(std::countr_zero(lanes));
-        force += hs_contact_force(hs_float2{copy.x[j], copy.y[j]} - xi, hs_float2{copy.vx[j], copy.vy[j]} - vi,
-                                  reach, p.stiffness, p.damping_pair, p.friction, p.inv_dt);
-      }
+    begin[r] = grid.cell_start[row + std::size_t(x0)];
+    end[r] = grid.cell_start[row + std::size_t(x1)] + grid.cell_count[row + std::size_t(x1)];
+    short_runs = short_runs && end[r] - begin[r] <= kLanes;
+  }
+  const auto add_pair = [&](unsigned int j) {
+    force += hs_contact_force(hs_float2{copy.x[j], copy.y[j]} - xi, hs_float2{copy.vx[j], copy.vy[j]} - vi, reach,
+                              p.stiffness, p.damping_pair, p.friction, p.inv_dt);
+  };
+  if (short_runs) {
+    // One test per row, then the candidates that may touch, in row order.
+    unsigned int lanes = 0;
+    for (int r = 0; r < 3; ++r)
+      lanes |= (maybe_touching(copy, begin[r], xi, reach2) & lanes_below(end[r], begin[r])) << (kLanes * unsigned(r));
+    for (; lanes != 0; lanes &= lanes - 1) {
+      const unsigned int bit = unsigned(std::countr_zero(lanes));
+      add_pair(begin[bit / kLanes] + bit % kLanes);
     }
+  } else {
+    for (int r = 0; r < 3; ++r)
+      for (unsigned int first = begin[r]; first < end[r]; first += kLanes)
+        for (unsigned int lanes = maybe_touching(copy, first, xi, reach2) & lanes_below(end[r], first); lanes != 0;
+             lanes &= lanes - 1)
+          add_pair(first + unsigned(std::countr_zero(lanes)));
   }
   const float radius2 = p.radius * p.radius;
   for (std::size_t first = 0; first < lines.count; first += kLanes) {
