@@ -285,11 +285,12 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
                                       SmallState& next) {
   next.position.resize(current.position.size());
   next.velocity.resize(current.velocity.size());
-  next.id = current.id;
+  next.id.resize(current.id.size());
   return parallel::reduce(
       0, current.position.size(), kGrain, kNoFailure,
       [&](std::size_t lo, std::size_t hi, unsigned int failure) {
         for (std::size_t i = lo; i != hi; ++i) {
+          next.id[i] = current.id[i];  // here rather than before: one pass, in parallel
           next.position[i] = current.position[i];
           next.velocity[i] = current.velocity[i];
           const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
