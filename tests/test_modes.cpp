@@ -4,12 +4,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <algorithm>
 #include <random>
 
 #include "large_broadphase.h"
 #include "large_parallel.h"
 #include "reference.h"
+#include "small_parallel.h"
 #include "test_support.h"
+#include "zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -118,6 +122,93 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
   std::vector<hs_float2> external(small.position.size(), hs_float2{0.0f, 0.0f});
   large.merge(external);
   EXPECT_GT(large.reactions_last_step(), 3 * small.position.size());
+}
+
+// The cpu mode's gather (a cell-ordered copy, four-wide tests, walls four
+// at a time) against hs_small_force, the function the kernels and the
+// reference call, bit for bit: on crowded cells (row runs longer than one
+// test), sparse ones, coincident particles, a particle outside the grid,
+// one with a NaN velocity, six walls (a full batch and a partial one), and
+// with the slots in id order and shuffled (the build's id sort).
+TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
+  std::mt19937 rng(5);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  const hs_grid grid{0.0f, 0.0f, 100.0f, 24, 24};  // 1 cm cells, a 24 cm square
+  SmallState small;
+  auto add = [&](float x, float y) {
+    small.position.push_back({x, y});
+    small.velocity.push_back({uniform(-0.5f, 0.5f), uniform(-0.5f, 0.5f)});
+    small.id.push_back(std::int32_t(small.id.size()));
+  };
+  for (int k = 0; k < 900; ++k) add(uniform(0.011f, 0.1f), uniform(0.011f, 0.2f));  // about 1.3 per cell, on two walls
+  for (int k = 0; k < 150; ++k) add(uniform(0.12f, 0.22f), uniform(0.02f, 0.22f));  // sparse
+  add(small.position[7].x, small.position[7].y);  // coincident with another
+  add(-1.0f, 0.1f);                                // outside the grid
+  small.velocity[40] = {std::nanf(""), 0.0f};
+  std::vector<hs_wall> walls;
+  const float segments[6][4] = {{0.01f, 0.01f, 0.23f, 0.01f}, {0.23f, 0.01f, 0.23f, 0.23f},
+                                {0.23f, 0.23f, 0.01f, 0.23f}, {0.01f, 0.23f, 0.01f, 0.01f},
+                                {0.05f, 0.0f, 0.15f, 0.24f},  {0.0f, 0.12f, 0.24f, 0.125f}};
+  for (const auto& seg : segments) {
+    hs_wall w{};
+    w.ax = seg[0], w.ay = seg[1], w.bx = seg[2], w.by = seg[3];
+    const float ex = w.bx - w.ax, ey = w.by - w.ay;
+    w.inv_length2 = 1.0f / (ex * ex + ey * ey);
+    w.vx = 0.1f, w.angular_velocity = 0.7f, w.pivot_x = 0.12f, w.pivot_y = 0.12f;
+    walls.push_back(w);
+  }
+  hs_small_params params{};
+  params.grid = grid;
+  params.radius = 0.005f;
+  params.inv_mass = 1.0f / 0.0785f;
+  params.stiffness = 2e5f;
+  params.damping_pair = 3.1f;
+  params.damping_wall = 4.4f;
+  params.friction = 0.2f;
+  params.dt = 2e-5f;
+  params.inv_dt = 1.0f / params.dt;
+  params.count = int(small.position.size());
+  params.wall_count = int(walls.size());
+  for (bool shuffled : {false, true}) {
+    SmallState state = small;
+    if (shuffled) {
+      std::vector<std::uint32_t> order(state.id.size());
+      for (std::size_t k = 0; k < order.size(); ++k) order[k] = std::uint32_t(k);
+      std::shuffle(order.begin(), order.end(), rng);
+      std::vector<hs_float2> scratch;
+      std::vector<std::int32_t> scratch_ids;
+      apply_order<hs_float2>(order, state.position, scratch);
+      apply_order<hs_float2>(order, state.velocity, scratch);
+      apply_order<std::int32_t>(order, state.id, scratch_ids);
+    }
+    CellGrid cells;
+    build_grid_parallel(grid, state.position, state.id, cells);
+    CellGrid reference_cells;
+    build_grid_reference(grid, state.position, state.id, reference_cells);
+    ASSERT_EQ(cells.cell_particles, reference_cells.cell_particles) << "shuffled " << shuffled;
+    unsigned int longest_run = 0;
+    for (std::size_t c = 0; c + 2 < cells.cell_count.size(); ++c)
+      longest_run = std::max(longest_run, cells.cell_count[c] + cells.cell_count[c + 1] + cells.cell_count[c + 2]);
+    EXPECT_GT(longest_run, 8u);  // some rows take three or more four-wide tests
+    EXPECT_EQ(cells.outside_count, 1);
+    CellOrderedCopy copy;
+    std::vector<hs_float2> force;
+    small_forces_parallel(state, cells, walls, BodyContacts{}, params, copy, force);
+    int touched = 0, nan_forces = 0;
+    for (std::size_t i = 0; i < state.position.size(); ++i) {
+      const hs_float2 expected =
+          hs_small_force(int(i), state.position.data(), state.velocity.data(), cells.cell_of.data(),
+                         cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(), walls.data(),
+                         params);
+      ASSERT_EQ(std::memcmp(&expected, &force[i], sizeof(hs_float2)), 0)
+          << "slot " << i << " (id " << state.id[i] << "), shuffled " << shuffled << ": " << expected.x << ", "
+          << expected.y << " against " << force[i].x << ", " << force[i].y;
+      touched += expected.x != 0.0f || expected.y != 0.0f;
+      nan_forces += std::isnan(expected.x);
+    }
+    EXPECT_GT(touched, 800);    // the test saw contacts, not just zeros
+    EXPECT_GT(nan_forces, 0);   // the NaN velocity reached its neighbours, as in the reference
+  }
 }
 
 TEST(Broadphase, FindsEveryTouchingPairAtRadiusRatio50WithoutAllPairs) {
