@@ -10,9 +10,11 @@
 #pragma once
 
 #include <algorithm>
+#include <bit>
 #include <span>
 #include <utility>
 
+#include "lane_tests.h"
 #include "physics.h"
 #include "state.h"
 
@@ -24,6 +26,9 @@ struct SmallGridView {
   hs_grid grid{};
   std::span<const hs_float2> position, velocity;
   std::span<const unsigned int> cell_start, cell_count, cell_particles;
+  // Where the caller has one (the cpu mode): the same particles in cell
+  // order, for four-wide tests. The sums are the same bits without it.
+  const CellOrderedCopy* ordered = nullptr;
 };
 
 inline SmallGridView view_of(const SmallState& small, const CellGrid& cells) {
@@ -68,19 +73,33 @@ hs_float2 add_large_small_forces(std::size_t i, hs_float2 f, const LargeState& l
   hs_cell_span(xi.x - reach, xi.x + reach, g.origin_x, g.inv_cell_size, g.nx, &x0, &x1);
   hs_cell_span(xi.y - reach, xi.y + reach, g.origin_y, g.inv_cell_size, g.ny, &y0, &y1);
   if (x1 < x0) return f;  // entirely left or right of the grid
+  const auto add_pair = [&](unsigned int s, hs_float2 d, hs_float2 vj) {
+    const hs_float2 fs = hs_contact_force(d, vj - vi, reach, k, physics.damping_large_small[i], mu, inv_dt);
+    f += fs;
+    on_small(small.cell_particles[s], fs);
+  };
   for (int y = y0; y <= y1; ++y) {
     // A row's cells are consecutive in the cell order: one run of particles.
     const std::size_t row = std::size_t(y) * std::size_t(g.nx);
     const unsigned int begin = small.cell_start[row + std::size_t(x0)];
     const unsigned int end = small.cell_start[row + std::size_t(x1)] + small.cell_count[row + std::size_t(x1)];
+    if (const CellOrderedCopy* copy = small.ordered) {
+      // Only the touching candidates, in slot order: the others add nothing.
+      const float reach2 = reach * reach;
+      for (unsigned int first = begin; first < end; first += kTestLanes)
+        for (unsigned int lanes = lanes_within<LaneTest::touching>(copy->x.data() + first, copy->y.data() + first, xi,
+                                                                   reach2) &
+                                  lanes_below(end, first);
+             lanes != 0; lanes &= lanes - 1) {
+          const unsigned int s = first + unsigned(std::countr_zero(lanes));
+          add_pair(s, hs_float2{copy->x[s], copy->y[s]} - xi, hs_float2{copy->vx[s], copy->vy[s]});
+        }
+      continue;
+    }
     for (unsigned int s = begin; s < end; ++s) {
       const unsigned int j = small.cell_particles[s];
       const hs_float2 d = small.position[j] - xi;
-      if (!hs_touching(d, reach)) continue;
-      const hs_float2 fs =
-          hs_contact_force(d, small.velocity[j] - vi, reach, k, physics.damping_large_small[i], mu, inv_dt);
-      f += fs;
-      on_small(j, fs);
+      if (hs_touching(d, reach)) add_pair(s, d, small.velocity[j]);
     }
   }
   return f;

@@ -41,6 +41,14 @@ struct CellGrid {
   std::size_t window_first = 0, window_last = 0;
 };
 
+// The small particles' positions and velocities in a grid's cell order
+// (slot s holds particle cell_particles[s]), as separate coordinates: a
+// cell row's candidates are then contiguous, four to a vector load
+// (lane_tests.h). Padded past the last slot.
+struct CellOrderedCopy {
+  std::vector<float> x, y, vx, vy;
+};
+
 // The rigid bodies as the particles see them during one step: their shapes,
 // the contact parameters, and where each contact's reaction is summed
 // (6 words per body: force x, force y, torque, each a 64-bit fixed-point

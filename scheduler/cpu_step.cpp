@@ -36,10 +36,16 @@ class CpuStepper final : public HostStepper {
                        [&] { large_step_.collide_without_small(large_, context.walls, context.bodies); });
     }
     {
+      // Both read the particles in cell order from one copy.
       PhaseTimer t(profile_, "small collision ∥ large-small collision");
+      fill_cell_ordered_copy(small_, cells_, cell_copy_);
       parallel::invoke(
           [&] { small_forces_parallel(small_, cells_, context.walls, context.bodies, params, cell_copy_, small_force_); },
-          [&] { large_step_.collide_with_small(large_, view_of(small_, cells_)); });
+          [&] {
+            SmallGridView view = view_of(small_, cells_);
+            view.ordered = &cell_copy_;
+            large_step_.collide_with_small(large_, view);
+          });
     }
     {
       PhaseTimer t(profile_, "merge large-small forces");

@@ -1,10 +1,7 @@
 #include "small_parallel.h"
 
+#include "lane_tests.h"
 #include "parallel.h"
-
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 #include <algorithm>
 #include <bit>
 #include <limits>
@@ -106,29 +103,9 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
 
 namespace {
 
-constexpr unsigned int kLanes = 4;  // candidates tested at once
-
-// Bit k set where candidate first + k (k < 4) of the cell-ordered copy may
-// touch a disk at xi: not (dist2 >= reach2) and dist2 != 0, the negation of
-// hs_contact_force's early return, NaN included, computed with the same
-// float operations in the same order, so the set holds every candidate for
-// which hs_contact_force can return nonzero.
+// Every candidate for which hs_contact_force can return nonzero.
 unsigned int maybe_touching(const CellOrderedCopy& copy, unsigned int first, hs_float2 xi, float reach2) {
-#if defined(__SSE2__)
-  const __m128 dx = _mm_sub_ps(_mm_loadu_ps(copy.x.data() + first), _mm_set1_ps(xi.x));
-  const __m128 dy = _mm_sub_ps(_mm_loadu_ps(copy.y.data() + first), _mm_set1_ps(xi.y));
-  const __m128 dist2 = _mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy));
-  const __m128 may = _mm_and_ps(_mm_cmpnge_ps(dist2, _mm_set1_ps(reach2)), _mm_cmpneq_ps(dist2, _mm_setzero_ps()));
-  return unsigned(_mm_movemask_ps(may));
-#else
-  unsigned int mask = 0;
-  for (unsigned int k = 0; k < kLanes; ++k) {
-    const float dx = copy.x[first + k] - xi.x, dy = copy.y[first + k] - xi.y;
-    const float dist2 = dx * dx + dy * dy;
-    if (!(dist2 >= reach2) && dist2 != 0.0f) mask |= 1u << k;
-  }
-  return mask;
-#endif
+  return lanes_within<LaneTest::may_touch>(copy.x.data() + first, copy.y.data() + first, xi, reach2);
 }
 
 // The walls' lines as separate coordinates, four to a vector, for
@@ -137,7 +114,7 @@ struct WallLines {
   std::vector<float> ax, ay, ex, ey, inv_length2;
   std::size_t count = 0;
   explicit WallLines(std::span<const hs_wall> walls) : count(walls.size()) {
-    const std::size_t padded = (walls.size() + kLanes - 1) / kLanes * kLanes;
+    const std::size_t padded = (walls.size() + kTestLanes - 1) / kTestLanes * kTestLanes;
     for (std::vector<float>* v : {&ax, &ay, &ex, &ey, &inv_length2}) v->assign(padded, 0.0f);
     for (std::size_t w = 0; w != walls.size(); ++w) {
       ax[w] = walls[w].ax;
@@ -161,17 +138,12 @@ unsigned int walls_maybe_touching(const WallLines& lines, std::size_t first, hs_
   return unsigned(_mm_movemask_ps(_mm_cmpnge_ps(distance2, _mm_set1_ps(radius2))));
 #else
   unsigned int mask = 0;
-  for (std::size_t k = 0; k < kLanes; ++k) {
+  for (std::size_t k = 0; k < kTestLanes; ++k) {
     const float cross = lines.ex[first + k] * (p.y - lines.ay[first + k]) - lines.ey[first + k] * (p.x - lines.ax[first + k]);
     if (!(cross * cross * lines.inv_length2[first + k] >= radius2)) mask |= 1u << k;
   }
   return mask;
 #endif
-}
-
-// The lanes of the four-wide batch at `first` that lie below `count`.
-inline unsigned int lanes_below(std::size_t count, std::size_t first) {
-  return count - first < kLanes ? (1u << (count - first)) - 1u : (1u << kLanes) - 1u;
 }
 
 // hs_small_force for the particle in slot s of the cell-ordered copy, whose
@@ -198,7 +170,7 @@ hs_float2 gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid, 
     const std::size_t row = std::size_t(y) * std::size_t(p.grid.nx);
     begin[r] = grid.cell_start[row + std::size_t(x0)];
     end[r] = grid.cell_start[row + std::size_t(x1)] + grid.cell_count[row + std::size_t(x1)];
-    short_runs = short_runs && end[r] - begin[r] <= kLanes;
+    short_runs = short_runs && end[r] - begin[r] <= kTestLanes;
   }
   const auto add_pair = [&](unsigned int j) {
     force += hs_contact_force(hs_float2{copy.x[j], copy.y[j]} - xi, hs_float2{copy.vx[j], copy.vy[j]} - vi, reach,
@@ -208,20 +180,20 @@ hs_float2 gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid, 
     // One test per row, then the candidates that may touch, in row order.
     unsigned int lanes = 0;
     for (int r = 0; r < 3; ++r)
-      lanes |= (maybe_touching(copy, begin[r], xi, reach2) & lanes_below(end[r], begin[r])) << (kLanes * unsigned(r));
+      lanes |= (maybe_touching(copy, begin[r], xi, reach2) & lanes_below(end[r], begin[r])) << (kTestLanes * unsigned(r));
     for (; lanes != 0; lanes &= lanes - 1) {
       const unsigned int bit = unsigned(std::countr_zero(lanes));
-      add_pair(begin[bit / kLanes] + bit % kLanes);
+      add_pair(begin[bit / kTestLanes] + bit % kTestLanes);
     }
   } else {
     for (int r = 0; r < 3; ++r)
-      for (unsigned int first = begin[r]; first < end[r]; first += kLanes)
+      for (unsigned int first = begin[r]; first < end[r]; first += kTestLanes)
         for (unsigned int lanes = maybe_touching(copy, first, xi, reach2) & lanes_below(end[r], first); lanes != 0;
              lanes &= lanes - 1)
           add_pair(first + unsigned(std::countr_zero(lanes)));
   }
   const float radius2 = p.radius * p.radius;
-  for (std::size_t first = 0; first < lines.count; first += kLanes) {
+  for (std::size_t first = 0; first < lines.count; first += kTestLanes) {
     for (unsigned int lanes = walls_maybe_touching(lines, first, xi, radius2) & lanes_below(lines.count, first);
          lanes != 0; lanes &= lanes - 1) {
       const std::size_t w = first + std::size_t(std::countr_zero(lanes));
@@ -233,28 +205,27 @@ hs_float2 gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid, 
 
 }  // namespace
 
-void CellOrderedCopy::fill(const SmallState& small, const CellGrid& grid) {
+void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy) {
   const std::size_t n = grid.cell_particles.size();
-  for (std::vector<float>* v : {&x, &y, &vx, &vy}) {
-    v->resize(n + kLanes);
+  for (std::vector<float>* v : {&copy.x, &copy.y, &copy.vx, &copy.vy}) {
+    v->resize(n + kTestLanes);
     std::fill(v->begin() + std::ptrdiff_t(n), v->end(), 0.0f);  // padding for the last vector load
   }
   parallel::for_range(0, n, 4 * kGrain, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t s = lo; s != hi; ++s) {
       const unsigned int i = grid.cell_particles[s];
-      x[s] = small.position[i].x;
-      y[s] = small.position[i].y;
-      vx[s] = small.velocity[i].x;
-      vy[s] = small.velocity[i].y;
+      copy.x[s] = small.position[i].x;
+      copy.y[s] = small.position[i].y;
+      copy.vx[s] = small.velocity[i].x;
+      copy.vy[s] = small.velocity[i].y;
     }
   }, "cell-ordered copy");
 }
 
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
-                           const BodyContacts& bodies, const hs_small_params& params, CellOrderedCopy& copy,
+                           const BodyContacts& bodies, const hs_small_params& params, const CellOrderedCopy& copy,
                            std::vector<hs_float2>& force) {
   force.resize(small.position.size());
-  copy.fill(small, grid);
   // Slot by slot in cell order: a particle's candidates are contiguous in
   // the copy, and its cell is the one the build found from the same position.
   const WallLines lines(walls);

@@ -18,21 +18,16 @@ namespace hetsim {
 void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
                          CellGrid& out);
 
-// The small particles' positions and velocities in the grid's cell order
-// (slot s holds particle cell_particles[s]), as separate coordinates: a
-// cell row's candidates are then contiguous, four to a vector load.
-struct CellOrderedCopy {
-  std::vector<float> x, y, vx, vy;
-  void fill(const SmallState& small, const CellGrid& grid);
-};
-
 // Each small particle's force from its neighbours, the walls and the
 // bodies: the sums hs_small_force and add_body_forces_in_run give, bit for
-// bit, computed cell by cell over the copy (filled here; kept by the caller
-// to reuse its memory). Needs build_grid_parallel's grid (its window).
+// bit, computed slot by slot over the copy (fill_cell_ordered_copy, after
+// build_grid_parallel).
 void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
-                           const BodyContacts& bodies, const hs_small_params& params, CellOrderedCopy& copy,
+                           const BodyContacts& bodies, const hs_small_params& params, const CellOrderedCopy& copy,
                            std::vector<hs_float2>& force);
+
+// The copy of the particles in the grid's cell order (in parallel).
+void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy);
 
 // Returns the failure code (kNoFailure when all is well).
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,

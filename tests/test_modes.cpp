@@ -192,6 +192,7 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
     EXPECT_GT(longest_run, 8u);  // some rows take three or more four-wide tests
     EXPECT_EQ(cells.outside_count, 1);
     CellOrderedCopy copy;
+    fill_cell_ordered_copy(state, cells, copy);
     std::vector<hs_float2> force;
     small_forces_parallel(state, cells, walls, BodyContacts{}, params, copy, force);
     int touched = 0, nan_forces = 0;
