@@ -1,6 +1,6 @@
 // The cpu step: everything on the oneTBB pool, the small pipeline included.
-//   (grid build ∥ large-large) -> (small-small ∥ large-small) -> merge
-//   -> (integrate small ∥ integrate large)
+//   (grid build ∥ large-large) -> copy into cell order -> (small-small ∥ large-small)
+//   -> merge -> (integrate small, finding the next cells ∥ integrate large)
 #include "large_parallel.h"
 #include "parallel.h"
 #include "reference.h"
@@ -23,6 +23,7 @@ class CpuStepper final : public HostStepper {
     if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
       // The safe point: nothing reads the small arrays until the grid build.
       PhaseTimer t(profile_, "Z-order sort");
+      cells_known_ = false;  // the slots move; their cells are found again
       reorder_.find_order(grid_, small_.position, small_.id, new_order_);
       apply_order<hs_float2>(new_order_, small_.position, scratch_vec_);
       apply_order<hs_float2>(new_order_, small_.velocity, scratch_vec_);
@@ -32,8 +33,14 @@ class CpuStepper final : public HostStepper {
       // The grid build's counting sort is serial: the other thread meanwhile
       // takes the large particles' forces that do not need the grid.
       PhaseTimer t(profile_, "grid build ∥ large-large collision");
-      parallel::invoke([&] { build_grid_parallel(grid_, small_.position, small_.id, cells_); },
-                       [&] { large_step_.collide_without_small(large_, context.walls, context.bodies); });
+      parallel::invoke(
+          [&] {
+            if (!cells_known_) return build_grid_parallel(grid_, small_.position, small_.id, cells_);
+            std::swap(cells_.cell_of, next_cells_.cell_of);
+            build_grid_parallel(grid_, small_.position, small_.id, cells_, &next_cells_.survey);
+          },
+          [&] { large_step_.collide_without_small(large_, context.walls, context.bodies); });
+      cells_known_ = false;
     }
     {
       // Both read the particles in cell order from one copy.
@@ -55,13 +62,17 @@ class CpuStepper final : public HostStepper {
     {
       PhaseTimer t(profile_, "integration");
       parallel::invoke(
-          [&] { small_failure = integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_); },
+          [&] {
+            small_failure =
+                integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_, &grid_, &next_cells_);
+          },
           [&] {
             large_failure = large_step_.integrate(large_, large_next_);
             context.advance_bodies();  // Box2D, in the integration's idle time
           });
     }
-    finish_step(context.step, small_failure, large_failure);
+    finish_step(context.step, small_failure, large_failure);  // throws on a blow-up, keeping the current state
+    cells_known_ = true;  // next_cells_ holds the cells of the state kept
   }
 
   std::string description() const override {
@@ -75,6 +86,8 @@ class CpuStepper final : public HostStepper {
   std::vector<std::int32_t> scratch_id_;
   LargeParallel large_step_;
   CellOrderedCopy cell_copy_;
+  KnownCells next_cells_;     // the integrated particles' cells, found by the integration
+  bool cells_known_ = false;  // whether next_cells_ describes small_
 };
 
 }  // namespace

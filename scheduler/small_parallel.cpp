@@ -14,30 +14,23 @@ namespace {
 constexpr std::size_t kGrain = 1024;  // particles per task
 }
 
+CellSurvey survey_cells(const hs_grid& grid, std::span<const hs_float2> position, std::vector<int>& cell_of) {
+  cell_of.resize(position.size());
+  return parallel::reduce(
+      0, position.size(), kGrain, CellSurvey{},
+      [&](std::size_t lo, std::size_t hi, CellSurvey seen) {
+        for (std::size_t i = lo; i != hi; ++i) seen.add(cell_of[i] = hs_cell_index(grid, position[i]));
+        return seen;
+      },
+      CellSurvey::combine, "grid cells");
+}
+
 void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
-                         CellGrid& out) {
+                         CellGrid& out, const CellSurvey* known) {
   const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
   const std::size_t nx = std::size_t(grid.nx);
   out.grid = grid;
-  out.cell_of.resize(position.size());
-  // Cells, and the lowest and highest occupied cell: their rows bound the
-  // window (one division after the reduction, none per particle).
-  struct OccupiedCells {
-    int lowest, highest;  // none when lowest > highest
-  };
-  const OccupiedCells occupied = parallel::reduce(
-      0, position.size(), kGrain, OccupiedCells{std::numeric_limits<int>::max(), -1},
-      [&](std::size_t lo, std::size_t hi, OccupiedCells seen) {
-        for (std::size_t i = lo; i != hi; ++i) {
-          const int c = hs_cell_index(grid, position[i]);
-          out.cell_of[i] = c;
-          if (c < 0) continue;
-          seen.lowest = std::min(seen.lowest, c);
-          seen.highest = std::max(seen.highest, c);
-        }
-        return seen;
-      },
-      [](OccupiedCells a, OccupiedCells b) { return OccupiedCells{std::min(a.lowest, b.lowest), std::max(a.highest, b.highest)}; }, "grid cells");
+  const CellSurvey occupied = known ? *known : survey_cells(grid, position, out.cell_of);
   // Only the occupied rows are counted, scanned and sorted. Every other row
   // keeps count 0 and start 0: an empty run wherever it is read, the same as
   // the full prefix sum gives (docs/performance.md, "Row window").
@@ -253,24 +246,33 @@ void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::s
 
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
                                       std::span<const hs_float2> external_force, const PhysicsParams& physics,
-                                      SmallState& next) {
+                                      SmallState& next, const hs_grid* grid, KnownCells* next_cells) {
   next.position.resize(current.position.size());
   next.velocity.resize(current.velocity.size());
   next.id.resize(current.id.size());
-  return parallel::reduce(
-      0, current.position.size(), kGrain, kNoFailure,
-      [&](std::size_t lo, std::size_t hi, unsigned int failure) {
+  if (next_cells) next_cells->cell_of.resize(current.position.size());
+  struct Outcome {
+    unsigned int failure = kNoFailure;
+    CellSurvey cells;
+  };
+  const Outcome outcome = parallel::reduce(
+      0, current.position.size(), kGrain, Outcome{},
+      [&](std::size_t lo, std::size_t hi, Outcome out) {
         for (std::size_t i = lo; i != hi; ++i) {
           next.id[i] = current.id[i];  // here rather than before: one pass, in parallel
           next.position[i] = current.position[i];
           next.velocity[i] = current.velocity[i];
           const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
                                         physics.small_inv_mass, physics.gravity, physics.dt, physics.small_radius);
-          if (code != HS_STEP_OK) failure = std::min(failure, unsigned(current.id[i]) * 4u + unsigned(code));
+          if (code != HS_STEP_OK) out.failure = std::min(out.failure, unsigned(current.id[i]) * 4u + unsigned(code));
+          if (next_cells) out.cells.add(next_cells->cell_of[i] = hs_cell_index(*grid, next.position[i]));
         }
-        return failure;
+        return out;
       },
-      [](unsigned int a, unsigned int b) { return std::min(a, b); }, "integrate small");
+      [](Outcome a, Outcome b) { return Outcome{std::min(a.failure, b.failure), CellSurvey::combine(a.cells, b.cells)}; },
+      "integrate small");
+  if (next_cells) next_cells->survey = outcome.cells;
+  return outcome.failure;
 }
 
 }  // namespace hetsim

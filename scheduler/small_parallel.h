@@ -4,6 +4,8 @@
 // output is the same whatever the thread count.
 #pragma once
 
+#include <algorithm>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -12,11 +14,37 @@
 
 namespace hetsim {
 
-// Cells in parallel, then a serial counting sort (ascending id in each
+// The lowest and highest occupied cell: their rows bound the grid build's
+// window (one division after the reduction, none per particle).
+struct CellSurvey {
+  int lowest = std::numeric_limits<int>::max(), highest = -1;  // no cell when lowest > highest
+  void add(int cell) {
+    if (cell < 0) return;
+    lowest = std::min(lowest, cell);
+    highest = std::max(highest, cell);
+  }
+  static CellSurvey combine(CellSurvey a, CellSurvey b) {
+    return {std::min(a.lowest, b.lowest), std::max(a.highest, b.highest)};
+  }
+};
+
+// Each particle's cell (hs_cell_index) into cell_of, in parallel.
+CellSurvey survey_cells(const hs_grid& grid, std::span<const hs_float2> position, std::vector<int>& cell_of);
+
+// Each particle's cell, then a serial counting sort (ascending id in each
 // cell, as every back end stores them) over the occupied rows only: empty
 // rows hold count 0 and start 0, an empty run like the full prefix sum's.
+// With `known`, out.cell_of already holds the cells of `position` and
+// `known` their survey (found by the last integration).
 void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
-                         CellGrid& out);
+                         CellGrid& out, const CellSurvey* known = nullptr);
+
+// The cells of the integrated positions, found in the integration's pass
+// instead of another pass over the positions in the next grid build.
+struct KnownCells {
+  std::vector<int> cell_of;
+  CellSurvey survey;
+};
 
 // Each small particle's force from its neighbours, the walls and the
 // bodies: the sums hs_small_force and add_body_forces_in_run give, bit for
@@ -29,9 +57,11 @@ void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::s
 // The copy of the particles in the grid's cell order (in parallel).
 void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy);
 
-// Returns the failure code (kNoFailure when all is well).
+// Returns the failure code (kNoFailure when all is well). With next_cells,
+// also each integrated particle's cell in `grid`.
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
                                       std::span<const hs_float2> external_force, const PhysicsParams& physics,
-                                      SmallState& next);
+                                      SmallState& next, const hs_grid* grid = nullptr,
+                                      KnownCells* next_cells = nullptr);
 
 }  // namespace hetsim
