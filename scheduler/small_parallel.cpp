@@ -255,17 +255,31 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
     unsigned int failure = kNoFailure;
     CellSurvey cells;
   };
+  // Locals, so the loop keeps them in registers: the stores below could
+  // otherwise alias the vectors' own pointers.
+  const hs_float2* position = current.position.data();
+  const hs_float2* velocity = current.velocity.data();
+  const std::int32_t* id = current.id.data();
+  const hs_float2* f = force.data();
+  const hs_float2* f_external = external_force.data();
+  hs_float2* next_position = next.position.data();
+  hs_float2* next_velocity = next.velocity.data();
+  std::int32_t* next_id = next.id.data();
+  int* next_cell = next_cells ? next_cells->cell_of.data() : nullptr;
+  const hs_grid g = grid ? *grid : hs_grid{};
+  const float inv_mass = physics.small_inv_mass, dt = physics.dt, radius = physics.small_radius;
+  const hs_float2 gravity = physics.gravity;
   const Outcome outcome = parallel::reduce(
       0, current.position.size(), kGrain, Outcome{},
       [&](std::size_t lo, std::size_t hi, Outcome out) {
         for (std::size_t i = lo; i != hi; ++i) {
-          next.id[i] = current.id[i];  // here rather than before: one pass, in parallel
-          next.position[i] = current.position[i];
-          next.velocity[i] = current.velocity[i];
-          const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
-                                        physics.small_inv_mass, physics.gravity, physics.dt, physics.small_radius);
-          if (code != HS_STEP_OK) out.failure = std::min(out.failure, unsigned(current.id[i]) * 4u + unsigned(code));
-          if (next_cells) out.cells.add(next_cells->cell_of[i] = hs_cell_index(*grid, next.position[i]));
+          next_id[i] = id[i];  // here rather than before: one pass, in parallel
+          hs_float2 p = position[i], v = velocity[i];
+          const int code = hs_integrate(&p, &v, f[i] + f_external[i], inv_mass, gravity, dt, radius);
+          next_position[i] = p;
+          next_velocity[i] = v;
+          if (code != HS_STEP_OK) out.failure = std::min(out.failure, unsigned(id[i]) * 4u + unsigned(code));
+          if (next_cell) out.cells.add(next_cell[i] = hs_cell_index(g, p));
         }
         return out;
       },
