@@ -38,11 +38,8 @@ double ms_since(std::chrono::steady_clock::time_point start) {
 
 SmallState reordered(const SmallState& s, const std::vector<std::uint32_t>& order) {
   SmallState out = s;
-  std::vector<hs_float2> scratch;
-  std::vector<std::int32_t> scratch_ids;
-  apply_order<hs_float2>(order, out.position, scratch);
-  apply_order<hs_float2>(order, out.velocity, scratch);
-  apply_order<std::int32_t>(order, out.id, scratch_ids);
+  SmallOrderScratch scratch;
+  apply_order(order, out, scratch);
   return out;
 }
 

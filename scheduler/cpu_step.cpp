@@ -25,9 +25,7 @@ class CpuStepper final : public HostStepper {
       PhaseTimer t(profile_, "Z-order sort");
       cells_known_ = false;  // the slots move; their cells are found again
       reorder_.find_order(grid_, small_.position, small_.id, new_order_);
-      apply_order<hs_float2>(new_order_, small_.position, scratch_vec_);
-      apply_order<hs_float2>(new_order_, small_.velocity, scratch_vec_);
-      apply_order<std::int32_t>(new_order_, small_.id, scratch_id_);
+      apply_order(new_order_, small_, order_scratch_);
     }
     {
       // The grid build's counting sort is serial: the other thread meanwhile
@@ -82,8 +80,7 @@ class CpuStepper final : public HostStepper {
  private:
   SmallReorder reorder_;
   std::vector<std::uint32_t> new_order_;
-  std::vector<hs_float2> scratch_vec_;
-  std::vector<std::int32_t> scratch_id_;
+  SmallOrderScratch order_scratch_;
   LargeParallel large_step_;
   CellOrderedCopy cell_copy_;
   KnownCells next_cells_;     // the integrated particles' cells, found by the integration

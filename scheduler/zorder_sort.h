@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hetsim_shared.h"
+#include "state.h"
 
 namespace hetsim {
 
@@ -69,6 +70,18 @@ void apply_order(std::span<const std::uint32_t> new_order, std::vector<T>& value
   scratch.resize(values.size());
   for (std::size_t k = 0; k < new_order.size(); ++k) scratch[k] = values[new_order[k]];
   values.swap(scratch);
+}
+
+// Every array of a small state into the new order; `scratch` is kept by the
+// caller to reuse its memory.
+struct SmallOrderScratch {
+  std::vector<hs_float2> values;
+  std::vector<std::int32_t> ids;
+};
+inline void apply_order(std::span<const std::uint32_t> new_order, SmallState& state, SmallOrderScratch& scratch) {
+  apply_order<hs_float2>(new_order, state.position, scratch.values);
+  apply_order<hs_float2>(new_order, state.velocity, scratch.values);
+  apply_order<std::int32_t>(new_order, state.id, scratch.ids);
 }
 
 }  // namespace hetsim

@@ -175,11 +175,8 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
       std::vector<std::uint32_t> order(state.id.size());
       for (std::size_t k = 0; k < order.size(); ++k) order[k] = std::uint32_t(k);
       std::shuffle(order.begin(), order.end(), rng);
-      std::vector<hs_float2> scratch;
-      std::vector<std::int32_t> scratch_ids;
-      apply_order<hs_float2>(order, state.position, scratch);
-      apply_order<hs_float2>(order, state.velocity, scratch);
-      apply_order<std::int32_t>(order, state.id, scratch_ids);
+      SmallOrderScratch scratch;
+      apply_order(order, state, scratch);
     }
     CellGrid cells;
     build_grid_parallel(grid, state.position, state.id, cells);
