@@ -24,3 +24,9 @@ add_executable(bench_traffic bench_traffic.cpp)
 target_link_libraries(bench_traffic PRIVATE hetsim nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_traffic PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 set_target_properties(bench_traffic PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# The cpu mode's small gather against the shared per-particle gather.
+add_executable(bench_cpu_gather bench_cpu_gather.cpp)
+target_link_libraries(bench_cpu_gather PRIVATE hetsim nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_cpu_gather PRIVATE HETSIM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+set_target_properties(bench_cpu_gather PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,94 @@
+// The cpu mode's small gather against the shared one, in one process: the
+// same grid, the same particles, each repetition timing both in turn.
+//   shared: hs_small_force per particle (what the kernel and the reference
+//           run), over the oneTBB pool;
+//   cpu:    fill_cell_ordered_copy + small_forces_parallel (four-wide tests
+//           over the particles in cell order).
+// The forces are compared bit for bit every repetition.
+//
+//   bench_cpu_gather [--settle N] [--repeats N] [--small N]
+// --small N: the suite's wave machine scaled to N small particles instead of
+// scenes/wavemachine.json (bodies removed: both gathers leave them out).
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "bench_common.h"
+#include "output.h"
+#include "parallel.h"
+#include "physics.h"
+#include "reference.h"
+#include "simulation.h"
+#include "small_parallel.h"
+#include "step_common.h"
+#include "suite_scenes.h"
+
+using namespace hetsim;
+
+namespace {
+double ms_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  int settle = 300, repeats = 60, small = 0;
+  bench::Options options(argc, argv, "[--settle N] [--repeats N] [--small N]");
+  for (std::string a; !(a = options.next_name()).empty();) {
+    if (a == "--settle") settle = options.integer();
+    else if (a == "--repeats") repeats = std::max(1, options.integer());
+    else if (a == "--small") small = options.integer();
+    else options.fail("unknown option " + a);
+  }
+  try {
+    Scene scene = small > 0 ? bench::scaled_wavemachine(small)
+                            : load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
+    scene.bodies.clear();
+    {  // a state in motion, in id order
+      Simulation sim(scene, {Mode::cpu, ""});
+      for (int s = 0; s < settle; ++s) sim.step();
+      for (const ParticleRecord& p : sim.particles())
+        if (p.group == Group::small) scene.small[std::size_t(p.id)] = {p.x, p.y, p.vx, p.vy};
+    }
+    const SmallState state = initial_small_state(scene);
+    const PhysicsParams physics = derive_physics(scene);
+    const hs_grid grid = make_small_grid(scene);
+    const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+    const hs_small_params params = small_params(physics, grid, int(state.position.size()), int(walls.size()));
+    CellGrid cells;
+    build_grid_parallel(grid, state.position, state.id, cells);
+    CellOrderedCopy copy;
+    std::vector<hs_float2> shared_force(state.position.size()), cpu_force;
+    std::vector<double> shared_ms, cpu_ms;
+    for (int r = 0; r < repeats; ++r) {
+      auto start = std::chrono::steady_clock::now();
+      parallel::for_range(0, state.position.size(), 1024, [&](std::size_t lo, std::size_t hi) {
+        for (std::size_t i = lo; i != hi; ++i)
+          shared_force[i] = hs_small_force(int(i), state.position.data(), state.velocity.data(), cells.cell_of.data(),
+                                           cells.cell_start.data(), cells.cell_count.data(),
+                                           cells.cell_particles.data(), walls.data(), params);
+      });
+      shared_ms.push_back(ms_since(start));
+      start = std::chrono::steady_clock::now();
+      fill_cell_ordered_copy(state, cells, copy);
+      small_forces_parallel(state, cells, walls, BodyContacts{}, params, copy, cpu_force);
+      cpu_ms.push_back(ms_since(start));
+      if (std::memcmp(shared_force.data(), cpu_force.data(), shared_force.size() * sizeof(hs_float2)) != 0) {
+        std::fprintf(stderr, "bench_cpu_gather: the two gathers differ (a bug: they must agree bit for bit)\n");
+        return 1;
+      }
+    }
+    const double shared = percentiles(shared_ms).median, cpu = percentiles(cpu_ms).median;
+    std::printf("%s: %zu small particles after %d steps, %d repetitions, medians\n", scene.source.c_str(),
+                state.position.size(), settle, repeats);
+    std::printf("  shared gather (hs_small_force per particle)        %8.3f ms\n", shared);
+    std::printf("  cpu gather (cell-ordered copy, four-wide tests)    %8.3f ms  (%.2f of the shared one)\n", cpu,
+                cpu / shared);
+    std::printf("  forces bit-identical in every repetition\n");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_cpu_gather: %s\n", e.what());
+    return 1;
+  }
+}
