@@ -96,6 +96,35 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
 
 namespace {
 
+// hs_cell_index of p[0..3] into cell[0..3], four at once: the same float
+// operations and tests (NaN and every position outside the grid give -1).
+void cell_index_four(const hs_grid& g, const hs_float2* p, int* cell) {
+#if defined(__SSE2__)
+  const __m128 a = _mm_loadu_ps(&p[0].x), b = _mm_loadu_ps(&p[2].x);  // x0 y0 x1 y1, x2 y2 x3 y3
+  const __m128 fx = _mm_mul_ps(_mm_sub_ps(_mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)), _mm_set1_ps(g.origin_x)),
+                               _mm_set1_ps(g.inv_cell_size));
+  const __m128 fy = _mm_mul_ps(_mm_sub_ps(_mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)), _mm_set1_ps(g.origin_y)),
+                               _mm_set1_ps(g.inv_cell_size));
+  const __m128 zero = _mm_setzero_ps();
+  const __m128 in_range = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(fx, zero), _mm_cmplt_ps(fx, _mm_set1_ps(float(g.nx)))),
+                                     _mm_and_ps(_mm_cmpge_ps(fy, zero), _mm_cmplt_ps(fy, _mm_set1_ps(float(g.ny)))));
+  const __m128i cx = _mm_cvttps_epi32(fx), cy = _mm_cvttps_epi32(fy);  // truncation: the floor where in range
+  const __m128i nx = _mm_set1_epi32(g.nx);
+  const __m128i valid = _mm_and_si128(_mm_castps_si128(in_range),
+                                      _mm_and_si128(_mm_cmplt_epi32(cx, nx), _mm_cmplt_epi32(cy, _mm_set1_epi32(g.ny))));
+  // cy * nx + cx: SSE2 multiplies two lanes at a time (the low 32 bits are
+  // the int product wherever the lane is valid).
+  const __m128i even = _mm_mul_epu32(cy, nx), odd = _mm_mul_epu32(_mm_srli_epi64(cy, 32), nx);
+  const __m128i product = _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(0, 0, 2, 0)),
+                                             _mm_shuffle_epi32(odd, _MM_SHUFFLE(0, 0, 2, 0)));
+  const __m128i index = _mm_add_epi32(product, cx);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(cell),
+                   _mm_or_si128(_mm_and_si128(valid, index), _mm_andnot_si128(valid, _mm_set1_epi32(-1))));
+#else
+  for (int k = 0; k < 4; ++k) cell[k] = hs_cell_index(g, p[k]);
+#endif
+}
+
 // Every candidate for which hs_contact_force can return nonzero.
 unsigned int maybe_touching(const CellOrderedCopy& copy, unsigned int first, hs_float2 xi, float reach2) {
   return lanes_within<LaneTest::may_touch>(copy.x.data() + first, copy.y.data() + first, xi, reach2);
@@ -279,7 +308,12 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
           next_position[i] = p;
           next_velocity[i] = v;
           if (code != HS_STEP_OK) out.failure = std::min(out.failure, unsigned(id[i]) * 4u + unsigned(code));
-          if (next_cell) out.cells.add(next_cell[i] = hs_cell_index(g, p));
+        }
+        if (next_cell) {  // the chunk's cells, four at a time, from positions still in the cache
+          std::size_t i = lo;
+          for (; i + 4 <= hi; i += 4) cell_index_four(g, next_position + i, next_cell + i);
+          for (; i != hi; ++i) next_cell[i] = hs_cell_index(g, next_position[i]);
+          for (i = lo; i != hi; ++i) out.cells.add(next_cell[i]);
         }
         return out;
       },

@@ -209,6 +209,46 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
   }
 }
 
+// The cpu integration finds each integrated particle's cell for the next
+// grid build (four at a time on SSE2): the cells hs_cell_index gives, for
+// positions inside, on the edges of, and outside the grid, and NaN, and the
+// survey of the occupied ones.
+TEST(CpuIntegration, FindsTheCellsHsCellIndexFinds) {
+  std::mt19937 rng(8);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  const hs_grid grid{-0.5f, -0.25f, 100.0f, 100, 50};  // 1 cm cells over [-0.5, 0.5] x [-0.25, 0.25]
+  SmallState current;
+  const float edges[] = {-0.5f, 0.5f, -0.25f, 0.25f, 0.0f, -0.0f, 0.4999999f, -0.5000001f, 1e30f, -1e30f};
+  for (int k = 0; k < 4003; ++k) {  // not a multiple of four: the scalar tail runs too
+    hs_float2 p{uniform(-0.6f, 0.6f), uniform(-0.3f, 0.3f)};
+    if (k % 7 == 0) p.x = edges[std::size_t(k / 7) % 10];
+    if (k % 11 == 0) p.y = edges[std::size_t(k / 11) % 10];
+    if (k == 500) p.x = std::nanf("");
+    current.position.push_back(p);
+    current.velocity.push_back({0.0f, 0.0f});
+    current.id.push_back(k);
+  }
+  PhysicsParams physics{};
+  physics.small_inv_mass = 1.0f;
+  physics.dt = 1e-5f;
+  physics.small_radius = 1.0f;  // no particle moves that far: the codes stay OK
+  const std::vector<hs_float2> no_force(current.position.size(), hs_float2{0.0f, 0.0f});
+  SmallState next;
+  KnownCells cells;
+  integrate_small_parallel(current, no_force, no_force, physics, next, &grid, &cells);
+  CellSurvey expected;
+  int outside = 0;
+  for (std::size_t i = 0; i < next.position.size(); ++i) {
+    const int c = hs_cell_index(grid, next.position[i]);
+    ASSERT_EQ(cells.cell_of[i], c) << "particle " << i << " at " << next.position[i].x << ", " << next.position[i].y;
+    expected.add(c);
+    outside += c < 0;
+  }
+  EXPECT_EQ(cells.survey.lowest, expected.lowest);
+  EXPECT_EQ(cells.survey.highest, expected.highest);
+  EXPECT_GT(outside, 500);  // the test reached the outside and the edges
+}
+
 TEST(Broadphase, FindsEveryTouchingPairAtRadiusRatio50WithoutAllPairs) {
   std::mt19937 rng(9);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
