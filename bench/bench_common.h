@@ -44,6 +44,10 @@ inline Percentiles median_of_rounds(const std::vector<Percentiles>& rounds) {
   return {percentiles(median).median, percentiles(p10).median, percentiles(p90).median};
 }
 
+inline double ms_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
 // Median (and p10/p90) wall-clock ms per step over `steps` steps after
 // `warmup` steps; the final state is read back, so all work is done.
 inline Measurement measure(const Scene& scene, const SimulationOptions& options, int warmup, int steps) {
@@ -53,7 +57,7 @@ inline Measurement measure(const Scene& scene, const SimulationOptions& options,
   for (int i = 0; i < steps; ++i) {
     const auto start = std::chrono::steady_clock::now();
     sim.step();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    ms.push_back(ms_since(start));
   }
   sim.particles();
   const Percentiles p = percentiles(ms);

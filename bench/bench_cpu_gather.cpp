@@ -27,11 +27,7 @@
 
 using namespace hetsim;
 
-namespace {
-double ms_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
-}  // namespace
+using bench::ms_since;
 
 int main(int argc, char** argv) {
   int settle = 300, repeats = 60, small = 0;
@@ -43,15 +39,12 @@ int main(int argc, char** argv) {
     else options.fail("unknown option " + a);
   }
   try {
-    Scene scene = small > 0 ? bench::scaled_wavemachine(small)
-                            : load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
-    scene.bodies.clear();
-    {  // a state in motion, in id order
-      Simulation sim(scene, {Mode::cpu, ""});
-      for (int s = 0; s < settle; ++s) sim.step();
-      for (const ParticleRecord& p : sim.particles())
-        if (p.group == Group::small) scene.small[std::size_t(p.id)] = {p.x, p.y, p.vx, p.vy};
-    }
+    Scene initial = small > 0 ? bench::scaled_wavemachine(small)
+                              : load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
+    initial.bodies.clear();
+    Simulation moving(initial, {Mode::cpu, ""});
+    for (int s = 0; s < settle; ++s) moving.step();
+    const Scene scene = moving.scene_now();  // a state in motion, in id order
     const SmallState state = initial_small_state(scene);
     const PhysicsParams physics = derive_physics(scene);
     const hs_grid grid = make_small_grid(scene);

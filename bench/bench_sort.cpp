@@ -29,12 +29,9 @@
 #include "zorder_sort.h"
 
 using namespace hetsim;
+using bench::ms_since;
 
 namespace {
-
-double ms_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
 
 SmallState reordered(const SmallState& s, const std::vector<std::uint32_t>& order) {
   SmallState out = s;

@@ -56,24 +56,24 @@ __kernel void scan_chunk_write(__global const unsigned int* in, __global unsigne
   }
 }
 
-/* The rows holding particles, per chunk of `chunk` particles: rows[2g] is
- * the lowest row and rows[2g + 1] one past the highest (INT_MAX and 0 for a
- * chunk with none). The host takes the next step's row window from them. */
-__kernel void grid_rows(__global const int* cell_of, int count, int nx, int chunk, __global int* rows) {
+/* The occupied cells, per chunk of `chunk` particles: cells[2g] is the
+ * lowest cell and cells[2g + 1] the highest (INT_MAX and -1 for a chunk with
+ * none). The host takes the next step's row window from their rows (one
+ * division per chunk there, none per particle here). */
+__kernel void grid_rows(__global const int* cell_of, int count, int chunk, __global int* cells) {
   int g = get_global_id(0);
   int begin = g * chunk;
   if (begin >= count) return;
   int end = min(begin + chunk, count);
-  int lo = 0x7fffffff, hi = 0;
+  int lo = 0x7fffffff, hi = -1;
   for (int i = begin; i < end; ++i) {
     int c = cell_of[i];
     if (c < 0) continue;
-    int r = c / nx;
-    lo = min(lo, r);
-    hi = max(hi, r + 1);
+    lo = min(lo, c);
+    hi = max(hi, c);
   }
-  rows[2 * g] = lo;
-  rows[2 * g + 1] = hi;
+  cells[2 * g] = lo;
+  cells[2 * g + 1] = hi;
 }
 
 __kernel void grid_scatter(__global const int* cell_of, __global const unsigned int* rank_in_cell,

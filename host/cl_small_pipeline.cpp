@@ -1,5 +1,8 @@
 #include "cl_small_pipeline.h"
 
+#include <algorithm>
+#include <limits>
+
 #include "errors.h"
 
 namespace hetsim {
@@ -311,7 +314,7 @@ void ClSmallPipeline::build_grid() {
                                      ids_, params_, cell_of_, rank_, cell_count_, outside_); });
   const std::size_t chunks = (count_ + kRowChunk - 1) / kRowChunk;
   log_.launch("grid_rows", [&] { return grid_rows_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(chunks, group_)), local),
-                                   cell_of_, cl_int(count_), cl_int(grid_.nx), cl_int(kRowChunk), rows_); });
+                                   cell_of_, cl_int(count_), cl_int(kRowChunk), rows_); });
   scan_.run(queue_, cell_count_, cell_start_, last - first, &log_, first);
   log_.launch("grid_scatter", [&] { return scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
                                        cell_start_, cl_int(count_), cell_particles_); });
@@ -384,12 +387,16 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
   outside_count = outside[0];
   first_outside = outside[0] > 0 ? outside[1] : -1;
-  // The next step's row window (see window_first_row_).
-  std::size_t lo = std::size_t(grid_.ny), hi = 0;
+  // The next step's row window (see window_first_row_), from the rows of
+  // the lowest and highest occupied cell.
+  cl_int lowest = std::numeric_limits<cl_int>::max(), highest = -1;
   for (std::size_t k = 0; k < rows_host_.size(); k += 2) {
-    lo = std::min(lo, std::size_t(std::min(rows_host_[k], grid_.ny)));
-    hi = std::max(hi, std::size_t(rows_host_[k + 1]));
+    lowest = std::min(lowest, rows_host_[k]);
+    highest = std::max(highest, rows_host_[k + 1]);
   }
+  const std::size_t nx = std::size_t(grid_.nx);
+  const std::size_t lo = highest >= 0 ? std::size_t(lowest) / nx : std::size_t(grid_.ny);
+  const std::size_t hi = highest >= 0 ? std::size_t(highest) / nx + 1 : 0;
   if (lo < hi && (lo < window_first_row_ || hi > window_last_row_))
     throw Error("internal error: a small particle was outside the grid's row window (rows " + std::to_string(lo) + ".." +
                 std::to_string(hi) + ", window " + std::to_string(window_first_row_) + ".." +

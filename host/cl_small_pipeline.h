@@ -147,7 +147,7 @@ class ClSmallPipeline {
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer> assign_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer> scatter_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl_int, cl_int, cl::Buffer, cl::Buffer> sort_cells_;
-  cl::KernelFunctor<cl::Buffer, cl_int, cl_int, cl_int, cl::Buffer> grid_rows_;
+  cl::KernelFunctor<cl::Buffer, cl_int, cl_int, cl::Buffer> grid_rows_;
   // Row window: only cells of rows [window_first_row_, window_last_row_) are
   // counted, scanned and sorted; every other cell holds count 0 and start 0
   // (an empty run wherever it is read). The window is the rows that held
@@ -158,7 +158,7 @@ class ClSmallPipeline {
   static constexpr int kRowChunk = 32;
   std::size_t window_first_row_ = 0, window_last_row_ = 0;
   std::size_t cleared_first_ = 0, cleared_last_ = 0;  // the cells the last build may have written
-  cl::Buffer rows_;
+  cl::Buffer rows_;  // grid_rows' lowest and highest occupied cell per chunk
   std::vector<cl_int> rows_host_;
   void set_full_window();
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,

@@ -35,7 +35,6 @@ struct CellGrid {
   std::vector<unsigned int> cell_start, cell_count, cell_particles;
   int outside_count = 0;
   int first_outside = -1;  // lowest id outside the grid, -1 when none
-  std::vector<unsigned int> cell_cursor;  // scratch of the counting sort, kept to reuse its memory
   // The cpu mode's build fills only the cells of occupied rows,
   // [window_first, window_last); all others hold count 0 and start 0.
   std::size_t window_first = 0, window_last = 0;
