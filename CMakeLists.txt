@@ -8,42 +8,46 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-find_package(OpenCL REQUIRED)
-find_package(TBB REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
-find_package(GTest REQUIRED)
-find_package(Threads REQUIRED)
-find_package(box2d 2.4 REQUIRED)  # the rigid bodies
-find_package(SDL2 REQUIRED)  # the demo and its tests
-find_package(SDL2_image REQUIRED)
-find_package(SDL2_ttf REQUIRED)
-
+# Built on its own, everything is on; as a subproject (add_subdirectory),
+# only the library and the CLI.
+string(COMPARE EQUAL "${CMAKE_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}" HETSIM_IS_TOP_LEVEL)
+option(HETSIM_BUILD_TESTS "Build the tests (needs GoogleTest)" ${HETSIM_IS_TOP_LEVEL})
+option(HETSIM_BUILD_DEMOS "Build the WaveMachine demo (needs SDL2, SDL2_image, SDL2_ttf)" ${HETSIM_IS_TOP_LEVEL})
+option(HETSIM_BUILD_BENCH "Build the benchmarks" ${HETSIM_IS_TOP_LEVEL})
 # The race-check build runs the CPU phases on std::thread, which
 # ThreadSanitizer sees (scheduler/parallel.h).
 option(HETSIM_PARALLEL_STD_THREADS "Run CPU phases on std::thread instead of oneTBB" OFF)
 
+find_package(OpenCL REQUIRED)
+find_package(TBB REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(box2d 2.4 REQUIRED)  # the rigid bodies
+
 # Warnings on for our own code. -ffp-contract=off: the host reference and the
 # OpenCL kernels (which say FP_CONTRACT OFF) must round identically, so no
-# fused multiply-adds may be formed behind our back.
+# fused multiply-adds may be formed behind our back. Linked PRIVATE: a
+# consumer's flags are its own.
 add_library(hetsim_options INTERFACE)
 target_compile_options(hetsim_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -ffp-contract=off)
-target_compile_definitions(hetsim_options INTERFACE
-  CL_HPP_TARGET_OPENCL_VERSION=300 CL_HPP_MINIMUM_OPENCL_VERSION=200 CL_HPP_ENABLE_EXCEPTIONS
-  $<$<BOOL:${HETSIM_PARALLEL_STD_THREADS}>:HETSIM_PARALLEL_STD_THREADS>)
 
-# Kernels: cl/*.cl embedded at build time, with the shared header inlined, so
-# the library never looks for kernel files at run time.
-set(HETSIM_KERNEL_SOURCES ${CMAKE_SOURCE_DIR}/cl/small_pipeline.cl ${CMAKE_SOURCE_DIR}/cl/large_pipeline.cl)
-set(HETSIM_SHARED_HEADER ${CMAKE_SOURCE_DIR}/cl/hetsim_shared.h)
+# The floors, bottom to top; each links only downward (scripts/check_layers.py
+# checks the includes).
+add_subdirectory(cl)         # hetsim_cl: headers shared by host code and kernels
+add_subdirectory(host)       # hetsim_host: scenes, physics, reference, OpenCL runtime and pipelines
+add_subdirectory(scheduler)  # hetsim_scheduler: steppers, control thread, pool, sorting
+add_subdirectory(api)        # hetsim (hetsim::hetsim): the Simulation facade, include/hetsim/
+add_subdirectory(apps)       # hetsim_apps and the hetsim CLI
 
+if(HETSIM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(HETSIM_BUILD_DEMOS)
+  add_subdirectory(demos)
+endif()
+if(HETSIM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
 
-# Scene loading has no OpenCL dependency.
-add_library(hetsim_scene STATIC host/scene.cpp)
-target_include_directories(hetsim_scene PUBLIC ${CMAKE_SOURCE_DIR}/host)
-target_link_libraries(hetsim_scene PUBLIC hetsim_options PRIVATE nlohmann_json::nlohmann_json)
-
-enable_testing()
-add_subdirectory(host)
-add_subdirectory(tests)
-add_subdirectory(bench)
-add_subdirectory(demos)
+include(cmake/install.cmake)

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "output.h"
-#include "simulation.h"
+#include "apps/output.h"
+#include "hetsim/simulation.h"
 
 namespace hetsim::bench {
 

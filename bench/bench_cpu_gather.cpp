@@ -15,15 +15,15 @@
 #include <string>
 #include <vector>
 
-#include "bench_common.h"
-#include "output.h"
-#include "parallel.h"
-#include "physics.h"
-#include "reference.h"
-#include "simulation.h"
-#include "small_parallel.h"
-#include "step_common.h"
-#include "suite_scenes.h"
+#include "bench/bench_common.h"
+#include "apps/output.h"
+#include "scheduler/parallel.h"
+#include "host/physics.h"
+#include "host/reference.h"
+#include "hetsim/simulation.h"
+#include "scheduler/small_parallel.h"
+#include "scheduler/step_common.h"
+#include "bench/suite_scenes.h"
 
 using namespace hetsim;
 

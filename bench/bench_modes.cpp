@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "bench_common.h"
+#include "bench/bench_common.h"
 
 using namespace hetsim;
 

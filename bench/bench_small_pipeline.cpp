@@ -11,12 +11,12 @@
 
 #include <map>
 
-#include "cl_small_pipeline.h"
-#include "bench_common.h"
-#include "output.h"
-#include "physics.h"
-#include "reference.h"
-#include "simulation.h"
+#include "host/cl_small_pipeline.h"
+#include "bench/bench_common.h"
+#include "apps/output.h"
+#include "host/physics.h"
+#include "host/reference.h"
+#include "hetsim/simulation.h"
 
 using namespace hetsim;
 

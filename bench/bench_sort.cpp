@@ -19,14 +19,14 @@
 #include <string>
 #include <vector>
 
-#include "bench_common.h"
-#include "cl_small_pipeline.h"
-#include "output.h"
-#include "physics.h"
-#include "reference.h"
-#include "simulation.h"
-#include "small_parallel.h"
-#include "zorder_sort.h"
+#include "bench/bench_common.h"
+#include "host/cl_small_pipeline.h"
+#include "apps/output.h"
+#include "host/physics.h"
+#include "host/reference.h"
+#include "hetsim/simulation.h"
+#include "scheduler/small_parallel.h"
+#include "scheduler/zorder_sort.h"
 
 using namespace hetsim;
 using bench::ms_since;

@@ -24,10 +24,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "bench_common.h"
-#include "box2d_peer.h"
-#include "cl_runtime.h"
-#include "suite_scenes.h"
+#include "bench/bench_common.h"
+#include "bench/box2d_peer.h"
+#include "host/cl_runtime.h"
+#include "bench/suite_scenes.h"
 
 using namespace hetsim;
 

@@ -16,9 +16,9 @@
 #include <thread>
 #include <vector>
 
-#include "bench_common.h"
-#include "reference.h"
-#include "suite_scenes.h"
+#include "bench/bench_common.h"
+#include "host/reference.h"
+#include "bench/suite_scenes.h"
 
 using namespace hetsim;
 

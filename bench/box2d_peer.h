@@ -15,9 +15,9 @@
 #include <memory>
 #include <vector>
 
-#include "output.h"
-#include "physics.h"
-#include "scene.h"
+#include "apps/output.h"
+#include "host/physics.h"
+#include "host/scene.h"
 
 namespace hetsim::bench {
 

@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "scene.h"
+#include "host/scene.h"
 
 namespace hetsim::bench {
 

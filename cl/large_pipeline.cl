@@ -7,7 +7,7 @@
  * at per-large offsets from a prefix sum of counts, then merged per small
  * particle in ascending entry order, which is ascending large index: the
  * reference's summation order, without float atomics. */
-#include "hetsim_shared.h"
+#include "cl/hetsim_shared.h"
 
 /* Number of small particles large particle i touches, or its reactions
  * written from `offset` (when `out_small` is not null) and its force from

@@ -4,7 +4,7 @@
  * rounded up to the work-group size (no non-uniform work-groups on PoCL), so
  * every kernel guards its index. Parameters come in a __constant buffer:
  * PoCL 3.1 runs kernels that take a struct by value some 25x slower. */
-#include "hetsim_shared.h"
+#include "cl/hetsim_shared.h"
 
 /* Cell of each particle and its arrival rank within the cell. The rank order
  * depends on scheduling; grid_sort_cells restores ascending id order.

@@ -1,19 +1,42 @@
 # Writes OUTPUT: a C++ file defining hetsim::embedded_kernel_source(name) for
-# each file in SOURCES, with every `#include "X"` line replaced by the text of
-# SHARED_DIR/X (one level, which is all the kernels use).
+# each file in SOURCES, with every `#include "cl/X"` line replaced by the
+# text of ROOT/cl/X, recursively, each header once (OpenCL C compilers need
+# no include path then, and the library never looks for files at run time).
 string(REPLACE "," ";" SOURCES "${SOURCES}")
+
+# Appends the text of `file`, its includes inlined, to the variable `out`.
+function(inline_includes file out)
+  file(READ ${file} raw)
+  string(REGEX MATCHALL "#include \"[^\"]+\"" includes "${raw}")
+  foreach(inc IN LISTS includes)
+    string(REGEX REPLACE "#include \"([^\"]+)\"" "\\1" header "${inc}")
+    if(NOT EXISTS ${ROOT}/${header})
+      message(FATAL_ERROR "${file}: ${inc} is not a file under ${ROOT}")
+    endif()
+    get_property(done GLOBAL PROPERTY "hetsim_inlined_${header}")
+    if(done)
+      string(REPLACE "${inc}" "" raw "${raw}")
+    else()
+      set_property(GLOBAL PROPERTY "hetsim_inlined_${header}" TRUE)
+      set(header_text "")
+      inline_includes(${ROOT}/${header} header_text)
+      string(REPLACE "${inc}" "${header_text}" raw "${raw}")
+    endif()
+  endforeach()
+  set(${out} "${raw}" PARENT_SCOPE)
+endfunction()
+
 set(body "")
 set(table "")
 foreach(src IN LISTS SOURCES)
   get_filename_component(name ${src} NAME)
-  set(text "")
-  file(READ ${src} raw)
-  string(REGEX MATCHALL "#include \"[^\"]+\"" includes "${raw}")
-  foreach(inc IN LISTS includes)
-    string(REGEX REPLACE "#include \"([^\"]+)\"" "\\1" header "${inc}")
-    file(READ ${SHARED_DIR}/${header} header_text)
-    string(REPLACE "${inc}" "${header_text}" raw "${raw}")
+  # Each kernel file is its own program: its headers are inlined afresh.
+  file(GLOB headers RELATIVE ${ROOT} ${ROOT}/cl/*.h)
+  foreach(h IN LISTS headers)
+    set_property(GLOBAL PROPERTY "hetsim_inlined_${h}" FALSE)
   endforeach()
+  set(raw "")
+  inline_includes(${src} raw)
   string(MAKE_C_IDENTIFIER ${name} ident)
   string(APPEND body "static const char* const k_${ident} = R\"hetsim_cl(${raw})hetsim_cl\";\n")
   string(APPEND table "  if (name == \"${name}\") return k_${ident};\n")

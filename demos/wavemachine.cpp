@@ -30,11 +30,11 @@
 #include <string>
 #include <vector>
 
-#include "errors.h"
-#include "output.h"
-#include "simulation.h"
-#include "stepper.h"
-#include "trace.h"
+#include "host/errors.h"
+#include "apps/output.h"
+#include "hetsim/simulation.h"
+#include "scheduler/stepper.h"
+#include "host/trace.h"
 
 using namespace hetsim;
 

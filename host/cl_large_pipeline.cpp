@@ -1,4 +1,4 @@
-#include "cl_large_pipeline.h"
+#include "host/cl_large_pipeline.h"
 
 namespace hetsim {
 namespace {

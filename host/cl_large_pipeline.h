@@ -7,8 +7,8 @@
 
 #include <CL/opencl.hpp>
 
-#include "cl_small_pipeline.h"
-#include "physics.h"
+#include "host/cl_small_pipeline.h"
+#include "host/physics.h"
 
 namespace hetsim {
 

@@ -1,4 +1,4 @@
-#include "cl_runtime.h"
+#include "host/cl_runtime.h"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "errors.h"
+#include "host/errors.h"
 
 namespace hetsim {
 namespace {

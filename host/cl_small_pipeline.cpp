@@ -1,11 +1,37 @@
-#include "cl_small_pipeline.h"
+#include "host/cl_small_pipeline.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <limits>
 
-#include "errors.h"
+#include "host/errors.h"
 
 namespace hetsim {
+namespace {
+
+std::string mib(unsigned long long bytes) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.1f MiB", double(bytes) / (1024.0 * 1024.0));
+  return buffer;
+}
+
+}  // namespace
+
+void check_device_memory(const Scene& scene, const DeviceInfo& device) {
+  const hs_grid grid = make_small_grid(scene);
+  const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
+  const unsigned long long need = small_pipeline_bytes(scene.small.size(), cells, 16);
+  const unsigned long long largest = std::max<unsigned long long>(
+      4ull * sizeof(hs_float2) * scene.small.size(), 4ull * cells);
+  if (need > device.global_memory || largest > device.max_allocation) {
+    throw SceneError(scene.source, "small", std::to_string(scene.small.size()) + " particles",
+                     "needs " + mib(need) + " of device memory (largest buffer " + mib(largest) +
+                         "); device '" + device.name + "' has " + mib(device.global_memory) +
+                         " (largest allocation " + mib(device.max_allocation) +
+                         "). Use fewer particles or another --device.");
+  }
+}
+
 namespace {
 
 constexpr cl_uint kZero = 0;
@@ -64,7 +90,6 @@ void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const
          [&] { return chunk_write_(args, in, out, *offsets, cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
 }
 
-const char* memory_mode_name(MemoryMode mode) { return mode == MemoryMode::shared ? "shared" : "copy"; }
 
 unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls) {
   const unsigned long long per_particle = 4 * sizeof(hs_float2)    // position, velocity, twice

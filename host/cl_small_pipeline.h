@@ -6,10 +6,12 @@
 #include <CL/opencl.hpp>
 #include <vector>
 
-#include "cl_runtime.h"
-#include "hetsim_shared.h"
-#include "large_forces.h"
-#include "state.h"
+#include "host/cl_runtime.h"
+#include "cl/hetsim_shared.h"
+#include "host/large_contact.h"
+#include "host/modes.h"
+#include "host/scene.h"
+#include "host/state.h"
 
 namespace hetsim {
 
@@ -38,13 +40,15 @@ class ClPrefixSum {
 // Bytes of device memory the pipeline needs.
 unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls);
 
+// Throws SceneError (field "small") when the scene's small particles would
+// not fit the device's memory or its largest allocation.
+void check_device_memory(const Scene& scene, const DeviceInfo& device);
+
 // How the host reaches the small particles and the grid between the two
 // synchronisations. shared: zero-copy buffers (CL_MEM_ALLOC_HOST_PTR),
 // mapped into host memory and read and written in place. copy: device-only
 // buffers, with explicit reads after sync 1 and an explicit write of the
 // external force before sync 2.
-enum class MemoryMode { shared, copy };
-const char* memory_mode_name(MemoryMode mode);
 
 // What the host sees between open_host_access() and close_host_access().
 struct HostAccess {

@@ -1,11 +1,11 @@
-#include "physics.h"
+#include "host/physics.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
 
-#include "errors.h"
+#include "host/errors.h"
 
 namespace hetsim {
 namespace {

@@ -5,8 +5,8 @@
 
 #include <vector>
 
-#include "hetsim_shared.h"
-#include "scene.h"
+#include "cl/hetsim_shared.h"
+#include "host/scene.h"
 
 namespace hetsim {
 

@@ -1,8 +1,8 @@
-#include "reference.h"
+#include "host/reference.h"
 
 #include <algorithm>
 
-#include "large_forces.h"
+#include "host/large_contact.h"
 
 namespace hetsim {
 

@@ -1,11 +1,11 @@
-#include "rigid_bodies.h"
+#include "host/rigid_bodies.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include <box2d/box2d.h>
 
-#include "step_common.h"
+#include "host/fixed_point.h"
 
 namespace hetsim {
 namespace {

@@ -13,9 +13,9 @@
 #include <span>
 #include <vector>
 
-#include "hetsim_shared.h"
-#include "physics.h"
-#include "scene.h"
+#include "cl/hetsim_shared.h"
+#include "host/physics.h"
+#include "host/scene.h"
 
 class b2World;
 class b2Body;

@@ -6,7 +6,7 @@
 // comes from std::mt19937_64 (whose output the standard fixes) converted to
 // [0, 1) by hand, so a scene expands to the same bytes on every platform.
 
-#include "scene.h"
+#include "host/scene.h"
 
 #include <algorithm>
 #include <cerrno>
@@ -27,7 +27,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "errors.h"
+#include "host/errors.h"
 
 namespace hetsim {
 namespace {

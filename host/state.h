@@ -6,8 +6,8 @@
 #include <span>
 #include <vector>
 
-#include "hetsim_shared.h"
-#include "scene.h"
+#include "cl/hetsim_shared.h"
+#include "host/scene.h"
 
 namespace hetsim {
 

@@ -10,7 +10,7 @@
 #include <mutex>
 #include <thread>
 
-#include "trace.h"
+#include "host/trace.h"
 
 namespace hetsim {
 

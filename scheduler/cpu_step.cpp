@@ -1,12 +1,12 @@
 // The cpu step: everything on the oneTBB pool, the small pipeline included.
 //   (grid build ∥ large-large) -> copy into cell order -> (small-small ∥ large-small)
 //   -> merge -> (integrate small, finding the next cells ∥ integrate large)
-#include "large_parallel.h"
-#include "parallel.h"
-#include "reference.h"
-#include "small_parallel.h"
-#include "host_stepper.h"
-#include "zorder_sort.h"
+#include "scheduler/large_parallel.h"
+#include "scheduler/parallel.h"
+#include "host/reference.h"
+#include "scheduler/small_parallel.h"
+#include "scheduler/host_stepper.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -46,11 +46,7 @@ class CpuStepper final : public HostStepper {
       fill_cell_ordered_copy(small_, cells_, cell_copy_);
       parallel::invoke(
           [&] { small_forces_parallel(small_, cells_, context.walls, context.bodies, params, cell_copy_, small_force_); },
-          [&] {
-            SmallGridView view = view_of(small_, cells_);
-            view.ordered = &cell_copy_;
-            large_step_.collide_with_small(large_, view);
-          });
+          [&] { large_step_.collide_with_small(large_, view_of(small_, cells_), &cell_copy_); });
     }
     {
       PhaseTimer t(profile_, "merge large-small forces");

@@ -3,11 +3,12 @@
 // uneven work the paper argues against; the baseline for the hetero mode).
 //   grid build -> small-small -> large-large, large-small, reaction merge
 //   -> integrate small, integrate large
-#include "cl_large_pipeline.h"
-#include "cl_small_pipeline.h"
-#include "reference.h"
-#include "step_common.h"
-#include "stepper.h"
+#include "host/fixed_point.h"
+#include "host/cl_large_pipeline.h"
+#include "host/cl_small_pipeline.h"
+#include "host/reference.h"
+#include "scheduler/step_common.h"
+#include "scheduler/stepper.h"
 
 namespace hetsim {
 namespace {

@@ -13,13 +13,14 @@
 // the particles by the positions the grid build is reading (both only read
 // them); the new order is applied at the start of the next step, before any
 // kernel, by a gather on the device.
-#include "cl_small_pipeline.h"
-#include "control_thread.h"
-#include "large_parallel.h"
-#include "reference.h"
-#include "step_common.h"
-#include "stepper.h"
-#include "zorder_sort.h"
+#include "host/fixed_point.h"
+#include "host/cl_small_pipeline.h"
+#include "scheduler/control_thread.h"
+#include "scheduler/large_parallel.h"
+#include "host/reference.h"
+#include "scheduler/step_common.h"
+#include "scheduler/stepper.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {

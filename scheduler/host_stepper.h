@@ -2,8 +2,8 @@
 // cpu) share: the state, its double buffers, and the end of a step.
 #pragma once
 
-#include "step_common.h"
-#include "stepper.h"
+#include "scheduler/step_common.h"
+#include "scheduler/stepper.h"
 
 namespace hetsim {
 

@@ -1,4 +1,4 @@
-#include "large_broadphase.h"
+#include "scheduler/large_broadphase.h"
 
 #include <algorithm>
 #include <cmath>

@@ -9,7 +9,7 @@
 #include <span>
 #include <vector>
 
-#include "hetsim_shared.h"
+#include "cl/hetsim_shared.h"
 
 namespace hetsim {
 

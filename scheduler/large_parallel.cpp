@@ -1,7 +1,7 @@
-#include "large_parallel.h"
+#include "scheduler/large_parallel.h"
 
-#include "parallel.h"
-#include "step_common.h"
+#include "scheduler/parallel.h"
+#include "scheduler/step_common.h"
 
 namespace hetsim {
 
@@ -29,16 +29,19 @@ void LargeParallel::collide_without_small(const LargeState& large, std::span<con
   }, "large-large collision");
 }
 
-void LargeParallel::collide_with_small(const LargeState& large, const SmallGridView& small) {
+void LargeParallel::collide_with_small(const LargeState& large, const SmallGridView& small,
+                                       const CellOrderedCopy* ordered) {
   parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
     for (std::size_t g = first_group; g != last_group; ++g) {
       std::vector<Reaction>* buckets = &reactions_by_group_bucket_[g * kBuckets];
       for (std::size_t b = 0; b < kBuckets; ++b) buckets[b].clear();
       const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
-      for (std::size_t i = g * kGroupSize; i < end; ++i)
-        force_[i] = add_large_small_forces(i, force_[i], large, small, physics_, [&](std::uint32_t j, hs_float2 fs) {
-          buckets[bucket_of(j)].push_back({j, fs});
-        });
+      for (std::size_t i = g * kGroupSize; i < end; ++i) {
+        const auto on_small = [&](std::uint32_t j, hs_float2 fs) { buckets[bucket_of(j)].push_back({j, fs}); };
+        force_[i] = ordered ? add_large_small_forces(i, force_[i], large, small, physics_, on_small,
+                                                     ScanRowFourWide{*ordered})
+                            : add_large_small_forces(i, force_[i], large, small, physics_, on_small);
+      }
     }
   }, "large-small collision");
 }

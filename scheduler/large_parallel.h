@@ -15,8 +15,8 @@
 #include <span>
 #include <vector>
 
-#include "large_broadphase.h"
-#include "large_forces.h"
+#include "scheduler/large_broadphase.h"
+#include "scheduler/large_forces.h"
 
 namespace hetsim {
 
@@ -31,7 +31,10 @@ class LargeParallel {
   // before the small grid exists: large-large, walls and bodies, then
   // large-small added to them, with the reactions into the groups' buffers.
   void collide_without_small(const LargeState& large, std::span<const hs_wall> walls, const BodyContacts& bodies);
-  void collide_with_small(const LargeState& large, const SmallGridView& small);
+  // `ordered`: the same particles in cell order, where the caller has them,
+  // for four-wide tests (the same sums).
+  void collide_with_small(const LargeState& large, const SmallGridView& small,
+                          const CellOrderedCopy* ordered = nullptr);
   // Reactions into the dense external-force buffer the small integration
   // reads; entries no longer touched are cleared.
   void merge(std::span<hs_float2> external_force);

@@ -9,8 +9,9 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <utility>
 
-#include "trace.h"
+#include "host/trace.h"
 
 #ifdef HETSIM_PARALLEL_STD_THREADS
 #include <atomic>
@@ -18,6 +19,7 @@
 #include <vector>
 #else
 #include <tbb/blocked_range.h>
+#include <tbb/task_arena.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
@@ -79,6 +81,20 @@ T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& 
   return result;
 }
 
+// The pool the phases run on: here each parallel call starts `threads`
+// std::threads (0: the default count); a Simulation's work enters it
+// through execute().
+class WorkerPool {
+ public:
+  explicit WorkerPool(int threads) {
+    if (threads > 0) std_thread_count() = threads;
+  }
+  template <class F>
+  void execute(F&& work) {
+    work();
+  }
+};
+
 #else
 
 // With `span`, each chunk is a span on the thread that ran it.
@@ -108,6 +124,21 @@ T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& 
       },
       combine);
 }
+
+// The pool the phases run on, capped at `threads` (0: all cores); a
+// Simulation's work enters it through execute().
+class WorkerPool {
+ public:
+  explicit WorkerPool(int threads)
+      : arena_(threads > 0 ? threads : int(tbb::task_arena::automatic)) {}
+  template <class F>
+  void execute(F&& work) {
+    arena_.execute(std::forward<F>(work));
+  }
+
+ private:
+  tbb::task_arena arena_;
+};
 
 #endif
 

@@ -1,6 +1,6 @@
 // The reference step: every phase single-threaded on the host.
-#include "host_stepper.h"
-#include "reference.h"
+#include "scheduler/host_stepper.h"
+#include "host/reference.h"
 
 namespace hetsim {
 namespace {

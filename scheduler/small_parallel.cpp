@@ -1,13 +1,13 @@
-#include "small_parallel.h"
+#include "scheduler/small_parallel.h"
 
-#include "lane_tests.h"
-#include "parallel.h"
+#include "scheduler/lane_tests.h"
+#include "scheduler/parallel.h"
 #include <algorithm>
 #include <bit>
 #include <limits>
 
-#include "reference.h"
-#include "step_common.h"
+#include "host/reference.h"
+#include "scheduler/step_common.h"
 
 namespace hetsim {
 namespace {

@@ -9,8 +9,8 @@
 #include <span>
 #include <vector>
 
-#include "physics.h"
-#include "state.h"
+#include "host/physics.h"
+#include "host/state.h"
 
 namespace hetsim {
 

@@ -1,28 +1,9 @@
-#include "step_common.h"
+#include "scheduler/step_common.h"
 
 #include <algorithm>
 #include <cstdio>
 
 namespace hetsim {
-
-BlowUpError::BlowUpError(long long step, Group group, int id, int code, hs_float2 position,
-                         hs_float2 velocity, const std::string& hint)
-    : Error([&] {
-        char buffer[512];
-        std::snprintf(buffer, sizeof buffer,
-                      "blow-up at step %lld: %s particle %d %s (position (%g, %g), velocity (%g, "
-                      "%g)). %s",
-                      step, group_name(group), id,
-                      code == HS_STEP_NON_FINITE ? "has a non-finite position or velocity"
-                                                 : "moved farther than its radius in one step",
-                      double(position.x), double(position.y), double(velocity.x),
-                      double(velocity.y), hint.c_str());
-        return std::string(buffer);
-      }()),
-      step_(step),
-      group_(group),
-      id_(id),
-      code_(code) {}
 
 unsigned int integrate_large(const LargeState& current, const std::vector<hs_float2>& force,
                              const PhysicsParams& physics, LargeState& next) {
@@ -74,21 +55,6 @@ void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int 
   }
   throw BlowUpError(step, Group::large, id, code, large_next.position[std::size_t(id)],
                     large_next.velocity[std::size_t(id)], hint);
-}
-
-void add_fixed_sums(std::span<unsigned int> into, std::span<const unsigned int> from) {
-  for (std::size_t k = 0; k + 1 < std::min(into.size(), from.size()); k += 2) {
-    const std::uint64_t a = std::uint64_t(into[k]) | (std::uint64_t(into[k + 1]) << 32);
-    const std::uint64_t b = std::uint64_t(from[k]) | (std::uint64_t(from[k + 1]) << 32);
-    const std::uint64_t sum = a + b;  // modulo 2^64: two's-complement addition
-    into[k] = unsigned(sum);
-    into[k + 1] = unsigned(sum >> 32);
-  }
-}
-
-double fixed_value(const unsigned int* words, float scale) {
-  const std::uint64_t bits = std::uint64_t(words[0]) | (std::uint64_t(words[1]) << 32);
-  return double(std::int64_t(bits)) / double(scale);
 }
 
 void count_large_outside(const LargeState& large, const hs_grid& domain_grid,

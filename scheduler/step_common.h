@@ -4,9 +4,9 @@
 
 #include <span>
 
-#include "physics.h"
-#include "state.h"
-#include "step_types.h"
+#include "host/physics.h"
+#include "host/state.h"
+#include "host/step_types.h"
 
 namespace hetsim {
 
@@ -29,13 +29,6 @@ unsigned int integrate_small_host(const SmallState& current, const std::vector<h
 void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int large_failure,
                        const SmallState& small_next, const LargeState& large_next,
                        const PhysicsParams& physics);
-
-// Adds fixed-point reaction sums word pair by word pair (64-bit two's
-// complement, low word first; see hs_fixed_add): integer addition, so the
-// order does not matter.
-void add_fixed_sums(std::span<unsigned int> into, std::span<const unsigned int> from);
-// One fixed-point sum as a double: sum / scale.
-double fixed_value(const unsigned int* words, float scale);
 
 // Counts large particles whose centre left the domain.
 void count_large_outside(const LargeState& large, const hs_grid& domain_grid,

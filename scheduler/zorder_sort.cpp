@@ -1,9 +1,9 @@
-#include "zorder_sort.h"
+#include "scheduler/zorder_sort.h"
 
 #include <algorithm>
 #include <array>
 
-#include "parallel.h"
+#include "scheduler/parallel.h"
 
 namespace hetsim {
 
@@ -62,15 +62,6 @@ void radix_sort_parallel(std::vector<std::uint64_t>& keys, std::vector<std::uint
     });
     keys.swap(scratch);
   }
-}
-
-const char* sort_mode_name(SortMode mode) {
-  switch (mode) {
-    case SortMode::off: return "off";
-    case SortMode::incremental: return "incremental";
-    case SortMode::full: return "full";
-  }
-  return "?";
 }
 
 SortStats SmallReorder::find_order(const hs_grid& grid, std::span<const hs_float2> position,

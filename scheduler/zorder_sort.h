@@ -10,8 +10,9 @@
 #include <span>
 #include <vector>
 
-#include "hetsim_shared.h"
-#include "state.h"
+#include "cl/hetsim_shared.h"
+#include "host/modes.h"
+#include "host/state.h"
 
 namespace hetsim {
 
@@ -43,8 +44,6 @@ class BlockTransitionSort {
 // sorting benchmark.
 void radix_sort_parallel(std::vector<std::uint64_t>& keys, std::vector<std::uint64_t>& scratch);
 
-enum class SortMode { off, incremental, full };
-const char* sort_mode_name(SortMode mode);
 
 // Finds the Z order of the small particles each step: keys of the current
 // slots, sorted incrementally (block transition sort, up to kMaxPasses) or

@@ -3,7 +3,7 @@
 # when everything is present it only checks and returns.
 set -euo pipefail
 packages=(
-  build-essential cmake pkg-config
+  build-essential cmake pkg-config python3
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libtbb-dev nlohmann-json3-dev libgtest-dev libbox2d-dev
   librsvg2-bin fonts-dejavu-core

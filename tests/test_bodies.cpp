@@ -8,9 +8,10 @@
 
 #include <random>
 
-#include "errors.h"
-#include "step_common.h"
-#include "test_support.h"
+#include "host/fixed_point.h"
+#include "host/errors.h"
+#include "scheduler/step_common.h"
+#include "tests/test_support.h"
 
 namespace hetsim {
 namespace {

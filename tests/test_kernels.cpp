@@ -9,10 +9,10 @@
 #include <set>
 #include <sstream>
 
-#include "cl_runtime.h"
-#include "cl_small_pipeline.h"
-#include "errors.h"
-#include "reference.h"
+#include "host/cl_runtime.h"
+#include "host/cl_small_pipeline.h"
+#include "host/errors.h"
+#include "host/reference.h"
 
 namespace hetsim {
 namespace {

@@ -8,12 +8,12 @@
 #include <algorithm>
 #include <random>
 
-#include "large_broadphase.h"
-#include "large_parallel.h"
-#include "reference.h"
-#include "small_parallel.h"
-#include "test_support.h"
-#include "zorder_sort.h"
+#include "scheduler/large_broadphase.h"
+#include "scheduler/large_parallel.h"
+#include "host/reference.h"
+#include "scheduler/small_parallel.h"
+#include "tests/test_support.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {

@@ -5,8 +5,8 @@
 
 #include <cmath>
 
-#include "errors.h"
-#include "test_support.h"
+#include "host/errors.h"
+#include "tests/test_support.h"
 
 namespace hetsim {
 namespace {

@@ -6,7 +6,7 @@
 // tolerance would only hide bugs.
 #include <gtest/gtest.h>
 
-#include "test_support.h"
+#include "tests/test_support.h"
 
 namespace hetsim {
 namespace {

@@ -10,8 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "profile.h"
-#include "test_support.h"
+#include "apps/profile.h"
+#include "tests/test_support.h"
 
 namespace hetsim {
 namespace {

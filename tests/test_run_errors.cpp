@@ -3,9 +3,10 @@
 // reported; a scene too big for the device is refused.
 #include <gtest/gtest.h>
 
-#include "cl_runtime.h"
-#include "errors.h"
-#include "test_support.h"
+#include "host/cl_runtime.h"
+#include "host/cl_small_pipeline.h"
+#include "host/errors.h"
+#include "tests/test_support.h"
 
 namespace hetsim {
 namespace {

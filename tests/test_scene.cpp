@@ -15,8 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "errors.h"
-#include "scene.h"
+#include "host/errors.h"
+#include "host/scene.h"
 
 #ifndef HETSIM_SOURCE_DIR
 #error "HETSIM_SOURCE_DIR must name the repository root"

@@ -5,8 +5,8 @@
 #include <random>
 #include <vector>
 
-#include "scene.h"
-#include "simulation.h"
+#include "host/scene.h"
+#include "hetsim/simulation.h"
 
 namespace hetsim::test {
 

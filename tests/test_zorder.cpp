@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <random>
 
-#include "zorder_sort.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -101,9 +101,9 @@ TEST(Morton, InterleavesBitsAndOrdersCellsAlongTheZCurve) {
 
 #include <numeric>
 
-#include "reference.h"
-#include "simulation.h"
-#include "test_support.h"
+#include "host/reference.h"
+#include "hetsim/simulation.h"
+#include "tests/test_support.h"
 
 namespace hetsim {
 namespace {

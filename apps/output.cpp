@@ -1,11 +1,11 @@
-#include "output.h"
+#include "apps/output.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "errors.h"
+#include "host/errors.h"
 
 namespace hetsim {
 namespace {

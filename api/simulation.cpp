@@ -1,65 +1,25 @@
-#include "simulation.h"
+#include "hetsim/simulation.h"
 
 #include <cmath>
-#include <cstdio>
 
-#include "cl_runtime.h"
-#include "cl_small_pipeline.h"
-#include "errors.h"
-#include "parallel.h"
-#include "stepper.h"
+#include "host/cl_runtime.h"
+#include "host/cl_small_pipeline.h"
+#include "host/errors.h"
+#include "scheduler/parallel.h"
+#include "scheduler/stepper.h"
 
 namespace hetsim {
-namespace {
-
-std::string mib(unsigned long long bytes) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.1f MiB", double(bytes) / (1024.0 * 1024.0));
-  return buffer;
-}
-
-}  // namespace
-
-void check_device_memory(const Scene& scene, const DeviceInfo& device) {
-  const hs_grid grid = make_small_grid(scene);
-  const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
-  const unsigned long long need = small_pipeline_bytes(scene.small.size(), cells, 16);
-  const unsigned long long largest = std::max<unsigned long long>(
-      4ull * sizeof(hs_float2) * scene.small.size(), 4ull * cells);
-  if (need > device.global_memory || largest > device.max_allocation) {
-    throw SceneError(scene.source, "small", std::to_string(scene.small.size()) + " particles",
-                     "needs " + mib(need) + " of device memory (largest buffer " + mib(largest) +
-                         "); device '" + device.name + "' has " + mib(device.global_memory) +
-                         " (largest allocation " + mib(device.max_allocation) +
-                         "). Use fewer particles or another --device.");
-  }
-}
-
-const char* mode_name(Mode mode) {
-  switch (mode) {
-    case Mode::hetero: return "hetero";
-    case Mode::gpu: return "gpu";
-    case Mode::cpu: return "cpu";
-    case Mode::reference: return "reference";
-  }
-  return "?";
-}
-
-Mode parse_mode(const std::string& text) {
-  for (Mode m : {Mode::hetero, Mode::gpu, Mode::cpu, Mode::reference})
-    if (text == mode_name(m)) return m;
-  throw Error("unknown mode '" + text + "' (expected hetero, gpu, cpu or reference)");
-}
+struct Simulation::Engine {
+  explicit Engine(int threads) : pool(threads) {}
+  parallel::WorkerPool pool;
+  std::unique_ptr<Stepper> stepper;
+};
 
 Simulation::Simulation(Scene scene, SimulationOptions options)
     : scene_(std::move(scene)), options_(std::move(options)), physics_(derive_physics(scene_)) {
   small_grid_ = make_small_grid(scene_);  // also validates the domain against the grid size
   if (options_.threads < 0) throw Error("threads must be >= 0 (0 = all cores), got " + std::to_string(options_.threads));
-  arena_ = options_.threads > 0 ? std::make_unique<tbb::task_arena>(options_.threads)
-                                : std::make_unique<tbb::task_arena>();
-#ifdef HETSIM_PARALLEL_STD_THREADS
-  if (options_.threads > 0) parallel::std_thread_count() = options_.threads;
-#endif
+  engine_ = std::make_unique<Engine>(options_.threads);
   if (options_.sort != SortMode::off && options_.mode != Mode::cpu && options_.mode != Mode::hetero)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
@@ -67,18 +27,18 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     case Mode::hetero: {
       const DeviceInfo device = select_device(options_.device);
       check_device_memory(scene_, device);
-      stepper_ = make_hetero_stepper(scene_, physics_, device,
+      engine_->stepper = make_hetero_stepper(scene_, physics_, device,
                                      options_.shared_memory ? MemoryMode::shared : MemoryMode::copy, options_.sort);
       break;
     }
     case Mode::gpu: {
       const DeviceInfo device = select_device(options_.device);
       check_device_memory(scene_, device);
-      stepper_ = make_gpu_stepper(scene_, physics_, device);
+      engine_->stepper = make_gpu_stepper(scene_, physics_, device);
       break;
     }
-    case Mode::cpu: stepper_ = make_cpu_stepper(scene_, physics_, options_.sort); break;
-    case Mode::reference: stepper_ = make_reference_stepper(scene_, physics_); break;
+    case Mode::cpu: engine_->stepper = make_cpu_stepper(scene_, physics_, options_.sort); break;
+    case Mode::reference: engine_->stepper = make_reference_stepper(scene_, physics_); break;
   }
   if (!scene_.bodies.empty()) rigid_ = std::make_unique<RigidWorld>(scene_, physics_);
 }
@@ -87,7 +47,7 @@ Simulation::~Simulation() = default;
 Simulation::Simulation(Simulation&&) noexcept = default;
 Simulation& Simulation::operator=(Simulation&&) noexcept = default;
 
-std::string Simulation::description() const { return stepper_->description(); }
+std::string Simulation::description() const { return engine_->stepper->description(); }
 
 void Simulation::set_pointer(std::optional<std::array<float, 2>> target, float radius) {
   if (!target && !rigid_) return;
@@ -126,11 +86,11 @@ int Simulation::large_particle_at(std::array<float, 2> point, float slack) {
 
 void Simulation::step() {
   if (dragged_ >= 0) {
-    const hs_float2 x = stepper_->large_position(std::size_t(dragged_));
+    const hs_float2 x = engine_->stepper->large_position(std::size_t(dragged_));
     hs_float2 v{(drag_target_[0] - x.x) / kDragLag, (drag_target_[1] - x.y) / kDragLag};
     const float speed = std::hypot(v.x, v.y);
     if (speed > kDragSpeed) v = v * (kDragSpeed / speed);
-    stepper_->set_large_velocity(std::size_t(dragged_), v);
+    engine_->stepper->set_large_velocity(std::size_t(dragged_), v);
     snapshot_step_ = -1;
   }
   StepContext context;
@@ -138,7 +98,7 @@ void Simulation::step() {
   context.time = time();
   if (!rigid_) {
     context.walls = walls_at(scene_, context.time);
-    arena_->execute([&] { stepper_->step(context); });
+    engine_->pool.execute([&] { engine_->stepper->step(context); });
     ++steps_;
     return;
   }
@@ -154,7 +114,7 @@ void Simulation::step() {
   rigid_->save();
   context.advance_bodies = [&] { rigid_->advance(body_sums_, scene_.walls, t_next); };
   try {
-    arena_->execute([&] { stepper_->step(context); });
+    engine_->pool.execute([&] { engine_->stepper->step(context); });
   } catch (...) {
     rigid_->restore();  // the last good state, bodies included
     throw;
@@ -176,7 +136,7 @@ void Simulation::refresh_snapshot() {
   if (snapshot_step_ == steps_) return;
   SmallState small;
   LargeState large;
-  stepper_->read_state(small, large);
+  engine_->stepper->read_state(small, large);
   snapshot_.assign(small.position.size() + large.position.size(), ParticleRecord{});
   for (std::size_t s = 0; s < small.position.size(); ++s) {
     const int id = small.id[s];
@@ -213,7 +173,7 @@ ParticleRecord Simulation::large_particle(int id) {
 std::vector<std::int32_t> Simulation::small_slot_ids() {
   SmallState small;
   LargeState large;
-  stepper_->read_state(small, large);
+  engine_->stepper->read_state(small, large);
   return small.id;
 }
 
@@ -265,7 +225,7 @@ Scene Simulation::scene_now() {
   return s;
 }
 
-OutsideReport Simulation::outside() const { return stepper_->last_outside(); }
-const StepProfile& Simulation::last_profile() const { return stepper_->last_profile(); }
+OutsideReport Simulation::outside() const { return engine_->stepper->last_outside(); }
+const StepProfile& Simulation::last_profile() const { return engine_->stepper->last_profile(); }
 
 }  // namespace hetsim

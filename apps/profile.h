@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "simulation.h"
-#include "trace.h"
+#include "hetsim/simulation.h"
+#include "host/trace.h"
 
 namespace hetsim {
 

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "simulation.h"
-#include "stepper.h"
+#include "hetsim/simulation.h"
+#include "scheduler/stepper.h"
 
 namespace hetsim {
 

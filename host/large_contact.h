@@ -10,13 +10,11 @@
 #pragma once
 
 #include <algorithm>
-#include <bit>
 #include <span>
 #include <utility>
 
-#include "lane_tests.h"
-#include "physics.h"
-#include "state.h"
+#include "host/physics.h"
+#include "host/state.h"
 
 namespace hetsim {
 
@@ -26,9 +24,6 @@ struct SmallGridView {
   hs_grid grid{};
   std::span<const hs_float2> position, velocity;
   std::span<const unsigned int> cell_start, cell_count, cell_particles;
-  // Where the caller has one (the cpu mode): the same particles in cell
-  // order, for four-wide tests. The sums are the same bits without it.
-  const CellOrderedCopy* ordered = nullptr;
 };
 
 inline SmallGridView view_of(const SmallState& small, const CellGrid& cells) {
@@ -58,11 +53,27 @@ hs_float2 large_force_without_small(std::size_t i, const LargeState& large, cons
   return bodies.add(f, xi, vi, ri, physics.large_inv_mass[i]);
 }
 
+// One row's slots [begin, end), in slot order: add(s, d, v) for each small
+// particle touching the disk at xi (d its offset, v its velocity). A path may
+// scan faster (scheduler/large_forces.h) if it finds the same particles in
+// the same order.
+struct ScanRowOneByOne {
+  template <class Add>
+  void operator()(const SmallGridView& small, unsigned int begin, unsigned int end, hs_float2 xi, float reach,
+                  Add&& add) const {
+    for (unsigned int s = begin; s < end; ++s) {
+      const unsigned int j = small.cell_particles[s];
+      const hs_float2 d = small.position[j] - xi;
+      if (hs_touching(d, reach)) add(s, d, small.velocity[j]);
+    }
+  }
+};
+
 // Term 4, added to f (terms 1 to 3): continuing the same sum, so a path may
 // compute the two parts at different times and get the same bits.
-template <class OnSmall>
+template <class OnSmall, class ScanRow = ScanRowOneByOne>
 hs_float2 add_large_small_forces(std::size_t i, hs_float2 f, const LargeState& large, const SmallGridView& small,
-                                 const PhysicsParams& physics, OnSmall&& on_small) {
+                                 const PhysicsParams& physics, OnSmall&& on_small, const ScanRow& scan_row = {}) {
   if (small.position.empty()) return f;
   const hs_float2 xi = large.position[i], vi = large.velocity[i];
   const float ri = large.radius[i];
@@ -83,24 +94,7 @@ hs_float2 add_large_small_forces(std::size_t i, hs_float2 f, const LargeState& l
     const std::size_t row = std::size_t(y) * std::size_t(g.nx);
     const unsigned int begin = small.cell_start[row + std::size_t(x0)];
     const unsigned int end = small.cell_start[row + std::size_t(x1)] + small.cell_count[row + std::size_t(x1)];
-    if (const CellOrderedCopy* copy = small.ordered) {
-      // Only the touching candidates, in slot order: the others add nothing.
-      const float reach2 = reach * reach;
-      for (unsigned int first = begin; first < end; first += kTestLanes)
-        for (unsigned int lanes = lanes_within<LaneTest::touching>(copy->x.data() + first, copy->y.data() + first, xi,
-                                                                   reach2) &
-                                  lanes_below(end, first);
-             lanes != 0; lanes &= lanes - 1) {
-          const unsigned int s = first + unsigned(std::countr_zero(lanes));
-          add_pair(s, hs_float2{copy->x[s], copy->y[s]} - xi, hs_float2{copy->vx[s], copy->vy[s]});
-        }
-      continue;
-    }
-    for (unsigned int s = begin; s < end; ++s) {
-      const unsigned int j = small.cell_particles[s];
-      const hs_float2 d = small.position[j] - xi;
-      if (hs_touching(d, reach)) add_pair(s, d, small.velocity[j]);
-    }
+    scan_row(small, begin, end, xi, reach, add_pair);
   }
   return f;
 }

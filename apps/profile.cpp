@@ -1,4 +1,4 @@
-#include "profile.h"
+#include "apps/profile.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "errors.h"
-#include "output.h"
+#include "host/errors.h"
+#include "apps/output.h"
 
 namespace hetsim {
 namespace {

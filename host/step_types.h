@@ -3,13 +3,12 @@
 
 #include <string>
 
-#include "errors.h"
-#include "hetsim_shared.h"
+#include "host/errors.h"
+#include "host/modes.h"
+#include "cl/hetsim_shared.h"
 
 namespace hetsim {
 
-enum class Group { small, large };
-inline const char* group_name(Group g) { return g == Group::small ? "small" : "large"; }
 
 // Particles found outside the domain during one step (they keep moving under
 // gravity, walls and large particles, but leave the small grid).

@@ -11,11 +11,11 @@
 #include <string>
 #include <vector>
 
-#include "cl_runtime.h"
-#include "errors.h"
-#include "output.h"
-#include "profile.h"
-#include "simulation.h"
+#include "host/cl_runtime.h"
+#include "host/errors.h"
+#include "apps/output.h"
+#include "apps/profile.h"
+#include "hetsim/simulation.h"
 
 namespace {
 

@@ -1,37 +1,22 @@
-// The public API: load a scene, step, read particles by id.
+// The public API: load a scene, step, read particles by id. It pulls in no
+// oneTBB, OpenCL C++ or scheduler types: the execution machinery stays
+// behind Simulation::Engine.
 #pragma once
 
 #include <array>
 #include <memory>
 #include <optional>
-#include <tbb/task_arena.h>
 #include <string>
 #include <vector>
 
-#include "physics.h"
-#include "rigid_bodies.h"
-#include "scene.h"
-#include "step_types.h"
-#include "zorder_sort.h"
+#include "host/modes.h"
+#include "host/physics.h"
+#include "host/rigid_bodies.h"
+#include "host/scene.h"
+#include "host/step_profile.h"
+#include "host/step_types.h"
 
 namespace hetsim {
-
-class Stepper;
-struct StepProfile;
-struct DeviceInfo;
-
-// Throws SceneError (field "small") when the small particles would not fit
-// the device's memory or its largest allocation.
-void check_device_memory(const Scene& scene, const DeviceInfo& device);
-
-// hetero: small particles on the OpenCL device, large on the oneTBB pool,
-//         concurrently (the default);
-// gpu:    the small pipeline on the device, large particles on the host;
-// cpu:    everything on the oneTBB pool;
-// reference: the single-threaded oracle.
-enum class Mode { hetero, gpu, cpu, reference };
-const char* mode_name(Mode mode);
-Mode parse_mode(const std::string& text);  // throws Error naming the choices
 
 struct SimulationOptions {
   Mode mode = Mode::hetero;
@@ -119,8 +104,8 @@ class Simulation {
   Scene scene_;
   SimulationOptions options_;
   PhysicsParams physics_;
-  std::unique_ptr<tbb::task_arena> arena_;  // caps the pool at options.threads
-  std::unique_ptr<Stepper> stepper_;
+  struct Engine;  // the worker pool (capped at options.threads) and the stepper
+  std::unique_ptr<Engine> engine_;
   std::unique_ptr<RigidWorld> rigid_;  // with bodies only
   std::vector<unsigned int> body_sums_;
   std::vector<hs_cell_run> body_runs_;

@@ -1,4 +1,4 @@
-#include "trace.h"
+#include "host/trace.h"
 
 namespace hetsim {
 

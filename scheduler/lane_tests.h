@@ -4,7 +4,7 @@
 // candidate left out is one for which they would return exactly zero.
 #pragma once
 
-#include "hetsim_shared.h"
+#include "cl/hetsim_shared.h"
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
