@@ -104,7 +104,7 @@ void Simulation::step() {
   }
   context.walls = rigid_->walls();
   context.body_count = rigid_->body_count();
-  body_sums_.assign(6 * context.body_count, 0u);
+  body_sums_.assign(HS_BODY_SUM_WORDS * context.body_count, 0u);
   const std::vector<hs_body_shape>& shapes = rigid_->shapes();
   body_cell_runs(small_grid_, shapes, scene_.small.empty() ? 0.0f : scene_.small_radius, body_runs_);
   hs_body_params contact = rigid_->contact_params();

@@ -227,6 +227,10 @@ HS_FN void hs_fixed_add(HS_GLOBAL unsigned int* sum, hs_long value) {
   if (hi + carry != 0u) HS_ATOMIC_ADD_U32(&sum[1], hi + carry);
 }
 
+/* Words per rigid body in the reaction sums: force x, force y and torque,
+ * each a 64-bit fixed-point integer of two words (hs_fixed_add). */
+#define HS_BODY_SUM_WORDS 6
+
 /* Contact of a disk (centre p, radius r) with a shape: the unit normal n
  * from p into the shape and the signed separation of p from the shape's
  * surface (negative inside a polygon). Returns 0 when they do not touch.
@@ -282,8 +286,8 @@ HS_FN int hs_shape_contact(HS_GLOBAL const hs_body_shape* s, hs_float2 p, float 
 /* `force` plus the forces on a disk (position p, velocity v, radius r,
  * inverse mass inv_mass) from every shape, in shape order. Each contact's
  * reaction, the force and its torque about the body's centre of mass, is
- * added to body_sums[3 * body + {0, 1, 2}] (each two words, see
- * hs_fixed_add). With no shape touching, `force` comes back unchanged. */
+ * added to body_sums[HS_BODY_SUM_WORDS * body + {0, 2, 4}] (each two
+ * words, see hs_fixed_add). With no shape touching, `force` comes back unchanged. */
 HS_FN hs_float2 hs_add_body_forces(hs_float2 force, hs_float2 p, hs_float2 v, float r, float inv_mass,
                                    HS_GLOBAL const hs_body_shape* shapes, hs_body_params bp,
                                    HS_GLOBAL unsigned int* body_sums) {
@@ -303,7 +307,7 @@ HS_FN hs_float2 hs_add_body_forces(hs_float2 force, hs_float2 p, hs_float2 v, fl
     force += f;
     if (s->body < 0) continue; /* a kinematic shape (the demo's pointer) takes no reaction */
     float torque = arm.y * f.x - arm.x * f.y; /* arm x (-f) */
-    HS_GLOBAL unsigned int* sum = body_sums + 6 * s->body;
+    HS_GLOBAL unsigned int* sum = body_sums + HS_BODY_SUM_WORDS * s->body;
     hs_fixed_add(sum, (hs_long)(-f.x * bp.force_scale));
     hs_fixed_add(sum + 2, (hs_long)(-f.y * bp.force_scale));
     hs_fixed_add(sum + 4, (hs_long)(torque * bp.torque_scale));
@@ -409,6 +413,14 @@ HS_FN hs_float2 hs_small_force(int i, HS_GLOBAL const hs_float2* position,
 #define HS_STEP_OK 0
 #define HS_STEP_NON_FINITE 1
 #define HS_STEP_TOO_FAST 2 /* moved farther than its radius in one step */
+
+/* A step's failure report: the minimum over failing particles of
+ * hs_failure(id, code), so the lowest id wins; HS_NO_FAILURE when none. */
+#define HS_FAILURE_CODES 4u
+#define HS_NO_FAILURE 0xffffffffu
+HS_FN unsigned int hs_failure(unsigned int id, int code) { return id * HS_FAILURE_CODES + (unsigned int)code; }
+HS_FN int hs_failure_id(unsigned int failure) { return (int)(failure / HS_FAILURE_CODES); }
+HS_FN int hs_failure_code(unsigned int failure) { return (int)(failure % HS_FAILURE_CODES); }
 
 HS_FN int hs_integrate(hs_float2* position, hs_float2* velocity, hs_float2 force, float inv_mass,
                        hs_float2 gravity, float dt, float radius) {

@@ -143,5 +143,5 @@ __kernel void integrate_large(__global const float2* position, __global const fl
   int code = hs_integrate(&x, &v, force[i], inv_mass[i], (float2)(p.gravity_x, p.gravity_y), p.dt, radius[i]);
   position_out[i] = x;
   velocity_out[i] = v;
-  if (code != HS_STEP_OK) atomic_min(&status[0], (unsigned int)i * 4u + (unsigned int)code);
+  if (code != HS_STEP_OK) atomic_min(&status[0], hs_failure((unsigned int)i, code));
 }

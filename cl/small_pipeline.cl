@@ -167,7 +167,7 @@ __kernel void collide_bodies_small(__global const float2* position, __global con
 
 /* Symplectic Euler with the external (large-small) force added. Writes to
  * separate output arrays so the last good state survives a blow-up.
- * status[0] keeps min(id * 4 + code) over failing particles: the lowest
+ * status[0] keeps min(hs_failure(id, code)) over failing particles: the lowest
  * failing id and its reason, whatever the scheduling or the array order. */
 __kernel void integrate_small(__global const float2* position, __global const float2* velocity,
                               __global const float2* force, __global const float2* external_force,
@@ -183,7 +183,7 @@ __kernel void integrate_small(__global const float2* position, __global const fl
                           (float2)(p.gravity_x, p.gravity_y), p.dt, p.radius);
   position_out[i] = x;
   velocity_out[i] = v;
-  if (code != HS_STEP_OK) atomic_min(&status[0], (unsigned int)ids[i] * 4u + (unsigned int)code);
+  if (code != HS_STEP_OK) atomic_min(&status[0], hs_failure((unsigned int)ids[i], code));
 }
 
 /* Applies a new particle order (Z-order sorting): slot k takes the particle

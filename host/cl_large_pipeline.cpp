@@ -139,7 +139,7 @@ void ClLargePipeline::collide() {
 void ClLargePipeline::integrate() {
   if (count_ == 0) return;
   cl::CommandQueue& queue = small_.queue_;
-  queue.enqueueFillBuffer(status_, cl_uint(0xffffffffu), 0, sizeof(cl_uint));
+  queue.enqueueFillBuffer(status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
   small_.log_.launch("integrate_large", [&] { return integrate_(per_large, position_[current_], velocity_[current_], force_,
                                                    inv_mass_, radius_buffer_, params_, position_[1 - current_],
@@ -147,7 +147,7 @@ void ClLargePipeline::integrate() {
 }
 
 unsigned int ClLargePipeline::status() {
-  if (count_ == 0) return 0xffffffffu;
+  if (count_ == 0) return HS_NO_FAILURE;
   cl_uint status = 0;
   small_.queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
   return status;

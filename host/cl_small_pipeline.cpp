@@ -137,7 +137,7 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
   queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
   walls_ = device_buffer(context_, std::max<std::size_t>(wall_count, 1) * sizeof(hs_wall));
   shapes_ = device_buffer(context_, sizeof(hs_body_shape));
-  body_sums_ = device_buffer(context_, 6 * sizeof(cl_uint));
+  body_sums_ = device_buffer(context_, HS_BODY_SUM_WORDS * sizeof(cl_uint));
   runs_ = device_buffer(context_, sizeof(hs_cell_run));
   body_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_body_params));
   queue_.enqueueWriteBuffer(body_params_, CL_TRUE, 0, sizeof body_params_host_, &body_params_host_);
@@ -289,7 +289,7 @@ void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_co
   }
   if (body_count > body_capacity_) {
     body_capacity_ = body_count;
-    body_sums_ = device_buffer(context_, 6 * body_capacity_ * sizeof(cl_uint));
+    body_sums_ = device_buffer(context_, HS_BODY_SUM_WORDS * body_capacity_ * sizeof(cl_uint));
   }
   if (bodies.runs.size() > run_capacity_) {  // grows with the bodies' reach; never shrinks
     run_capacity_ = bodies.runs.size();
@@ -304,11 +304,11 @@ void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_co
   if (!shapes.empty())
     queue_.enqueueWriteBuffer(shapes_, CL_FALSE, 0, shapes.size() * sizeof(hs_body_shape), shapes_host_.data());
   queue_.enqueueWriteBuffer(body_params_, CL_FALSE, 0, sizeof body_params_host_, &body_params_host_);
-  queue_.enqueueFillBuffer(body_sums_, cl_uint(0), 0, 6 * body_capacity_ * sizeof(cl_uint));
+  queue_.enqueueFillBuffer(body_sums_, cl_uint(0), 0, HS_BODY_SUM_WORDS * body_capacity_ * sizeof(cl_uint));
 }
 
 cl::Event ClSmallPipeline::read_body_sums(std::vector<unsigned int>& out) {
-  out.resize(6 * body_capacity_);
+  out.resize(HS_BODY_SUM_WORDS * body_capacity_);
   cl::Event read;
   queue_.enqueueReadBuffer(body_sums_, CL_FALSE, 0, out.size() * sizeof(cl_uint), out.data(), nullptr, &read);
   return read;
@@ -392,7 +392,7 @@ void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {
 
 void ClSmallPipeline::integrate() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
-  queue_.enqueueFillBuffer(status_, cl_uint(0xffffffffu), 0, sizeof(cl_uint));
+  queue_.enqueueFillBuffer(status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const int next = 1 - current_;
   log_.launch("integrate_small", [&] { return integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
                          position_[current_], velocity_[current_], force_, external_force_, ids_,
@@ -402,7 +402,7 @@ void ClSmallPipeline::integrate() {
 unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   outside_count = 0;
   first_outside = -1;
-  if (count_ == 0) return 0xffffffffu;
+  if (count_ == 0) return HS_NO_FAILURE;
   ScopedSpan span("wait for the device", SpanKind::wait);
   cl_uint status = 0;
   cl_int outside[2];

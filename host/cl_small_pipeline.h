@@ -66,7 +66,7 @@ class ClSmallPipeline {
   void upload(const SmallState& state);
   void download(SmallState& state);  // positions and velocities of the current state
   void set_walls(const std::vector<hs_wall>& walls);
-  // The rigid bodies' shapes for this step, and zeroed reaction sums (6
+  // The rigid bodies' shapes for this step, and zeroed reaction sums (HS_BODY_SUM_WORDS
   // words per body, see hs_add_body_forces). Without a call, no shapes.
   void set_bodies(const BodyContacts& bodies, std::size_t body_count);
   // Enqueues a read of the reaction sums of the kernels enqueued so far
@@ -94,7 +94,7 @@ class ClSmallPipeline {
   // Enqueues the new order (slot k takes the particle of slot order[k]).
   void apply_order(const std::vector<std::uint32_t>& order);
   void integrate();
-  // Waits for the step; returns the integration status (kNoFailure when all
+  // Waits for the step; returns the integration status (HS_NO_FAILURE when all
   // is well) and fills the grid's outside counters.
   unsigned int finish(int& outside_count, int& first_outside);
   // Makes the integrated state current (after a successful finish).

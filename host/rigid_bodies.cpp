@@ -269,7 +269,7 @@ const std::vector<hs_body_shape>& RigidWorld::shapes() {
 void RigidWorld::advance(std::span<const unsigned int> sums, const std::vector<WallGroup>& groups, double t_next) {
   const float dt = physics_.dt;
   for (std::size_t b = 0; b < free_.size(); ++b) {
-    const unsigned int* words = sums.data() + 6 * b;
+    const unsigned int* words = sums.data() + HS_BODY_SUM_WORDS * b;
     last_reaction_[b] = {fixed_value(words, params_.force_scale), fixed_value(words + 2, params_.force_scale),
                          fixed_value(words + 4, params_.torque_scale)};
     free_[b]->ApplyForceToCenter(b2Vec2(float(last_reaction_[b][0]), float(last_reaction_[b][1])), true);

@@ -56,7 +56,7 @@ class RigidWorld {
   const std::vector<hs_body_shape>& shapes();
   const hs_body_params& contact_params() const { return params_; }
 
-  // Applies the reactions (6 words per body, see hs_add_body_forces) to the
+  // Applies the reactions (HS_BODY_SUM_WORDS words per body, see hs_add_body_forces) to the
   // free bodies, drives the wall groups to their motion at time t_next, and
   // steps Box2D by dt. save() first: restore() undoes the step.
   void advance(std::span<const unsigned int> sums, const std::vector<WallGroup>& groups, double t_next);

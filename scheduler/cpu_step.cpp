@@ -52,7 +52,7 @@ class CpuStepper final : public HostStepper {
       PhaseTimer t(profile_, "merge large-small forces");
       large_step_.merge(external_force_);
     }
-    unsigned int small_failure = kNoFailure, large_failure = kNoFailure;
+    unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     {
       PhaseTimer t(profile_, "integration");
       parallel::invoke(

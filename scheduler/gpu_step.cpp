@@ -48,13 +48,13 @@ class GpuStepper final : public Stepper {
       small_.queue().flush();
       if (has_bodies) {  // Box2D runs while the device integrates
         read.wait();
-        add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
+        add_fixed_sums({context.bodies.sums, HS_BODY_SUM_WORDS * context.body_count}, device_body_sums_);
       }
       context.advance_bodies();
       small_failure = small_.finish(outside_count, first_outside);
       large_failure = large_.status();
     }
-    if (small_failure != kNoFailure || large_failure != kNoFailure) {
+    if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {
       SmallState small_failed;
       LargeState large_failed;
       small_failed.id = ids_;

@@ -122,7 +122,7 @@ class HeteroStepper final : public Stepper {
         body_sums_read.get();
       }
       PhaseTimer t(profile_, "rigid bodies: Box2D step (pool)");
-      add_fixed_sums({context.bodies.sums, 6 * context.body_count}, device_body_sums_);
+      add_fixed_sums({context.bodies.sums, HS_BODY_SUM_WORDS * context.body_count}, device_body_sums_);
       context.advance_bodies();
     } else {
       body_sums_read.get();
@@ -132,7 +132,7 @@ class HeteroStepper final : public Stepper {
       PhaseTimer t(profile_, "sync 2: wait for the small integration", SpanKind::wait);
       small_failure = integrated.get();
     }
-    if (small_failure != kNoFailure || large_failure != kNoFailure) {
+    if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {
       SmallState failed;
       failed.id = ids_;
       control_.post([&] {

@@ -281,7 +281,7 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
   next.id.resize(current.id.size());
   if (next_cells) next_cells->cell_of.resize(current.position.size());
   struct Outcome {
-    unsigned int failure = kNoFailure;
+    unsigned int failure = HS_NO_FAILURE;
     CellSurvey cells;
   };
   // Locals, so the loop keeps them in registers: the stores below could
@@ -307,7 +307,7 @@ unsigned int integrate_small_parallel(const SmallState& current, const std::vect
           const int code = hs_integrate(&p, &v, f[i] + f_external[i], inv_mass, gravity, dt, radius);
           next_position[i] = p;
           next_velocity[i] = v;
-          if (code != HS_STEP_OK) out.failure = std::min(out.failure, unsigned(id[i]) * 4u + unsigned(code));
+          if (code != HS_STEP_OK) out.failure = std::min(out.failure, hs_failure(unsigned(id[i]), code));
         }
         if (next_cell) {  // the chunk's cells, four at a time, from positions still in the cache
           std::size_t i = lo;

@@ -57,7 +57,7 @@ void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::s
 // The copy of the particles in the grid's cell order (in parallel).
 void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy);
 
-// Returns the failure code (kNoFailure when all is well). With next_cells,
+// Returns the failure code (HS_NO_FAILURE when all is well). With next_cells,
 // also each integrated particle's cell in `grid`.
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
                                       std::span<const hs_float2> external_force, const PhysicsParams& physics,

@@ -7,7 +7,7 @@ namespace hetsim {
 
 unsigned int integrate_large(const LargeState& current, const std::vector<hs_float2>& force,
                              const PhysicsParams& physics, LargeState& next) {
-  unsigned int failure = kNoFailure;
+  unsigned int failure = HS_NO_FAILURE;
   next.position = current.position;
   next.velocity = current.velocity;
   next.radius = current.radius;
@@ -15,7 +15,7 @@ unsigned int integrate_large(const LargeState& current, const std::vector<hs_flo
     const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i],
                                   physics.large_inv_mass[i], physics.gravity, physics.dt,
                                   current.radius[i]);
-    if (code != HS_STEP_OK) failure = std::min(failure, unsigned(i) * 4u + unsigned(code));
+    if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(i), code));
   }
   return failure;
 }
@@ -23,7 +23,7 @@ unsigned int integrate_large(const LargeState& current, const std::vector<hs_flo
 unsigned int integrate_small_host(const SmallState& current, const std::vector<hs_float2>& force,
                                   const std::vector<hs_float2>& external_force,
                                   const PhysicsParams& physics, SmallState& next) {
-  unsigned int failure = kNoFailure;
+  unsigned int failure = HS_NO_FAILURE;
   next.position = current.position;
   next.velocity = current.velocity;
   next.id = current.id;
@@ -31,7 +31,7 @@ unsigned int integrate_small_host(const SmallState& current, const std::vector<h
     const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
                                   physics.small_inv_mass, physics.gravity, physics.dt,
                                   physics.small_radius);
-    if (code != HS_STEP_OK) failure = std::min(failure, unsigned(current.id[i]) * 4u + unsigned(code));
+    if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(current.id[i]), code));
   }
   return failure;
 }
@@ -39,16 +39,16 @@ unsigned int integrate_small_host(const SmallState& current, const std::vector<h
 void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int large_failure,
                        const SmallState& small_next, const LargeState& large_next,
                        const PhysicsParams& physics) {
-  if (small_failure == kNoFailure && large_failure == kNoFailure) return;
+  if (small_failure == HS_NO_FAILURE && large_failure == HS_NO_FAILURE) return;
   char hint[256];
   std::snprintf(hint, sizeof hint,
                 "Hint: dt = %g s (stability limit %g s), stiffness = %g N/m; lower dt, lower "
                 "initial speeds, or remove initial overlaps.",
                 double(physics.dt), double(physics.dt_limit), double(physics.stiffness));
-  const bool small = small_failure != kNoFailure;
+  const bool small = small_failure != HS_NO_FAILURE;
   const unsigned int failure = small ? small_failure : large_failure;
-  const int id = int(failure / 4u);
-  const int code = int(failure % 4u);
+  const int id = hs_failure_id(failure);
+  const int code = hs_failure_code(failure);
   if (small) {  // small failures carry the id; find its slot
     const std::size_t slot = std::size_t(std::find(small_next.id.begin(), small_next.id.end(), id) - small_next.id.begin());
     throw BlowUpError(step, Group::small, id, code, small_next.position[slot], small_next.velocity[slot], hint);

@@ -10,11 +10,9 @@
 
 namespace hetsim {
 
-inline constexpr unsigned int kNoFailure = 0xffffffffu;
-
 // Integrates large particles from `current` into `next` (positions and
-// velocities only). Returns min(index * 4 + code) over failing particles, or
-// kNoFailure: the encoding the kernels use (a large particle's index is its
+// velocities only). Returns min(hs_failure(index, code)) over failing particles, or
+// HS_NO_FAILURE: the encoding the kernels use (a large particle's index is its
 // id; small particles report their id, not their slot).
 unsigned int integrate_large(const LargeState& current, const std::vector<hs_float2>& force,
                              const PhysicsParams& physics, LargeState& next);
