@@ -8,6 +8,7 @@ packages=(
   libtbb-dev nlohmann-json3-dev libgtest-dev libbox2d-dev
   librsvg2-bin fonts-dejavu-core
   libsdl2-dev libsdl2-image-dev libsdl2-ttf-dev
+  libcli11-dev librsvg2-dev libcairo2-dev libgif-dev
 )
 missing=()
 for p in "${packages[@]}"; do
