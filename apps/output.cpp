@@ -47,17 +47,13 @@ void write_particles_csv(const std::string& path, Simulation& sim) {
 }
 
 void RunSummary::add_phases(const StepProfile& profile) {
-  for (const StepProfile::Phase& phase : profile.phases) {
-    auto it = std::find_if(phase_ms.begin(), phase_ms.end(), [&](const auto& p) { return p.first == phase.name; });
-    if (it == phase_ms.end()) it = phase_ms.insert(phase_ms.end(), {phase.name, {}});
-    it->second.push_back(phase.ms);
-  }
+  for (std::size_t k = 0; k < kPhaseCount; ++k) phase_ms[k].push_back(profile.ms[k]);
 }
 
 void write_report_json(const std::string& path, Simulation& sim, const RunSummary& summary) {
   const Percentiles ms = percentiles(summary.step_ms);
   const std::array<double, 2> momentum = sim.momentum();
-  nlohmann::json report = {
+  nlohmann::ordered_json report = {
       {"scene", summary.scene_path},
       {"mode", mode_name(sim.mode())},
       {"backend", sim.description()},
@@ -77,9 +73,11 @@ void write_report_json(const std::string& path, Simulation& sim, const RunSummar
         {"max_large", summary.outside_max.large_count}}},
   };
   if (!summary.error.empty()) report["error"] = summary.error;
-  nlohmann::json phases = nlohmann::json::array();
-  for (const auto& [name, samples] : summary.phase_ms)
-    phases.push_back({{"name", name}, {"median_ms", percentiles(samples).median}});
+  // Every phase, in every mode (0 where a mode has no such work): the
+  // median over the steps.
+  nlohmann::ordered_json phases = nlohmann::ordered_json::object();
+  for (const auto& [phase, name] : EnumNames<Phase>::table)
+    phases[name] = percentiles(summary.phase_ms[std::size_t(phase)]).median;
   report["phase_ms"] = phases;
   std::ofstream out = open_output(path);
   out << report.dump(2) << "\n";

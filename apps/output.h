@@ -1,11 +1,11 @@
 // Run outputs: the particle CSV and the JSON report.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
 #include "hetsim/simulation.h"
-#include "scheduler/stepper.h"
 
 namespace hetsim {
 
@@ -19,8 +19,8 @@ Percentiles percentiles(std::vector<double> samples);
 void write_particles_csv(const std::string& path, Simulation& sim);
 
 struct RunSummary {
-  // Wall-clock ms of each named phase, per step, in the order phases ran.
-  std::vector<std::pair<std::string, std::vector<double>>> phase_ms;
+  // Wall-clock ms of each phase, per step (host/step_profile.h).
+  std::array<std::vector<double>, kPhaseCount> phase_ms;
   void add_phases(const StepProfile& profile);
   std::string scene_path;
   long long steps = 0;

@@ -33,7 +33,6 @@
 #include "host/errors.h"
 #include "apps/output.h"
 #include "hetsim/simulation.h"
-#include "scheduler/stepper.h"
 #include "host/trace.h"
 
 using namespace hetsim;
@@ -329,8 +328,10 @@ std::vector<std::string> panel_lines(Simulation& sim, double fps, double step_ms
   std::snprintf(line, sizeof line, "rocking %.1f deg, period %.1f s   [space] pause [S] step [R] reset [M] memory [E] mode "
                 "[arrows] rocking [T] timeline [P] screenshot; mouse: drag a large particle or stir", amplitude_deg, period);
   lines.push_back(line);
-  for (const StepProfile::Phase& p : sim.last_profile().phases) {
-    std::snprintf(line, sizeof line, "  %-48s %6.2f ms", p.name, p.ms);
+  const StepProfile& profile = sim.last_profile();
+  for (const auto& [phase, name] : EnumNames<Phase>::table) {
+    if (phase == Phase::step || profile[phase] == 0.0) continue;  // the mode has no such work
+    std::snprintf(line, sizeof line, "  %-48s %6.2f ms", phase_label(phase), profile[phase]);
     lines.push_back(line);
   }
   return lines;

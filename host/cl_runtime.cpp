@@ -1,5 +1,7 @@
 #include "host/cl_runtime.h"
 
+#include <utility>
+
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -72,15 +74,27 @@ void LaunchLog::record(const char* name, const cl::Event& event, std::int64_t en
   }
 }
 
-std::vector<LaunchLog::Timing> LaunchLog::collect() {
+std::vector<LaunchLog::Timing> LaunchLog::timings_of_pending() const {
   std::vector<Timing> timings;
-  for (Entry& e : events_) {
+  for (const Entry& e : events_) {
     const auto start = e.event.getProfilingInfo<CL_PROFILING_COMMAND_START>();
     const auto end = e.event.getProfilingInfo<CL_PROFILING_COMMAND_END>();
     timings.push_back({e.name, double(end - start) * 1e-6});
   }
-  events_.clear();
   return timings;
+}
+
+std::vector<LaunchLog::Timing> LaunchLog::collect() {
+  for (const Timing& t : timings_of_pending()) step_timings_.push_back(t);
+  events_.clear();
+  return std::exchange(step_timings_, {});
+}
+
+void LaunchLog::end_step(std::int64_t complete_ns) {
+  if (events_.empty()) return;
+  step_timings_ = timings_of_pending();
+  if (Trace::instance().enabled()) flush_to_trace(complete_ns);
+  events_.clear();
 }
 
 void LaunchLog::flush_to_trace(std::int64_t complete_ns) {
@@ -108,7 +122,6 @@ void LaunchLog::flush_to_trace(std::int64_t complete_ns) {
     trace.record_device(Span{events_[i].name, events_[i].kind, track, times[i].start + offset,
                              times[i].end + offset, events_[i].before_ns, complete_ns});
   }
-  events_.clear();
 }
 
 void ensure_pocl_cache_dir() {

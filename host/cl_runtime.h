@@ -64,15 +64,22 @@ class LaunchLog {
     const cl::Event event = enqueue();
     record(name, event, before, kind);
   }
-  // After the queue finished: the step's timings, in launch order. Clears.
+  // After the queue finished: each command's device time, in launch order,
+  // since the last collect(): the last step's (see end_step) and any
+  // recorded after it. Clears.
   std::vector<Timing> collect();
-  // After the queue finished, when tracing: the commands as device spans on
-  // the host clock, with one offset per step bounded by the enqueue calls
-  // (QUEUED is stamped inside them) and by the time the host saw the queue
-  // finish (see the definition). Clears.
-  void flush_to_trace(std::int64_t complete_ns);
+  // At the end of a step, after the queue finished: keeps the step's
+  // timings for collect() (replacing the step before's, so nothing grows
+  // when nobody collects) and, when tracing, records the commands as device
+  // spans on the host clock (see flush_to_trace).
+  void end_step(std::int64_t complete_ns);
 
  private:
+  // One offset per step, bounded by the enqueue calls (QUEUED is stamped
+  // inside them) and by the time the host saw the queue finish (see the
+  // definition).
+  void flush_to_trace(std::int64_t complete_ns);
+  std::vector<Timing> timings_of_pending() const;
   void record(const char* name, const cl::Event& event, std::int64_t enqueue_ns, SpanKind kind);
   struct Entry {
     const char* name;
@@ -84,6 +91,7 @@ class LaunchLog {
   bool profiling_;
   bool sync_each_;
   std::vector<Entry> events_;
+  std::vector<Timing> step_timings_;
 };
 
 // Gives PoCL a writable kernel cache: it aborts at start-up when its cache

@@ -433,7 +433,7 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
     window_first_row_ = lo > 0 ? lo - 1 : 0;
     window_last_row_ = std::min(std::size_t(grid_.ny), hi + 1);
   }
-  if (Trace::instance().enabled()) log_.flush_to_trace(trace_now_ns());
+  log_.end_step(trace_now_ns());
   return status;
 }
 

@@ -91,20 +91,25 @@ void add_body_forces_in_run(const SmallState& small, const CellGrid& grid, const
   }
 }
 
-void large_forces_reference(const LargeState& large, const SmallState& small, const CellGrid& grid,
-                            std::span<const hs_wall> walls, const BodyContacts& bodies,
-                            const PhysicsParams& physics, std::vector<hs_float2>& large_force,
-                            std::vector<hs_float2>& small_external_force) {
+void large_forces_without_small_reference(const LargeState& large, std::span<const hs_wall> walls,
+                                          const BodyContacts& bodies, const PhysicsParams& physics,
+                                          std::vector<hs_float2>& large_force) {
   const std::size_t n = large.position.size();
-  large_force.assign(n, hs_float2{0.0f, 0.0f});
-  std::fill(small_external_force.begin(), small_external_force.end(), hs_float2{0.0f, 0.0f});
-  const SmallGridView view = view_of(small, grid);
+  large_force.resize(n);
   // The reference considers every other large particle (no broadphase).
   std::vector<std::size_t> everyone(n);
   for (std::size_t j = 0; j < n; ++j) everyone[j] = j;
-  for (std::size_t i = 0; i < n; ++i) {
-    large_force[i] = large_particle_force(i, large, everyone, view, walls, bodies, physics,
-                                          [&](unsigned int j, hs_float2 fs) { small_external_force[j] -= fs; });
+  for (std::size_t i = 0; i < n; ++i) large_force[i] = large_force_without_small(i, large, everyone, walls, bodies, physics);
+}
+
+void add_large_small_forces_reference(const LargeState& large, const SmallState& small, const CellGrid& grid,
+                                      const PhysicsParams& physics, std::vector<hs_float2>& large_force,
+                                      std::vector<hs_float2>& small_external_force) {
+  std::fill(small_external_force.begin(), small_external_force.end(), hs_float2{0.0f, 0.0f});
+  const SmallGridView view = view_of(small, grid);
+  for (std::size_t i = 0; i < large.position.size(); ++i) {
+    large_force[i] = add_large_small_forces(i, large_force[i], large, view, physics,
+                                            [&](unsigned int j, hs_float2 fs) { small_external_force[j] -= fs; });
   }
 }
 

@@ -27,13 +27,17 @@ void small_forces_reference(const SmallState& small, const CellGrid& grid,
 void add_body_forces_in_run(const SmallState& small, const CellGrid& grid, const BodyContacts& bodies,
                             const hs_small_params& params, const hs_cell_run& run, std::vector<hs_float2>& force);
 
-// Forces on large particles (from large particles, walls, bodies and small particles)
-// and the reaction on small particles. Small particles are found through the
-// small grid: for each large particle, the cells its bounding box overlaps.
-// small_external_force must be sized to the small count; it is overwritten.
-void large_forces_reference(const LargeState& large, const SmallState& small, const CellGrid& grid,
-                            std::span<const hs_wall> walls, const BodyContacts& bodies,
-                            const PhysicsParams& physics, std::vector<hs_float2>& large_force,
-                            std::vector<hs_float2>& small_external_force);
+// Forces on large particles, in two parts that continue one sum per
+// particle (host/large_contact.h): first from large particles, walls and
+// bodies (no grid needed); then from small particles, found through the small
+// grid (for each large particle, the cells its bounding box overlaps), with
+// the reactions on the small particles written to small_external_force
+// (sized to the small count; overwritten).
+void large_forces_without_small_reference(const LargeState& large, std::span<const hs_wall> walls,
+                                          const BodyContacts& bodies, const PhysicsParams& physics,
+                                          std::vector<hs_float2>& large_force);
+void add_large_small_forces_reference(const LargeState& large, const SmallState& small, const CellGrid& grid,
+                                      const PhysicsParams& physics, std::vector<hs_float2>& large_force,
+                                      std::vector<hs_float2>& small_external_force);
 
 }  // namespace hetsim

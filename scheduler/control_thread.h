@@ -28,6 +28,11 @@ class ControlThread {
   ControlThread(const ControlThread&) = delete;
   ControlThread& operator=(const ControlThread&) = delete;
 
+  // Returns once every job posted before it has run (jobs run in order).
+  void drain() {
+    post([] {}).wait();
+  }
+
   template <class F>
   auto post(F&& job) -> std::future<decltype(job())> {
     auto task = std::make_shared<std::packaged_task<decltype(job())()>>(std::forward<F>(job));

@@ -18,53 +18,63 @@ class CpuStepper final : public HostStepper {
 
   void step(const StepContext& context) override {
     profile_.clear();
+    PhaseTimer total(profile_, Phase::step);
     const hs_small_params params =
         small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
     if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
       // The safe point: nothing reads the small arrays until the grid build.
-      PhaseTimer t(profile_, "Z-order sort");
+      PhaseTimer t(profile_, Phase::sort);
       cells_known_ = false;  // the slots move; their cells are found again
       reorder_.find_order(grid_, small_.position, small_.id, new_order_);
       apply_order(new_order_, small_, order_scratch_);
     }
+    // The grid build's counting sort is serial: the other thread meanwhile
+    // takes the large particles' forces that do not need the grid.
+    parallel::invoke(
+        [&] {
+          PhaseTimer t(profile_, Phase::grid_build);
+          if (!cells_known_) return build_grid_parallel(grid_, small_.position, small_.id, cells_);
+          std::swap(cells_.cell_of, next_cells_.cell_of);
+          build_grid_parallel(grid_, small_.position, small_.id, cells_, &next_cells_.survey);
+        },
+        [&] {
+          PhaseTimer t(profile_, Phase::large_large);
+          large_step_.collide_without_small(large_, context.walls, context.bodies);
+        });
+    cells_known_ = false;
     {
-      // The grid build's counting sort is serial: the other thread meanwhile
-      // takes the large particles' forces that do not need the grid.
-      PhaseTimer t(profile_, "grid build ∥ large-large collision");
-      parallel::invoke(
-          [&] {
-            if (!cells_known_) return build_grid_parallel(grid_, small_.position, small_.id, cells_);
-            std::swap(cells_.cell_of, next_cells_.cell_of);
-            build_grid_parallel(grid_, small_.position, small_.id, cells_, &next_cells_.survey);
-          },
-          [&] { large_step_.collide_without_small(large_, context.walls, context.bodies); });
-      cells_known_ = false;
-    }
-    {
-      // Both read the particles in cell order from one copy.
-      PhaseTimer t(profile_, "small collision ∥ large-small collision");
+      // Both collisions read the particles in cell order from one copy.
+      PhaseTimer t(profile_, Phase::small_collision);
       fill_cell_ordered_copy(small_, cells_, cell_copy_);
-      parallel::invoke(
-          [&] { small_forces_parallel(small_, cells_, context.walls, context.bodies, params, cell_copy_, small_force_); },
-          [&] { large_step_.collide_with_small(large_, view_of(small_, cells_), &cell_copy_); });
     }
+    parallel::invoke(
+        [&] {
+          PhaseTimer t(profile_, Phase::small_collision);
+          small_forces_parallel(small_, cells_, context.walls, context.bodies, params, cell_copy_, small_force_);
+        },
+        [&] {
+          PhaseTimer t(profile_, Phase::large_small);
+          large_step_.collide_with_small(large_, view_of(small_, cells_), &cell_copy_);
+        });
     {
-      PhaseTimer t(profile_, "merge large-small forces");
+      PhaseTimer t(profile_, Phase::merge);
       large_step_.merge(external_force_);
     }
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
-    {
-      PhaseTimer t(profile_, "integration");
-      parallel::invoke(
-          [&] {
-            small_failure =
-                integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_, &grid_, &next_cells_);
-          },
-          [&] {
+    parallel::invoke(
+        [&] {
+          PhaseTimer t(profile_, Phase::integrate_small);
+          small_failure =
+              integrate_small_parallel(small_, small_force_, external_force_, physics_, small_next_, &grid_, &next_cells_);
+        },
+        [&] {
+          {
+            PhaseTimer t(profile_, Phase::integrate_large);
             large_failure = large_step_.integrate(large_, large_next_);
-            context.advance_bodies();  // Box2D, in the integration's idle time
-          });
-    }
+          }
+          PhaseTimer t(profile_, Phase::bodies);
+          context.advance_bodies();  // Box2D, in the integration's idle time
+        });
     finish_step(context.step, small_failure, large_failure);  // throws on a blow-up, keeping the current state
     cells_known_ = true;  // next_cells_ holds the cells of the state kept
   }

@@ -21,39 +21,42 @@ class GpuStepper final : public Stepper {
         grid_(make_small_grid(scene)),
         ids_(initial_small_state(scene).id),
         radius_(initial_large_state(scene).radius),
-        small_(device, grid_, ids_.size(), walls_at(scene, 0.0).size()),
+        // Profiling on: the phases come from the device's events.
+        small_(device, grid_, ids_.size(), walls_at(scene, 0.0).size(), true),
         large_(small_, initial_large_state(scene), physics) {
     small_.upload(initial_small_state(scene));
   }
 
   void step(const StepContext& context) override {
     profile_.clear();
+    PhaseTimer total(profile_, Phase::step);
     const std::size_t walls = context.walls.size();
-    unsigned int small_failure, large_failure;
-    int outside_count = 0, first_outside = -1;
-    {
-      PhaseTimer t(profile_, "step on the device");
-      small_.set_walls(context.walls);
-      small_.set_params(small_params(physics_, grid_, int(ids_.size()), int(walls)));
-      large_.set_params(large_params(physics_, radius_.size(), ids_.size(), walls));
-      small_.set_bodies(context.bodies, context.body_count);
-      small_.build_grid();
-      small_.collide();
-      large_.collide();
-      const bool has_bodies = !context.bodies.empty();
-      cl::Event read;
-      if (has_bodies) read = small_.read_body_sums(device_body_sums_);
-      small_.integrate();
-      large_.integrate();
-      small_.queue().flush();
-      if (has_bodies) {  // Box2D runs while the device integrates
-        read.wait();
-        add_fixed_sums({context.bodies.sums, HS_BODY_SUM_WORDS * context.body_count}, device_body_sums_);
-      }
-      context.advance_bodies();
-      small_failure = small_.finish(outside_count, first_outside);
-      large_failure = large_.status();
+    small_.set_walls(context.walls);
+    small_.set_params(small_params(physics_, grid_, int(ids_.size()), int(walls)));
+    large_.set_params(large_params(physics_, radius_.size(), ids_.size(), walls));
+    small_.set_bodies(context.bodies, context.body_count);
+    small_.build_grid();
+    small_.collide();
+    large_.collide();
+    const bool has_bodies = !context.bodies.empty();
+    cl::Event read;
+    if (has_bodies) read = small_.read_body_sums(device_body_sums_);
+    small_.integrate();
+    large_.integrate();
+    small_.queue().flush();
+    if (has_bodies) {  // Box2D runs while the device integrates
+      PhaseTimer t(profile_, Phase::body_reactions, SpanKind::wait);
+      read.wait();
     }
+    {
+      PhaseTimer t(profile_, Phase::bodies);
+      if (has_bodies) add_fixed_sums({context.bodies.sums, HS_BODY_SUM_WORDS * context.body_count}, device_body_sums_);
+      context.advance_bodies();
+    }
+    int outside_count = 0, first_outside = -1;
+    const unsigned int small_failure = small_.finish(outside_count, first_outside);
+    const unsigned int large_failure = large_.status();
+    add_device_timings(small_.launch_log().collect(), profile_);
     if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {
       SmallState small_failed;
       LargeState large_failed;

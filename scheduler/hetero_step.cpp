@@ -13,17 +13,148 @@
 // the particles by the positions the grid build is reading (both only read
 // them); the new order is applied at the start of the next step, before any
 // kernel, by a gather on the device.
-#include "host/fixed_point.h"
 #include "host/cl_small_pipeline.h"
+#include "host/fixed_point.h"
+#include "host/reference.h"
 #include "scheduler/control_thread.h"
 #include "scheduler/large_parallel.h"
-#include "host/reference.h"
 #include "scheduler/step_common.h"
 #include "scheduler/stepper.h"
 #include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
+
+// The device side of the step: the small pipeline, which lives on the
+// control thread (created, used and destroyed there). Each call posts one
+// stretch of the step's device work, between the synchronisations, and
+// returns at once with its future. Jobs capture values and members only.
+class DeviceSide {
+ public:
+  DeviceSide(const Scene& scene, const DeviceInfo& device, const hs_grid& grid, MemoryMode memory) {
+    control_.post([&] {
+      const SmallState initial = initial_small_state(scene);
+      // Profiling on: the device's phases come from its events.
+      pipeline_ = std::make_unique<ClSmallPipeline>(device, grid, initial.id.size(), walls_at(scene, 0.0).size(),
+                                                    true, memory);
+      pipeline_->upload(initial);
+    }).get();
+  }
+  ~DeviceSide() {
+    control_.post([&] { pipeline_.reset(); }).get();
+  }
+
+  // What the step needs of the device, decided once per step.
+  struct Shape {
+    bool coupled;  // large and small particles both exist: the pool reads the grid
+    bool sorting;  // the pool sorts the small particles during the grid build
+    bool bodies;   // the device sums reactions on rigid bodies
+  };
+
+  // Start of the step: a pending order applied (the safe point: before any
+  // kernel), the walls, parameters and bodies set, the grid build enqueued.
+  // The future gives the positions the grid build reads when sorting.
+  std::future<std::span<const hs_float2>> start_step(const StepContext& context, const hs_small_params& params,
+                                                     const std::vector<std::uint32_t>* new_order, Shape shape) {
+    return control_.post([this, &context, params, new_order, shape] {
+      if (new_order) pipeline_->apply_order(*new_order);
+      pipeline_->set_walls(context.walls);
+      pipeline_->set_params(params);
+      pipeline_->set_bodies(context.bodies, context.body_count);
+      const auto positions = shape.sorting ? pipeline_->positions_for_host() : std::span<const hs_float2>{};
+      pipeline_->build_grid();
+      pipeline_->queue().flush();
+      return positions;
+    });
+  }
+
+  // Sync 1: the grid built, the host's access to it (once the pool is done
+  // with the positions), then the small collision enqueued.
+  std::future<HostAccess> after_grid(Shape shape) {
+    return control_.post([this, shape] {
+      HostAccess access = shape.coupled ? pipeline_->open_host_access() : HostAccess{};
+      if (shape.sorting) pipeline_->release_positions();
+      pipeline_->collide();
+      pipeline_->queue().flush();
+      return access;
+    });
+  }
+
+  // After the merge: the external force handed back, the bodies' reaction
+  // sums read (`body_sums`, once the first future is ready), the
+  // integration enqueued; the second future is sync 2, with the failure
+  // report of the small integration.
+  struct Integration {
+    std::future<void> body_sums;
+    std::future<unsigned int> small_failure;
+  };
+  Integration integrate(Shape shape, std::vector<unsigned int>& body_sums) {
+    Integration posted;
+    posted.body_sums = control_.post([this, shape, &body_sums] {
+      if (shape.coupled) pipeline_->close_host_access();
+      // Read before the integration is enqueued, so it waits for the
+      // collision only.
+      cl::Event read;
+      if (shape.bodies) read = pipeline_->read_body_sums(body_sums);
+      pipeline_->integrate();
+      pipeline_->queue().flush();
+      if (shape.bodies) read.wait();
+    });
+    posted.small_failure = control_.post([this] {
+      const unsigned int failure = pipeline_->finish(outside_.small_count, outside_.first_small_id);
+      timings_ = pipeline_->launch_log().collect();
+      return failure;
+    });
+    return posted;
+  }
+
+  // The integrated state becomes current.
+  void commit() {
+    control_.post([this] { pipeline_->commit(); }).get();
+  }
+  // The values that failed (ids as given), then the state before the step.
+  SmallState failed_values_and_restore(const std::vector<std::int32_t>& ids) {
+    SmallState failed;
+    failed.id = ids;
+    control_.post([&] {
+      pipeline_->commit();
+      pipeline_->download(failed);
+      pipeline_->commit();
+    }).get();
+    return failed;
+  }
+  void download(SmallState& small) {
+    control_.post([&] { pipeline_->download(small); }).get();
+  }
+  // Of the last finished step: small particles outside the grid, and each
+  // device command's time.
+  const OutsideReport& outside() const { return outside_; }
+  const std::vector<LaunchLog::Timing>& timings() const { return timings_; }
+  MemoryMode memory() const { return pipeline_->memory(); }
+  const std::string& device_name() const { return pipeline_->device().name; }
+
+  // While a step's scope unwinds with an exception, waits for the work it
+  // posted, so no job runs into the next step's.
+  class DrainOnUnwind {
+   public:
+    explicit DrainOnUnwind(DeviceSide& device) : device_(device), exceptions_(std::uncaught_exceptions()) {}
+    ~DrainOnUnwind() {
+      if (std::uncaught_exceptions() > exceptions_) device_.control_.drain();
+    }
+    DrainOnUnwind(const DrainOnUnwind&) = delete;
+    DrainOnUnwind& operator=(const DrainOnUnwind&) = delete;
+
+   private:
+    DeviceSide& device_;
+    int exceptions_;
+  };
+
+ private:
+  std::unique_ptr<ClSmallPipeline> pipeline_;
+  OutsideReport outside_;  // written by the finishing job, read after it
+  std::vector<LaunchLog::Timing> timings_;  // the same
+  ControlThread control_;  // last: joined first, while the rest still exists
+};
 
 class HeteroStepper final : public Stepper {
  public:
@@ -35,122 +166,35 @@ class HeteroStepper final : public Stepper {
         grid_(make_small_grid(scene)),
         ids_(initial_small_state(scene).id),
         large_(initial_large_state(scene)),
-        large_step_(large_, ids_.size(), physics) {
-    // The pipeline is created, and only ever used, on the control thread.
-    control_.post([&] {
-      pipeline_ = std::make_unique<ClSmallPipeline>(device, grid_, ids_.size(), walls_at(scene, 0.0).size(),
-                                                    false, memory);
-      pipeline_->upload(initial_small_state(scene));
-    }).get();
-  }
-  ~HeteroStepper() override {
-    control_.post([&] { pipeline_.reset(); }).get();
-  }
+        large_step_(large_, ids_.size(), physics),
+        device_(scene, device, grid_, memory) {}
 
   void step(const StepContext& context) override {
     profile_.clear();
-    const hs_small_params params = small_params(physics_, grid_, int(ids_.size()), int(context.walls.size()));
-    const bool coupled = !large_.position.empty() && !ids_.empty();
-    const bool sorting = reorder_.mode() != SortMode::off && !ids_.empty();
-    const bool reorder_now = order_pending_;  // read by both threads: a copy
-    std::future<std::span<const hs_float2>> grid_started = control_.post([&, reorder_now] {
-      if (reorder_now) pipeline_->apply_order(new_order_);  // the safe point: before any kernel of the step
-      pipeline_->set_walls(context.walls);
-      pipeline_->set_params(params);
-      pipeline_->set_bodies(context.bodies, context.body_count);
-      const std::span<const hs_float2> positions = sorting ? pipeline_->positions_for_host() : std::span<const hs_float2>{};
-      pipeline_->build_grid();
-      pipeline_->queue().flush();
-      return positions;
-    });
-    if (reorder_now) {
-      apply_order<std::int32_t>(new_order_, ids_, scratch_ids_);
-      order_pending_ = false;
-    }
-    const std::span<const hs_float2> positions = grid_started.get();
-    if (sorting) {
-      PhaseTimer t(profile_, "Z-order sort (pool, during the grid build)");
-      reorder_.find_order(grid_, positions, ids_, new_order_);
-      order_pending_ = true;
-    }
-    std::future<HostAccess> grid_built = control_.post([&] {
-      HostAccess access = coupled ? pipeline_->open_host_access() : HostAccess{};
-      if (sorting) pipeline_->release_positions();
-      pipeline_->collide();
-      pipeline_->queue().flush();
-      return access;
-    });
-    {
-      PhaseTimer t(profile_, "large-large collision (pool, during the grid build)");
-      large_step_.collide_without_small(large_, context.walls, context.bodies);
-    }
-    HostAccess access;
-    {
-      PhaseTimer t(profile_, "sync 1: wait for the grid", SpanKind::wait);
-      access = grid_built.get();
-    }
-    if (!coupled) access.small.grid = grid_;
-    {
-      PhaseTimer t(profile_, "large-small collision (pool)");
-      large_step_.collide_with_small(large_, access.small);
-    }
-    {
-      PhaseTimer t(profile_, "merge large-small forces (pool)");
-      if (coupled) large_step_.merge(access.external_force);
-    }
-    const bool has_bodies = !context.bodies.empty();
-    std::future<void> body_sums_read = control_.post([&] {
-      if (coupled) pipeline_->close_host_access();
-      // Read before the integration is enqueued, so it waits for the
-      // collision only.
-      cl::Event read;
-      if (has_bodies) read = pipeline_->read_body_sums(device_body_sums_);
-      pipeline_->integrate();
-      pipeline_->queue().flush();
-      if (has_bodies) read.wait();
-    });
-    std::future<unsigned int> integrated =
-        control_.post([&] { return pipeline_->finish(outside_count_, first_outside_); });
-    unsigned int small_failure, large_failure;
-    {
-      PhaseTimer t(profile_, "integrate large (pool)");
-      large_failure = large_step_.integrate(large_, large_next_);
-    }
-    if (has_bodies) {
-      {
-        PhaseTimer t(profile_, "wait for the device's body reactions", SpanKind::wait);
-        body_sums_read.get();
-      }
-      PhaseTimer t(profile_, "rigid bodies: Box2D step (pool)");
-      add_fixed_sums({context.bodies.sums, HS_BODY_SUM_WORDS * context.body_count}, device_body_sums_);
-      context.advance_bodies();
-    } else {
-      body_sums_read.get();
-      context.advance_bodies();  // walls only, where Box2D moves them; a no-op without Box2D
-    }
-    {
-      PhaseTimer t(profile_, "sync 2: wait for the small integration", SpanKind::wait);
-      small_failure = integrated.get();
-    }
-    if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {
-      SmallState failed;
-      failed.id = ids_;
-      control_.post([&] {
-        pipeline_->commit();  // look at the failed values, then restore
-        pipeline_->download(failed);
-        pipeline_->commit();
-      }).get();
-      throw_if_blown_up(context.step, small_failure, large_failure, failed, large_next_, physics_);
-    }
-    control_.post([&] { pipeline_->commit(); }).get();
-    std::swap(large_, large_next_);
-    outside_.small_count = outside_count_;
-    outside_.first_small_id = first_outside_;
-    count_large_outside(large_, grid_, domain_max_, outside_);
+    PhaseTimer total(profile_, Phase::step);
+    const DeviceSide::Shape shape{!large_.position.empty() && !ids_.empty(),
+                                  reorder_.mode() != SortMode::off && !ids_.empty(), !context.bodies.empty()};
+    const DeviceSide::DrainOnUnwind drain(device_);
+    auto grid_started = device_.start_step(context, small_params(physics_, grid_, int(ids_.size()), int(context.walls.size())),
+                                           order_pending_ ? &new_order_ : nullptr, shape);
+    take_pending_order();
+    sort_during_grid_build(shape, grid_started.get());
+    auto grid_built = device_.after_grid(shape);
+    run(Phase::large_large, [&] { large_step_.collide_without_small(large_, context.walls, context.bodies); });
+    HostAccess access = wait(Phase::sync_grid, grid_built);
+    if (!shape.coupled) access.small.grid = grid_;
+    run(Phase::large_small, [&] { large_step_.collide_with_small(large_, access.small); });
+    run(Phase::merge, [&] { if (shape.coupled) large_step_.merge(access.external_force); });
+    DeviceSide::Integration integration = device_.integrate(shape, device_body_sums_);
+    const unsigned int large_failure = run(Phase::integrate_large, [&] { return large_step_.integrate(large_, large_next_); });
+    advance_bodies(context, shape, integration.body_sums);
+    const unsigned int small_failure = wait(Phase::sync_integration, integration.small_failure);
+    add_device_timings(device_.timings(), profile_);
+    end_step(context.step, small_failure, large_failure);
   }
 
   void read_state(SmallState& small, LargeState& large) override {
-    control_.post([&] { pipeline_->download(small); }).get();
+    device_.download(small);
     small.id = ids_;
     large = large_;
   }
@@ -160,11 +204,60 @@ class HeteroStepper final : public Stepper {
   const StepProfile& last_profile() const override { return profile_; }
   std::string description() const override {
     return std::string("hetero (OpenCL small pipeline on a control thread, large on the oneTBB pool, ") +
-           memory_mode_name(pipeline_->memory()) + " memory, sort " + sort_mode_name(reorder_.mode()) + ", device " +
-           pipeline_->device().name + ")";
+           memory_mode_name(device_.memory()) + " memory, sort " + sort_mode_name(reorder_.mode()) + ", device " +
+           device_.device_name() + ")";
   }
 
  private:
+  template <class F>
+  auto run(Phase phase, F&& work) -> decltype(work()) {
+    PhaseTimer t(profile_, phase);
+    return work();
+  }
+  template <class T>
+  T wait(Phase phase, std::future<T>& posted) {
+    PhaseTimer t(profile_, phase, SpanKind::wait);
+    return posted.get();
+  }
+
+  // The order found last step was handed to the device with this step's
+  // start; the slots' ids follow it.
+  void take_pending_order() {
+    if (!order_pending_) return;
+    apply_order<std::int32_t>(new_order_, ids_, scratch_ids_);
+    order_pending_ = false;
+  }
+  // On the pool, reading the positions the device's grid build reads.
+  void sort_during_grid_build(DeviceSide::Shape shape, std::span<const hs_float2> positions) {
+    if (!shape.sorting) return;
+    PhaseTimer t(profile_, Phase::sort);
+    reorder_.find_order(grid_, positions, ids_, new_order_);
+    order_pending_ = true;
+  }
+  // Box2D steps once the device's reactions on the bodies are in; walls
+  // only (or nothing) without bodies.
+  void advance_bodies(const StepContext& context, DeviceSide::Shape shape, std::future<void>& body_sums_read) {
+    if (!shape.bodies) {
+      body_sums_read.get();
+      return run(Phase::bodies, context.advance_bodies);
+    }
+    wait(Phase::body_reactions, body_sums_read);
+    PhaseTimer t(profile_, Phase::bodies);
+    add_fixed_sums({context.bodies.sums, HS_BODY_SUM_WORDS * context.body_count}, device_body_sums_);
+    context.advance_bodies();
+  }
+  // Keeps the integrated state, or throws with the failed values and keeps
+  // the state before the step.
+  void end_step(long long step, unsigned int small_failure, unsigned int large_failure) {
+    if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE)
+      throw_if_blown_up(step, small_failure, large_failure, device_.failed_values_and_restore(ids_), large_next_,
+                        physics_);
+    device_.commit();
+    std::swap(large_, large_next_);
+    outside_ = device_.outside();
+    count_large_outside(large_, grid_, domain_max_, outside_);
+  }
+
   PhysicsParams physics_;
   SmallReorder reorder_;
   std::vector<std::uint32_t> new_order_;
@@ -176,11 +269,9 @@ class HeteroStepper final : public Stepper {
   LargeState large_, large_next_;
   LargeParallel large_step_;
   std::vector<unsigned int> device_body_sums_;
-  int outside_count_ = 0, first_outside_ = -1;
   OutsideReport outside_;
   StepProfile profile_;
-  std::unique_ptr<ClSmallPipeline> pipeline_;
-  ControlThread control_;  // last: joined first, while the rest still exists
+  DeviceSide device_;  // last: its control thread stops first, while the rest still exists
 };
 
 }  // namespace

@@ -67,22 +67,13 @@ void LargeParallel::merge(std::span<hs_float2> external_force) {
 }
 
 unsigned int LargeParallel::integrate(const LargeState& current, LargeState& next) const {
-  next.position.resize(current.position.size());
-  next.velocity.resize(current.velocity.size());
-  next.radius = current.radius;
+  size_like(current, next);
   // min() is exact, associative and commutative: the result does not depend
   // on how the range is split.
   return parallel::reduce(
       0, current.position.size(), 256, HS_NO_FAILURE,
       [&](std::size_t lo, std::size_t hi, unsigned int failure) {
-        for (std::size_t i = lo; i != hi; ++i) {
-          next.position[i] = current.position[i];
-          next.velocity[i] = current.velocity[i];
-          const int code = hs_integrate(&next.position[i], &next.velocity[i], force_[i], physics_.large_inv_mass[i],
-                                        physics_.gravity, physics_.dt, current.radius[i]);
-          if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(i), code));
-        }
-        return failure;
+        return std::min(failure, integrate_large_range(current, force_, physics_, next, lo, hi));
       },
       [](unsigned int a, unsigned int b) { return std::min(a, b); }, "integrate large");
 }

@@ -11,28 +11,38 @@ class ReferenceStepper final : public HostStepper {
 
   void step(const StepContext& context) override {
     profile_.clear();
+    PhaseTimer total(profile_, Phase::step);
     const hs_small_params params =
         small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
     {
-      PhaseTimer t(profile_, "grid build");
+      PhaseTimer t(profile_, Phase::grid_build);
       build_grid_reference(grid_, small_.position, small_.id, cells_);
     }
     {
-      PhaseTimer t(profile_, "small-small and small-wall collision");
+      PhaseTimer t(profile_, Phase::small_collision);
       small_forces_reference(small_, cells_, context.walls, context.bodies, params, small_force_);
     }
     {
-      PhaseTimer t(profile_, "large collision");
-      large_forces_reference(large_, small_, cells_, context.walls, context.bodies, physics_, large_force_,
-                             external_force_);
+      PhaseTimer t(profile_, Phase::large_large);
+      large_forces_without_small_reference(large_, context.walls, context.bodies, physics_, large_force_);
+    }
+    {
+      PhaseTimer t(profile_, Phase::large_small);
+      add_large_small_forces_reference(large_, small_, cells_, physics_, large_force_, external_force_);
     }
     unsigned int small_failure, large_failure;
     {
-      PhaseTimer t(profile_, "integration");
+      PhaseTimer t(profile_, Phase::integrate_small);
       small_failure = integrate_small_host(small_, small_force_, external_force_, physics_, small_next_);
+    }
+    {
+      PhaseTimer t(profile_, Phase::integrate_large);
       large_failure = integrate_large(large_, large_force_, physics_, large_next_);
     }
-    context.advance_bodies();
+    {
+      PhaseTimer t(profile_, Phase::bodies);
+      context.advance_bodies();
+    }
     finish_step(context.step, small_failure, large_failure);
   }
 

@@ -276,40 +276,21 @@ void small_forces_parallel(const SmallState& small, const CellGrid& grid, std::s
 unsigned int integrate_small_parallel(const SmallState& current, const std::vector<hs_float2>& force,
                                       std::span<const hs_float2> external_force, const PhysicsParams& physics,
                                       SmallState& next, const hs_grid* grid, KnownCells* next_cells) {
-  next.position.resize(current.position.size());
-  next.velocity.resize(current.velocity.size());
-  next.id.resize(current.id.size());
+  size_like(current, next);
   if (next_cells) next_cells->cell_of.resize(current.position.size());
   struct Outcome {
     unsigned int failure = HS_NO_FAILURE;
     CellSurvey cells;
   };
-  // Locals, so the loop keeps them in registers: the stores below could
-  // otherwise alias the vectors' own pointers.
-  const hs_float2* position = current.position.data();
-  const hs_float2* velocity = current.velocity.data();
-  const std::int32_t* id = current.id.data();
-  const hs_float2* f = force.data();
-  const hs_float2* f_external = external_force.data();
-  hs_float2* next_position = next.position.data();
-  hs_float2* next_velocity = next.velocity.data();
-  std::int32_t* next_id = next.id.data();
+  const SmallIntegration integration(current, force, external_force, physics, next);
   int* next_cell = next_cells ? next_cells->cell_of.data() : nullptr;
   const hs_grid g = grid ? *grid : hs_grid{};
-  const float inv_mass = physics.small_inv_mass, dt = physics.dt, radius = physics.small_radius;
-  const hs_float2 gravity = physics.gravity;
   const Outcome outcome = parallel::reduce(
       0, current.position.size(), kGrain, Outcome{},
       [&](std::size_t lo, std::size_t hi, Outcome out) {
-        for (std::size_t i = lo; i != hi; ++i) {
-          next_id[i] = id[i];  // here rather than before: one pass, in parallel
-          hs_float2 p = position[i], v = velocity[i];
-          const int code = hs_integrate(&p, &v, f[i] + f_external[i], inv_mass, gravity, dt, radius);
-          next_position[i] = p;
-          next_velocity[i] = v;
-          if (code != HS_STEP_OK) out.failure = std::min(out.failure, hs_failure(unsigned(id[i]), code));
-        }
+        out.failure = std::min(out.failure, integration.run(lo, hi));
         if (next_cell) {  // the chunk's cells, four at a time, from positions still in the cache
+          const hs_float2* next_position = integration.next_position;
           std::size_t i = lo;
           for (; i + 4 <= hi; i += 4) cell_index_four(g, next_position + i, next_cell + i);
           for (; i != hi; ++i) next_cell[i] = hs_cell_index(g, next_position[i]);

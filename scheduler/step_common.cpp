@@ -2,38 +2,60 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <string_view>
+#include <utility>
 
 namespace hetsim {
+namespace {
+
+// Where each device command's time goes in the step's profile. The large
+// particles' one force kernel also takes their large-large and wall terms:
+// it counts as large-small, the bulk of its work.
+constexpr std::pair<std::string_view, Phase> kCommandPhases[] = {
+    {"permute_small", Phase::sort},
+    {"clear_cell_counts", Phase::grid_build},    {"clear_cell_starts", Phase::grid_build},
+    {"grid_assign", Phase::grid_build},          {"scan_chunk_sums", Phase::grid_build},
+    {"scan_chunk_write", Phase::grid_build},     {"grid_rows", Phase::grid_build},
+    {"grid_scatter", Phase::grid_build},         {"grid_sort_cells", Phase::grid_build},
+    {"collide_small", Phase::small_collision},   {"collide_bodies_small", Phase::small_collision},
+    {"large_small_count", Phase::large_small},   {"large_forces", Phase::large_small},
+    {"clear_reaction_counts", Phase::merge},     {"reaction_rank", Phase::merge},
+    {"reaction_scatter", Phase::merge},          {"reaction_sort", Phase::merge},
+    {"merge_reactions", Phase::merge},           {"integrate_small", Phase::integrate_small},
+    {"integrate_large", Phase::integrate_large},
+};
+
+}  // namespace
+
+void add_device_timings(const std::vector<LaunchLog::Timing>& timings, StepProfile& profile) {
+  for (const LaunchLog::Timing& t : timings)
+    for (const auto& [name, phase] : kCommandPhases)
+      if (name == t.name) profile[phase] += t.ms;
+}
+
+void size_like(const SmallState& current, SmallState& next) {
+  next.position.resize(current.position.size());
+  next.velocity.resize(current.velocity.size());
+  next.id.resize(current.id.size());
+}
+
+void size_like(const LargeState& current, LargeState& next) {
+  next.position.resize(current.position.size());
+  next.velocity.resize(current.velocity.size());
+  next.radius = current.radius;
+}
 
 unsigned int integrate_large(const LargeState& current, const std::vector<hs_float2>& force,
                              const PhysicsParams& physics, LargeState& next) {
-  unsigned int failure = HS_NO_FAILURE;
-  next.position = current.position;
-  next.velocity = current.velocity;
-  next.radius = current.radius;
-  for (std::size_t i = 0; i < current.position.size(); ++i) {
-    const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i],
-                                  physics.large_inv_mass[i], physics.gravity, physics.dt,
-                                  current.radius[i]);
-    if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(i), code));
-  }
-  return failure;
+  size_like(current, next);
+  return integrate_large_range(current, force, physics, next, 0, current.position.size());
 }
 
 unsigned int integrate_small_host(const SmallState& current, const std::vector<hs_float2>& force,
                                   const std::vector<hs_float2>& external_force,
                                   const PhysicsParams& physics, SmallState& next) {
-  unsigned int failure = HS_NO_FAILURE;
-  next.position = current.position;
-  next.velocity = current.velocity;
-  next.id = current.id;
-  for (std::size_t i = 0; i < current.position.size(); ++i) {
-    const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i] + external_force[i],
-                                  physics.small_inv_mass, physics.gravity, physics.dt,
-                                  physics.small_radius);
-    if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(current.id[i]), code));
-  }
-  return failure;
+  size_like(current, next);
+  return SmallIntegration(current, force, external_force, physics, next).run(0, current.position.size());
 }
 
 void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int large_failure,

@@ -2,25 +2,91 @@
 // blow-up check and the domain check of large particles.
 #pragma once
 
+#include <algorithm>
+#include <cstdint>
 #include <span>
 
+#include "host/cl_runtime.h"
 #include "host/physics.h"
+#include "host/step_profile.h"
 #include "host/state.h"
 #include "host/step_types.h"
 
 namespace hetsim {
 
-// Integrates large particles from `current` into `next` (positions and
-// velocities only). Returns min(hs_failure(index, code)) over failing particles, or
-// HS_NO_FAILURE: the encoding the kernels use (a large particle's index is its
-// id; small particles report their id, not their slot).
+// The one host integration of each group (the kernels are the device's):
+// slots [lo, hi) from `current` into `next`, which is sized already. Returns
+// min(hs_failure(id, code)) over failing particles, or HS_NO_FAILURE: the
+// encoding the kernels use (a large particle's index is its id; small
+// particles report their id, not their slot).
+inline unsigned int integrate_large_range(const LargeState& current, std::span<const hs_float2> force,
+                                          const PhysicsParams& physics, LargeState& next, std::size_t lo,
+                                          std::size_t hi) {
+  unsigned int failure = HS_NO_FAILURE;
+  for (std::size_t i = lo; i != hi; ++i) {
+    next.position[i] = current.position[i];
+    next.velocity[i] = current.velocity[i];
+    const int code = hs_integrate(&next.position[i], &next.velocity[i], force[i], physics.large_inv_mass[i],
+                                  physics.gravity, physics.dt, current.radius[i]);
+    if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(i), code));
+  }
+  return failure;
+}
+
+// The small particles' arrays as plain pointers, so the loop keeps them in
+// registers (the stores could otherwise alias the vectors' own pointers).
+struct SmallIntegration {
+  SmallIntegration(const SmallState& current, std::span<const hs_float2> small_force,
+                   std::span<const hs_float2> large_small_force, const PhysicsParams& physics, SmallState& next)
+      : position(current.position.data()),
+        velocity(current.velocity.data()),
+        id(current.id.data()),
+        force(small_force.data()),
+        external_force(large_small_force.data()),
+        next_position(next.position.data()),
+        next_velocity(next.velocity.data()),
+        next_id(next.id.data()),
+        inv_mass(physics.small_inv_mass),
+        dt(physics.dt),
+        radius(physics.small_radius),
+        gravity(physics.gravity) {}
+  const hs_float2 *position, *velocity;
+  const std::int32_t* id;
+  const hs_float2 *force, *external_force;
+  hs_float2 *next_position, *next_velocity;
+  std::int32_t* next_id;
+  float inv_mass, dt, radius;
+  hs_float2 gravity;
+
+  unsigned int run(std::size_t lo, std::size_t hi) const {
+    unsigned int failure = HS_NO_FAILURE;
+    for (std::size_t i = lo; i != hi; ++i) {
+      next_id[i] = id[i];
+      hs_float2 p = position[i], v = velocity[i];
+      const int code = hs_integrate(&p, &v, force[i] + external_force[i], inv_mass, gravity, dt, radius);
+      next_position[i] = p;
+      next_velocity[i] = v;
+      if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(id[i]), code));
+    }
+    return failure;
+  }
+};
+
+// Sizes `next` like `current` (what the integrations above expect).
+void size_like(const SmallState& current, SmallState& next);
+void size_like(const LargeState& current, LargeState& next);
+
+// Serially, every particle (the reference).
 unsigned int integrate_large(const LargeState& current, const std::vector<hs_float2>& force,
                              const PhysicsParams& physics, LargeState& next);
-
-// Integrates small particles on the host (reference and CPU paths).
 unsigned int integrate_small_host(const SmallState& current, const std::vector<hs_float2>& force,
                                   const std::vector<hs_float2>& external_force,
                                   const PhysicsParams& physics, SmallState& next);
+
+// Adds each device command's time (LaunchLog, after the step) to its phase;
+// a command of no phase (a copy between host and device) counts only in the
+// whole step.
+void add_device_timings(const std::vector<LaunchLog::Timing>& timings, StepProfile& profile);
 
 // Throws BlowUpError for the first failure: small particles before large.
 // `small_next`/`large_next` hold the values that failed.

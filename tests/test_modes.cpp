@@ -7,7 +7,10 @@
 #include <cstring>
 #include <algorithm>
 #include <random>
+#include <set>
+#include <thread>
 
+#include "scheduler/control_thread.h"
 #include "scheduler/large_broadphase.h"
 #include "scheduler/large_parallel.h"
 #include "host/reference.h"
@@ -301,6 +304,86 @@ TEST(Broadphase, CandidatesPerParticleStayBoundedAt20000) {
     }
     EXPECT_LT(double(total) / double(n), 30.0) << n << " particles";
   }
+}
+
+}  // namespace
+}  // namespace hetsim
+
+namespace hetsim {
+namespace {
+
+// The profile has one slot per phase in every mode; each mode fills the
+// phases it runs (the device's from its events) and leaves the rest at 0.
+TEST(Phases, EveryModeFillsThePhasesItRuns) {
+  const Scene scene = test::random_scene(31, 2500, 60, true, 0.3f);
+  const Phase computed[] = {Phase::grid_build, Phase::small_collision, Phase::large_small, Phase::integrate_small,
+                            Phase::integrate_large};
+  for (Mode mode : {Mode::reference, Mode::cpu, Mode::gpu, Mode::hetero}) {
+    Simulation sim(scene, {mode, ""});
+    test::run(sim, 3);
+    const StepProfile& p = sim.last_profile();
+    for (Phase phase : computed) {
+      EXPECT_GT(p[phase], 0.0) << mode_name(mode) << ": " << name_of(phase);
+    }
+    EXPECT_GT(p[Phase::step], 0.0) << mode_name(mode);
+    if (mode != Mode::gpu) {  // the gpu mode's one large-particle kernel counts as large-small
+      EXPECT_GT(p[Phase::large_large], 0.0) << mode_name(mode);
+    }
+    const bool merged = mode == Mode::cpu || mode == Mode::gpu || mode == Mode::hetero;
+    EXPECT_EQ(p[Phase::merge] > 0.0, merged) << mode_name(mode);
+    EXPECT_EQ(p[Phase::sync_grid] > 0.0, mode == Mode::hetero) << mode_name(mode);
+    EXPECT_EQ(p[Phase::sort], 0.0) << mode_name(mode) << ": no sorting asked for";
+    // Serial phases lie inside the step.
+    if (mode == Mode::reference) {
+      double sum = 0.0;
+      for (std::size_t k = 1; k < kPhaseCount; ++k) sum += p.ms[k];
+      EXPECT_LE(sum, p[Phase::step]);
+    }
+  }
+}
+
+TEST(Phases, SortingIsTimedWhereItRuns) {
+  const Scene scene = test::random_scene(32, 2500, 20, true, 0.3f);
+  for (Mode mode : {Mode::cpu, Mode::hetero}) {
+    Simulation sim(scene, {mode, "", 0, true, SortMode::incremental});
+    test::run(sim, 3);
+    EXPECT_GT(sim.last_profile()[Phase::sort], 0.0) << mode_name(mode);
+  }
+}
+
+TEST(Phases, EachHasOneIdAndOneLabel) {
+  std::set<std::string> ids, labels;
+  for (const auto& [phase, id] : EnumNames<Phase>::table) {
+    ids.insert(id);
+    labels.insert(phase_label(phase));
+    EXPECT_EQ(parse_enum<Phase>(id), phase);
+  }
+  EXPECT_EQ(ids.size(), kPhaseCount);
+  EXPECT_EQ(labels.size(), kPhaseCount);
+}
+
+// The control thread runs jobs in order: drain() returns once every job
+// posted before it ran (the hetero step's guard when a pool phase throws).
+TEST(ControlThread, DrainWaitsForEveryPostedJob) {
+  ControlThread control;
+  std::vector<int> ran;
+  for (int k = 0; k < 5; ++k)
+    (void)control.post([&ran, k] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      ran.push_back(k);
+    });
+  control.drain();
+  EXPECT_EQ(ran, (std::vector<int>{0, 1, 2, 3, 4}));
+}
+
+TEST(ControlThread, AJobsExceptionReachesItsFutureAndLaterJobsStillRun) {
+  ControlThread control;
+  bool later = false;
+  auto failing = control.post([]() -> int { throw Error("job failed"); });
+  (void)control.post([&] { later = true; });
+  EXPECT_THROW(failing.get(), Error);
+  control.drain();
+  EXPECT_TRUE(later);
 }
 
 }  // namespace
