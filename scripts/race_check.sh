@@ -5,11 +5,10 @@
 # its synchronisation would be invisible to the sanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cmake -S . -B build-tsan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHETSIM_PARALLEL_STD_THREADS=ON \
-  -DCMAKE_CXX_FLAGS="-fsanitize=thread" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >/dev/null
-cmake --build build-tsan -j "$(nproc)" --target hetsim_tests
+cmake --preset tsan >/dev/null
+cmake --build --preset tsan -j "$(nproc)"
 mkdir -p build-tsan/pocl-cache
 POCL_CACHE_DIR="$PWD/build-tsan/pocl-cache" TSAN_OPTIONS="halt_on_error=1 exitcode=66" \
   ./build-tsan/tests/hetsim_tests \
-  --gtest_filter='Determinism.*:Merge.*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/hetero*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/cpu*:Modes/WithSorting.*:Bodies.EveryModeMatchesTheReferenceBitForBit'
+  --gtest_filter='Determinism.*:Merge.*:ControlThread.*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/hetero*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/cpu*:Modes/WithSorting.*:Bodies.EveryModeMatchesTheReferenceBitForBit'
 echo "race check: no data race reported"

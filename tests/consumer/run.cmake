@@ -1,0 +1,25 @@
+# ctest's install.consumer and subproject.consumer: builds tests/consumer
+# against an install of BUILD_DIR into WORK_DIR/prefix (MODE=install) or
+# against the source tree SOURCE_DIR (MODE=subproject), then runs it on SCENE.
+function(run)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE result OUTPUT_VARIABLE out ERROR_VARIABLE out)
+  if(NOT result EQUAL 0)
+    list(JOIN ARGN " " command)
+    message(FATAL_ERROR "${command} failed (${result}):\n${out}")
+  endif()
+  message("${out}")
+endfunction()
+
+file(REMOVE_RECURSE ${WORK_DIR})
+if(MODE STREQUAL "install")
+  run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix)
+  set(configure -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix)
+else()
+  set(configure -DHETSIM_SOURCE=${SOURCE_DIR})
+endif()
+run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/consumer -B ${WORK_DIR}/build -DCMAKE_BUILD_TYPE=Release ${configure})
+run(${CMAKE_COMMAND} --build ${WORK_DIR}/build -j 2 --target consumer)
+run(${WORK_DIR}/build/consumer ${SCENE})
+if(MODE STREQUAL "install" AND NOT EXISTS ${WORK_DIR}/prefix/bin/hetsim)
+  message(FATAL_ERROR "the install has no bin/hetsim")
+endif()
