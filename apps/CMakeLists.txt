@@ -1,5 +1,6 @@
-# What the applications share: run summaries and their writers, the profiler.
-add_library(hetsim_apps STATIC output.cpp profile.cpp)
+# What the applications share: run summaries and their writers, the profiler
+# (the command, its statistics, the Chrome trace, the timeline).
+add_library(hetsim_apps STATIC output.cpp profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp)
 target_link_libraries(hetsim_apps PUBLIC hetsim PRIVATE hetsim_options nlohmann_json::nlohmann_json)
 
 add_executable(hetsim_cli cli.cpp)

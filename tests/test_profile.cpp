@@ -10,7 +10,9 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "apps/chrome_trace.h"
 #include "apps/profile.h"
+#include "apps/profile_summary.h"
 #include "tests/test_support.h"
 
 namespace hetsim {

@@ -1,0 +1,18 @@
+// The paper's Fig. 4 for traced runs: per run a block of rows, one per
+// thread and one for the device queue, over a window from the middle of the
+// run, stacked on one time axis, as SVG.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "apps/profile_summary.h"
+#include "apps/traced_run.h"
+
+namespace hetsim {
+
+// window_ms <= 0: two of the slowest run's median steps.
+std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<ProfileSummary>& summaries,
+                         double window_ms);
+
+}  // namespace hetsim
