@@ -1,7 +1,10 @@
 # What the applications share: run summaries and their writers, the profiler
-# (the command, its statistics, the Chrome trace, the timeline).
-add_library(hetsim_apps STATIC output.cpp profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp)
-target_link_libraries(hetsim_apps PUBLIC hetsim PRIVATE hetsim_options nlohmann_json::nlohmann_json)
+# (the command, its statistics, the Chrome trace, the timeline), and SVG to
+# PNG through librsvg and cairo.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0 cairo)
+add_library(hetsim_apps STATIC output.cpp profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp svg_to_png.cpp)
+target_link_libraries(hetsim_apps PUBLIC hetsim PRIVATE hetsim_options nlohmann_json::nlohmann_json PkgConfig::RSVG)
 
 add_executable(hetsim_cli cli.cpp)
 set_target_properties(hetsim_cli PROPERTIES OUTPUT_NAME hetsim RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

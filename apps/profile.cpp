@@ -2,14 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
 #include "apps/chrome_trace.h"
 #include "apps/output.h"
 #include "apps/profile_summary.h"
+#include "apps/svg_to_png.h"
 #include "apps/timeline.h"
 #include "host/errors.h"
 
@@ -93,13 +92,9 @@ std::vector<std::string> run_profile(const ProfileOptions& options) {
   }
   const std::string svg = timeline_svg(runs, summaries, options.window_ms);
   write("timeline.svg", svg);
-  const std::string svg_path = options.out_dir + "/timeline.svg", png_path = options.out_dir + "/timeline.png";
-  const std::string convert = "rsvg-convert -o '" + png_path + "' '" + svg_path + "' 2>/dev/null";
-  if (std::system("command -v rsvg-convert >/dev/null 2>&1") == 0 && std::system(convert.c_str()) == 0) {
-    written.push_back(png_path);
-  } else {
-    std::fprintf(stderr, "hetsim profile: no PNG: rsvg-convert is missing (apt-get install librsvg2-bin); the SVG is written\n");
-  }
+  const std::string png_path = options.out_dir + "/timeline.png";
+  svg_to_png(svg, png_path);
+  written.push_back(png_path);
   write("summary.json", summary_json(runs, summaries));
   write("summary.md", summary_markdown({options.scene_path, options.steps, options.warmup}, runs, summaries));
   return written;

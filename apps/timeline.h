@@ -1,6 +1,6 @@
 // The paper's Fig. 4 for traced runs: per run a block of rows, one per
 // thread and one for the device queue, over a window from the middle of the
-// run, stacked on one time axis, as SVG.
+// run, stacked on one time axis, as SVG (apps/svg_to_png.h makes the PNG).
 #pragma once
 
 #include <string>

@@ -24,9 +24,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/svg_to_png.h"
 #include "bench/bench_common.h"
 #include "bench/box2d_peer.h"
 #include "host/cl_runtime.h"
+#include "host/errors.h"
 #include "bench/suite_scenes.h"
 
 using namespace hetsim;
@@ -153,13 +155,9 @@ void write_plot(const std::vector<Row>& rows, const std::string& dir) {
   }
   svg << "</svg>\n";
   const std::string svg_path = dir + "/plot.svg", png_path = dir + "/plot.png";
-  std::ofstream(svg_path) << svg.str();
-  const std::string convert = "rsvg-convert -o '" + png_path + "' '" + svg_path + "' 2>/dev/null";
-  if (std::system("command -v rsvg-convert >/dev/null 2>&1") == 0 && std::system(convert.c_str()) == 0)
-    std::printf("bench_suite: wrote %s\n", png_path.c_str());
-  else
-    std::fprintf(stderr, "bench_suite: no PNG: rsvg-convert is missing (apt-get install librsvg2-bin); wrote %s\n",
-                 svg_path.c_str());
+  if (!(std::ofstream(svg_path) << svg.str())) throw Error("cannot write '" + svg_path + "'");
+  svg_to_png(svg.str(), png_path);
+  std::printf("bench_suite: wrote %s\n", png_path.c_str());
 }
 
 }  // namespace
@@ -322,7 +320,12 @@ int main(int argc, char** argv) {
       md << line;
     }
   }
-  write_plot(rows, out_dir);
   std::printf("\nbench_suite: wrote %s/results.{csv,json,md} in %.0f s\n", out_dir.c_str(), seconds);
+  try {
+    write_plot(rows, out_dir);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "bench_suite: error: %s\n", e.what());
+    return 1;
+  }
   return 0;
 }

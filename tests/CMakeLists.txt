@@ -5,6 +5,10 @@ add_executable(hetsim_tests
   test_support.cpp test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
   test_cli.cpp test_modes.cpp test_zorder.cpp test_profile.cpp test_bodies.cpp)
 target_link_libraries(hetsim_tests PRIVATE hetsim_apps hetsim_scheduler hetsim_options nlohmann_json::nlohmann_json GTest::gtest_main)
+# cairo reads the profiler's PNG back.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+target_link_libraries(hetsim_tests PRIVATE PkgConfig::CAIRO)
 target_compile_definitions(hetsim_tests PRIVATE
   HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HETSIM_CLI="$<TARGET_FILE:hetsim_cli>")
 add_dependencies(hetsim_tests hetsim_cli)

@@ -1,18 +1,27 @@
 // The timeline profiler: valid Trace Event JSON with the expected tracks and
 // phases, spans that nest within each thread, device spans inside their host
-// enqueue-to-completion window, and a summary that agrees with the spans.
+// enqueue-to-completion window, a summary that agrees with the spans, and a
+// timeline PNG that is a real picture of the SVG's size; SVG to PNG errors
+// name the file.
+#include <cairo.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <set>
 
 #include "apps/chrome_trace.h"
 #include "apps/profile.h"
 #include "apps/profile_summary.h"
+#include "apps/svg_to_png.h"
+#include "host/errors.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
@@ -28,6 +37,42 @@ const std::vector<TracedRun>& runs() {
     return r;
   }();
   return traced;
+}
+
+// A PNG read back: its size, and how many of its pixels are not white.
+struct PngImage {
+  int width = 0, height = 0;
+  long long non_white = 0;
+};
+
+PngImage read_png(const std::string& path) {
+  const std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
+      cairo_image_surface_create_from_png(path.c_str()), cairo_surface_destroy);
+  EXPECT_EQ(cairo_surface_status(surface.get()), CAIRO_STATUS_SUCCESS) << path;
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) return {};
+  PngImage image;
+  image.width = cairo_image_surface_get_width(surface.get());
+  image.height = cairo_image_surface_get_height(surface.get());
+  const unsigned char* data = cairo_image_surface_get_data(surface.get());
+  const int stride = cairo_image_surface_get_stride(surface.get());
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x) {
+      std::uint32_t pixel;  // premultiplied ARGB in native order
+      std::memcpy(&pixel, data + std::ptrdiff_t(y) * stride + 4 * x, 4);
+      if (pixel != 0xffffffffu) ++image.non_white;
+    }
+  return image;
+}
+
+// What an error says, or "" if none was thrown.
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
 }
 
 TEST(Profile, TraceIsValidTraceEventJsonWithTheExpectedTracksAndPhases) {
@@ -146,6 +191,57 @@ TEST(Profile, CommandWritesTracesPictureAndSummary) {
   const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("shared memory"), std::string::npos);
   EXPECT_NE(text.find("device work"), std::string::npos);
+
+  // The PNG: listed, of the SVG's size, and drawn (rows, labels and axis,
+  // not a white page).
+  EXPECT_NE(std::find(files.begin(), files.end(), dir + "/timeline.png"), files.end());
+  std::smatch size;
+  ASSERT_TRUE(std::regex_search(text, size, std::regex("<svg [^>]*width='([0-9.]+)' height='([0-9.]+)'")));
+  const PngImage png = read_png(dir + "/timeline.png");
+  EXPECT_EQ(png.width, int(std::ceil(std::stod(size[1]))));
+  EXPECT_EQ(png.height, int(std::ceil(std::stod(size[2]))));
+  EXPECT_GT(png.non_white, (long long)png.width * png.height / 20) << "the timeline PNG is nearly blank";
+}
+
+TEST(Profile, CommandNamesAnOutputFolderItCannotCreate) {
+  const std::string file = ::testing::TempDir() + "hetsim_profile_not_a_folder";
+  std::ofstream(file) << "a file, not a folder\n";
+  ProfileOptions o;
+  o.scene_path = std::string(HETSIM_SOURCE_DIR) + "/scenes/settling_column.json";
+  o.out_dir = file + "/out";
+  o.runs = {{"shared", {Mode::hetero, "", 0, true}}};
+  EXPECT_NE(error_of([&] { run_profile(o); }).find("'" + o.out_dir + "'"), std::string::npos);
+}
+
+TEST(SvgToPng, WritesAnImageOfTheSvgsSizeWithItsShapesAndText) {
+  const std::string path = ::testing::TempDir() + "hetsim_svg_to_png.png";
+  std::filesystem::remove(path);
+  svg_to_png("<svg xmlns='http://www.w3.org/2000/svg' width='120' height='50' font-family='DejaVu Sans'>"
+             "<rect width='100%' height='100%' fill='white'/><rect x='0' y='0' width='10' height='10' fill='#ff0000'/>"
+             "<text x='20' y='35' font-size='20'>hetsim</text></svg>",
+             path);
+  const PngImage png = read_png(path);
+  EXPECT_EQ(png.width, 120);
+  EXPECT_EQ(png.height, 50);
+  EXPECT_GT(png.non_white, 100 + 40) << "the red square and the text";
+}
+
+TEST(SvgToPng, AnUnwritablePathIsAnErrorNamingIt) {
+  const std::string file = ::testing::TempDir() + "hetsim_svg_to_png_not_a_folder";
+  std::ofstream(file) << "a file, not a folder\n";
+  const std::string path = file + "/timeline.png";
+  const std::string message = error_of([&] {
+    svg_to_png("<svg xmlns='http://www.w3.org/2000/svg' width='10' height='10'/>", path);
+  });
+  EXPECT_NE(message.find("'" + path + "'"), std::string::npos) << message;
+}
+
+TEST(SvgToPng, ABadSvgIsAnErrorNamingThePng) {
+  const std::string path = ::testing::TempDir() + "hetsim_svg_to_png_bad.png";
+  for (const char* svg : {"<svg xmlns='http://www.w3.org/2000/svg' width='10' height='10'>", "not an svg at all"}) {
+    const std::string message = error_of([&] { svg_to_png(svg, path); });
+    EXPECT_NE(message.find("'" + path + "'"), std::string::npos) << svg << ": " << message;
+  }
 }
 
 }  // namespace
