@@ -1,62 +1,29 @@
-// hetsim: the command-line tool.
-//   hetsim run SCENE [--steps N] [--mode gpu|reference] [--device D] [--out FILE.csv] [--report FILE.json]
-//   hetsim devices
+// hetsim: the command-line tool (`hetsim --help`, `hetsim run --help`).
+//   hetsim run SCENE [options]      simulate, write the state and a report
+//   hetsim profile SCENE [options]  trace the step in several modes
+//   hetsim devices                  list the OpenCL devices
+// Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up.
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
-#include <iostream>
+#include <cstdlib>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
-#include "host/cl_runtime.h"
-#include "host/errors.h"
+#include "apps/cli_options.h"
 #include "apps/output.h"
 #include "apps/profile.h"
 #include "hetsim/simulation.h"
+#include "host/cl_runtime.h"
+#include "host/errors.h"
 
 namespace {
 
 using namespace hetsim;
 
-constexpr const char* kUsage =
-    "usage:\n"
-    "  hetsim run SCENE [--steps N] [--mode hetero|gpu|cpu|reference] [--memory shared|copy]\n"
-    "                   [--sort off|incremental|full] [--threads N] [--pocl-threads N] [--device D]\n"
-    "                   [--out FILE.csv] [--report FILE.json] [--quiet]\n"
-    "  hetsim profile SCENE [--steps N] [--runs shared,copy,...] [--window-ms W] [--out DIR]\n"
-    "  hetsim devices\n"
-    "\n"
-    "run      simulate SCENE (a JSON file, see docs/scenes.md) for N steps (default 1000)\n"
-    "         --mode hetero     small particles on the OpenCL device, driven by a control\n"
-    "                           thread, large ones on the oneTBB pool, concurrently (default)\n"
-    "         --mode gpu        the small pipeline on the device, large particles on the host\n"
-    "         --mode cpu        everything on the oneTBB pool\n"
-    "         --mode reference  the single-threaded host reference\n"
-    "         --memory shared   hetero: zero-copy buffers read and written in place (default)\n"
-    "         --memory copy     hetero: device-only buffers and explicit copies\n"
-    "         --sort S          Z-order sorting of small particles on the CPU threads, hetero and\n"
-    "                           cpu modes: off (default), incremental (block transition sort), full\n"
-    "         --threads N       oneTBB worker threads (default: all cores)\n"
-    "         --pocl-threads N  PoCL's worker threads (sets POCL_MAX_PTHREAD_COUNT)\n"
-    "         --device D        device index, type (gpu/cpu) or name part; default $HETSIM_DEVICE,\n"
-    "                           else the first GPU, else the first CPU device\n"
-    "         --out FILE.csv    final (or last good) state: group,id,x,y,vx,vy,radius\n"
-    "         --report FILE.json  steps, dt, counts, step_ms, kinetic_energy, momentum\n"
-    "profile  trace SCENE in each run (default shared,copy: the hetero mode's memory modes;\n"
-    "         also gpu, cpu, reference, sorted) for N steps (default 20) and write to DIR\n"
-    "         (default profile-out): trace_RUN.json (Chrome Trace Event, for Perfetto),\n"
-    "         timeline.svg/.png (Fig. 4: a row per thread, W ms wide, default 33, 0 = fitted),\n"
-    "         summary.md and summary.json\n"
-    "devices  list OpenCL platforms and devices\n"
-    "\n"
-    "exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up\n";
-
-struct UsageError : Error {
-  using Error::Error;
-};
+constexpr int kBlowUpStatus = 3;
 
 struct RunOptions {
   std::string scene;
@@ -66,57 +33,83 @@ struct RunOptions {
   bool quiet = false;
 };
 
-long long parse_count(const std::string& flag, const std::string& text) {
-  std::size_t used = 0;
-  long long value = -1;
-  try {
-    value = std::stoll(text, &used);
-  } catch (const std::exception&) {
-  }
-  if (used != text.size() || value < 0) throw UsageError(flag + " expects a whole number >= 0, got '" + text + "'");
-  return value;
+// `hetsim run`'s options into `o`; --memory and --pocl-threads land in
+// `memory` and `pocl_threads`, applied after parsing.
+void add_run_options(CLI::App& run, RunOptions& o, MemoryMode& memory, std::optional<int>& pocl_threads) {
+  run.add_option("SCENE", o.scene, "a JSON scene (docs/scenes.md)")->required()->type_name("FILE");
+  cli::add_count(run, "--steps", o.steps, "steps to simulate", 0LL);
+  cli::add_enum(run, "--mode", o.sim.mode,
+                "the execution mode\n"
+                "hetero     small particles on the OpenCL device, driven by a control\n"
+                "           thread, large ones on the oneTBB pool, concurrently\n"
+                "gpu        the small pipeline on the device, large particles on the host\n"
+                "cpu        everything on the oneTBB pool\n"
+                "reference  the single-threaded host reference");
+  cli::add_enum(run, "--memory", memory,
+                "the hetero mode's memory\n"
+                "shared  zero-copy buffers read and written in place\n"
+                "copy    device-only buffers and explicit copies");
+  cli::add_enum(run, "--sort", o.sim.sort,
+                "Z-order sorting of the small particles on the CPU threads\n"
+                "(hetero and cpu modes)\n"
+                "incremental  a block transition sort\n"
+                "full         std::sort");
+  cli::add_count(run, "--threads", o.sim.threads, "oneTBB worker threads; 0: all cores", 0)->default_str("0");
+  run.add_option_function<int>("--pocl-threads", [&pocl_threads](int n) { pocl_threads = n; },
+                               "PoCL's worker threads (sets POCL_MAX_PTHREAD_COUNT)")
+      ->type_name("N")
+      ->check(cli::whole_number(0, std::numeric_limits<int>::max()));
+  run.add_option("--device", o.sim.device,
+                 "the OpenCL device: an index (hetsim devices), a type (gpu, cpu,\n"
+                 "accelerator) or part of a name; default $HETSIM_DEVICE, else the\n"
+                 "first GPU, else the first CPU device")
+      ->type_name("D");
+  run.add_option_function<std::string>("--out", [&o](const std::string& path) { o.out = path; },
+                                       "the final (or last good) state: group,id,x,y,vx,vy,radius")
+      ->type_name("FILE.csv");
+  run.add_option_function<std::string>("--report", [&o](const std::string& path) { o.report = path; },
+                                       "JSON: steps, dt, counts, step_ms, kinetic_energy, momentum,\n"
+                                       "particles outside, status, phase_ms")
+      ->type_name("FILE.json");
+  run.add_flag("--quiet", o.quiet, "no summary and no progress bar");
 }
 
-RunOptions parse_run(const std::vector<std::string>& args) {
-  RunOptions o;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
-      return args[++i];
-    };
-    if (a == "--steps") o.steps = parse_count(a, value());
-    else if (a == "--mode") {
-      try {
-        o.sim.mode = parse_mode(value());
-      } catch (const Error& e) {
-        throw UsageError(e.what());
-      }
-    } else if (a == "--device") o.sim.device = value();
-    else if (a == "--memory") {
-      const std::string m = value();
-      if (m != "shared" && m != "copy") throw UsageError("--memory expects shared or copy, got '" + m + "'");
-      o.sim.shared_memory = m == "shared";
-    } else if (a == "--sort") {
-      const std::string m = value();
-      if (m == "off") o.sim.sort = SortMode::off;
-      else if (m == "incremental") o.sim.sort = SortMode::incremental;
-      else if (m == "full") o.sim.sort = SortMode::full;
-      else throw UsageError("--sort expects off, incremental or full, got '" + m + "'");
-    } else if (a == "--threads") o.sim.threads = int(parse_count(a, value()));
-    else if (a == "--pocl-threads") {
-      // Read by PoCL when the platform first loads, which is after this.
-      setenv("POCL_MAX_PTHREAD_COUNT", std::to_string(parse_count(a, value())).c_str(), 1);
-    }
-    else if (a == "--out") o.out = value();
-    else if (a == "--report") o.report = value();
-    else if (a == "--quiet") o.quiet = true;
-    else if (!a.empty() && a[0] == '-') throw UsageError("unknown option '" + a + "'");
-    else if (o.scene.empty()) o.scene = a;
-    else throw UsageError("unexpected argument '" + a + "' (one scene per run)");
+// --runs: the hetero mode's memory modes (shared, copy), sorted (shared
+// with incremental sorting), or an execution mode.
+std::optional<ProfileRun> profile_run(const std::string& label) {
+  if (label == "shared") return ProfileRun{label, {Mode::hetero, "", 0, true}};
+  if (label == "copy") return ProfileRun{label, {Mode::hetero, "", 0, false}};
+  if (label == "sorted") return ProfileRun{label, {Mode::hetero, "", 0, true, SortMode::incremental}};
+  try {
+    return ProfileRun{label, {parse_mode(label), "", 0, true}};
+  } catch (const Error&) {
+    return std::nullopt;
   }
-  if (o.scene.empty()) throw UsageError("run needs a SCENE file");
-  return o;
+}
+
+void add_profile_options(CLI::App& profile, ProfileOptions& o, std::vector<std::string>& runs) {
+  profile.add_option("SCENE", o.scene_path, "a JSON scene (docs/scenes.md)")->required()->type_name("FILE");
+  cli::add_count(profile, "--steps", o.steps, "traced steps", 1);
+  const CLI::Validator known_run(
+      [](std::string& label) -> std::string {
+        return profile_run(label) ? "" : "unknown run '" + label + "' (expected shared, copy, sorted, gpu, cpu or reference)";
+      },
+      "");
+  profile.add_option("--runs", runs,
+                     "the runs, comma-separated\n"
+                     "shared, copy  the hetero mode's memory modes\n"
+                     "sorted        shared, with incremental sorting\n"
+                     "gpu, cpu, reference")
+      ->type_name("RUN,...")
+      ->delimiter(',')
+      ->allow_extra_args(false)
+      ->check(known_run)
+      ->default_str("shared,copy");
+  profile.add_option("--window-ms", o.window_ms, "the timeline's width in ms; 0: two median steps")
+      ->type_name("W")
+      ->check(cli::number_at_least(0.0))
+      ->capture_default_str();
+  profile.add_option("--out", o.out_dir, "the output folder")->type_name("DIR")->capture_default_str();
 }
 
 class ProgressBar {
@@ -173,7 +166,7 @@ int run(const RunOptions& o) {
       if (o.out) std::fprintf(stderr, "hetsim: the last good state (after step %lld) goes to %s\n", sim.steps_taken(), o.out->c_str());
       summary.status = "blow_up";
       summary.error = e.what();
-      exit_code = 3;
+      exit_code = kBlowUpStatus;
       break;
     }
     summary.step_ms.push_back(
@@ -199,43 +192,8 @@ int run(const RunOptions& o) {
   return exit_code;
 }
 
-ProfileRun profile_run(const std::string& label) {
-  if (label == "shared") return {label, {Mode::hetero, "", 0, true}};
-  if (label == "copy") return {label, {Mode::hetero, "", 0, false}};
-  if (label == "sorted") return {label, {Mode::hetero, "", 0, true, SortMode::incremental}};
-  try {
-    return {label, {parse_mode(label), "", 0, true}};
-  } catch (const Error&) {
-    throw UsageError("--runs: unknown run '" + label + "' (expected shared, copy, sorted, gpu, cpu or reference)");
-  }
-}
-
-int profile(const std::vector<std::string>& args) {
-  ProfileOptions o;
-  o.out_dir = "profile-out";
-  std::string runs = "shared,copy";
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
-      return args[++i];
-    };
-    if (a == "--steps") o.steps = int(parse_count(a, value()));
-    else if (a == "--runs") runs = value();
-    else if (a == "--out") o.out_dir = value();
-    else if (a == "--window-ms") {
-      const std::string w = value();
-      char* end = nullptr;
-      o.window_ms = std::strtod(w.c_str(), &end);
-      if (end == w.c_str() || *end || !(o.window_ms >= 0.0)) throw UsageError("--window-ms expects a number >= 0, got '" + w + "'");
-    } else if (!a.empty() && a[0] == '-') throw UsageError("unknown option '" + a + "'");
-    else if (o.scene_path.empty()) o.scene_path = a;
-    else throw UsageError("unexpected argument '" + a + "'");
-  }
-  if (o.scene_path.empty()) throw UsageError("profile needs a SCENE file");
-  if (o.steps < 1) throw UsageError("--steps must be at least 1 for a profile");
-  std::stringstream list(runs);
-  for (std::string label; std::getline(list, label, ',');) o.runs.push_back(profile_run(label));
+int profile(ProfileOptions o, const std::vector<std::string>& runs) {
+  for (const std::string& label : runs) o.runs.push_back(*profile_run(label));  // checked while parsing
   for (const std::string& path : run_profile(o)) std::printf("wrote %s\n", path.c_str());
   return 0;
 }
@@ -255,23 +213,54 @@ int devices() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> args(argv + 1, argv + argc);
+  CLI::App app("hetsim: a heterogeneous CPU+GPU simulator of mixed-size 2D particles", "hetsim");
+  cli::style(app);
+  app.require_subcommand(1);
+  const std::string exit_status = "Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up.";
+  app.footer(exit_status + "\n'hetsim COMMAND --help' lists a command's options.");
+
+  CLI::App* run_command = app.add_subcommand("run", "simulate SCENE for N steps");
+  run_command->footer(exit_status);
+  RunOptions run_options;
+  MemoryMode memory = MemoryMode::shared;
+  std::optional<int> pocl_threads;
+  add_run_options(*run_command, run_options, memory, pocl_threads);
+
+  CLI::App* profile_command = app.add_subcommand("profile", "trace SCENE's steps in several modes");
+  profile_command->footer("Writes to DIR: trace_RUN.json (Chrome Trace Event, for Perfetto), timeline.svg and\n"
+                          ".png (as the paper's Fig. 4: a row per thread, W ms wide), summary.md and\n"
+                          "summary.json.\n" + exit_status);
+  ProfileOptions profile_options;
+  profile_options.out_dir = "profile-out";
+  std::vector<std::string> runs = {"shared", "copy"};
+  add_profile_options(*profile_command, profile_options, runs);
+
+  CLI::App* devices_command = app.add_subcommand("devices", "list OpenCL platforms and devices");
+  devices_command->footer(exit_status);
+
+  if (argc < 2) {  // no command: the help, as a usage error
+    std::fputs(app.help().c_str(), stderr);
+    return cli::kUsageStatus;
+  }
+  std::vector<const char*> args(argv, argv + argc);
+  const std::string command = args[1];
+  const auto named = [&command](const CLI::App* sub) { return sub->get_name() == command; };
+  if (command == "help") args[1] = "--help";
+  else if (command != "-h" && command != "--help" && app.get_subcommands(named).empty())
+    return cli::usage_error(app, "unknown command '" + command + "' (expected run, profile or devices)");
+  if (const std::optional<int> status = cli::parse(app, int(args.size()), args.data())) return *status;
   try {
-    if (args.empty() || args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
-      std::fputs(kUsage, args.empty() ? stderr : stdout);
-      return args.empty() ? 2 : 0;
+    if (run_command->parsed()) {
+      run_options.sim.shared_memory = memory == MemoryMode::shared;
+      // Read by PoCL when the platform first loads, which is after this.
+      if (pocl_threads) setenv("POCL_MAX_PTHREAD_COUNT", std::to_string(*pocl_threads).c_str(), 1);
+      return run(run_options);
     }
-    const std::string command = args[0];
-    args.erase(args.begin());
-    if (command == "run") return run(parse_run(args));
-    if (command == "devices") return devices();
-    if (command == "profile") return profile(args);
-    throw UsageError("unknown command '" + command + "'");
-  } catch (const UsageError& e) {
-    std::fprintf(stderr, "hetsim: %s\n\n%s", e.what(), kUsage);
-    return 2;
+    if (profile_command->parsed()) return profile(profile_options, runs);
+    if (devices_command->parsed()) return devices();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hetsim: error: %s\n", e.what());
     return 1;
   }
+  return cli::kUsageStatus;
 }

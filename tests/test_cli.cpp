@@ -115,6 +115,49 @@ TEST(Cli, UsageErrorsExitWithStatus2) {
   EXPECT_NE(missing.output.find("/nonexistent/scene.json"), std::string::npos);
 }
 
+TEST(Cli, BadValuesAreNamedWithTheirOption) {
+  const struct {
+    const char* arguments;
+    const char* option;
+    const char* value;
+  } cases[] = {{"run x.json --steps abc", "--steps", "'abc'"},
+               {"run x.json --threads -1", "--threads", "'-1'"},
+               {"run x.json --pocl-threads 2.5", "--pocl-threads", "'2.5'"},
+               {"run x.json --mode quantum", "--mode", "'quantum'"},
+               {"run x.json --memory both", "--memory", "'both'"},
+               {"run x.json --sort sideways", "--sort", "'sideways'"},
+               {"profile x.json --steps 0", "--steps", "'0'"},
+               {"profile x.json --runs shared,warp", "--runs", "'warp'"},
+               {"profile x.json --window-ms -3", "--window-ms", "'-3'"}};
+  for (const auto& c : cases) {
+    const Result r = run_cli(c.arguments);
+    EXPECT_EQ(r.status, 2) << c.arguments << "\n" << r.output;
+    EXPECT_NE(r.output.find(std::string(c.option) + ": "), std::string::npos) << c.arguments << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.value), std::string::npos) << c.arguments << "\n" << r.output;
+  }
+  const Result unknown = run_cli("frobnicate");
+  EXPECT_NE(unknown.output.find("unknown command 'frobnicate'"), std::string::npos) << unknown.output;
+}
+
+TEST(Cli, HelpListsTheCommandsAndEachCommandsOptions) {
+  for (const char* arguments : {"--help", "-h", "help"}) {
+    const Result r = run_cli(arguments);
+    EXPECT_EQ(r.status, 0) << arguments;
+    for (const char* word : {"run", "profile", "devices", "Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up"})
+      EXPECT_NE(r.output.find(word), std::string::npos) << arguments << ": no '" << word << "'\n" << r.output;
+  }
+  const Result run = run_cli("run --help");
+  EXPECT_EQ(run.status, 0);
+  for (const char* word : {"SCENE", "--steps", "--mode hetero|gpu|cpu|reference", "--memory shared|copy",
+                           "--sort off|incremental|full", "--threads", "--pocl-threads", "--device", "--out", "--report",
+                           "--quiet", "(default 1000)"})
+    EXPECT_NE(run.output.find(word), std::string::npos) << "run --help: no '" << word << "'\n" << run.output;
+  const Result profile = run_cli("profile --help");
+  EXPECT_EQ(profile.status, 0);
+  for (const char* word : {"--steps", "--runs", "--window-ms", "--out", "(default shared,copy)"})
+    EXPECT_NE(profile.output.find(word), std::string::npos) << "profile --help: no '" << word << "'\n" << profile.output;
+}
+
 TEST(Cli, DevicesListsAtLeastOneDevice) {
   const Result r = run_cli("devices");
   EXPECT_EQ(r.status, 0) << r.output;
