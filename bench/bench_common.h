@@ -4,9 +4,11 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "apps/cli_options.h"
 #include "apps/output.h"
 #include "hetsim/simulation.h"
 
@@ -64,36 +66,32 @@ inline Measurement measure(const Scene& scene, const SimulationOptions& options,
   return {sim.description(), p, double(scene.small.size() + scene.large.size()) / (p.median * 1e-3)};
 }
 
-// Command-line options of the benchmarks: `--name value` pairs.
+// A benchmark's command line, over CLI11 (apps/cli_options.h): the
+// benchmark adds its options, then parse() returns, or prints the help
+// (--help, exit 0) or a usage error (exit 2) and exits.
 class Options {
  public:
-  Options(int argc, char** argv, std::string usage) : argc_(argc), argv_(argv), usage_(std::move(usage)) {}
-  // Next option name, or "" at the end.
-  std::string next_name() { return ++i_ < argc_ ? argv_[i_] : ""; }
-  std::string value() {
-    if (i_ + 1 >= argc_) fail(std::string(argv_[i_]) + " needs a value");
-    return argv_[++i_];
+  Options(std::string program, std::string description) : app(std::move(description), std::move(program)) {
+    cli::style(app);
   }
-  int integer() {
-    const std::string v = value();
-    try {
-      std::size_t used = 0;
-      const int n = std::stoi(v, &used);
-      if (used == v.size()) return n;
-    } catch (const std::exception&) {
-    }
-    fail(std::string(argv_[i_ - 1]) + " expects a whole number, got '" + v + "'");
+  template <class T>
+  Options& count(const std::string& name, T& value, const std::string& help, T min) {
+    cli::add_count(app, name, value, help, min);
+    return *this;
   }
-  [[noreturn]] void fail(const std::string& why) const {
-    std::fprintf(stderr, "%s\nusage: %s %s\n", why.c_str(), argv_[0], usage_.c_str());
-    std::exit(2);
+  Options& text(const std::string& name, std::string& value, const std::string& help, const std::string& value_name) {
+    CLI::Option* option = app.add_option(name, value, help)->type_name(value_name);
+    if (!value.empty()) option->capture_default_str();
+    return *this;
+  }
+  Options& device(std::string& value) {
+    return text("--device", value, "a device index, type or name part (as hetsim run --device)", "D");
+  }
+  void parse(int argc, char** argv) {
+    if (const std::optional<int> status = cli::parse(app, argc, argv)) std::exit(*status);
   }
 
- private:
-  int argc_;
-  char** argv_;
-  std::string usage_;
-  int i_ = 0;
+  CLI::App app;
 };
 
 }  // namespace hetsim::bench

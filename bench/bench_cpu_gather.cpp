@@ -31,13 +31,11 @@ using bench::ms_since;
 
 int main(int argc, char** argv) {
   int settle = 300, repeats = 60, small = 0;
-  bench::Options options(argc, argv, "[--settle N] [--repeats N] [--small N]");
-  for (std::string a; !(a = options.next_name()).empty();) {
-    if (a == "--settle") settle = options.integer();
-    else if (a == "--repeats") repeats = std::max(1, options.integer());
-    else if (a == "--small") small = options.integer();
-    else options.fail("unknown option " + a);
-  }
+  bench::Options options("bench_cpu_gather", "The cpu mode's small gather against the shared one, forces compared bit for bit");
+  options.count("--settle", settle, "steps before the state is taken", 0)
+      .count("--repeats", repeats, "timed repetitions of each gather", 1)
+      .count("--small", small, "the suite's wave machine scaled to N small particles; 0: scenes/wavemachine.json", 0)
+      .parse(argc, argv);
   try {
     Scene initial = small > 0 ? bench::scaled_wavemachine(small)
                               : load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");

@@ -23,18 +23,20 @@ int main(int argc, char** argv) {
   std::vector<std::string> scenes;
   std::string device, csv;
   int steps = 60, warmup = 10, threads = 0, repeats = 3;
-  bench::Options options(argc, argv,
-                         "[--steps N] [--warmup N] [--repeats N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]");
-  for (std::string a; !(a = options.next_name()).empty();) {
-    if (a == "--steps") steps = options.integer();
-    else if (a == "--warmup") warmup = options.integer();
-    else if (a == "--threads") threads = options.integer();
-    else if (a == "--repeats") repeats = std::max(1, options.integer());
-    else if (a == "--device") device = options.value();
-    else if (a == "--csv") csv = options.value();
-    else if (a == "--scene") scenes.push_back(options.value());
-    else options.fail("unknown option " + a);
-  }
+  bench::Options options("bench_modes", "ms per step of every execution and memory mode on the same scenes, in one run");
+  options.count("--steps", steps, "timed steps a mode and round", 1)
+      .count("--warmup", warmup, "steps before timing", 0)
+      .count("--repeats", repeats, "rounds over all modes", 1)
+      .count("--threads", threads, "oneTBB worker threads; 0: all cores", 0)
+      .device(device)
+      .text("--csv", csv, "also write the results as CSV", "FILE");
+  options.app
+      .add_option("--scene", scenes,
+                  "a scene to time (repeat for more)\n"
+                  "(default scenes/wavemachine.json and scenes/large_heavy.json)")
+      ->type_name("FILE")
+      ->allow_extra_args(false);
+  options.parse(argc, argv);
   if (scenes.empty())
     scenes = {std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json",
               std::string(HETSIM_SOURCE_DIR) + "/scenes/large_heavy.json"};

@@ -65,15 +65,14 @@ int main(int argc, char** argv) {
   std::string scene_path = std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json";
   std::string device, csv;
   int steps = 200, warmup = 20;
-  bench::Options options(argc, argv, "[--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]");
-  for (std::string a; !(a = options.next_name()).empty();) {
-    if (a == "--scene") scene_path = options.value();
-    else if (a == "--steps") steps = options.integer();
-    else if (a == "--warmup") warmup = options.integer();
-    else if (a == "--device") device = options.value();
-    else if (a == "--csv") csv = options.value();
-    else options.fail("unknown option " + a);
-  }
+  bench::Options options("bench_small_pipeline", "The small-particle pipeline alone (large particles removed): gpu "
+                                                 "against reference, and each kernel's time");
+  options.text("--scene", scene_path, "the scene", "FILE")
+      .count("--steps", steps, "timed steps", 1)
+      .count("--warmup", warmup, "steps before timing", 0)
+      .device(device)
+      .text("--csv", csv, "also write the results as CSV", "FILE")
+      .parse(argc, argv);
   try {
     Scene scene = load_scene(scene_path);
     scene.large.clear();  // the small-particle pipeline alone

@@ -77,13 +77,12 @@ CollisionTimes collision_times(const Scene& scene, const SmallState& state, cons
 int main(int argc, char** argv) {
   int steps = 50, mix_steps = 200;
   std::string device;
-  bench::Options options(argc, argv, "[--steps N] [--mix-steps N] [--device D]");
-  for (std::string a; !(a = options.next_name()).empty();) {
-    if (a == "--steps") steps = options.integer();
-    else if (a == "--mix-steps") mix_steps = options.integer();
-    else if (a == "--device") device = options.value();
-    else options.fail("unknown option " + a);
-  }
+  bench::Options options("bench_sort", "Z-order sorting of the small particles: the small-small collision's time in "
+                                       "fill, sorted and mixed order, and the sorts' cost");
+  options.count("--steps", steps, "timed steps", 1)
+      .count("--mix-steps", mix_steps, "steps that let the fluid move first", 0)
+      .device(device)
+      .parse(argc, argv);
   try {
     Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
     // Let the fluid move first, then take its state in id (fill) order.

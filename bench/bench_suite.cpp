@@ -62,24 +62,6 @@ struct PeerRow {
   double hetsim_dt;
 };
 
-std::vector<long long> parse_sizes(const std::string& text, bench::Options& options) {
-  std::vector<long long> sizes;
-  std::stringstream list(text);
-  for (std::string item; std::getline(list, item, ',');) {
-    try {
-      std::size_t used = 0;
-      const long long n = std::stoll(item, &used);
-      if (used == item.size() && n >= 1000) {
-        sizes.push_back(n);
-        continue;
-      }
-    } catch (const std::exception&) {
-    }
-    options.fail("--sizes expects whole numbers >= 1000, comma-separated, got '" + item + "'");
-  }
-  return sizes;
-}
-
 std::string label(long long n) {
   return n >= 1000000 && n % 1000000 == 0 ? std::to_string(n / 1000000) + "M" : std::to_string(n / 1000) + "K";
 }
@@ -167,24 +149,31 @@ void write_plot(const std::vector<Row>& rows, const std::string& dir) {
 int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows when piped to a file
   bool quick = false, peer = true;
-  std::string out_dir = "bench-results", device, sizes_text;
-  int steps = -1, warmup = -1, repeats = -1;
-  bench::Options options(argc, argv,
-                         "[--quick] [--out DIR] [--steps N] [--warmup N] [--repeats N] [--sizes N,N,...] [--device D] [--no-peer]");
-  for (std::string a; !(a = options.next_name()).empty();) {
-    if (a == "--quick") quick = true;
-    else if (a == "--no-peer") peer = false;
-    else if (a == "--out") out_dir = options.value();
-    else if (a == "--device") device = options.value();
-    else if (a == "--sizes") sizes_text = options.value();
-    else if (a == "--steps") steps = std::max(1, options.integer());
-    else if (a == "--warmup") warmup = std::max(0, options.integer());
-    else if (a == "--repeats") repeats = std::max(1, options.integer());
-    else options.fail("unknown option " + a);
-  }
-  const std::vector<long long> sizes = !sizes_text.empty() ? parse_sizes(sizes_text, options)
-                                       : quick ? std::vector<long long>{10000, 50000}
-                                               : std::vector<long long>{10000, 50000, 200000, 1000000};
+  std::string out_dir = "bench-results", device;
+  std::vector<long long> sizes;
+  int steps = -1, warmup = -1, repeats = -1;  // -1: as --quick says
+  bench::Options options("bench_suite", "Scenes x modes x pool thread counts, with Box2D 2.4 as the peer; writes\n"
+                                        "results.csv, results.json, results.md and plot.png to --out.");
+  options.app.add_flag("--quick", quick, "the wave machine at 10K and 50K only, all cores only, fewer steps");
+  options.app.add_flag_callback("--no-peer", [&peer] { peer = false; }, "no Box2D peer runs");
+  options.text("--out", out_dir, "the output folder", "DIR").device(device);
+  options.app
+      .add_option("--sizes", sizes,
+                  "the wave machine's small-particle counts, comma-separated\n"
+                  "(default 10000,50000,200000,1000000; with --quick 10000,50000)")
+      ->type_name("N,...")
+      ->delimiter(',')
+      ->allow_extra_args(false)
+      ->check(cli::whole_number(1000));
+  options.count("--steps", steps, "timed steps a configuration and round", 1)
+      .count("--warmup", warmup, "steps before timing", 0)
+      .count("--repeats", repeats, "rounds over all configurations", 1);
+  options.app.get_option("--steps")->default_str("30; 15 with --quick");
+  options.app.get_option("--warmup")->default_str("5; 3 with --quick");
+  options.app.get_option("--repeats")->default_str("3; 2 with --quick");
+  options.parse(argc, argv);
+  if (sizes.empty())
+    sizes = quick ? std::vector<long long>{10000, 50000} : std::vector<long long>{10000, 50000, 200000, 1000000};
   if (steps < 0) steps = quick ? 15 : 30;
   if (warmup < 0) warmup = quick ? 3 : 5;
   if (repeats < 0) repeats = quick ? 2 : 3;

@@ -112,15 +112,13 @@ int main(int argc, char** argv) {
   std::string scene_path = std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json", device;
   long long small_count = 0;
   int settle = 2000, steps = 40;
-  bench::Options options(argc, argv, "[--scene FILE | --small N] [--settle STEPS] [--steps N] [--device D]");
-  for (std::string a; !(a = options.next_name()).empty();) {
-    if (a == "--scene") scene_path = options.value();
-    else if (a == "--small") small_count = options.integer();
-    else if (a == "--settle") settle = std::max(0, options.integer());
-    else if (a == "--steps") steps = std::max(1, options.integer());
-    else if (a == "--device") device = options.value();
-    else options.fail("unknown option " + a);
-  }
+  bench::Options options("bench_traffic", "Bandwidth, traffic and arithmetic per particle-step against the floors");
+  options.text("--scene", scene_path, "the scene", "FILE")
+      .count("--small", small_count, "the suite's wave machine scaled to N small particles instead of --scene", 0LL)
+      .count("--settle", settle, "steps before the counts are taken", 0)
+      .count("--steps", steps, "timed steps", 1)
+      .device(device)
+      .parse(argc, argv);
   try {
     const double bandwidth = stream_triad_gb_per_s();
     std::printf("STREAM triad, %u threads: %.1f GB/s\n", std::max(1u, std::thread::hardware_concurrency()), bandwidth);
