@@ -1,0 +1,74 @@
+// The wave machine's drawing: the particles splatted into the frame's
+// pixels, then the walls, the bodies, the stirring disk, the panel and the
+// mini-timeline with SDL on top.
+#pragma once
+
+#include <SDL.h>
+#include <SDL_ttf.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "hetsim/simulation.h"
+#include "host/trace.h"
+
+namespace hetsim::demo {
+
+// World-to-pixel mapping: the scene's domain fitted into the picture.
+struct View {
+  float scale, cx, cy, width, height;
+  View(const Scene& scene, int w, int h);
+  float x(float wx) const { return 0.5f * width + (wx - cx) * scale; }
+  float y(float wy) const { return 0.5f * height - (wy - cy) * scale; }
+  float wx(float px) const { return (px - 0.5f * width) / scale + cx; }
+  float wy(float py) const { return (0.5f * height - py) / scale + cy; }
+};
+
+// The mouse's stirring disk, in metres.
+constexpr float kStirRadius = 0.06f;
+
+// Draws the particles into a pixel buffer (a splat per disk: 50,000 small
+// particles a frame cost far less than a step), then the walls and the
+// panel with SDL on top.
+class Renderer {
+ public:
+  // target: headless, the surface the software renderer draws on; the
+  // particles then go straight into its pixels. Otherwise into a streaming
+  // texture.
+  Renderer(SDL_Renderer* renderer, TTF_Font* font, SDL_Surface* target = nullptr)
+      : renderer_(renderer), font_(font), target_(target) {}
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // Returns the ms spent on the particles (splat, upload, copy).
+  double draw(Simulation& sim, const View& view, const std::vector<std::string>& panel);
+  // The ms of draw()'s reading the particles back.
+  double last_read_ms() const { return last_read_ms_; }
+
+  // The last step's spans, a row per thread, over the step's wall time.
+  void draw_timeline(const std::vector<Span>& spans, const std::vector<std::string>& tracks, std::int64_t t0,
+                     std::int64_t t1, const View& view);
+
+ private:
+  void outline(std::vector<SDL_FPoint> points, bool spoke);
+  void draw_body(const BodyRecord& body, const View& view);
+  int text(const std::string& s, int x, int y);
+
+  SDL_Renderer* renderer_;
+  TTF_Font* font_;
+  SDL_Surface* target_;
+  SDL_Texture* texture_ = nullptr;
+  int texture_w_ = 0, texture_h_ = 0;
+  double last_read_ms_ = 0.0;
+};
+
+// DejaVu Sans at 14 px, or null (said on stderr): the panel then has no text.
+TTF_Font* open_font();
+
+// The panel: modes, counts, ms per phase of the last step, frame rate.
+std::vector<std::string> panel_lines(Simulation& sim, double fps, double step_ms, float amplitude_deg, float period);
+
+}  // namespace hetsim::demo
