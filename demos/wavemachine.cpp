@@ -6,8 +6,8 @@
 // pauses, S steps a frame, R resets, M and E switch the memory and execution
 // modes, the arrows change the rocking, T toggles the mini-timeline, P saves
 // a screenshot, the mouse drags a large particle or stirs; Esc quits).
-// Headless (no display, or --headless) it writes PNG frames to DIR, and an
-// animated GIF where ImageMagick is installed.
+// Headless (no display, or --headless) it writes PNG frames to DIR and
+// DIR/wavemachine.gif, an animated GIF of them.
 #include <SDL.h>
 #include <SDL_image.h>
 #include <SDL_ttf.h>
@@ -19,13 +19,16 @@
 #include <cstdio>
 #include <cstdint>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "apps/cli_options.h"
 #include "apps/output.h"
+#include "demos/gif_writer.h"
 #include "demos/wavemachine_controls.h"
 #include "demos/wavemachine_renderer.h"
 #include "host/trace.h"
@@ -38,6 +41,8 @@ namespace {
 std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted = true; }
 
+constexpr int kGifDelayCs = 4;  // a GIF frame's time on screen, in hundredths of a second
+
 // "WxH", each at least 64.
 std::optional<std::array<int, 2>> parse_size(const std::string& text) {
   int w = 0, h = 0;
@@ -49,14 +54,14 @@ std::optional<std::array<int, 2>> parse_size(const std::string& text) {
 // run (--help, or a usage error).
 std::optional<int> parse_options(int argc, char** argv, Options& o) {
   CLI::App app("The WaveMachine demo: a rocking tank of small (blue) and large (red, green) particles and Box2D\n"
-               "bodies, in a window, or headless as PNG frames.",
+               "bodies, in a window, or headless as PNG frames and an animated GIF.",
                "wavemachine");
   cli::style(app);
   app.footer("In a window: space pauses, S steps one frame, R resets, M switches the memory mode, E the execution\n"
              "mode, Up/Down change the rocking amplitude, Left/Right its period, T toggles the mini-timeline, P\n"
              "saves a screenshot, Esc quits. The left mouse button drags a large particle or stirs.");
   app.add_option("--scene", o.scene, "a JSON scene (docs/scenes.md)")->type_name("FILE")->capture_default_str();
-  app.add_flag("--headless", o.headless, "no window: PNG frames (also without a display)");
+  app.add_flag("--headless", o.headless, "no window: PNG frames and DIR/wavemachine.gif (also without a display)");
   cli::add_count(app, "--frames", o.frames, "headless: frames to write", 1);
   app.add_option("--out", o.out, "headless: the frames' folder")->type_name("DIR")->capture_default_str();
   cli::add_count(app, "--steps-per-frame", o.steps_per_frame, "simulation steps between frames", 1)->type_name("K");
@@ -80,7 +85,7 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
   return cli::parse(app, argc, argv);
 }
 
-// PNG frames (and a GIF, with ImageMagick) to the options' folder.
+// PNG frames and the GIF to the options' folder.
 int run_headless(Demo& demo) {
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -90,6 +95,13 @@ int run_headless(Demo& demo) {
     return 1;
   }
   const Options& o = demo.options;
+  std::unique_ptr<GifWriter> gif;
+  try {
+    gif = std::make_unique<GifWriter>(o.out + "/wavemachine.gif", o.width, o.height, kGifDelayCs);
+  } catch (const std::exception& e) {  // the message names the file
+    std::fprintf(stderr, "wavemachine: %s\n", e.what());
+    return 1;
+  }
   SDL_Surface* surface = SDL_CreateRGBSurfaceWithFormat(0, o.width, o.height, 32, SDL_PIXELFORMAT_RGBA32);
   SDL_Renderer* sdl_renderer = surface ? SDL_CreateSoftwareRenderer(surface) : nullptr;
   if (!sdl_renderer) {
@@ -101,6 +113,7 @@ int run_headless(Demo& demo) {
   const View view(demo.scene, o.width, o.height);
   std::vector<double> draw_ms, particles_ms, read_ms;
   int written = 0;
+  bool gif_failed = false;
   for (int frame = 0; frame < o.frames && !g_interrupted; ++frame) {
     if (frame > 0 && !demo.advance()) break;
     const auto t0 = std::chrono::steady_clock::now();
@@ -116,6 +129,13 @@ int run_headless(Demo& demo) {
       break;
     }
     ++written;
+    try {
+      gif->add_frame(static_cast<const std::uint8_t*>(surface->pixels), surface->pitch);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "wavemachine: %s\n", e.what());
+      gif_failed = true;
+      break;
+    }
   }
   std::printf("wavemachine: wrote %d frames to %s (%d steps a frame, t = %.3f s)\n", written, o.out.c_str(),
               o.steps_per_frame, demo.sim->time());
@@ -125,16 +145,19 @@ int run_headless(Demo& demo) {
                 demo.sim->particles().size(), percentiles(particles_ms).median, percentiles(read_ms).median,
                 percentiles(draw_ms).median, percentiles(demo.step_ms).median);
   }
-  if (std::system("command -v convert >/dev/null 2>&1 && convert -version 2>/dev/null | grep -q ImageMagick") == 0 &&
-      written > 1) {
-    const std::string gif = o.out + "/wavemachine.gif";
-    const std::string cmd = "convert -delay 4 -loop 0 '" + o.out + "/frame_*.png' '" + gif + "' 2>/dev/null";
-    if (std::system(cmd.c_str()) == 0) std::printf("wavemachine: wrote %s\n", gif.c_str());
+  if (!gif_failed) {
+    try {
+      gif->close();
+      std::printf("wavemachine: wrote %s (%d frames)\n", gif->path().c_str(), gif->frames());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "wavemachine: %s\n", e.what());
+      gif_failed = true;
+    }
   }
   if (font) TTF_CloseFont(font);
   SDL_DestroyRenderer(sdl_renderer);
   SDL_FreeSurface(surface);
-  return written > 0 ? 0 : 1;
+  return written > 0 && !gif_failed ? 0 : 1;
 }
 
 // Saves the frame the renderer has drawn (before it is presented: the back

@@ -23,9 +23,10 @@ set_tests_properties(cli.no_opencl_platform PROPERTIES
 if(TARGET wavemachine)
   find_package(SDL2 REQUIRED)
   find_package(SDL2_image REQUIRED)
-  # The demo, headless (its own executable: it needs SDL2_image to read frames).
+  find_package(GIF REQUIRED)
+  # The demo, headless (its own executable: it needs SDL2_image and giflib to read frames).
   add_executable(demo_tests test_demo.cpp)
-  target_link_libraries(demo_tests PRIVATE SDL2::SDL2 SDL2_image::SDL2_image GTest::gtest_main)
+  target_link_libraries(demo_tests PRIVATE SDL2::SDL2 SDL2_image::SDL2_image GIF::GIF GTest::gtest_main)
   target_compile_definitions(demo_tests PRIVATE
     HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HETSIM_WAVEMACHINE="$<TARGET_FILE:wavemachine>")
   add_dependencies(demo_tests wavemachine)

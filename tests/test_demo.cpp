@@ -1,7 +1,8 @@
 // The wave machine demo, headless: it renders frames that are not blank, and
-// in which the particles moved.
+// in which the particles moved, and an animated GIF of them.
 #include <SDL.h>
 #include <SDL_image.h>
+#include <gif_lib.h>
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -57,6 +58,38 @@ TEST(WavemachineDemo, HeadlessFramesAreNotBlankAndParticlesMove) {
     }
   EXPECT_GT(blue, 500u) << "the frame shows no particles";
   EXPECT_GT(changed, 200u) << "the particles did not move between frames";
+
+  // The GIF beside them, read back: one image per frame, each the frames' size.
+  const std::string gif_path = dir + "/wavemachine.gif";
+  int error = 0;
+  GifFileType* gif = DGifOpenFileName(gif_path.c_str(), &error);
+  ASSERT_NE(gif, nullptr) << gif_path << ": " << GifErrorString(error);
+  EXPECT_EQ(DGifSlurp(gif), GIF_OK) << gif_path << ": " << GifErrorString(gif->Error);
+  EXPECT_EQ(gif->SWidth, 480);
+  EXPECT_EQ(gif->SHeight, 270);
+  ASSERT_EQ(gif->ImageCount, 3);
+  for (int i = 0; i < gif->ImageCount; ++i) {
+    const SavedImage& image = gif->SavedImages[i];
+    ASSERT_EQ(image.ImageDesc.Width, 480) << "image " << i;
+    ASSERT_EQ(image.ImageDesc.Height, 270) << "image " << i;
+    EXPECT_NE(image.ImageDesc.ColorMap ? image.ImageDesc.ColorMap : gif->SColorMap, nullptr) << "image " << i;
+    GraphicsControlBlock timing{};
+    EXPECT_EQ(DGifSavedExtensionToGCB(gif, i, &timing), GIF_OK) << "image " << i << " has no delay";
+    EXPECT_GT(timing.DelayTime, 0) << "image " << i;
+  }
+  // The last GIF image's colours are the last PNG's, to the quantizer's error.
+  const SavedImage& image = gif->SavedImages[2];
+  const ColorMapObject* map = image.ImageDesc.ColorMap ? image.ImageDesc.ColorMap : gif->SColorMap;
+  std::size_t close = 0;
+  for (std::size_t i = 0; i < last.rgba.size(); ++i) {
+    const GifColorType c = map->Colors[image.RasterBits[i]];
+    const std::uint32_t p = last.rgba[i];
+    const int dr = std::abs(int(c.Red) - int(p & 0xff)), dg = std::abs(int(c.Green) - int((p >> 8) & 0xff)),
+              db = std::abs(int(c.Blue) - int((p >> 16) & 0xff));
+    close += dr + dg + db <= 48 ? 1 : 0;
+  }
+  EXPECT_GT(close, last.rgba.size() * 95 / 100) << "the GIF's last image is not the last frame";
+  DGifCloseFile(gif, &error);
 }
 
 TEST(WavemachineDemo, NoDisplayFallsBackToHeadlessAndSaysSo) {
@@ -68,6 +101,7 @@ TEST(WavemachineDemo, NoDisplayFallsBackToHeadlessAndSaysSo) {
                               " > " + log + " 2>&1";
   ASSERT_EQ(std::system(command.c_str()), 0);
   EXPECT_TRUE(std::filesystem::exists(dir + "/frame_00000.png"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/wavemachine.gif"));
   std::FILE* f = std::fopen(log.c_str(), "r");
   ASSERT_TRUE(f);
   char buffer[4096] = {};
