@@ -6,6 +6,7 @@ pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0 cairo)
 add_library(hetsim_apps STATIC output.cpp profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp svg_to_png.cpp)
 target_link_libraries(hetsim_apps PUBLIC hetsim PRIVATE hetsim_options nlohmann_json::nlohmann_json PkgConfig::RSVG)
 
+find_package(CLI11 CONFIG REQUIRED)  # the command lines (header-only)
 add_executable(hetsim_cli cli.cpp)
 set_target_properties(hetsim_cli PROPERTIES OUTPUT_NAME hetsim RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-target_link_libraries(hetsim_cli PRIVATE hetsim_apps hetsim_options nlohmann_json::nlohmann_json)
+target_link_libraries(hetsim_cli PRIVATE hetsim_apps hetsim_options nlohmann_json::nlohmann_json CLI11::CLI11)

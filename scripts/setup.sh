@@ -6,7 +6,7 @@ packages=(
   build-essential cmake pkg-config python3
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libtbb-dev nlohmann-json3-dev libgtest-dev libbox2d-dev
-  librsvg2-bin fonts-dejavu-core
+  fonts-dejavu-core
   libsdl2-dev libsdl2-image-dev libsdl2-ttf-dev
   libcli11-dev librsvg2-dev libcairo2-dev libgif-dev
 )
