@@ -7,7 +7,12 @@
  * at per-large offsets from a prefix sum of counts, then merged per small
  * particle in ascending entry order, which is ascending large index: the
  * reference's summation order, without float atomics. */
-#include "cl/hetsim_shared.h"
+#include "cl/platform.h"
+#include "cl/types.h"
+#include "cl/grid.h"
+#include "cl/contact.h"
+#include "cl/bodies.h"
+#include "cl/integrate.h"
 
 /* Number of small particles large particle i touches, or its reactions
  * written from `offset` (when `out_small` is not null) and its force from

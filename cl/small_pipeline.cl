@@ -1,10 +1,15 @@
 /* Small-particle pipeline: grid build, small-small and small-wall collision,
- * integration. Kernels are thin: an index guard, then shared code from
- * hetsim_shared.h, which the host reference calls too. Global sizes are
+ * integration. Kernels are thin: an index guard, then shared code from the
+ * cl/ headers, which the host reference calls too. Global sizes are
  * rounded up to the work-group size (no non-uniform work-groups on PoCL), so
  * every kernel guards its index. Parameters come in a __constant buffer:
  * PoCL 3.1 runs kernels that take a struct by value some 25x slower. */
-#include "cl/hetsim_shared.h"
+#include "cl/platform.h"
+#include "cl/types.h"
+#include "cl/grid.h"
+#include "cl/gather.h"
+#include "cl/bodies.h"
+#include "cl/integrate.h"
 
 /* Cell of each particle and its arrival rank within the cell. The rank order
  * depends on scheduling; grid_sort_cells restores ascending id order.
@@ -143,7 +148,6 @@ __kernel void collide_small(__global const float2* position, __global const floa
 /* Adds the rigid bodies' forces after collide_small, only for the small
  * particles in the cells under the shapes: HS_RUN_LANES work-items per run
  * of cells, each taking every HS_RUN_LANES-th particle of the run. */
-#define HS_RUN_LANES 64
 __kernel void collide_bodies_small(__global const float2* position, __global const float2* velocity,
                                    __global const unsigned int* cell_start, __global const unsigned int* cell_count,
                                    __global const unsigned int* cell_particles, __global const hs_cell_run* runs,

@@ -354,8 +354,8 @@ void ClSmallPipeline::collide() {
                        cell_particles_, walls_, params_, force_); });
   if (body_params_host_.shape_count > 0 && !runs_host_.empty())
     log_.launch("collide_bodies_small", [&] {
-      constexpr std::size_t kLanes = 64;  // HS_RUN_LANES in the kernel
-      return collide_bodies_(cl::EnqueueArgs(queue_, cl::NDRange(runs_host_.size() * kLanes), cl::NDRange(kLanes)),
+      return collide_bodies_(cl::EnqueueArgs(queue_, cl::NDRange(runs_host_.size() * HS_RUN_LANES),
+                                             cl::NDRange(HS_RUN_LANES)),
                              position_[current_], velocity_[current_], cell_start_, cell_count_, cell_particles_,
                              runs_, cl_int(runs_host_.size()), params_, shapes_, body_params_, body_sums_, force_);
     });

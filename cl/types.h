@@ -1,0 +1,110 @@
+/* The structs shared by host and kernels: 4-byte scalars only, so the layout
+ * is identical in C++ and OpenCL C; each size is checked in the C++ build. */
+#ifndef HS_CL_TYPES_H
+#define HS_CL_TYPES_H
+
+/* One wall segment at the current time, with the rigid velocity of the group
+ * it belongs to: v(p) = velocity + angular_velocity x (p - pivot).
+ * 44 bytes. */
+typedef struct {
+  float ax, ay, bx, by; /* endpoints */
+  float inv_length2;    /* 1 / |b - a|^2, precomputed on the host */
+  float vx, vy;         /* translational velocity of the group */
+  float angular_velocity;
+  float pivot_x, pivot_y; /* current pivot, moving with the group */
+  float pad;
+} hs_wall;
+
+/* Uniform grid over the domain; cell size is the small diameter so a small
+ * particle meets only the particles in its 3x3 block of cells. 20 bytes. */
+typedef struct {
+  float origin_x, origin_y;
+  float inv_cell_size;
+  int nx, ny;
+} hs_grid;
+
+/* Everything the small-particle kernels need for one step. 72 bytes. */
+typedef struct {
+  hs_grid grid;
+  float radius;
+  float inv_mass;
+  float stiffness;
+  float damping_pair; /* c for a small-small contact */
+  float damping_wall; /* c for a small-wall contact */
+  float friction;
+  float dt;
+  float inv_dt;
+  float gravity_x, gravity_y;
+  int count;
+  int wall_count;
+  int pad;
+} hs_small_params;
+
+#define HS_MAX_POLYGON_VERTICES 8
+
+/* One convex shape of a rigid body at the current time, in world space. A
+ * polygon lists its vertices counter-clockwise with each edge's outward unit
+ * normal; a circle has vertex_count 0, its centre in x[0], y[0] and its
+ * radius. 192 bytes. */
+typedef struct {
+  float x[HS_MAX_POLYGON_VERTICES], y[HS_MAX_POLYGON_VERTICES];
+  float normal_x[HS_MAX_POLYGON_VERTICES], normal_y[HS_MAX_POLYGON_VERTICES];
+  float radius;
+  float min_x, min_y, max_x, max_y; /* bounding box of the shape */
+  float centre_x, centre_y;         /* the body's centre of mass */
+  float vx, vy, angular_velocity;   /* the body's velocity at its centre of mass */
+  float inv_mass;                   /* the body's, for the damping's effective mass; 0 if kinematic */
+  int body;                         /* index of its reaction sums; -1: none (kinematic) */
+  int vertex_count;
+  int pad[3];
+} hs_body_shape;
+
+/* What the body contacts need besides the shapes. Reactions are summed as
+ * 64-bit fixed-point integers (value * scale, truncated), because integer
+ * addition does not depend on the order: the sums are the same bits whatever
+ * the thread count or the array order. The scales are powers of two, so
+ * value * scale is exact. 32 bytes. */
+typedef struct {
+  int shape_count;
+  float stiffness;
+  float friction;
+  float inv_dt;
+  float two_zeta_sqrt_k;
+  float damping_offset;
+  float force_scale;
+  float torque_scale;
+} hs_body_params;
+
+/* Cells first..last of one grid row: small particles in them may touch a
+ * shape. The runs of a step are disjoint, so each small particle's body
+ * forces are added by one work-item. 16 bytes. */
+typedef struct {
+  int row, first, last, pad;
+} hs_cell_run;
+
+/* Everything the large-particle kernels of the gpu mode need. 48 bytes. */
+typedef struct {
+  int count;
+  int small_count;
+  float small_radius;
+  float stiffness;
+  float friction;
+  float dt;
+  float inv_dt;
+  float two_zeta_sqrt_k;
+  float damping_offset;
+  float gravity_x, gravity_y;
+  int wall_count;
+} hs_large_params;
+
+#ifndef __OPENCL_VERSION__
+static_assert(sizeof(hs_wall) == 44, "hs_wall: 44 bytes, as in OpenCL C");
+static_assert(sizeof(hs_grid) == 20, "hs_grid: 20 bytes, as in OpenCL C");
+static_assert(sizeof(hs_small_params) == 72, "hs_small_params: 72 bytes, as in OpenCL C");
+static_assert(sizeof(hs_body_shape) == 192, "hs_body_shape: 192 bytes, as in OpenCL C");
+static_assert(sizeof(hs_body_params) == 32, "hs_body_params: 32 bytes, as in OpenCL C");
+static_assert(sizeof(hs_cell_run) == 16, "hs_cell_run: 16 bytes, as in OpenCL C");
+static_assert(sizeof(hs_large_params) == 48, "hs_large_params: 48 bytes, as in OpenCL C");
+#endif
+
+#endif /* HS_CL_TYPES_H */
