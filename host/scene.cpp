@@ -1,319 +1,32 @@
 // Scene loading: JSON -> validated Scene, with fills expanded (docs/scenes.md).
+// The JSON rule reader is host/scene_json.h; the fills, and their
+// expansion, host/scene_fills.h.
 //
 // Everything is read into a local Scene and returned only at the end, so an
-// error never leaves a half-built scene behind. All layout arithmetic is done in
-// double on the float values that end up in the Scene, and every random number
-// comes from std::mt19937_64 (whose output the standard fixes) converted to
-// [0, 1) by hand, so a scene expands to the same bytes on every platform.
+// error never leaves a half-built scene behind.
 
 #include "host/scene.h"
 
 #include <algorithm>
 #include <cerrno>
-#include <cfloat>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
-#include <initializer_list>
-#include <limits>
 #include <numbers>
 #include <optional>
-#include <random>
-#include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "host/errors.h"
+#include "host/scene_fills.h"
+#include "host/scene_json.h"
 
 namespace hetsim {
 namespace {
 
-using nlohmann::json;
-
-constexpr std::uint64_t kMaxSmall = 100'000'000;
-constexpr std::uint64_t kMaxLarge = 10'000'000;
-constexpr int kLargeAttempts = 10'000;
-constexpr std::size_t kMaxValueText = 60;
-
-// ---------------------------------------------------------------------------
-// Text helpers for messages.
-
-std::string fmt(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", x);
-  return buf;
-}
-
-std::string fmt_count(std::uint64_t n) {  // 100000000 -> 100,000,000
-  std::string digits = std::to_string(n), out;
-  for (std::size_t i = 0; i < digits.size(); ++i) {
-    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
-    out += digits[i];
-  }
-  return out;
-}
-
-std::string fmt_point(std::array<float, 2> p) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "[%g, %g]", double(p[0]), double(p[1]));
-  return buf;
-}
-
-// The offending value as JSON text, cut short so one huge array cannot flood
-// the message (without splitting a UTF-8 sequence).
-std::string value_text(const json& v) {
-  std::string s = v.dump(-1, ' ', false, json::error_handler_t::replace);
-  if (s.size() <= kMaxValueText) return s;
-  std::size_t n = kMaxValueText - 3;
-  while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;
-  return s.substr(0, n) + "...";
-}
-
-std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
-std::string at(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-// ---------------------------------------------------------------------------
-// Value rules: a predicate and the words that tell the user what is allowed.
-
-struct Rule {
-  bool (*ok)(double);
-  const char* reason;
-};
-constexpr Rule kAnyNumber{[](double) { return true; }, ""};
-constexpr Rule kPositive{[](double x) { return x > 0; }, "must be > 0"};
-constexpr Rule kNonNegative{[](double x) { return x >= 0; }, "must be >= 0"};
-constexpr Rule kUnitClosed{[](double x) { return x >= 0 && x <= 1; }, "must be in [0, 1]"};
-constexpr Rule kUnitHalfOpen{[](double x) { return x >= 0 && x < 1; }, "must be in [0, 1)"};
-
-// ---------------------------------------------------------------------------
-// Typed, path-aware access to the JSON tree. Every failure names the file,
-// the field path and the value.
-
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void fail(const std::string& path, const json* value, const std::string& reason) const {
-    throw SceneError(source_, path, value ? value_text(*value) : "", reason);
-  }
-
-  // An object whose keys all come from `allowed`.
-  const json& object(const json& v, const std::string& path, std::initializer_list<const char*> allowed) const {
-    if (!v.is_object()) fail(path, &v, "must be an object");
-    for (const auto& [key, child] : v.items()) {
-      bool known = std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
-      if (!known) {
-        std::string list;
-        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-        fail(join(path, key), &child, "unknown field (expected one of: " + list + ")");
-      }
-    }
-    return v;
-  }
-
-  // nullptr when the object has no such key.
-  static const json* find(const json& obj, const char* key) {
-    auto it = obj.find(key);
-    return it == obj.end() ? nullptr : &*it;
-  }
-
-  const json& require(const json& obj, const std::string& path, const char* key) const {
-    const json* v = find(obj, key);
-    if (!v) fail(join(path, key), nullptr, "missing (required)");
-    return *v;
-  }
-
-  const json& array(const json& v, const std::string& path, const char* what) const {
-    if (!v.is_array()) fail(path, &v, std::string("must be an array of ") + what);
-    return v;
-  }
-
-  // A finite number that fits in a float, obeying `rule`.
-  float number(const json& v, const std::string& path, Rule rule = kAnyNumber) const {
-    if (!v.is_number()) fail(path, &v, "must be a number");
-    double x = v.get<double>();
-    if (!std::isfinite(x)) fail(path, &v, "must be finite");
-    // Too big, or so small it would silently become 0 (the first test keeps
-    // the cast in range).
-    if (std::fabs(x) > FLT_MAX || (x != 0 && static_cast<float>(x) == 0))
-      fail(path, &v, "does not fit in a 32-bit float (nonzero magnitudes from 1.4e-45 to 3.4e+38)");
-    float f = static_cast<float>(x);
-    if (!rule.ok(f)) fail(path, &v, rule.reason);
-    return f;
-  }
-
-  float required_number(const json& obj, const std::string& path, const char* key, Rule rule) const {
-    return number(require(obj, path, key), join(path, key), rule);
-  }
-
-  float optional_number(const json& obj, const std::string& path, const char* key, float fallback, Rule rule) const {
-    const json* v = find(obj, key);
-    return v ? number(*v, join(path, key), rule) : fallback;
-  }
-
-  // Exactly N numbers, e.g. a point [x, y]; `what` names the entries.
-  template <std::size_t N>
-  std::array<float, N> numbers(const json& v, const std::string& path, const char* what) const {
-    if (!v.is_array() || v.size() != N) fail(path, &v, "must be an array of " + std::to_string(N) + " numbers " + what);
-    std::array<float, N> out{};
-    for (std::size_t i = 0; i < N; ++i) out[i] = number(v[i], at(path, i));
-    return out;
-  }
-
-  std::array<float, 2> optional_point(const json& obj, const std::string& path, const char* key) const {
-    const json* v = find(obj, key);
-    return v ? numbers<2>(*v, join(path, key), "[x, y]") : std::array<float, 2>{0.0f, 0.0f};
-  }
-
-  // A JSON integer (no fraction or exponent) in [lowest, 2^64 - 1]. nlohmann
-  // reads integers beyond 64 bits as floats, so one message covers both.
-  std::uint64_t integer(const json& v, const std::string& path, std::uint64_t lowest) const {
-    bool ok = v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0);
-    if (ok && v.get<std::uint64_t>() >= lowest) return v.get<std::uint64_t>();
-    fail(path, &v,
-         "must be an integer from " + std::to_string(lowest) + " to " +
-             std::to_string(std::numeric_limits<std::uint64_t>::max()) + ", written without a fraction or exponent");
-  }
-
- private:
-  std::string source_;
-};
-
-// ---------------------------------------------------------------------------
-// Geometry.
-
-struct Rect {
-  double x0, y0, x1, y1;
-  double width() const { return x1 - x0; }
-  double height() const { return y1 - y0; }
-};
-
-bool disks_overlap(double ax, double ay, double ar, double bx, double by, double br) {
-  double dx = ax - bx, dy = ay - by, rr = ar + br;
-  return dx * dx + dy * dy < rr * rr;  // touching is allowed
-}
-
-// Uniform bucket grid over the large disks: each disk is filed under the cell
-// of its center, and a query visits every cell within reach of (query radius +
-// largest radius). Cells are at least a large diameter wide, but never so
-// small that the grid would have many more cells than disks.
-class DiskGrid {
- public:
-  DiskGrid(std::array<float, 2> lo, std::array<float, 2> hi, double max_radius, std::size_t expected)
-      : lo_{lo[0], lo[1]}, max_radius_(max_radius) {
-    double w = hi[0] - lo[0], h = hi[1] - lo[1];
-    double cells = 2.0 * static_cast<double>(expected) + 64.0;
-    cell_ = std::max({2.0 * max_radius, std::sqrt(w * h / cells), std::max(w, h) / cells});
-    nx_ = static_cast<long>(std::ceil(w / cell_)) + 1;
-    ny_ = static_cast<long>(std::ceil(h / cell_)) + 1;
-    head_.assign(static_cast<std::size_t>(nx_ * ny_), -1);
-    disks_.reserve(expected);
-    next_.reserve(expected);
-  }
-
-  void insert(const LargeParticle& p) {
-    std::size_t c = cell_of(p.x, p.y);
-    disks_.push_back({p.x, p.y, p.radius});
-    next_.push_back(head_[c]);
-    head_[c] = static_cast<std::int32_t>(disks_.size() - 1);
-  }
-
-  bool overlaps(double x, double y, double r) const {
-    if (disks_.empty()) return false;
-    long reach = static_cast<long>(std::ceil((r + max_radius_) / cell_));
-    long cx = axis_cell(x, 0, nx_), cy = axis_cell(y, 1, ny_);
-    for (long j = std::max(0L, cy - reach); j <= std::min(ny_ - 1, cy + reach); ++j) {
-      for (long i = std::max(0L, cx - reach); i <= std::min(nx_ - 1, cx + reach); ++i) {
-        for (std::int32_t k = head_[static_cast<std::size_t>(j * nx_ + i)]; k >= 0; k = next_[k]) {
-          const Disk& d = disks_[static_cast<std::size_t>(k)];
-          if (disks_overlap(x, y, r, d.x, d.y, d.r)) return true;
-        }
-      }
-    }
-    return false;
-  }
-
- private:
-  struct Disk {
-    float x, y, r;
-  };
-  long axis_cell(double v, int axis, long n) const {
-    return std::clamp(static_cast<long>(std::floor((v - lo_[axis]) / cell_)), 0L, n - 1);
-  }
-  std::size_t cell_of(double x, double y) const {
-    return static_cast<std::size_t>(axis_cell(y, 1, ny_) * nx_ + axis_cell(x, 0, nx_));
-  }
-
-  double lo_[2];
-  double max_radius_;
-  double cell_;
-  long nx_, ny_;
-  std::vector<std::int32_t> head_, next_;
-  std::vector<Disk> disks_;
-};
-
-// ---------------------------------------------------------------------------
-// Deterministic randomness.
-
-// splitmix64 finalizer: spreads nearby seeds and fill indices far apart.
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
-enum class FillKind : std::uint64_t { small = 1, large = 2 };
-
-std::mt19937_64 fill_rng(std::uint64_t seed, FillKind kind, std::size_t index) {
-  return std::mt19937_64(mix(seed ^ mix((static_cast<std::uint64_t>(kind) << 32) + index)));
-}
-
-// Uniform in [0, 1) from the top 53 bits: exact, hence identical everywhere.
-double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1p-53; }
-
-// ---------------------------------------------------------------------------
-// The scene reader.
-
-// A validated fill, waiting to be expanded. `spec` points into the parsed
-// JSON (alive for the whole read) so expansion errors can quote values.
-struct SmallFill {
-  const json* spec;
-  std::string path;
-  Rect rect;
-  std::optional<std::uint64_t> count;
-  double spacing;
-  std::array<float, 2> velocity;
-  double jitter;
-  std::uint64_t seed;
-};
-
-struct LargeFill {
-  const json* spec;
-  std::string path;
-  Rect rect;
-  std::uint64_t count;
-  double rmin, rmax;
-  std::array<float, 2> velocity;
-  std::uint64_t seed;
-};
-
-// Number of lattice centers lo + s/2 + i*s (i >= 0) with center + r <= hi,
-// saturating at `limit`. The estimate is corrected with the exact test the
-// enumeration uses, so the two never disagree by a rounding.
-std::uint64_t lattice_count(double lo, double hi, double s, double r, std::uint64_t limit) {
-  auto fits = [&](double i) { return lo + s / 2 + i * s + r <= hi; };
-  double n = std::floor((hi - r - lo - s / 2) / s) + 1;
-  if (!(n > 0)) n = 0;
-  if (n >= static_cast<double>(limit)) return limit;
-  while (n > 0 && !fits(n - 1)) --n;
-  while (fits(n)) ++n;
-  return static_cast<std::uint64_t>(n);
-}
+using namespace scene_detail;
 
 class SceneReader {
  public:
@@ -337,9 +50,7 @@ class SceneReader {
     std::vector<LargeFill> large_fills;
     if (small) small_fills = read_small(*small);
     if (large) large_fills = read_large(*large);
-
-    DiskGrid grid = expand_large(large_fills);
-    for (std::size_t i = 0; i < small_fills.size(); ++i) expand_small(small_fills[i], i, grid);
+    expand_fills(scene_, large_fills, small_fills, in_);
 
     if (scene_.small.empty() && scene_.large.empty())
       in_.fail("", nullptr, "the scene has no particles (give small or large particles or fills)");
@@ -490,32 +201,6 @@ class SceneReader {
     return points;
   }
 
-  // Whether a disk overlaps a body (particle fills leave bodies free).
-  bool overlaps_body(double x, double y, double r) const {
-    for (const RigidBody& b : scene_.bodies) {
-      const double c = std::cos(double(b.angle)), sn = std::sin(double(b.angle));
-      // The disk's centre in the body's frame.
-      const double dx = x - b.position[0], dy = y - b.position[1];
-      const double lx = c * dx + sn * dy, ly = -sn * dx + c * dy;
-      if (b.shape == BodyShape::circle) {
-        if (std::hypot(lx, ly) < r + b.radius) return true;
-        continue;
-      }
-      bool inside = true;
-      double nearest = std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < b.vertices.size(); ++i) {
-        const auto& p = b.vertices[i];
-        const auto& q = b.vertices[(i + 1) % b.vertices.size()];
-        const double ex = double(q[0]) - p[0], ey = double(q[1]) - p[1];
-        const double px = lx - p[0], py = ly - p[1];
-        if (ex * py - ey * px < 0) inside = false;  // right of a CCW edge
-        const double t = std::clamp((px * ex + py * ey) / (ex * ex + ey * ey), 0.0, 1.0);
-        nearest = std::min(nearest, std::hypot(px - t * ex, py - t * ey));
-      }
-      if (inside || nearest < r) return true;
-    }
-    return false;
-  }
 
   std::vector<SmallFill> read_small(const json& v) {
     in_.object(v, "small", {"radius", "density", "particles", "fills"});
@@ -523,7 +208,7 @@ class SceneReader {
     scene_.small_density = in_.required_number(v, "small", "density", kPositive);
     if (const json* list = Reader::find(v, "particles")) {
       in_.array(*list, "small.particles", "particles [x, y, vx, vy]");
-      check_room(0, list->size(), kMaxSmall, "small", "small.particles", list);
+      check_room(in_, 0, list->size(), kMaxSmall, "small", "small.particles", list);
       for (std::size_t i = 0; i < list->size(); ++i) {
         const std::string path = at("small.particles", i);
         auto [x, y, vx, vy] = in_.numbers<4>((*list)[i], path, "[x, y, vx, vy]");
@@ -559,7 +244,7 @@ class SceneReader {
     scene_.large_density = in_.required_number(v, "large", "density", kPositive);
     if (const json* list = Reader::find(v, "particles")) {
       in_.array(*list, "large.particles", "particles [x, y, vx, vy, r]");
-      check_room(0, list->size(), kMaxLarge, "large", "large.particles", list);
+      check_room(in_, 0, list->size(), kMaxLarge, "large", "large.particles", list);
       for (std::size_t i = 0; i < list->size(); ++i) {
         const std::string path = at("large.particles", i);
         auto [x, y, vx, vy, r] = in_.numbers<5>((*list)[i], path, "[x, y, vx, vy, r]");
@@ -572,7 +257,7 @@ class SceneReader {
     std::uint64_t total = scene_.large.size();
     for_each_fill(v, "large", [&](const json& f, const std::string& path) {
       fills.push_back(read_large_fill(f, path));
-      check_room(total, fills.back().count, kMaxLarge, "large", join(path, "count"), &f["count"]);
+      check_room(in_, total, fills.back().count, kMaxLarge, "large", join(path, "count"), &f["count"]);
       total += fills.back().count;
     });
     return fills;
@@ -646,169 +331,9 @@ class SceneReader {
       in_.fail(path, &value, "center lies outside the domain " + fmt_point(lo) + ".." + fmt_point(hi));
   }
 
-  // Adding `more` particles to `used` (<= limit) must stay within `limit`;
-  // written so that an absurd `more` cannot wrap around.
-  void check_room(std::uint64_t used, std::uint64_t more, std::uint64_t limit, const char* kind,
-                  const std::string& path, const json* value) const {
-    if (more > limit - used)
-      in_.fail(path, value,
-               "too many " + std::string(kind) + " particles: " + fmt_count(used) + " already + " + fmt_count(more) +
-                   " exceeds the limit of " + fmt_count(limit));
-  }
-
-  // --- expansion ------------------------------------------------------------
-
-  DiskGrid expand_large(const std::vector<LargeFill>& fills) {
-    double max_radius = 0;
-    std::size_t expected = scene_.large.size();
-    for (const LargeParticle& p : scene_.large) max_radius = std::max(max_radius, double(p.radius));
-    for (const LargeFill& f : fills) {
-      max_radius = std::max(max_radius, f.rmax);
-      expected += f.count;
-    }
-    DiskGrid grid(scene_.domain_min, scene_.domain_max, max_radius, expected);
-    for (const LargeParticle& p : scene_.large) grid.insert(p);
-    scene_.large.reserve(expected);
-    for (std::size_t i = 0; i < fills.size(); ++i) expand_large_fill(fills[i], i, grid);
-    return grid;
-  }
-
-  // Random sequential placement: the radius is drawn once per particle (so the
-  // radii stay uniform however crowded the rect), the center up to
-  // kLargeAttempts times until it overlaps no disk placed so far.
-  void expand_large_fill(const LargeFill& f, std::size_t index, DiskGrid& grid) {
-    std::mt19937_64 rng = fill_rng(f.seed, FillKind::large, index);
-    for (std::uint64_t placed = 0; placed < f.count; ++placed) {
-      float r = static_cast<float>(f.rmin + uniform01(rng) * (f.rmax - f.rmin));
-      bool done = false;
-      for (int attempt = 0; attempt < kLargeAttempts && !done; ++attempt) {
-        float x = static_cast<float>(f.rect.x0 + r + uniform01(rng) * (f.rect.width() - 2.0 * r));
-        float y = static_cast<float>(f.rect.y0 + r + uniform01(rng) * (f.rect.height() - 2.0 * r));
-        if (grid.overlaps(x, y, r) || overlaps_body(x, y, r)) continue;
-        LargeParticle p{x, y, f.velocity[0], f.velocity[1], r};
-        grid.insert(p);
-        scene_.large.push_back(p);
-        done = true;
-      }
-      if (!done)
-        in_.fail(join(f.path, "count"), &(*f.spec)["count"],
-                 "placed only " + fmt_count(placed) + " of " + fmt_count(f.count) + "; the rect is too crowded (" +
-                     std::to_string(kLargeAttempts) + " random tries found no free spot; enlarge the rect or lower the count)");
-    }
-  }
-
-  // Square lattice, row-major from the bottom-left; jitter moves each point by
-  // less than half the gap between neighbours, so disks never overlap.
-  void expand_small(const SmallFill& f, std::size_t index, const DiskGrid& grid) {
-    const double r = scene_.small_radius, s = f.spacing;
-    const std::string count_path = join(f.path, "count"), rect_path = join(f.path, "rect");
-    const json* count_json = Reader::find(*f.spec, "count");
-    const json* rect_json = &(*f.spec)["rect"];
-    // Upper bound on what fits (large particles ignored), known before
-    // enumerating anything. Each axis saturates just above the limit, so the
-    // product cannot overflow; the room check comes first, so a saturated
-    // bound never reaches a message.
-    const std::uint64_t room = kMaxSmall - scene_.small.size();
-    const std::uint64_t nx = lattice_count(f.rect.x0, f.rect.x1, s, r, kMaxSmall + 1);
-    const std::uint64_t ny = lattice_count(f.rect.y0, f.rect.y1, s, r, kMaxSmall + 1);
-    const std::uint64_t points = nx * ny;
-    if (f.count) {
-      check_room(scene_.small.size(), *f.count, kMaxSmall, "small", count_path, count_json);
-      if (*f.count > points)
-        in_.fail(count_path, count_json, "the rect holds at most " + fmt_count(points) + " particles at spacing " + fmt(s));
-    } else if (points > room) {
-      in_.fail(rect_path, rect_json,
-               "holds more particles at spacing " + fmt(s) + " than the " + fmt_count(room) +
-                   " left under the limit of " + fmt_count(kMaxSmall) +
-                   " small particles; give a count or a larger spacing");
-    }
-
-    const std::uint64_t wanted = f.count ? *f.count : points;
-    const double shift = f.jitter * (s - 2 * r) / 2;  // largest displacement per axis
-    std::mt19937_64 rng = fill_rng(f.seed, FillKind::small, index);
-    auto jittered = [&](double c, double lo, double hi) {
-      if (shift == 0) return c;
-      // Clamping pulls a point back toward its lattice site, so it keeps the
-      // no-overlap margin while its disk stays inside the rect.
-      return std::clamp(c + (2 * uniform01(rng) - 1) * shift, lo + r, hi - r);
-    };
-
-    std::uint64_t taken = 0;
-    for (std::uint64_t j = 0; j < ny && taken < wanted; ++j) {
-      for (std::uint64_t i = 0; i < nx && taken < wanted; ++i) {
-        double cx = f.rect.x0 + s / 2 + static_cast<double>(i) * s;
-        double cy = f.rect.y0 + s / 2 + static_cast<double>(j) * s;
-        float x = static_cast<float>(jittered(cx, f.rect.x0, f.rect.x1));
-        float y = static_cast<float>(jittered(cy, f.rect.y0, f.rect.y1));
-        if (grid.overlaps(x, y, r) || overlaps_body(x, y, r)) continue;
-        scene_.small.push_back({x, y, f.velocity[0], f.velocity[1]});
-        ++taken;
-      }
-    }
-    if (f.count && taken < *f.count)
-      in_.fail(count_path, count_json,
-               "the rect holds only " + fmt_count(taken) + " particles at spacing " + fmt(s) +
-                   " after leaving room for large particles and bodies");
-    if (taken == 0)
-      in_.fail(rect_path, rect_json,
-               "holds no particle at spacing " + fmt(s) + " (too small, or covered by large particles or bodies)");
-  }
-
   Reader in_;
   Scene scene_;
 };
-
-// nlohmann keeps the last of two equal keys without a word; a scene with a
-// field given twice is almost always a mistake, so reject it. The parser's
-// events are followed to know the path of the repeated key.
-json parse_json(const std::string& text, const std::string& source) {
-  struct Open {  // a container being parsed, and where inside it we are
-    bool is_array = false;
-    std::size_t index = 0;        // arrays: the element being read
-    std::string key;              // objects: the member being read
-    std::set<std::string> keys;   // objects: members seen so far
-  };
-  std::vector<Open> open;
-  auto enter = [&](bool is_array) {
-    open.emplace_back();
-    open.back().is_array = is_array;
-  };
-  auto element_done = [&] {
-    if (!open.empty() && open.back().is_array) ++open.back().index;
-  };
-  auto reject_duplicates = [&](int, json::parse_event_t event, json& parsed) {
-    switch (event) {
-      case json::parse_event_t::object_start: enter(false); break;
-      case json::parse_event_t::array_start: enter(true); break;
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        open.pop_back();
-        element_done();
-        break;
-      case json::parse_event_t::value: element_done(); break;
-      case json::parse_event_t::key: {
-        Open& top = open.back();
-        top.key = parsed.get<std::string>();
-        if (!top.keys.insert(top.key).second) {
-          std::string path;
-          for (const Open& o : open) path = o.is_array ? at(path, o.index) : join(path, o.key);
-          throw SceneError(source, path, "", "given twice in one object (each field may appear only once)");
-        }
-        break;
-      }
-    }
-    return true;
-  };
-  try {
-    return json::parse(text, reject_duplicates);
-  } catch (const json::exception& e) {
-    // Drop nlohmann's "[json.exception.parse_error.101] " tag; keep the position.
-    std::string what = e.what();
-    if (auto close = what.find("] "); what.starts_with("[json.exception.") && close != std::string::npos)
-      what.erase(0, close + 2);
-    throw SceneError(source, "", "", "invalid JSON: " + what);
-  }
-}
 
 }  // namespace
 

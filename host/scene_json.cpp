@@ -1,0 +1,141 @@
+#include "host/scene_json.h"
+
+#include <algorithm>
+#include <cfloat>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "host/errors.h"
+
+namespace hetsim::scene_detail {
+namespace {
+
+constexpr std::size_t kMaxValueText = 60;
+
+}  // namespace
+
+std::string fmt(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", x);
+  return buf;
+}
+
+std::string fmt_count(std::uint64_t n) {  // 100000000 -> 100,000,000
+  std::string digits = std::to_string(n), out;
+  for (std::size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) out += ',';
+    out += digits[i];
+  }
+  return out;
+}
+
+std::string fmt_point(std::array<float, 2> p) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "[%g, %g]", double(p[0]), double(p[1]));
+  return buf;
+}
+
+std::string value_text(const json& v) {
+  std::string s = v.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (s.size() <= kMaxValueText) return s;
+  std::size_t n = kMaxValueText - 3;
+  while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;
+  return s.substr(0, n) + "...";
+}
+
+std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+std::string at(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
+
+void Reader::fail(const std::string& path, const json* value, const std::string& reason) const {
+  throw SceneError(source_, path, value ? value_text(*value) : "", reason);
+}
+
+const json& Reader::object(const json& v, const std::string& path, std::initializer_list<const char*> allowed) const {
+  if (!v.is_object()) fail(path, &v, "must be an object");
+  for (const auto& [key, child] : v.items()) {
+    bool known = std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
+    if (!known) {
+      std::string list;
+      for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+      fail(join(path, key), &child, "unknown field (expected one of: " + list + ")");
+    }
+  }
+  return v;
+}
+
+float Reader::number(const json& v, const std::string& path, Rule rule) const {
+  if (!v.is_number()) fail(path, &v, "must be a number");
+  double x = v.get<double>();
+  if (!std::isfinite(x)) fail(path, &v, "must be finite");
+  // Too big, or so small it would silently become 0 (the first test keeps
+  // the cast in range).
+  if (std::fabs(x) > FLT_MAX || (x != 0 && static_cast<float>(x) == 0))
+    fail(path, &v, "does not fit in a 32-bit float (nonzero magnitudes from 1.4e-45 to 3.4e+38)");
+  float f = static_cast<float>(x);
+  if (!rule.ok(f)) fail(path, &v, rule.reason);
+  return f;
+}
+
+std::uint64_t Reader::integer(const json& v, const std::string& path, std::uint64_t lowest) const {
+  bool ok = v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0);
+  if (ok && v.get<std::uint64_t>() >= lowest) return v.get<std::uint64_t>();
+  fail(path, &v,
+       "must be an integer from " + std::to_string(lowest) + " to " +
+           std::to_string(std::numeric_limits<std::uint64_t>::max()) + ", written without a fraction or exponent");
+}
+
+// The parser's events are followed to know the path of the repeated key.
+json parse_json(const std::string& text, const std::string& source) {
+  struct Open {  // a container being parsed, and where inside it we are
+    bool is_array = false;
+    std::size_t index = 0;        // arrays: the element being read
+    std::string key;              // objects: the member being read
+    std::set<std::string> keys;   // objects: members seen so far
+  };
+  std::vector<Open> open;
+  auto enter = [&](bool is_array) {
+    open.emplace_back();
+    open.back().is_array = is_array;
+  };
+  auto element_done = [&] {
+    if (!open.empty() && open.back().is_array) ++open.back().index;
+  };
+  auto reject_duplicates = [&](int, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start: enter(false); break;
+      case json::parse_event_t::array_start: enter(true); break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        open.pop_back();
+        element_done();
+        break;
+      case json::parse_event_t::value: element_done(); break;
+      case json::parse_event_t::key: {
+        Open& top = open.back();
+        top.key = parsed.get<std::string>();
+        if (!top.keys.insert(top.key).second) {
+          std::string path;
+          for (const Open& o : open) path = o.is_array ? at(path, o.index) : join(path, o.key);
+          throw SceneError(source, path, "", "given twice in one object (each field may appear only once)");
+        }
+        break;
+      }
+    }
+    return true;
+  };
+  try {
+    return json::parse(text, reject_duplicates);
+  } catch (const json::exception& e) {
+    // Drop nlohmann's "[json.exception.parse_error.101] " tag; keep the position.
+    std::string what = e.what();
+    if (auto close = what.find("] "); what.starts_with("[json.exception.") && close != std::string::npos)
+      what.erase(0, close + 2);
+    throw SceneError(source, "", "", "invalid JSON: " + what);
+  }
+}
+
+}  // namespace hetsim::scene_detail
