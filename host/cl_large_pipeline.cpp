@@ -3,15 +3,9 @@
 namespace hetsim {
 namespace {
 
-std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
-
-cl::Buffer buffer(const cl::Context& context, std::size_t bytes) {
-  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
-}
-
 template <class T>
 cl::Buffer buffer_from(const cl::Context& context, cl::CommandQueue& queue, const std::vector<T>& data) {
-  cl::Buffer b = buffer(context, data.size() * sizeof(T));
+  cl::Buffer b = device_buffer(context, data.size() * sizeof(T));
   if (!data.empty()) queue.enqueueWriteBuffer(b, CL_TRUE, 0, data.size() * sizeof(T), data.data());
   return b;
 }
@@ -54,8 +48,8 @@ ClLargePipeline::ClLargePipeline(ClSmallPipeline& small, const LargeState& initi
   const cl::Context& context = small.context_;
   cl::CommandQueue& queue = small.queue_;
   for (int b = 0; b < 2; ++b) {
-    position_[b] = buffer(context, count_ * sizeof(hs_float2));
-    velocity_[b] = buffer(context, count_ * sizeof(hs_float2));
+    position_[b] = device_buffer(context, count_ * sizeof(hs_float2));
+    velocity_[b] = device_buffer(context, count_ * sizeof(hs_float2));
   }
   if (count_ > 0) {
     queue.enqueueWriteBuffer(position_[0], CL_TRUE, 0, count_ * sizeof(hs_float2), initial.position.data());
@@ -65,13 +59,13 @@ ClLargePipeline::ClLargePipeline(ClSmallPipeline& small, const LargeState& initi
   inv_mass_ = buffer_from(context, queue, physics.large_inv_mass);
   damping_small_ = buffer_from(context, queue, physics.damping_large_small);
   damping_wall_ = buffer_from(context, queue, physics.damping_large_wall);
-  force_ = buffer(context, count_ * sizeof(hs_float2));
-  status_ = buffer(context, sizeof(cl_uint));
+  force_ = device_buffer(context, count_ * sizeof(hs_float2));
+  status_ = device_buffer(context, sizeof(cl_uint));
   params_ = cl::Buffer(context, CL_MEM_READ_ONLY, sizeof(hs_large_params));
-  contact_count_ = buffer(context, count_ * sizeof(cl_uint));
-  contact_offset_ = buffer(context, count_ * sizeof(cl_uint));
-  per_small_count_ = buffer(context, small.count_ * sizeof(cl_uint));
-  per_small_start_ = buffer(context, small.count_ * sizeof(cl_uint));
+  contact_count_ = device_buffer(context, count_ * sizeof(cl_uint));
+  contact_offset_ = device_buffer(context, count_ * sizeof(cl_uint));
+  per_small_count_ = device_buffer(context, small.count_ * sizeof(cl_uint));
+  per_small_start_ = device_buffer(context, small.count_ * sizeof(cl_uint));
   reserve_reactions(16 * count_ + 16);
 }
 
@@ -79,10 +73,10 @@ void ClLargePipeline::reserve_reactions(std::size_t count) {
   if (count <= reaction_capacity_) return;
   reaction_capacity_ = count + count / 2;
   const cl::Context& context = small_.context_;
-  reaction_small_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
-  reaction_force_ = buffer(context, reaction_capacity_ * sizeof(hs_float2));
-  reaction_rank_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
-  sorted_reactions_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  reaction_small_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  reaction_force_ = device_buffer(context, reaction_capacity_ * sizeof(hs_float2));
+  reaction_rank_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  sorted_reactions_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
 }
 
 void ClLargePipeline::set_params(const hs_large_params& params) {

@@ -111,6 +111,19 @@ void LaunchLog::flush_to_trace(std::int64_t complete_ns) {
   events_.clear();
 }
 
+std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
+
+std::size_t pick_group_size(const cl::Device& device, std::size_t wanted) {
+  const std::size_t max = device.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
+  std::size_t g = 1;
+  while (g * 2 <= wanted && g * 2 <= max) g *= 2;
+  return g;
+}
+
+cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes) {
+  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
+}
+
 void ensure_pocl_cache_dir() {
   if (std::getenv("POCL_CACHE_DIR")) return;
   namespace fs = std::filesystem;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CL/opencl.hpp>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,16 @@ cl::Program build_program_source(const cl::Context& context, const DeviceInfo& d
 
 // The embedded source of a file in cl/ (generated at build time).
 const char* embedded_kernel_source(const std::string& name);
+
+// Launch sizes: n rounded up to a multiple of the work-group size (global
+// sizes must be multiples of it: no non-uniform work-groups on PoCL), and the
+// largest power of two up to `wanted` that the device allows as one.
+std::size_t round_up(std::size_t n, std::size_t group);
+std::size_t pick_group_size(const cl::Device& device, std::size_t wanted);
+
+// A device-only read-write buffer of `bytes`, at least 4 (OpenCL has no empty
+// buffers).
+cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes);
 
 // Every device command of a step, by name. With profiling on, the queue's
 // events give each command's device start and end; with HETSIM_CL_SYNC=1 the

@@ -32,65 +32,6 @@ void check_device_memory(const Scene& scene, const DeviceInfo& device) {
   }
 }
 
-namespace {
-
-constexpr cl_uint kZero = 0;
-
-std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
-
-std::size_t pick_group_size(const cl::Device& device, std::size_t wanted) {
-  const std::size_t max = device.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
-  std::size_t g = 1;
-  while (g * 2 <= wanted && g * 2 <= max) g *= 2;
-  return g;
-}
-
-cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes) {
-  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
-}
-
-}  // namespace
-
-ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
-                         const cl::Device& device, std::size_t max_count)
-    : group_(pick_group_size(device, 64)),
-      zero_(context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof(cl_uint), const_cast<cl_uint*>(&kZero)),
-      chunk_sums_(program, "scan_chunk_sums"),
-      chunk_write_(program, "scan_chunk_write") {
-  for (std::size_t n = max_count; n > kChunk;) {
-    const std::size_t chunks = (n + kChunk - 1) / kChunk;
-    sums_.push_back(device_buffer(context, chunks * sizeof(cl_uint)));
-    scanned_sums_.push_back(device_buffer(context, chunks * sizeof(cl_uint)));
-    n = chunks;
-  }
-}
-
-void ClPrefixSum::run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                      std::size_t count, LaunchLog* log, std::size_t first) {
-  if (count == 0) return;
-  run_level(queue, in, out, count, 0, log, first);
-}
-
-void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                            std::size_t count, std::size_t level, LaunchLog* log, std::size_t first) {
-  const std::size_t chunks = (count + kChunk - 1) / kChunk;
-  const cl::EnqueueArgs args(queue, cl::NDRange(round_up(chunks, group_)), cl::NDRange(group_));
-  const cl::Buffer* offsets = &zero_;
-  auto launch = [&](const char* name, auto&& enqueue) {
-    if (log) log->launch(name, enqueue);
-    else enqueue();
-  };
-  if (chunks > 1) {
-    launch("scan_chunk_sums",
-           [&] { return chunk_sums_(args, in, sums_.at(level), cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
-    run_level(queue, sums_[level], scanned_sums_[level], chunks, level + 1, log, 0);
-    offsets = &scanned_sums_[level];
-  }
-  launch("scan_chunk_write",
-         [&] { return chunk_write_(args, in, out, *offsets, cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
-}
-
-
 unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls) {
   const unsigned long long per_particle = 4 * sizeof(hs_float2)    // position, velocity, twice
                                           + 2 * sizeof(hs_float2)  // force, external force
