@@ -30,23 +30,24 @@ hs_large_params large_params(const PhysicsParams& physics, std::size_t large_cou
   return p;
 }
 
-ClLargePipeline::ClLargePipeline(ClSmallPipeline& small, const LargeState& initial, const PhysicsParams& physics)
-    : small_(small),
-      program_(build_program(small.context_, small.device_, "large_pipeline.cl")),
+ClLargePipeline::ClLargePipeline(const ClPipelineShare& small, const LargeState& initial,
+                                 const PhysicsParams& physics)
+    : shared_(small),
+      program_(build_program(small.context, small.device, "large_pipeline.cl")),
       count_(initial.position.size()),
-      group_(small.group_),
-      scan_large_(small.context_, small.program_, small.device_.device, count_),
-      scan_small_(small.context_, small.program_, small.device_.device, small.count_),
+      group_(small.group),
+      scan_large_(small.context, small.program, small.device.device, count_),
+      scan_small_(small.context, small.program, small.device.device, small.small_count),
       radius_(initial.radius),
       count_contacts_(program_, "large_small_count"),
       forces_(program_, "large_forces"),
       rank_(program_, "reaction_rank"),
-      scatter_(small.program_, "grid_scatter"),
-      sort_(small.program_, "sort_runs"),
+      scatter_(small.program, "grid_scatter"),
+      sort_(small.program, "sort_runs"),
       merge_(program_, "merge_reactions"),
       integrate_(program_, "integrate_large") {
-  const cl::Context& context = small.context_;
-  cl::CommandQueue& queue = small.queue_;
+  const cl::Context& context = small.context;
+  cl::CommandQueue& queue = small.queue;
   for (int b = 0; b < 2; ++b) {
     position_[b] = device_buffer(context, count_ * sizeof(hs_float2));
     velocity_[b] = device_buffer(context, count_ * sizeof(hs_float2));
@@ -64,15 +65,15 @@ ClLargePipeline::ClLargePipeline(ClSmallPipeline& small, const LargeState& initi
   params_ = cl::Buffer(context, CL_MEM_READ_ONLY, sizeof(hs_large_params));
   contact_count_ = device_buffer(context, count_ * sizeof(cl_uint));
   contact_offset_ = device_buffer(context, count_ * sizeof(cl_uint));
-  per_small_count_ = device_buffer(context, small.count_ * sizeof(cl_uint));
-  per_small_start_ = device_buffer(context, small.count_ * sizeof(cl_uint));
+  per_small_count_ = device_buffer(context, small.small_count * sizeof(cl_uint));
+  per_small_start_ = device_buffer(context, small.small_count * sizeof(cl_uint));
   reserve_reactions(16 * count_ + 16);
 }
 
 void ClLargePipeline::reserve_reactions(std::size_t count) {
   if (count <= reaction_capacity_) return;
   reaction_capacity_ = count + count / 2;
-  const cl::Context& context = small_.context_;
+  const cl::Context& context = shared_.context;
   reaction_small_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
   reaction_force_ = device_buffer(context, reaction_capacity_ * sizeof(hs_float2));
   reaction_rank_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
@@ -81,22 +82,20 @@ void ClLargePipeline::reserve_reactions(std::size_t count) {
 
 void ClLargePipeline::set_params(const hs_large_params& params) {
   params_host_ = params;  // read later by the non-blocking write
-  small_.queue_.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
+  shared_.queue.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
 }
 
-void ClLargePipeline::collide() {
+void ClLargePipeline::collide(const SmallBuffers& small) {
   if (count_ == 0) return;
-  cl::CommandQueue& queue = small_.queue_;
-  LaunchLog& log = small_.log_;
+  cl::CommandQueue& queue = shared_.queue;
+  LaunchLog& log = shared_.log;
   const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
-  const std::size_t small_count = small_.count_;
-  const cl::Buffer& small_position = small_.position_[small_.current_];
-  const cl::Buffer& small_velocity = small_.velocity_[small_.current_];
+  const std::size_t small_count = shared_.small_count;
   std::size_t total = 0;
   if (small_count > 0) {
     log.launch("large_small_count", [&] { return count_contacts_(per_large, position_[current_], velocity_[current_], radius_buffer_, damping_small_,
-                               small_position, small_velocity, small_.cell_start_, small_.cell_count_,
-                               small_.cell_particles_, small_.params_, params_, contact_count_); });
+                               small.position, small.velocity, small.cell_start, small.cell_count,
+                               small.cell_particles, small.params, params_, contact_count_); });
     scan_large_.run(queue, contact_count_, contact_offset_, count_, &log);
     cl_uint last[2];  // the reactions' total sizes their buffers: a host round trip
     queue.enqueueReadBuffer(contact_offset_, CL_FALSE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[0]);
@@ -105,9 +104,9 @@ void ClLargePipeline::collide() {
     reserve_reactions(total);
   }
   log.launch("large_forces", [&] { return forces_(per_large, position_[current_], velocity_[current_], radius_buffer_, inv_mass_, damping_small_,
-                     damping_wall_, small_position, small_velocity, small_.cell_start_, small_.cell_count_,
-                     small_.cell_particles_, small_.walls_, small_.params_, params_, contact_offset_, reaction_small_,
-                     reaction_force_, small_.shapes_, small_.body_params_, small_.body_sums_, force_); });
+                     damping_wall_, small.position, small.velocity, small.cell_start, small.cell_count,
+                     small.cell_particles, small.walls, small.params, params_, contact_offset_, reaction_small_,
+                     reaction_force_, small.shapes, small.body_params, small.body_sums, force_); });
   if (small_count == 0) return;
   log.launch("clear_reaction_counts", [&] {
     cl::Event cleared;
@@ -127,15 +126,15 @@ void ClLargePipeline::collide() {
   const cl::EnqueueArgs per_small(queue, cl::NDRange(round_up(small_count, group_)), cl::NDRange(group_));
   log.launch("reaction_sort", [&] { return sort_(per_small, per_small_start_, per_small_count_, cl_int(small_count), sorted_reactions_); });
   log.launch("merge_reactions", [&] { return merge_(per_small, per_small_start_, per_small_count_, sorted_reactions_,
-                                       reaction_force_, cl_int(small_count), small_.external_force_); });
+                                       reaction_force_, cl_int(small_count), small.external_force); });
 }
 
 void ClLargePipeline::integrate() {
   if (count_ == 0) return;
-  cl::CommandQueue& queue = small_.queue_;
+  cl::CommandQueue& queue = shared_.queue;
   queue.enqueueFillBuffer(status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
-  small_.log_.launch("integrate_large", [&] { return integrate_(per_large, position_[current_], velocity_[current_], force_,
+  shared_.log.launch("integrate_large", [&] { return integrate_(per_large, position_[current_], velocity_[current_], force_,
                                                    inv_mass_, radius_buffer_, params_, position_[1 - current_],
                                                    velocity_[1 - current_], status_); });
 }
@@ -143,12 +142,12 @@ void ClLargePipeline::integrate() {
 unsigned int ClLargePipeline::status() {
   if (count_ == 0) return HS_NO_FAILURE;
   cl_uint status = 0;
-  small_.queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
+  shared_.queue.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
   return status;
 }
 
 void ClLargePipeline::set_velocity(std::size_t i, hs_float2 v) {
-  small_.queue_.enqueueWriteBuffer(velocity_[current_], CL_TRUE, i * sizeof(hs_float2), sizeof v, &v);
+  shared_.queue.enqueueWriteBuffer(velocity_[current_], CL_TRUE, i * sizeof(hs_float2), sizeof v, &v);
 }
 
 void ClLargePipeline::download(LargeState& state, bool with_velocity) {
@@ -156,10 +155,10 @@ void ClLargePipeline::download(LargeState& state, bool with_velocity) {
   state.velocity.resize(with_velocity ? count_ : 0);
   state.radius = radius_;
   if (count_ == 0) return;
-  small_.queue_.enqueueReadBuffer(position_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.position.data());
+  shared_.queue.enqueueReadBuffer(position_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.position.data());
   if (with_velocity)
-    small_.queue_.enqueueReadBuffer(velocity_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.velocity.data());
-  small_.queue_.finish();
+    shared_.queue.enqueueReadBuffer(velocity_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.velocity.data());
+  shared_.queue.finish();
 }
 
 }  // namespace hetsim

@@ -1,8 +1,9 @@
 // The gpu mode's large particles as OpenCL kernels, one work-item per large
 // particle (cl/large_pipeline.cl): large-large over all large particles,
 // walls, large-small through the small grid, reactions merged on the device
-// in ascending large index, and integration. Shares the small pipeline's
-// context, queue and buffers.
+// in ascending large index, and integration. Runs on the small pipeline's
+// context and queue (ClPipelineShare), over the small buffers it is handed
+// each step (SmallBuffers).
 #pragma once
 
 #include <CL/opencl.hpp>
@@ -14,12 +15,12 @@ namespace hetsim {
 
 class ClLargePipeline {
  public:
-  ClLargePipeline(ClSmallPipeline& small, const LargeState& initial, const PhysicsParams& physics);
+  ClLargePipeline(const ClPipelineShare& small, const LargeState& initial, const PhysicsParams& physics);
 
   void set_params(const hs_large_params& params);
   // Large forces, and the reactions merged into the small pipeline's external
-  // force. After the small pipeline's build_grid().
-  void collide();
+  // force. After the small pipeline's build_grid(), with its buffers().
+  void collide(const SmallBuffers& small);
   void integrate();
   // After the queue finished (the small pipeline's finish()): the failure code.
   unsigned int status();
@@ -31,7 +32,7 @@ class ClLargePipeline {
  private:
   void reserve_reactions(std::size_t count);
 
-  ClSmallPipeline& small_;
+  ClPipelineShare shared_;
   cl::Program program_;
   std::size_t count_;
   std::size_t group_;

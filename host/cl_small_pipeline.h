@@ -35,6 +35,39 @@ struct HostAccess {
   std::span<hs_float2> external_force;  // all zero where no large particle touches
 };
 
+// What the gpu mode's large pipeline (host/cl_large_pipeline.h) runs with:
+// the small pipeline's device, context, in-order queue, launch log and
+// program (small_pipeline.cl: the prefix sum, grid_scatter and sort_runs),
+// its work-group size and its particle count. The references live as long
+// as the small pipeline.
+struct ClPipelineShare {
+  const DeviceInfo& device;
+  const cl::Context& context;
+  cl::CommandQueue& queue;
+  LaunchLog& log;
+  const cl::Program& program;
+  std::size_t group;
+  std::size_t small_count;
+};
+
+// The small pipeline's buffers that the large kernels use in one step, after
+// build_grid(): the current small state, the grid, the parameters, walls and
+// bodies they read, and the external force the large pipeline merges the
+// reactions into. The current state alternates: take them afresh each step.
+struct SmallBuffers {
+  const cl::Buffer& position;
+  const cl::Buffer& velocity;
+  const cl::Buffer& cell_start;
+  const cl::Buffer& cell_count;
+  const cl::Buffer& cell_particles;
+  const cl::Buffer& params;  // hs_small_params
+  const cl::Buffer& walls;
+  const cl::Buffer& shapes;
+  const cl::Buffer& body_params;
+  const cl::Buffer& body_sums;
+  const cl::Buffer& external_force;  // written by the large pipeline
+};
+
 class ClSmallPipeline {
  public:
   // profiling: time every device command with events (see launch_log()).
@@ -86,8 +119,15 @@ class ClSmallPipeline {
   LaunchLog& launch_log() { return log_; }
   const DeviceInfo& device() const { return device_; }
 
+  // The hand-off to the gpu mode's large pipeline: what it runs with, and
+  // the buffers of this step.
+  ClPipelineShare share() { return {device_, context_, queue_, log_, program_, group_, count_}; }
+  SmallBuffers buffers() const {
+    return {position_[current_], velocity_[current_], cell_start_, cell_count_, cell_particles_, params_,
+            walls_, shapes_, body_params_, body_sums_, external_force_};
+  }
+
  private:
-  friend class ClLargePipeline;  // runs on the same queue, over these buffers
   cl::Buffer make_buffer(std::size_t bytes, bool host_visible) const;
   template <class T>
   std::span<T> map(const cl::Buffer& buffer, std::size_t count, cl_map_flags flags);

@@ -22,7 +22,7 @@ class GpuStepper final : public Stepper {
         ids_(initial_small_state(scene).id),
         radius_(initial_large_state(scene).radius),
         small_(device, grid_, ids_.size(), walls_at(scene, 0.0).size()),
-        large_(small_, initial_large_state(scene), physics) {
+        large_(small_.share(), initial_large_state(scene), physics) {
     small_.upload(initial_small_state(scene));
   }
 
@@ -39,7 +39,7 @@ class GpuStepper final : public Stepper {
       small_.set_bodies(context.bodies, context.body_count);
       small_.build_grid();
       small_.collide();
-      large_.collide();
+      large_.collide(small_.buffers());
       const bool has_bodies = !context.bodies.empty();
       cl::Event read;
       if (has_bodies) read = small_.read_body_sums(device_body_sums_);
