@@ -1,6 +1,6 @@
 // The reference: a plain single-threaded implementation of the whole model,
 // the oracle every kernel and parallel path is tested against. Clarity over
-// speed; it calls the same contact math (hetsim_shared.h) as the kernels.
+// speed; it calls the same contact math (cl/contact.h, cl/gather.h) as the kernels.
 #pragma once
 
 #include <span>
