@@ -4,9 +4,9 @@ namespace hetsim {
 namespace {
 
 template <class T>
-cl::Buffer buffer_from(const cl::Context& context, cl::CommandQueue& queue, const std::vector<T>& data) {
+cl::Buffer buffer_from(const cl::Context& context, LaunchLog& log, const char* name, const std::vector<T>& data) {
   cl::Buffer b = device_buffer(context, data.size() * sizeof(T));
-  if (!data.empty()) queue.enqueueWriteBuffer(b, CL_TRUE, 0, data.size() * sizeof(T), data.data());
+  if (!data.empty()) log.write(name, b, true, 0, data.size() * sizeof(T), data.data());
   return b;
 }
 
@@ -47,19 +47,21 @@ ClLargePipeline::ClLargePipeline(const ClPipelineShare& small, const LargeState&
       merge_(program_, "merge_reactions"),
       integrate_(program_, "integrate_large") {
   const cl::Context& context = small.context;
-  cl::CommandQueue& queue = small.queue;
+  LaunchLog& log = small.log;
   for (int b = 0; b < 2; ++b) {
     position_[b] = device_buffer(context, count_ * sizeof(hs_float2));
     velocity_[b] = device_buffer(context, count_ * sizeof(hs_float2));
   }
   if (count_ > 0) {
-    queue.enqueueWriteBuffer(position_[0], CL_TRUE, 0, count_ * sizeof(hs_float2), initial.position.data());
-    queue.enqueueWriteBuffer(velocity_[0], CL_TRUE, 0, count_ * sizeof(hs_float2), initial.velocity.data());
+    log.write("upload_large_positions", position_[0], true, 0, count_ * sizeof(hs_float2), initial.position.data(),
+              SpanKind::copy);
+    log.write("upload_large_velocities", velocity_[0], true, 0, count_ * sizeof(hs_float2), initial.velocity.data(),
+              SpanKind::copy);
   }
-  radius_buffer_ = buffer_from(context, queue, initial.radius);
-  inv_mass_ = buffer_from(context, queue, physics.large_inv_mass);
-  damping_small_ = buffer_from(context, queue, physics.damping_large_small);
-  damping_wall_ = buffer_from(context, queue, physics.damping_large_wall);
+  radius_buffer_ = buffer_from(context, log, "upload_large_radii", initial.radius);
+  inv_mass_ = buffer_from(context, log, "upload_large_inverse_masses", physics.large_inv_mass);
+  damping_small_ = buffer_from(context, log, "upload_large_small_damping", physics.damping_large_small);
+  damping_wall_ = buffer_from(context, log, "upload_large_wall_damping", physics.damping_large_wall);
   force_ = device_buffer(context, count_ * sizeof(hs_float2));
   status_ = device_buffer(context, sizeof(cl_uint));
   params_ = cl::Buffer(context, CL_MEM_READ_ONLY, sizeof(hs_large_params));
@@ -82,7 +84,7 @@ void ClLargePipeline::reserve_reactions(std::size_t count) {
 
 void ClLargePipeline::set_params(const hs_large_params& params) {
   params_host_ = params;  // read later by the non-blocking write
-  shared_.queue.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
+  shared_.log.write("write_large_params", params_, false, 0, sizeof params_host_, &params_host_);
 }
 
 void ClLargePipeline::collide(const SmallBuffers& small) {
@@ -98,8 +100,10 @@ void ClLargePipeline::collide(const SmallBuffers& small) {
                                small.cell_particles, small.params, params_, contact_count_); });
     scan_large_.run(queue, contact_count_, contact_offset_, count_, &log);
     cl_uint last[2];  // the reactions' total sizes their buffers: a host round trip
-    queue.enqueueReadBuffer(contact_offset_, CL_FALSE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[0]);
-    queue.enqueueReadBuffer(contact_count_, CL_TRUE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[1]);
+    log.read("read_last_contact_offset", contact_offset_, false, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint),
+             &last[0]);
+    log.read("read_last_contact_count", contact_count_, true, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint),
+             &last[1]);
     total = std::size_t(last[0]) + last[1];
     reserve_reactions(total);
   }
@@ -108,11 +112,7 @@ void ClLargePipeline::collide(const SmallBuffers& small) {
                      small.cell_particles, small.walls, small.params, params_, contact_offset_, reaction_small_,
                      reaction_force_, small.shapes, small.body_params, small.body_sums, force_); });
   if (small_count == 0) return;
-  log.launch("clear_reaction_counts", [&] {
-    cl::Event cleared;
-    queue.enqueueFillBuffer(per_small_count_, cl_uint(0), 0, small_count * sizeof(cl_uint), nullptr, &cleared);
-    return cleared;
-  });
+  log.fill("clear_reaction_counts", per_small_count_, cl_uint(0), 0, small_count * sizeof(cl_uint));
   if (total > 0) {
     const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
     log.launch("reaction_rank", [&] { return rank_(per_reaction, reaction_small_, cl_uint(total), per_small_count_, reaction_rank_); });
@@ -132,7 +132,7 @@ void ClLargePipeline::collide(const SmallBuffers& small) {
 void ClLargePipeline::integrate() {
   if (count_ == 0) return;
   cl::CommandQueue& queue = shared_.queue;
-  queue.enqueueFillBuffer(status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
+  shared_.log.fill("clear_large_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
   shared_.log.launch("integrate_large", [&] { return integrate_(per_large, position_[current_], velocity_[current_], force_,
                                                    inv_mass_, radius_buffer_, params_, position_[1 - current_],
@@ -142,12 +142,12 @@ void ClLargePipeline::integrate() {
 unsigned int ClLargePipeline::status() {
   if (count_ == 0) return HS_NO_FAILURE;
   cl_uint status = 0;
-  shared_.queue.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
+  shared_.log.read("read_large_status", status_, true, 0, sizeof status, &status);
   return status;
 }
 
 void ClLargePipeline::set_velocity(std::size_t i, hs_float2 v) {
-  shared_.queue.enqueueWriteBuffer(velocity_[current_], CL_TRUE, i * sizeof(hs_float2), sizeof v, &v);
+  shared_.log.write("write_large_velocity", velocity_[current_], true, i * sizeof(hs_float2), sizeof v, &v);
 }
 
 void ClLargePipeline::download(LargeState& state, bool with_velocity) {
@@ -155,9 +155,11 @@ void ClLargePipeline::download(LargeState& state, bool with_velocity) {
   state.velocity.resize(with_velocity ? count_ : 0);
   state.radius = radius_;
   if (count_ == 0) return;
-  shared_.queue.enqueueReadBuffer(position_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.position.data());
+  shared_.log.read("download_large_positions", position_[current_], false, 0, count_ * sizeof(hs_float2),
+                   state.position.data());
   if (with_velocity)
-    shared_.queue.enqueueReadBuffer(velocity_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.velocity.data());
+    shared_.log.read("download_large_velocities", velocity_[current_], false, 0, count_ * sizeof(hs_float2),
+                     state.velocity.data());
   shared_.queue.finish();
 }
 

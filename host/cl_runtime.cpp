@@ -57,6 +57,42 @@ LaunchLog::LaunchLog(cl::CommandQueue queue, bool profiling)
   sync_each_ = sync && std::string(sync) == "1";
 }
 
+cl::Event LaunchLog::write(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset,
+                           std::size_t bytes, const void* host, SpanKind kind) {
+  return launch(name, [&] {
+    cl::Event written;
+    queue_.enqueueWriteBuffer(buffer, blocking ? CL_TRUE : CL_FALSE, offset, bytes, host, nullptr, &written);
+    return written;
+  }, kind);
+}
+
+cl::Event LaunchLog::read(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset,
+                          std::size_t bytes, void* host, SpanKind kind) {
+  return launch(name, [&] {
+    cl::Event done;
+    queue_.enqueueReadBuffer(buffer, blocking ? CL_TRUE : CL_FALSE, offset, bytes, host, nullptr, &done);
+    return done;
+  }, kind);
+}
+
+void* LaunchLog::map(const char* name, const cl::Buffer& buffer, cl_map_flags flags, std::size_t bytes) {
+  void* pointer = nullptr;
+  launch(name, [&] {
+    cl::Event mapped;
+    pointer = queue_.enqueueMapBuffer(buffer, CL_TRUE, flags, 0, bytes, nullptr, &mapped);
+    return mapped;
+  });
+  return pointer;
+}
+
+void LaunchLog::unmap(const char* name, const cl::Buffer& buffer, void* pointer) {
+  launch(name, [&] {
+    cl::Event unmapped;
+    queue_.enqueueUnmapMemObject(buffer, pointer, nullptr, &unmapped);
+    return unmapped;
+  });
+}
+
 void LaunchLog::record(const char* name, const cl::Event& event, std::int64_t enqueue_ns, SpanKind kind) {
   if (profiling_) {
     const std::int64_t after = trace_now_ns();

@@ -68,13 +68,35 @@ class LaunchLog {
   LaunchLog(cl::CommandQueue queue, bool profiling);
   bool profiling() const { return profiling_; }
   // Runs an enqueue and records its event with the host time before it;
-  // `kind`: device work, or a copy between host and device.
+  // `kind`: device work, or a copy between host and device. Returns the event.
   template <class Enqueue>
-  void launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
+  cl::Event launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
     const std::int64_t before = trace_now_ns();
     const cl::Event event = enqueue();
     record(name, event, before, kind);
+    return event;
   }
+  // The queue's other commands, through launch(). A non-blocking write reads
+  // `host` later, and a non-blocking read fills it later: it must outlive the
+  // command. The kind is SpanKind::device unless given: the parameters,
+  // walls, bodies and status words every mode writes and reads each step;
+  // SpanKind::copy is for the copy mode's transfers of the particles (the
+  // ones the shared mode maps in place instead).
+  cl::Event write(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset, std::size_t bytes,
+                  const void* host, SpanKind kind = SpanKind::device);
+  cl::Event read(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset, std::size_t bytes,
+                 void* host, SpanKind kind = SpanKind::device);
+  template <class T>
+  cl::Event fill(const char* name, const cl::Buffer& buffer, T pattern, std::size_t offset, std::size_t bytes) {
+    return launch(name, [&] {
+      cl::Event filled;
+      queue_.enqueueFillBuffer(buffer, pattern, offset, bytes, nullptr, &filled);
+      return filled;
+    });
+  }
+  // A blocking map of the buffer's first `bytes`, and its unmap.
+  void* map(const char* name, const cl::Buffer& buffer, cl_map_flags flags, std::size_t bytes);
+  void unmap(const char* name, const cl::Buffer& buffer, void* pointer);
   // After the queue finished: the step's timings, in launch order. Clears.
   std::vector<Timing> collect();
   // After the queue finished, when tracing: the commands as device spans on

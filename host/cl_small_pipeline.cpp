@@ -75,13 +75,13 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
   order_ = device_buffer(context_, count_ * sizeof(cl_uint));
   force_ = device_buffer(context_, vec_bytes);
   external_force_ = make_buffer(vec_bytes, true);
-  queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
+  log_.fill("clear_external_force", external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
   walls_ = device_buffer(context_, std::max<std::size_t>(wall_count, 1) * sizeof(hs_wall));
   shapes_ = device_buffer(context_, sizeof(hs_body_shape));
   body_sums_ = device_buffer(context_, HS_BODY_SUM_WORDS * sizeof(cl_uint));
   runs_ = device_buffer(context_, sizeof(hs_cell_run));
   body_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_body_params));
-  queue_.enqueueWriteBuffer(body_params_, CL_TRUE, 0, sizeof body_params_host_, &body_params_host_);
+  log_.write("write_body_params", body_params_, true, 0, sizeof body_params_host_, &body_params_host_);
   cell_of_ = device_buffer(context_, count_ * sizeof(cl_int));
   rank_ = device_buffer(context_, count_ * sizeof(cl_uint));
   cell_particles_ = make_buffer(count_ * sizeof(cl_uint), true);
@@ -106,7 +106,7 @@ cl::Buffer ClSmallPipeline::make_buffer(std::size_t bytes, bool host_visible) co
 
 template <class T>
 std::span<T> ClSmallPipeline::map(const cl::Buffer& buffer, std::size_t count, cl_map_flags flags) {
-  void* p = queue_.enqueueMapBuffer(buffer, CL_TRUE, flags, 0, std::max<std::size_t>(count * sizeof(T), 4));
+  void* p = log_.map("map_for_host", buffer, flags, std::max<std::size_t>(count * sizeof(T), 4));
   mapped_.emplace_back(buffer, p);
   return {static_cast<T*>(p), count};
 }
@@ -142,40 +142,37 @@ HostAccess ClSmallPipeline::open_host_access() {
 void ClSmallPipeline::close_host_access() {
   if (memory_ == MemoryMode::shared) {
     ScopedSpan span("unmap", SpanKind::cpu);
-    for (auto& [buffer, pointer] : mapped_) queue_.enqueueUnmapMemObject(buffer, pointer);
+    for (auto& [buffer, pointer] : mapped_) log_.unmap("unmap_for_device", buffer, pointer);
     mapped_.clear();
   } else {
     // Non-blocking (the host copy lives on): the device queue shows the copy.
-    log_.launch("copy the external force to the device", [&] {
-      cl::Event written;
-      queue_.enqueueWriteBuffer(external_force_, CL_FALSE, 0, std::max<std::size_t>(count_ * sizeof(hs_float2), 4),
-                                host_external_force_.data(), nullptr, &written);
-      return written;
-    }, SpanKind::copy);
+    log_.write("copy the external force to the device", external_force_, false, 0,
+               std::max<std::size_t>(count_ * sizeof(hs_float2), 4), host_external_force_.data(), SpanKind::copy);
   }
 }
 
 std::span<const hs_float2> ClSmallPipeline::positions_for_host() {
   if (memory_ == MemoryMode::shared) {
-    mapped_positions_ = queue_.enqueueMapBuffer(position_[current_], CL_TRUE, CL_MAP_READ, 0,
-                                                std::max<std::size_t>(count_ * sizeof(hs_float2), 4));
+    mapped_positions_ = log_.map("map_positions_for_sort", position_[current_], CL_MAP_READ,
+                                 std::max<std::size_t>(count_ * sizeof(hs_float2), 4));
     return {static_cast<const hs_float2*>(mapped_positions_), count_};
   }
   host_small_.position.resize(count_);  // the copy mode's round trip, part 1
   if (count_ > 0)
-    queue_.enqueueReadBuffer(position_[current_], CL_TRUE, 0, count_ * sizeof(hs_float2), host_small_.position.data());
+    log_.read("read_positions_for_sort", position_[current_], true, 0, count_ * sizeof(hs_float2),
+              host_small_.position.data(), SpanKind::copy);
   return host_small_.position;
 }
 
 void ClSmallPipeline::release_positions() {
-  if (mapped_positions_) queue_.enqueueUnmapMemObject(position_[current_], mapped_positions_);
+  if (mapped_positions_) log_.unmap("unmap_positions", position_[current_], mapped_positions_);
   mapped_positions_ = nullptr;
 }
 
 void ClSmallPipeline::apply_order(const std::vector<std::uint32_t>& order) {
   if (count_ == 0) return;
   order_host_ = order;  // read later by the non-blocking write (part 2 of the round trip)
-  queue_.enqueueWriteBuffer(order_, CL_FALSE, 0, count_ * sizeof(cl_uint), order_host_.data());
+  log_.write("write_order", order_, false, 0, count_ * sizeof(cl_uint), order_host_.data());
   const int next = 1 - current_;
   log_.launch("permute_small", [&] { return permute_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)), order_,
                        position_[current_], velocity_[current_], ids_, cl_int(count_), position_[next],
@@ -186,7 +183,7 @@ void ClSmallPipeline::apply_order(const std::vector<std::uint32_t>& order) {
 
 void ClSmallPipeline::set_params(const hs_small_params& params) {
   params_host_ = params;  // a non-blocking write reads the host memory later
-  queue_.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
+  log_.write("write_small_params", params_, false, 0, sizeof params_host_, &params_host_);
 }
 
 void ClSmallPipeline::set_full_window() {
@@ -200,9 +197,9 @@ void ClSmallPipeline::upload(const SmallState& state) {
   set_full_window();
   const std::size_t bytes = count_ * sizeof(hs_float2);
   if (bytes == 0) return;
-  queue_.enqueueWriteBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
-  queue_.enqueueWriteBuffer(velocity_[current_], CL_TRUE, 0, bytes, state.velocity.data());
-  queue_.enqueueWriteBuffer(ids_, CL_TRUE, 0, count_ * sizeof(cl_int), state.id.data());
+  log_.write("upload_positions", position_[current_], true, 0, bytes, state.position.data(), SpanKind::copy);
+  log_.write("upload_velocities", velocity_[current_], true, 0, bytes, state.velocity.data(), SpanKind::copy);
+  log_.write("upload_ids", ids_, true, 0, count_ * sizeof(cl_int), state.id.data(), SpanKind::copy);
 }
 
 void ClSmallPipeline::download(SmallState& state) {
@@ -210,14 +207,14 @@ void ClSmallPipeline::download(SmallState& state) {
   state.velocity.resize(count_);
   const std::size_t bytes = count_ * sizeof(hs_float2);
   if (bytes == 0) return;
-  queue_.enqueueReadBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
-  queue_.enqueueReadBuffer(velocity_[current_], CL_TRUE, 0, bytes, state.velocity.data());
+  log_.read("download_positions", position_[current_], true, 0, bytes, state.position.data());
+  log_.read("download_velocities", velocity_[current_], true, 0, bytes, state.velocity.data());
 }
 
 void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
   if (walls.empty()) return;
   walls_host_ = walls;  // a non-blocking write reads the host memory later
-  queue_.enqueueWriteBuffer(walls_, CL_FALSE, 0, walls_host_.size() * sizeof(hs_wall), walls_host_.data());
+  log_.write("write_walls", walls_, false, 0, walls_host_.size() * sizeof(hs_wall), walls_host_.data());
 }
 
 void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_count) {
@@ -239,39 +236,29 @@ void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_co
   shapes_host_.assign(shapes.begin(), shapes.end());  // non-blocking writes read the host memory later
   runs_host_.assign(bodies.runs.begin(), bodies.runs.end());
   if (!runs_host_.empty())
-    queue_.enqueueWriteBuffer(runs_, CL_FALSE, 0, runs_host_.size() * sizeof(hs_cell_run), runs_host_.data());
+    log_.write("write_cell_runs", runs_, false, 0, runs_host_.size() * sizeof(hs_cell_run), runs_host_.data());
   body_params_host_ = bodies.params;
   body_params_host_.shape_count = int(shapes.size());
   if (!shapes.empty())
-    queue_.enqueueWriteBuffer(shapes_, CL_FALSE, 0, shapes.size() * sizeof(hs_body_shape), shapes_host_.data());
-  queue_.enqueueWriteBuffer(body_params_, CL_FALSE, 0, sizeof body_params_host_, &body_params_host_);
-  queue_.enqueueFillBuffer(body_sums_, cl_uint(0), 0, HS_BODY_SUM_WORDS * body_capacity_ * sizeof(cl_uint));
+    log_.write("write_shapes", shapes_, false, 0, shapes.size() * sizeof(hs_body_shape), shapes_host_.data());
+  log_.write("write_body_params", body_params_, false, 0, sizeof body_params_host_, &body_params_host_);
+  log_.fill("clear_body_sums", body_sums_, cl_uint(0), 0, HS_BODY_SUM_WORDS * body_capacity_ * sizeof(cl_uint));
 }
 
 cl::Event ClSmallPipeline::read_body_sums(std::vector<unsigned int>& out) {
   out.resize(HS_BODY_SUM_WORDS * body_capacity_);
-  cl::Event read;
-  queue_.enqueueReadBuffer(body_sums_, CL_FALSE, 0, out.size() * sizeof(cl_uint), out.data(), nullptr, &read);
-  return read;
+  return log_.read("read_body_sums", body_sums_, false, 0, out.size() * sizeof(cl_uint), out.data());
 }
 
 void ClSmallPipeline::build_grid() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
-  queue_.enqueueWriteBuffer(outside_, CL_FALSE, 0, sizeof outside_init_, outside_init_);
+  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
   // Only the cells the last build wrote can be nonzero: clear those.
   const std::size_t first = window_first_row_ * std::size_t(grid_.nx), last = window_last_row_ * std::size_t(grid_.nx);
   if (cleared_last_ > cleared_first_) {
     const std::size_t offset = cleared_first_ * sizeof(cl_uint), bytes = (cleared_last_ - cleared_first_) * sizeof(cl_uint);
-    log_.launch("clear_cell_counts", [&] {
-      cl::Event cleared;
-      queue_.enqueueFillBuffer(cell_count_, cl_uint(0), offset, bytes, nullptr, &cleared);
-      return cleared;
-    });
-    log_.launch("clear_cell_starts", [&] {
-      cl::Event cleared;
-      queue_.enqueueFillBuffer(cell_start_, cl_uint(0), offset, bytes, nullptr, &cleared);
-      return cleared;
-    });
+    log_.fill("clear_cell_counts", cell_count_, cl_uint(0), offset, bytes);
+    log_.fill("clear_cell_starts", cell_start_, cl_uint(0), offset, bytes);
   }
   cleared_first_ = first;
   cleared_last_ = last;
@@ -318,12 +305,11 @@ void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {
   grid.cell_count.resize(cells_);
   grid.cell_particles.resize(count_);
   cl_int outside[2];
-  queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
-  queue_.enqueueReadBuffer(cell_start_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_start.data());
-  queue_.enqueueReadBuffer(cell_count_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_count.data());
-  if (with_cell_of)
-    queue_.enqueueReadBuffer(cell_of_, CL_FALSE, 0, count_ * sizeof(cl_int), grid.cell_of.data());
-  queue_.enqueueReadBuffer(cell_particles_, CL_FALSE, 0, count_ * sizeof(cl_uint), grid.cell_particles.data());
+  log_.read("read_outside", outside_, false, 0, sizeof outside, outside);
+  log_.read("read_cell_starts", cell_start_, false, 0, cells_ * sizeof(cl_uint), grid.cell_start.data());
+  log_.read("read_cell_counts", cell_count_, false, 0, cells_ * sizeof(cl_uint), grid.cell_count.data());
+  if (with_cell_of) log_.read("read_cells_of", cell_of_, false, 0, count_ * sizeof(cl_int), grid.cell_of.data());
+  log_.read("read_cell_particles", cell_particles_, false, 0, count_ * sizeof(cl_uint), grid.cell_particles.data());
   queue_.finish();
   grid.outside_count = outside[0];
   grid.first_outside = outside[0] > 0 ? outside[1] : -1;
@@ -333,7 +319,7 @@ void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {
 
 void ClSmallPipeline::integrate() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
-  queue_.enqueueFillBuffer(status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
+  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const int next = 1 - current_;
   log_.launch("integrate_small", [&] { return integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
                          position_[current_], velocity_[current_], force_, external_force_, ids_,
@@ -348,9 +334,9 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   cl_uint status = 0;
   cl_int outside[2];
   rows_host_.resize(2 * ((count_ + kRowChunk - 1) / kRowChunk));
-  queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
-  queue_.enqueueReadBuffer(rows_, CL_FALSE, 0, rows_host_.size() * sizeof(cl_int), rows_host_.data());
-  queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
+  log_.read("read_outside", outside_, false, 0, sizeof outside, outside);
+  log_.read("read_occupied_rows", rows_, false, 0, rows_host_.size() * sizeof(cl_int), rows_host_.data());
+  log_.read("read_small_status", status_, true, 0, sizeof status, &status);
   outside_count = outside[0];
   first_outside = outside[0] > 0 ? outside[1] : -1;
   // The next step's row window (see window_first_row_), from the rows of
