@@ -98,7 +98,7 @@ void ClLargePipeline::collide(const SmallBuffers& small) {
     log.launch("large_small_count", [&] { return count_contacts_(per_large, position_[current_], velocity_[current_], radius_buffer_, damping_small_,
                                small.position, small.velocity, small.cell_start, small.cell_count,
                                small.cell_particles, small.params, params_, contact_count_); });
-    scan_large_.run(queue, contact_count_, contact_offset_, count_, &log);
+    scan_large_.run(queue, contact_count_, contact_offset_, count_, log);
     cl_uint last[2];  // the reactions' total sizes their buffers: a host round trip
     log.read("read_last_contact_offset", contact_offset_, false, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint),
              &last[0]);
@@ -117,7 +117,7 @@ void ClLargePipeline::collide(const SmallBuffers& small) {
     const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
     log.launch("reaction_rank", [&] { return rank_(per_reaction, reaction_small_, cl_uint(total), per_small_count_, reaction_rank_); });
   }
-  scan_small_.run(queue, per_small_count_, per_small_start_, small_count, &log);
+  scan_small_.run(queue, per_small_count_, per_small_start_, small_count, log);
   if (total > 0) {
     const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
     log.launch("reaction_scatter", [&] { return scatter_(per_reaction, reaction_small_, reaction_rank_, per_small_start_,

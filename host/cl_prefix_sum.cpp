@@ -22,28 +22,24 @@ ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
 }
 
 void ClPrefixSum::run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                      std::size_t count, LaunchLog* log, std::size_t first) {
+                      std::size_t count, LaunchLog& log, std::size_t first) {
   if (count == 0) return;
   run_level(queue, in, out, count, 0, log, first);
 }
 
 void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                            std::size_t count, std::size_t level, LaunchLog* log, std::size_t first) {
+                            std::size_t count, std::size_t level, LaunchLog& log, std::size_t first) {
   const std::size_t chunks = (count + kChunk - 1) / kChunk;
   const cl::EnqueueArgs args(queue, cl::NDRange(round_up(chunks, group_)), cl::NDRange(group_));
   const cl::Buffer* offsets = &zero_;
-  auto launch = [&](const char* name, auto&& enqueue) {
-    if (log) log->launch(name, enqueue);
-    else enqueue();
-  };
   if (chunks > 1) {
-    launch("scan_chunk_sums",
-           [&] { return chunk_sums_(args, in, sums_.at(level), cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
+    log.launch("scan_chunk_sums",
+               [&] { return chunk_sums_(args, in, sums_.at(level), cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
     run_level(queue, sums_[level], scanned_sums_[level], chunks, level + 1, log, 0);
     offsets = &scanned_sums_[level];
   }
-  launch("scan_chunk_write",
-         [&] { return chunk_write_(args, in, out, *offsets, cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
+  log.launch("scan_chunk_write",
+             [&] { return chunk_write_(args, in, out, *offsets, cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
 }
 
 }  // namespace hetsim

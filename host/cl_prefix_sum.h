@@ -18,14 +18,15 @@ class ClPrefixSum {
  public:
   ClPrefixSum(const cl::Context& context, const cl::Program& program, const cl::Device& device,
               std::size_t max_count);
-  // Scans in[first .. first + count) into out[first ..].
-  void run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out, std::size_t count,
-           LaunchLog* log = nullptr, std::size_t first = 0);
+  // Scans in[first .. first + count) into out[first ..], each launch on
+  // `queue` through `log` (a log of the same queue).
+  void run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out, std::size_t count, LaunchLog& log,
+           std::size_t first = 0);
   static constexpr std::size_t kChunk = 32;
 
  private:
   void run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                 std::size_t count, std::size_t level, LaunchLog* log, std::size_t first);
+                 std::size_t count, std::size_t level, LaunchLog& log, std::size_t first);
   std::size_t group_;
   std::vector<cl::Buffer> sums_, scanned_sums_;  // one pair per level
   cl::Buffer zero_;                              // the offset of the only chunk of the top level

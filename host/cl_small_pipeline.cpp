@@ -268,7 +268,7 @@ void ClSmallPipeline::build_grid() {
   const std::size_t chunks = (count_ + kRowChunk - 1) / kRowChunk;
   log_.launch("grid_rows", [&] { return grid_rows_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(chunks, group_)), local),
                                    cell_of_, cl_int(count_), cl_int(kRowChunk), rows_); });
-  scan_.run(queue_, cell_count_, cell_start_, last - first, &log_, first);
+  scan_.run(queue_, cell_count_, cell_start_, last - first, log_, first);
   log_.launch("grid_scatter", [&] { return scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
                                        cell_start_, cl_int(count_), cell_particles_); });
   log_.launch("grid_sort_cells", [&] { return sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(last - first, group_)), local),

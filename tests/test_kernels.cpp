@@ -80,7 +80,8 @@ TEST_P(PrefixSum, MatchesStdExclusiveScan) {
   std::exclusive_scan(in.begin(), in.end(), expected.begin(), cl_uint(0));
   cl::Buffer in_buffer(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, n * sizeof(cl_uint), in.data());
   cl::Buffer out_buffer(context, CL_MEM_READ_WRITE, n * sizeof(cl_uint));
-  scan.run(queue, in_buffer, out_buffer, n);
+  LaunchLog log(queue, false);
+  scan.run(queue, in_buffer, out_buffer, n, log);
   std::vector<cl_uint> out(n);
   queue.enqueueReadBuffer(out_buffer, CL_TRUE, 0, n * sizeof(cl_uint), out.data());
   EXPECT_EQ(out, expected);
