@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "bench/bench_common.h"
+#include "cl/gather.h"
 #include "apps/output.h"
 #include "scheduler/parallel.h"
 #include "host/physics.h"

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "bench/bench_common.h"
+#include "cl/grid.h"
 #include "host/reference.h"
 #include "bench/suite_scenes.h"
 

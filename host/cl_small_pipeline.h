@@ -8,7 +8,9 @@
 
 #include "host/cl_prefix_sum.h"
 #include "host/cl_runtime.h"
-#include "cl/hetsim_shared.h"
+#include "cl/bodies.h"
+#include "cl/integrate.h"
+#include "cl/types.h"
 #include "host/large_contact.h"
 #include "host/modes.h"
 #include "host/scene.h"

@@ -13,6 +13,8 @@
 #include <span>
 #include <utility>
 
+#include "cl/contact.h"
+#include "cl/grid.h"
 #include "host/physics.h"
 #include "host/state.h"
 

@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 
+#include "cl/contact.h"
 #include "host/errors.h"
 
 namespace hetsim {

@@ -5,7 +5,8 @@
 
 #include <vector>
 
-#include "cl/hetsim_shared.h"
+#include "cl/platform.h"
+#include "cl/types.h"
 #include "host/scene.h"
 
 namespace hetsim {

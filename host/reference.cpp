@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "cl/gather.h"
+#include "cl/grid.h"
 #include "host/large_contact.h"
 
 namespace hetsim {

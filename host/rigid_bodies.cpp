@@ -5,6 +5,7 @@
 
 #include <box2d/box2d.h>
 
+#include "cl/grid.h"
 #include "host/fixed_point.h"
 
 namespace hetsim {

@@ -13,7 +13,8 @@
 #include <span>
 #include <vector>
 
-#include "cl/hetsim_shared.h"
+#include "cl/bodies.h"
+#include "cl/types.h"
 #include "host/physics.h"
 #include "host/scene.h"
 

@@ -6,7 +6,9 @@
 #include <span>
 #include <vector>
 
-#include "cl/hetsim_shared.h"
+#include "cl/bodies.h"
+#include "cl/platform.h"
+#include "cl/types.h"
 #include "host/scene.h"
 
 namespace hetsim {
@@ -50,8 +52,8 @@ struct CellOrderedCopy {
 
 // The rigid bodies as the particles see them during one step: their shapes,
 // the contact parameters, and where each contact's reaction is summed
-// (6 words per body: force x, force y, torque, each a 64-bit fixed-point
-// integer, see hs_add_body_forces). Empty without bodies.
+// (HS_BODY_SUM_WORDS words per body: force x, force y, torque, each a 64-bit
+// fixed-point integer, see hs_add_body_forces). Empty without bodies.
 struct BodyContacts {
   std::span<const hs_body_shape> shapes;
   hs_body_params params{};

@@ -5,7 +5,8 @@
 
 #include "host/errors.h"
 #include "host/modes.h"
-#include "cl/hetsim_shared.h"
+#include "cl/integrate.h"
+#include "cl/platform.h"
 
 namespace hetsim {
 
