@@ -67,15 +67,6 @@ class LaunchLog {
   };
   LaunchLog(cl::CommandQueue queue, bool profiling);
   bool profiling() const { return profiling_; }
-  // Runs an enqueue and records its event with the host time before it;
-  // `kind`: device work, or a copy between host and device. Returns the event.
-  template <class Enqueue>
-  cl::Event launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
-    const std::int64_t before = trace_now_ns();
-    const cl::Event event = enqueue();
-    record(name, event, before, kind);
-    return event;
-  }
   // The queue's other commands, through launch(). A non-blocking write reads
   // `host` later, and a non-blocking read fills it later: it must outlive the
   // command. The kind is SpanKind::device unless given: the parameters,
@@ -97,6 +88,15 @@ class LaunchLog {
   // A blocking map of the buffer's first `bytes`, and its unmap.
   void* map(const char* name, const cl::Buffer& buffer, cl_map_flags flags, std::size_t bytes);
   void unmap(const char* name, const cl::Buffer& buffer, void* pointer);
+  // Runs an enqueue and records its event with the host time before it;
+  // `kind`: device work, or a copy between host and device. Returns the event.
+  template <class Enqueue>
+  cl::Event launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
+    const std::int64_t before = trace_now_ns();
+    const cl::Event event = enqueue();
+    record(name, event, before, kind);
+    return event;
+  }
   // After the queue finished: the step's timings, in launch order. Clears.
   std::vector<Timing> collect();
   // After the queue finished, when tracing: the commands as device spans on
