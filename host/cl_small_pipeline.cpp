@@ -329,7 +329,11 @@ void ClSmallPipeline::integrate() {
 unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   outside_count = 0;
   first_outside = -1;
-  if (count_ == 0) return HS_NO_FAILURE;
+  if (count_ == 0) {  // nothing to integrate: the step's writes (walls, parameters) end it
+    queue_.finish();
+    if (Trace::instance().enabled()) log_.flush_to_trace(trace_now_ns());
+    return HS_NO_FAILURE;
+  }
   ScopedSpan span("wait for the device", SpanKind::wait);
   cl_uint status = 0;
   cl_int outside[2];
