@@ -3,16 +3,10 @@
 namespace hetsim {
 namespace {
 
-std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
-
-cl::Buffer buffer(const cl::Context& context, std::size_t bytes) {
-  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
-}
-
 template <class T>
-cl::Buffer buffer_from(const cl::Context& context, cl::CommandQueue& queue, const std::vector<T>& data) {
-  cl::Buffer b = buffer(context, data.size() * sizeof(T));
-  if (!data.empty()) queue.enqueueWriteBuffer(b, CL_TRUE, 0, data.size() * sizeof(T), data.data());
+cl::Buffer buffer_from(const cl::Context& context, LaunchLog& log, const char* name, const std::vector<T>& data) {
+  cl::Buffer b = device_buffer(context, data.size() * sizeof(T));
+  if (!data.empty()) log.write(name, b, true, 0, data.size() * sizeof(T), data.data());
   return b;
 }
 
@@ -36,95 +30,94 @@ hs_large_params large_params(const PhysicsParams& physics, std::size_t large_cou
   return p;
 }
 
-ClLargePipeline::ClLargePipeline(ClSmallPipeline& small, const LargeState& initial, const PhysicsParams& physics)
-    : small_(small),
-      program_(build_program(small.context_, small.device_, "large_pipeline.cl")),
+ClLargePipeline::ClLargePipeline(const ClPipelineShare& small, const LargeState& initial,
+                                 const PhysicsParams& physics)
+    : shared_(small),
+      program_(build_program(small.context, small.device, "large_pipeline.cl")),
       count_(initial.position.size()),
-      group_(small.group_),
-      scan_large_(small.context_, small.program_, small.device_.device, count_),
-      scan_small_(small.context_, small.program_, small.device_.device, small.count_),
+      group_(small.group),
+      scan_large_(small.context, small.program, small.device.device, count_),
+      scan_small_(small.context, small.program, small.device.device, small.small_count),
       radius_(initial.radius),
       count_contacts_(program_, "large_small_count"),
       forces_(program_, "large_forces"),
       rank_(program_, "reaction_rank"),
-      scatter_(small.program_, "grid_scatter"),
-      sort_(small.program_, "sort_runs"),
+      scatter_(small.program, "grid_scatter"),
+      sort_(small.program, "sort_runs"),
       merge_(program_, "merge_reactions"),
       integrate_(program_, "integrate_large") {
-  const cl::Context& context = small.context_;
-  cl::CommandQueue& queue = small.queue_;
+  const cl::Context& context = small.context;
+  LaunchLog& log = small.log;
   for (int b = 0; b < 2; ++b) {
-    position_[b] = buffer(context, count_ * sizeof(hs_float2));
-    velocity_[b] = buffer(context, count_ * sizeof(hs_float2));
+    position_[b] = device_buffer(context, count_ * sizeof(hs_float2));
+    velocity_[b] = device_buffer(context, count_ * sizeof(hs_float2));
   }
   if (count_ > 0) {
-    queue.enqueueWriteBuffer(position_[0], CL_TRUE, 0, count_ * sizeof(hs_float2), initial.position.data());
-    queue.enqueueWriteBuffer(velocity_[0], CL_TRUE, 0, count_ * sizeof(hs_float2), initial.velocity.data());
+    log.write("upload_large_positions", position_[0], true, 0, count_ * sizeof(hs_float2), initial.position.data(),
+              SpanKind::copy);
+    log.write("upload_large_velocities", velocity_[0], true, 0, count_ * sizeof(hs_float2), initial.velocity.data(),
+              SpanKind::copy);
   }
-  radius_buffer_ = buffer_from(context, queue, initial.radius);
-  inv_mass_ = buffer_from(context, queue, physics.large_inv_mass);
-  damping_small_ = buffer_from(context, queue, physics.damping_large_small);
-  damping_wall_ = buffer_from(context, queue, physics.damping_large_wall);
-  force_ = buffer(context, count_ * sizeof(hs_float2));
-  status_ = buffer(context, sizeof(cl_uint));
+  radius_buffer_ = buffer_from(context, log, "upload_large_radii", initial.radius);
+  inv_mass_ = buffer_from(context, log, "upload_large_inverse_masses", physics.large_inv_mass);
+  damping_small_ = buffer_from(context, log, "upload_large_small_damping", physics.damping_large_small);
+  damping_wall_ = buffer_from(context, log, "upload_large_wall_damping", physics.damping_large_wall);
+  force_ = device_buffer(context, count_ * sizeof(hs_float2));
+  status_ = device_buffer(context, sizeof(cl_uint));
   params_ = cl::Buffer(context, CL_MEM_READ_ONLY, sizeof(hs_large_params));
-  contact_count_ = buffer(context, count_ * sizeof(cl_uint));
-  contact_offset_ = buffer(context, count_ * sizeof(cl_uint));
-  per_small_count_ = buffer(context, small.count_ * sizeof(cl_uint));
-  per_small_start_ = buffer(context, small.count_ * sizeof(cl_uint));
+  contact_count_ = device_buffer(context, count_ * sizeof(cl_uint));
+  contact_offset_ = device_buffer(context, count_ * sizeof(cl_uint));
+  per_small_count_ = device_buffer(context, small.small_count * sizeof(cl_uint));
+  per_small_start_ = device_buffer(context, small.small_count * sizeof(cl_uint));
   reserve_reactions(16 * count_ + 16);
 }
 
 void ClLargePipeline::reserve_reactions(std::size_t count) {
   if (count <= reaction_capacity_) return;
   reaction_capacity_ = count + count / 2;
-  const cl::Context& context = small_.context_;
-  reaction_small_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
-  reaction_force_ = buffer(context, reaction_capacity_ * sizeof(hs_float2));
-  reaction_rank_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
-  sorted_reactions_ = buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  const cl::Context& context = shared_.context;
+  reaction_small_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  reaction_force_ = device_buffer(context, reaction_capacity_ * sizeof(hs_float2));
+  reaction_rank_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
+  sorted_reactions_ = device_buffer(context, reaction_capacity_ * sizeof(cl_uint));
 }
 
 void ClLargePipeline::set_params(const hs_large_params& params) {
   params_host_ = params;  // read later by the non-blocking write
-  small_.queue_.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
+  shared_.log.write("write_large_params", params_, false, 0, sizeof params_host_, &params_host_);
 }
 
-void ClLargePipeline::collide() {
+void ClLargePipeline::collide(const SmallBuffers& small) {
   if (count_ == 0) return;
-  cl::CommandQueue& queue = small_.queue_;
-  LaunchLog& log = small_.log_;
+  cl::CommandQueue& queue = shared_.queue;
+  LaunchLog& log = shared_.log;
   const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
-  const std::size_t small_count = small_.count_;
-  const cl::Buffer& small_position = small_.position_[small_.current_];
-  const cl::Buffer& small_velocity = small_.velocity_[small_.current_];
+  const std::size_t small_count = shared_.small_count;
   std::size_t total = 0;
   if (small_count > 0) {
     log.launch("large_small_count", [&] { return count_contacts_(per_large, position_[current_], velocity_[current_], radius_buffer_, damping_small_,
-                               small_position, small_velocity, small_.cell_start_, small_.cell_count_,
-                               small_.cell_particles_, small_.params_, params_, contact_count_); });
-    scan_large_.run(queue, contact_count_, contact_offset_, count_, &log);
+                               small.position, small.velocity, small.cell_start, small.cell_count,
+                               small.cell_particles, small.params, params_, contact_count_); });
+    scan_large_.run(queue, contact_count_, contact_offset_, count_, log);
     cl_uint last[2];  // the reactions' total sizes their buffers: a host round trip
-    queue.enqueueReadBuffer(contact_offset_, CL_FALSE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[0]);
-    queue.enqueueReadBuffer(contact_count_, CL_TRUE, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint), &last[1]);
+    log.read("read_last_contact_offset", contact_offset_, false, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint),
+             &last[0]);
+    log.read("read_last_contact_count", contact_count_, true, (count_ - 1) * sizeof(cl_uint), sizeof(cl_uint),
+             &last[1]);
     total = std::size_t(last[0]) + last[1];
     reserve_reactions(total);
   }
   log.launch("large_forces", [&] { return forces_(per_large, position_[current_], velocity_[current_], radius_buffer_, inv_mass_, damping_small_,
-                     damping_wall_, small_position, small_velocity, small_.cell_start_, small_.cell_count_,
-                     small_.cell_particles_, small_.walls_, small_.params_, params_, contact_offset_, reaction_small_,
-                     reaction_force_, small_.shapes_, small_.body_params_, small_.body_sums_, force_); });
+                     damping_wall_, small.position, small.velocity, small.cell_start, small.cell_count,
+                     small.cell_particles, small.walls, small.params, params_, contact_offset_, reaction_small_,
+                     reaction_force_, small.shapes, small.body_params, small.body_sums, force_); });
   if (small_count == 0) return;
-  log.launch("clear_reaction_counts", [&] {
-    cl::Event cleared;
-    queue.enqueueFillBuffer(per_small_count_, cl_uint(0), 0, small_count * sizeof(cl_uint), nullptr, &cleared);
-    return cleared;
-  });
+  log.fill("clear_reaction_counts", per_small_count_, cl_uint(0), 0, small_count * sizeof(cl_uint));
   if (total > 0) {
     const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
     log.launch("reaction_rank", [&] { return rank_(per_reaction, reaction_small_, cl_uint(total), per_small_count_, reaction_rank_); });
   }
-  scan_small_.run(queue, per_small_count_, per_small_start_, small_count, &log);
+  scan_small_.run(queue, per_small_count_, per_small_start_, small_count, log);
   if (total > 0) {
     const cl::EnqueueArgs per_reaction(queue, cl::NDRange(round_up(total, group_)), cl::NDRange(group_));
     log.launch("reaction_scatter", [&] { return scatter_(per_reaction, reaction_small_, reaction_rank_, per_small_start_,
@@ -133,15 +126,15 @@ void ClLargePipeline::collide() {
   const cl::EnqueueArgs per_small(queue, cl::NDRange(round_up(small_count, group_)), cl::NDRange(group_));
   log.launch("reaction_sort", [&] { return sort_(per_small, per_small_start_, per_small_count_, cl_int(small_count), sorted_reactions_); });
   log.launch("merge_reactions", [&] { return merge_(per_small, per_small_start_, per_small_count_, sorted_reactions_,
-                                       reaction_force_, cl_int(small_count), small_.external_force_); });
+                                       reaction_force_, cl_int(small_count), small.external_force); });
 }
 
 void ClLargePipeline::integrate() {
   if (count_ == 0) return;
-  cl::CommandQueue& queue = small_.queue_;
-  queue.enqueueFillBuffer(status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
+  cl::CommandQueue& queue = shared_.queue;
+  shared_.log.fill("clear_large_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const cl::EnqueueArgs per_large(queue, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
-  small_.log_.launch("integrate_large", [&] { return integrate_(per_large, position_[current_], velocity_[current_], force_,
+  shared_.log.launch("integrate_large", [&] { return integrate_(per_large, position_[current_], velocity_[current_], force_,
                                                    inv_mass_, radius_buffer_, params_, position_[1 - current_],
                                                    velocity_[1 - current_], status_); });
 }
@@ -149,12 +142,12 @@ void ClLargePipeline::integrate() {
 unsigned int ClLargePipeline::status() {
   if (count_ == 0) return HS_NO_FAILURE;
   cl_uint status = 0;
-  small_.queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
+  shared_.log.read("read_large_status", status_, true, 0, sizeof status, &status);
   return status;
 }
 
 void ClLargePipeline::set_velocity(std::size_t i, hs_float2 v) {
-  small_.queue_.enqueueWriteBuffer(velocity_[current_], CL_TRUE, i * sizeof(hs_float2), sizeof v, &v);
+  shared_.log.write("write_large_velocity", velocity_[current_], true, i * sizeof(hs_float2), sizeof v, &v);
 }
 
 void ClLargePipeline::download(LargeState& state, bool with_velocity) {
@@ -162,10 +155,12 @@ void ClLargePipeline::download(LargeState& state, bool with_velocity) {
   state.velocity.resize(with_velocity ? count_ : 0);
   state.radius = radius_;
   if (count_ == 0) return;
-  small_.queue_.enqueueReadBuffer(position_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.position.data());
+  shared_.log.read("download_large_positions", position_[current_], false, 0, count_ * sizeof(hs_float2),
+                   state.position.data());
   if (with_velocity)
-    small_.queue_.enqueueReadBuffer(velocity_[current_], CL_FALSE, 0, count_ * sizeof(hs_float2), state.velocity.data());
-  small_.queue_.finish();
+    shared_.log.read("download_large_velocities", velocity_[current_], false, 0, count_ * sizeof(hs_float2),
+                     state.velocity.data());
+  shared_.queue.finish();
 }
 
 }  // namespace hetsim

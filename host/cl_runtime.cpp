@@ -59,6 +59,42 @@ LaunchLog::LaunchLog(cl::CommandQueue queue, bool profiling)
   sync_each_ = sync && std::string(sync) == "1";
 }
 
+cl::Event LaunchLog::write(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset,
+                           std::size_t bytes, const void* host, SpanKind kind) {
+  return launch(name, [&] {
+    cl::Event written;
+    queue_.enqueueWriteBuffer(buffer, blocking ? CL_TRUE : CL_FALSE, offset, bytes, host, nullptr, &written);
+    return written;
+  }, kind);
+}
+
+cl::Event LaunchLog::read(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset,
+                          std::size_t bytes, void* host, SpanKind kind) {
+  return launch(name, [&] {
+    cl::Event done;
+    queue_.enqueueReadBuffer(buffer, blocking ? CL_TRUE : CL_FALSE, offset, bytes, host, nullptr, &done);
+    return done;
+  }, kind);
+}
+
+void* LaunchLog::map(const char* name, const cl::Buffer& buffer, cl_map_flags flags, std::size_t bytes) {
+  void* pointer = nullptr;
+  launch(name, [&] {
+    cl::Event mapped;
+    pointer = queue_.enqueueMapBuffer(buffer, CL_TRUE, flags, 0, bytes, nullptr, &mapped);
+    return mapped;
+  });
+  return pointer;
+}
+
+void LaunchLog::unmap(const char* name, const cl::Buffer& buffer, void* pointer) {
+  launch(name, [&] {
+    cl::Event unmapped;
+    queue_.enqueueUnmapMemObject(buffer, pointer, nullptr, &unmapped);
+    return unmapped;
+  });
+}
+
 void LaunchLog::record(const char* name, const cl::Event& event, std::int64_t enqueue_ns, SpanKind kind) {
   if (profiling_) {
     const std::int64_t after = trace_now_ns();
@@ -122,6 +158,19 @@ void LaunchLog::flush_to_trace(std::int64_t complete_ns) {
     trace.record_device(Span{events_[i].name, events_[i].kind, track, times[i].start + offset,
                              times[i].end + offset, events_[i].before_ns, complete_ns});
   }
+}
+
+std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
+
+std::size_t pick_group_size(const cl::Device& device, std::size_t wanted) {
+  const std::size_t max = device.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
+  std::size_t g = 1;
+  while (g * 2 <= wanted && g * 2 <= max) g *= 2;
+  return g;
+}
+
+cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes) {
+  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
 }
 
 void ensure_pocl_cache_dir() {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CL/opencl.hpp>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,16 @@ cl::Program build_program_source(const cl::Context& context, const DeviceInfo& d
 // The embedded source of a file in cl/ (generated at build time).
 const char* embedded_kernel_source(const std::string& name);
 
+// Launch sizes: n rounded up to a multiple of the work-group size (global
+// sizes must be multiples of it: no non-uniform work-groups on PoCL), and the
+// largest power of two up to `wanted` that the device allows as one.
+std::size_t round_up(std::size_t n, std::size_t group);
+std::size_t pick_group_size(const cl::Device& device, std::size_t wanted);
+
+// A device-only read-write buffer of `bytes`, at least 4 (OpenCL has no empty
+// buffers).
+cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes);
+
 // Every device command of a step, by name. With profiling on, the queue's
 // events give each command's device start and end; with HETSIM_CL_SYNC=1 the
 // queue is finished after each command, so a failure points at its launch.
@@ -56,13 +67,35 @@ class LaunchLog {
   };
   LaunchLog(cl::CommandQueue queue, bool profiling);
   bool profiling() const { return profiling_; }
+  // The queue's other commands, through launch(). A non-blocking write reads
+  // `host` later, and a non-blocking read fills it later: it must outlive the
+  // command. The kind is SpanKind::device unless given: the parameters,
+  // walls, bodies and status words every mode writes and reads each step;
+  // SpanKind::copy is for the copy mode's transfers of the particles (the
+  // ones the shared mode maps in place instead).
+  cl::Event write(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset, std::size_t bytes,
+                  const void* host, SpanKind kind = SpanKind::device);
+  cl::Event read(const char* name, const cl::Buffer& buffer, bool blocking, std::size_t offset, std::size_t bytes,
+                 void* host, SpanKind kind = SpanKind::device);
+  template <class T>
+  cl::Event fill(const char* name, const cl::Buffer& buffer, T pattern, std::size_t offset, std::size_t bytes) {
+    return launch(name, [&] {
+      cl::Event filled;
+      queue_.enqueueFillBuffer(buffer, pattern, offset, bytes, nullptr, &filled);
+      return filled;
+    });
+  }
+  // A blocking map of the buffer's first `bytes`, and its unmap.
+  void* map(const char* name, const cl::Buffer& buffer, cl_map_flags flags, std::size_t bytes);
+  void unmap(const char* name, const cl::Buffer& buffer, void* pointer);
   // Runs an enqueue and records its event with the host time before it;
-  // `kind`: device work, or a copy between host and device.
+  // `kind`: device work, or a copy between host and device. Returns the event.
   template <class Enqueue>
-  void launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
+  cl::Event launch(const char* name, Enqueue&& enqueue, SpanKind kind = SpanKind::device) {
     const std::int64_t before = trace_now_ns();
     const cl::Event event = enqueue();
     record(name, event, before, kind);
+    return event;
   }
   // After the queue finished: each command's device time, in launch order,
   // since the last collect(): the last step's (see end_step) and any

@@ -32,65 +32,6 @@ void check_device_memory(const Scene& scene, const DeviceInfo& device) {
   }
 }
 
-namespace {
-
-constexpr cl_uint kZero = 0;
-
-std::size_t round_up(std::size_t n, std::size_t group) { return (n + group - 1) / group * group; }
-
-std::size_t pick_group_size(const cl::Device& device, std::size_t wanted) {
-  const std::size_t max = device.getInfo<CL_DEVICE_MAX_WORK_GROUP_SIZE>();
-  std::size_t g = 1;
-  while (g * 2 <= wanted && g * 2 <= max) g *= 2;
-  return g;
-}
-
-cl::Buffer device_buffer(const cl::Context& context, std::size_t bytes) {
-  return cl::Buffer(context, CL_MEM_READ_WRITE, std::max<std::size_t>(bytes, 4));
-}
-
-}  // namespace
-
-ClPrefixSum::ClPrefixSum(const cl::Context& context, const cl::Program& program,
-                         const cl::Device& device, std::size_t max_count)
-    : group_(pick_group_size(device, 64)),
-      zero_(context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof(cl_uint), const_cast<cl_uint*>(&kZero)),
-      chunk_sums_(program, "scan_chunk_sums"),
-      chunk_write_(program, "scan_chunk_write") {
-  for (std::size_t n = max_count; n > kChunk;) {
-    const std::size_t chunks = (n + kChunk - 1) / kChunk;
-    sums_.push_back(device_buffer(context, chunks * sizeof(cl_uint)));
-    scanned_sums_.push_back(device_buffer(context, chunks * sizeof(cl_uint)));
-    n = chunks;
-  }
-}
-
-void ClPrefixSum::run(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                      std::size_t count, LaunchLog* log, std::size_t first) {
-  if (count == 0) return;
-  run_level(queue, in, out, count, 0, log, first);
-}
-
-void ClPrefixSum::run_level(cl::CommandQueue& queue, const cl::Buffer& in, const cl::Buffer& out,
-                            std::size_t count, std::size_t level, LaunchLog* log, std::size_t first) {
-  const std::size_t chunks = (count + kChunk - 1) / kChunk;
-  const cl::EnqueueArgs args(queue, cl::NDRange(round_up(chunks, group_)), cl::NDRange(group_));
-  const cl::Buffer* offsets = &zero_;
-  auto launch = [&](const char* name, auto&& enqueue) {
-    if (log) log->launch(name, enqueue);
-    else enqueue();
-  };
-  if (chunks > 1) {
-    launch("scan_chunk_sums",
-           [&] { return chunk_sums_(args, in, sums_.at(level), cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
-    run_level(queue, sums_[level], scanned_sums_[level], chunks, level + 1, log, 0);
-    offsets = &scanned_sums_[level];
-  }
-  launch("scan_chunk_write",
-         [&] { return chunk_write_(args, in, out, *offsets, cl_uint(first), cl_uint(count), cl_uint(kChunk)); });
-}
-
-
 unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls) {
   const unsigned long long per_particle = 4 * sizeof(hs_float2)    // position, velocity, twice
                                           + 2 * sizeof(hs_float2)  // force, external force
@@ -134,13 +75,13 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
   order_ = device_buffer(context_, count_ * sizeof(cl_uint));
   force_ = device_buffer(context_, vec_bytes);
   external_force_ = make_buffer(vec_bytes, true);
-  queue_.enqueueFillBuffer(external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
+  log_.fill("clear_external_force", external_force_, cl_float(0.0f), 0, std::max<std::size_t>(vec_bytes, 4));
   walls_ = device_buffer(context_, std::max<std::size_t>(wall_count, 1) * sizeof(hs_wall));
   shapes_ = device_buffer(context_, sizeof(hs_body_shape));
   body_sums_ = device_buffer(context_, HS_BODY_SUM_WORDS * sizeof(cl_uint));
   runs_ = device_buffer(context_, sizeof(hs_cell_run));
   body_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_body_params));
-  queue_.enqueueWriteBuffer(body_params_, CL_TRUE, 0, sizeof body_params_host_, &body_params_host_);
+  log_.write("write_body_params", body_params_, true, 0, sizeof body_params_host_, &body_params_host_);
   cell_of_ = device_buffer(context_, count_ * sizeof(cl_int));
   rank_ = device_buffer(context_, count_ * sizeof(cl_uint));
   cell_particles_ = make_buffer(count_ * sizeof(cl_uint), true);
@@ -165,7 +106,7 @@ cl::Buffer ClSmallPipeline::make_buffer(std::size_t bytes, bool host_visible) co
 
 template <class T>
 std::span<T> ClSmallPipeline::map(const cl::Buffer& buffer, std::size_t count, cl_map_flags flags) {
-  void* p = queue_.enqueueMapBuffer(buffer, CL_TRUE, flags, 0, std::max<std::size_t>(count * sizeof(T), 4));
+  void* p = log_.map("map_for_host", buffer, flags, std::max<std::size_t>(count * sizeof(T), 4));
   mapped_.emplace_back(buffer, p);
   return {static_cast<T*>(p), count};
 }
@@ -201,40 +142,37 @@ HostAccess ClSmallPipeline::open_host_access() {
 void ClSmallPipeline::close_host_access() {
   if (memory_ == MemoryMode::shared) {
     ScopedSpan span("unmap", SpanKind::cpu);
-    for (auto& [buffer, pointer] : mapped_) queue_.enqueueUnmapMemObject(buffer, pointer);
+    for (auto& [buffer, pointer] : mapped_) log_.unmap("unmap_for_device", buffer, pointer);
     mapped_.clear();
   } else {
     // Non-blocking (the host copy lives on): the device queue shows the copy.
-    log_.launch("copy the external force to the device", [&] {
-      cl::Event written;
-      queue_.enqueueWriteBuffer(external_force_, CL_FALSE, 0, std::max<std::size_t>(count_ * sizeof(hs_float2), 4),
-                                host_external_force_.data(), nullptr, &written);
-      return written;
-    }, SpanKind::copy);
+    log_.write("copy the external force to the device", external_force_, false, 0,
+               std::max<std::size_t>(count_ * sizeof(hs_float2), 4), host_external_force_.data(), SpanKind::copy);
   }
 }
 
 std::span<const hs_float2> ClSmallPipeline::positions_for_host() {
   if (memory_ == MemoryMode::shared) {
-    mapped_positions_ = queue_.enqueueMapBuffer(position_[current_], CL_TRUE, CL_MAP_READ, 0,
-                                                std::max<std::size_t>(count_ * sizeof(hs_float2), 4));
+    mapped_positions_ = log_.map("map_positions_for_sort", position_[current_], CL_MAP_READ,
+                                 std::max<std::size_t>(count_ * sizeof(hs_float2), 4));
     return {static_cast<const hs_float2*>(mapped_positions_), count_};
   }
   host_small_.position.resize(count_);  // the copy mode's round trip, part 1
   if (count_ > 0)
-    queue_.enqueueReadBuffer(position_[current_], CL_TRUE, 0, count_ * sizeof(hs_float2), host_small_.position.data());
+    log_.read("read_positions_for_sort", position_[current_], true, 0, count_ * sizeof(hs_float2),
+              host_small_.position.data(), SpanKind::copy);
   return host_small_.position;
 }
 
 void ClSmallPipeline::release_positions() {
-  if (mapped_positions_) queue_.enqueueUnmapMemObject(position_[current_], mapped_positions_);
+  if (mapped_positions_) log_.unmap("unmap_positions", position_[current_], mapped_positions_);
   mapped_positions_ = nullptr;
 }
 
 void ClSmallPipeline::apply_order(const std::vector<std::uint32_t>& order) {
   if (count_ == 0) return;
   order_host_ = order;  // read later by the non-blocking write (part 2 of the round trip)
-  queue_.enqueueWriteBuffer(order_, CL_FALSE, 0, count_ * sizeof(cl_uint), order_host_.data());
+  log_.write("write_order", order_, false, 0, count_ * sizeof(cl_uint), order_host_.data());
   const int next = 1 - current_;
   log_.launch("permute_small", [&] { return permute_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)), order_,
                        position_[current_], velocity_[current_], ids_, cl_int(count_), position_[next],
@@ -245,7 +183,7 @@ void ClSmallPipeline::apply_order(const std::vector<std::uint32_t>& order) {
 
 void ClSmallPipeline::set_params(const hs_small_params& params) {
   params_host_ = params;  // a non-blocking write reads the host memory later
-  queue_.enqueueWriteBuffer(params_, CL_FALSE, 0, sizeof params_host_, &params_host_);
+  log_.write("write_small_params", params_, false, 0, sizeof params_host_, &params_host_);
 }
 
 void ClSmallPipeline::set_full_window() {
@@ -259,9 +197,9 @@ void ClSmallPipeline::upload(const SmallState& state) {
   set_full_window();
   const std::size_t bytes = count_ * sizeof(hs_float2);
   if (bytes == 0) return;
-  queue_.enqueueWriteBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
-  queue_.enqueueWriteBuffer(velocity_[current_], CL_TRUE, 0, bytes, state.velocity.data());
-  queue_.enqueueWriteBuffer(ids_, CL_TRUE, 0, count_ * sizeof(cl_int), state.id.data());
+  log_.write("upload_positions", position_[current_], true, 0, bytes, state.position.data(), SpanKind::copy);
+  log_.write("upload_velocities", velocity_[current_], true, 0, bytes, state.velocity.data(), SpanKind::copy);
+  log_.write("upload_ids", ids_, true, 0, count_ * sizeof(cl_int), state.id.data(), SpanKind::copy);
 }
 
 void ClSmallPipeline::download(SmallState& state) {
@@ -269,14 +207,14 @@ void ClSmallPipeline::download(SmallState& state) {
   state.velocity.resize(count_);
   const std::size_t bytes = count_ * sizeof(hs_float2);
   if (bytes == 0) return;
-  queue_.enqueueReadBuffer(position_[current_], CL_TRUE, 0, bytes, state.position.data());
-  queue_.enqueueReadBuffer(velocity_[current_], CL_TRUE, 0, bytes, state.velocity.data());
+  log_.read("download_positions", position_[current_], true, 0, bytes, state.position.data());
+  log_.read("download_velocities", velocity_[current_], true, 0, bytes, state.velocity.data());
 }
 
 void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {
   if (walls.empty()) return;
   walls_host_ = walls;  // a non-blocking write reads the host memory later
-  queue_.enqueueWriteBuffer(walls_, CL_FALSE, 0, walls_host_.size() * sizeof(hs_wall), walls_host_.data());
+  log_.write("write_walls", walls_, false, 0, walls_host_.size() * sizeof(hs_wall), walls_host_.data());
 }
 
 void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_count) {
@@ -298,39 +236,29 @@ void ClSmallPipeline::set_bodies(const BodyContacts& bodies, std::size_t body_co
   shapes_host_.assign(shapes.begin(), shapes.end());  // non-blocking writes read the host memory later
   runs_host_.assign(bodies.runs.begin(), bodies.runs.end());
   if (!runs_host_.empty())
-    queue_.enqueueWriteBuffer(runs_, CL_FALSE, 0, runs_host_.size() * sizeof(hs_cell_run), runs_host_.data());
+    log_.write("write_cell_runs", runs_, false, 0, runs_host_.size() * sizeof(hs_cell_run), runs_host_.data());
   body_params_host_ = bodies.params;
   body_params_host_.shape_count = int(shapes.size());
   if (!shapes.empty())
-    queue_.enqueueWriteBuffer(shapes_, CL_FALSE, 0, shapes.size() * sizeof(hs_body_shape), shapes_host_.data());
-  queue_.enqueueWriteBuffer(body_params_, CL_FALSE, 0, sizeof body_params_host_, &body_params_host_);
-  queue_.enqueueFillBuffer(body_sums_, cl_uint(0), 0, HS_BODY_SUM_WORDS * body_capacity_ * sizeof(cl_uint));
+    log_.write("write_shapes", shapes_, false, 0, shapes.size() * sizeof(hs_body_shape), shapes_host_.data());
+  log_.write("write_body_params", body_params_, false, 0, sizeof body_params_host_, &body_params_host_);
+  log_.fill("clear_body_sums", body_sums_, cl_uint(0), 0, HS_BODY_SUM_WORDS * body_capacity_ * sizeof(cl_uint));
 }
 
 cl::Event ClSmallPipeline::read_body_sums(std::vector<unsigned int>& out) {
   out.resize(HS_BODY_SUM_WORDS * body_capacity_);
-  cl::Event read;
-  queue_.enqueueReadBuffer(body_sums_, CL_FALSE, 0, out.size() * sizeof(cl_uint), out.data(), nullptr, &read);
-  return read;
+  return log_.read("read_body_sums", body_sums_, false, 0, out.size() * sizeof(cl_uint), out.data());
 }
 
 void ClSmallPipeline::build_grid() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
-  queue_.enqueueWriteBuffer(outside_, CL_FALSE, 0, sizeof outside_init_, outside_init_);
+  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
   // Only the cells the last build wrote can be nonzero: clear those.
   const std::size_t first = window_first_row_ * std::size_t(grid_.nx), last = window_last_row_ * std::size_t(grid_.nx);
   if (cleared_last_ > cleared_first_) {
     const std::size_t offset = cleared_first_ * sizeof(cl_uint), bytes = (cleared_last_ - cleared_first_) * sizeof(cl_uint);
-    log_.launch("clear_cell_counts", [&] {
-      cl::Event cleared;
-      queue_.enqueueFillBuffer(cell_count_, cl_uint(0), offset, bytes, nullptr, &cleared);
-      return cleared;
-    });
-    log_.launch("clear_cell_starts", [&] {
-      cl::Event cleared;
-      queue_.enqueueFillBuffer(cell_start_, cl_uint(0), offset, bytes, nullptr, &cleared);
-      return cleared;
-    });
+    log_.fill("clear_cell_counts", cell_count_, cl_uint(0), offset, bytes);
+    log_.fill("clear_cell_starts", cell_start_, cl_uint(0), offset, bytes);
   }
   cleared_first_ = first;
   cleared_last_ = last;
@@ -340,7 +268,7 @@ void ClSmallPipeline::build_grid() {
   const std::size_t chunks = (count_ + kRowChunk - 1) / kRowChunk;
   log_.launch("grid_rows", [&] { return grid_rows_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(chunks, group_)), local),
                                    cell_of_, cl_int(count_), cl_int(kRowChunk), rows_); });
-  scan_.run(queue_, cell_count_, cell_start_, last - first, &log_, first);
+  scan_.run(queue_, cell_count_, cell_start_, last - first, log_, first);
   log_.launch("grid_scatter", [&] { return scatter_(cl::EnqueueArgs(queue_, per_particle, local), cell_of_, rank_,
                                        cell_start_, cl_int(count_), cell_particles_); });
   log_.launch("grid_sort_cells", [&] { return sort_cells_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(last - first, group_)), local),
@@ -354,8 +282,8 @@ void ClSmallPipeline::collide() {
                        cell_particles_, walls_, params_, force_); });
   if (body_params_host_.shape_count > 0 && !runs_host_.empty())
     log_.launch("collide_bodies_small", [&] {
-      constexpr std::size_t kLanes = 64;  // HS_RUN_LANES in the kernel
-      return collide_bodies_(cl::EnqueueArgs(queue_, cl::NDRange(runs_host_.size() * kLanes), cl::NDRange(kLanes)),
+      return collide_bodies_(cl::EnqueueArgs(queue_, cl::NDRange(runs_host_.size() * HS_RUN_LANES),
+                                             cl::NDRange(HS_RUN_LANES)),
                              position_[current_], velocity_[current_], cell_start_, cell_count_, cell_particles_,
                              runs_, cl_int(runs_host_.size()), params_, shapes_, body_params_, body_sums_, force_);
     });
@@ -377,12 +305,11 @@ void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {
   grid.cell_count.resize(cells_);
   grid.cell_particles.resize(count_);
   cl_int outside[2];
-  queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
-  queue_.enqueueReadBuffer(cell_start_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_start.data());
-  queue_.enqueueReadBuffer(cell_count_, CL_FALSE, 0, cells_ * sizeof(cl_uint), grid.cell_count.data());
-  if (with_cell_of)
-    queue_.enqueueReadBuffer(cell_of_, CL_FALSE, 0, count_ * sizeof(cl_int), grid.cell_of.data());
-  queue_.enqueueReadBuffer(cell_particles_, CL_FALSE, 0, count_ * sizeof(cl_uint), grid.cell_particles.data());
+  log_.read("read_outside", outside_, false, 0, sizeof outside, outside);
+  log_.read("read_cell_starts", cell_start_, false, 0, cells_ * sizeof(cl_uint), grid.cell_start.data());
+  log_.read("read_cell_counts", cell_count_, false, 0, cells_ * sizeof(cl_uint), grid.cell_count.data());
+  if (with_cell_of) log_.read("read_cells_of", cell_of_, false, 0, count_ * sizeof(cl_int), grid.cell_of.data());
+  log_.read("read_cell_particles", cell_particles_, false, 0, count_ * sizeof(cl_uint), grid.cell_particles.data());
   queue_.finish();
   grid.outside_count = outside[0];
   grid.first_outside = outside[0] > 0 ? outside[1] : -1;
@@ -392,7 +319,7 @@ void ClSmallPipeline::read_grid(CellGrid& grid, bool with_cell_of) {
 
 void ClSmallPipeline::integrate() {
   if (count_ == 0) return;  // no small particles: nothing to enqueue
-  queue_.enqueueFillBuffer(status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
+  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const int next = 1 - current_;
   log_.launch("integrate_small", [&] { return integrate_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
                          position_[current_], velocity_[current_], force_, external_force_, ids_,
@@ -402,14 +329,18 @@ void ClSmallPipeline::integrate() {
 unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   outside_count = 0;
   first_outside = -1;
-  if (count_ == 0) return HS_NO_FAILURE;
+  if (count_ == 0) {  // nothing to integrate: the step's writes (walls, parameters) end it
+    queue_.finish();
+    log_.end_step(trace_now_ns());
+    return HS_NO_FAILURE;
+  }
   ScopedSpan span("wait for the device", SpanKind::wait);
   cl_uint status = 0;
   cl_int outside[2];
   rows_host_.resize(2 * ((count_ + kRowChunk - 1) / kRowChunk));
-  queue_.enqueueReadBuffer(outside_, CL_FALSE, 0, sizeof outside, outside);
-  queue_.enqueueReadBuffer(rows_, CL_FALSE, 0, rows_host_.size() * sizeof(cl_int), rows_host_.data());
-  queue_.enqueueReadBuffer(status_, CL_TRUE, 0, sizeof status, &status);
+  log_.read("read_outside", outside_, false, 0, sizeof outside, outside);
+  log_.read("read_occupied_rows", rows_, false, 0, rows_host_.size() * sizeof(cl_int), rows_host_.data());
+  log_.read("read_small_status", status_, true, 0, sizeof status, &status);
   outside_count = outside[0];
   first_outside = outside[0] > 0 ? outside[1] : -1;
   // The next step's row window (see window_first_row_), from the rows of
