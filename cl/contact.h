@@ -65,6 +65,20 @@ HS_FN float hs_pair_damping(float two_zeta_sqrt_k, float offset, float inv_mass_
   return two_zeta_sqrt_k * hs_sqrt(1.0f / (inv_mass_i + inv_mass_j)) + offset;
 }
 
+/* `f` plus large particle j's force on large particle i (position x,
+ * velocity v, radius r, inverse mass), unchanged when they do not touch: the
+ * large-large term of every path (the reference, the pool and the gpu mode's
+ * kernel), each calling it over its candidates j != i in ascending order. */
+HS_FN hs_float2 hs_add_large_pair_force(hs_float2 f, hs_float2 xi, hs_float2 vi, float ri, float inv_mass_i,
+                                        hs_float2 xj, hs_float2 vj, float rj, float inv_mass_j, float stiffness,
+                                        float two_zeta_sqrt_k, float damping_offset, float friction, float inv_dt) {
+  hs_float2 d = xj - xi;
+  float reach = ri + rj;
+  if (!hs_touching(d, reach)) return f;
+  float c = hs_pair_damping(two_zeta_sqrt_k, damping_offset, inv_mass_i, inv_mass_j);
+  return f + hs_contact_force(d, vj - vi, reach, stiffness, c, friction, inv_dt);
+}
+
 /* Closest point of a wall segment to p. */
 HS_FN hs_float2 hs_wall_closest_point(hs_wall w, hs_float2 p) {
   float ex = w.bx - w.ax, ey = w.by - w.ay;

@@ -94,13 +94,11 @@ __kernel void large_forces(__global const float2* large_position, __global const
   float2 vi = large_velocity[i];
   float ri = large_radius[i];
   float2 f = (float2)(0.0f, 0.0f);
-  for (int j = 0; j < lp.count; ++j) {
-    float2 d = large_position[j] - xi;
-    float reach = ri + large_radius[j];
-    if (j == i || !hs_touching(d, reach)) continue;
-    float c = hs_pair_damping(lp.two_zeta_sqrt_k, lp.damping_offset, large_inv_mass[i], large_inv_mass[j]);
-    f += hs_contact_force(d, large_velocity[j] - vi, reach, lp.stiffness, c, lp.friction, lp.inv_dt);
-  }
+  for (int j = 0; j < lp.count; ++j)
+    if (j != i)
+      f = hs_add_large_pair_force(f, xi, vi, ri, large_inv_mass[i], large_position[j], large_velocity[j],
+                                  large_radius[j], large_inv_mass[j], lp.stiffness, lp.two_zeta_sqrt_k,
+                                  lp.damping_offset, lp.friction, lp.inv_dt);
   for (int w = 0; w < lp.wall_count; ++w)
     f += hs_wall_force(walls[w], xi, vi, ri, lp.stiffness, damping_wall[i], lp.friction, lp.inv_dt);
   hs_body_params bp = *body_params;

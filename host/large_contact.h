@@ -44,12 +44,10 @@ hs_float2 large_force_without_small(std::size_t i, const LargeState& large, cons
   hs_float2 f{0.0f, 0.0f};
   for (const auto j_any : others) {
     const std::size_t j = std::size_t(j_any);
-    const hs_float2 d = large.position[j] - xi;
-    const float reach = ri + large.radius[j];
-    if (j == i || !hs_touching(d, reach)) continue;
-    const float c = hs_pair_damping(physics.two_zeta_sqrt_k, physics.damping_offset, physics.large_inv_mass[i],
-                                    physics.large_inv_mass[j]);
-    f += hs_contact_force(d, large.velocity[j] - vi, reach, k, c, mu, inv_dt);
+    if (j == i) continue;
+    f = hs_add_large_pair_force(f, xi, vi, ri, physics.large_inv_mass[i], large.position[j], large.velocity[j],
+                                large.radius[j], physics.large_inv_mass[j], k, physics.two_zeta_sqrt_k,
+                                physics.damping_offset, mu, inv_dt);
   }
   for (const hs_wall& w : walls) f += hs_wall_force(w, xi, vi, ri, k, physics.damping_large_wall[i], mu, inv_dt);
   return bodies.add(f, xi, vi, ri, physics.large_inv_mass[i]);
