@@ -1,4 +1,5 @@
-// Execution-mode benchmark (issue 3): ms per step (median) of hetero-shared,
+// Execution-mode benchmark (issue 3): ms per step (median), and the wall
+// seconds per simulated second it makes at the scene's dt, of hetero-shared,
 // hetero-copy, gpu, cpu and reference on the wavemachine (50,000 small + 512
 // large) and on a large-heavy scene (50,000 small + 5,000 large of radius
 // 2-30x), all in one run, with the ratios.
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "bench/bench_common.h"
+#include "host/physics.h"
 
 using namespace hetsim;
 
@@ -43,13 +45,16 @@ int main(int argc, char** argv) {
   std::ofstream out;
   if (!csv.empty()) {
     out.open(csv);
-    out << "scene,mode,median_ms,p10_ms,p90_ms,ratio_to_reference\n";
+    out << "scene,mode,median_ms,p10_ms,p90_ms,ratio_to_reference,wall_s_per_simulated_s\n";
   }
   try {
     for (const std::string& path : scenes) {
       const Scene scene = load_scene(path);
-      std::printf("\n%s: %zu small + %zu large, %d timed steps after %d warm-up steps, %d rounds, threads %s\n",
-                  path.c_str(), scene.small.size(), scene.large.size(), steps, warmup, repeats,
+      // What a user waits for: wall seconds per simulated second, at the
+      // scene's step.
+      const double dt = derive_physics(scene).dt;
+      std::printf("\n%s: %zu small + %zu large, dt %.3g s, %d timed steps after %d warm-up steps, %d rounds, threads %s\n",
+                  path.c_str(), scene.small.size(), scene.large.size(), dt, steps, warmup, repeats,
                   threads > 0 ? std::to_string(threads).c_str() : "all");
       const std::size_t modes = std::size(kModes);
       std::vector<std::vector<Percentiles>> rounds(modes);
@@ -61,13 +66,15 @@ int main(int argc, char** argv) {
       for (std::size_t k = 0; k < modes; ++k)
         results.push_back({kModes[k].label, bench::median_of_rounds(rounds[k]), 0.0});
       const double reference_ms = results.back().ms.median, shared_ms = results.front().ms.median;
-      std::printf("%-14s %10s %8s %8s %14s %16s\n", "mode", "median ms", "p10", "p90", "reference / x", "x / hetero-shared");
+      std::printf("%-14s %10s %8s %8s %14s %16s %12s\n", "mode", "median ms", "p10", "p90", "reference / x",
+                  "x / hetero-shared", "wall s/sim s");
       for (std::size_t k = 0; k < results.size(); ++k) {
         const bench::Measurement& r = results[k];
-        std::printf("%-14s %10.3f %8.3f %8.3f %14.2f %16.2f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
-                    reference_ms / r.ms.median, r.ms.median / shared_ms);
+        const double wall_per_simulated = r.ms.median * 1e-3 / dt;
+        std::printf("%-14s %10.3f %8.3f %8.3f %14.2f %16.2f %12.1f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
+                    reference_ms / r.ms.median, r.ms.median / shared_ms, wall_per_simulated);
         if (out) out << path << "," << kModes[k].label << "," << r.ms.median << "," << r.ms.p10 << "," << r.ms.p90 << ","
-                     << reference_ms / r.ms.median << "\n";
+                     << reference_ms / r.ms.median << "," << wall_per_simulated << "\n";
       }
     }
   } catch (const std::exception& e) {
