@@ -5,12 +5,12 @@
 #include "cl/platform.h"
 #include "cl/types.h"
 #include "cl/contact.h"
+#include "cl/grid.h"
 
 /* Force on small particle i from the small particles in its 3x3 block of
  * cells, visited row by row and, within a cell, in the cell's stored order
  * (ascending particle index on every back end), then from every wall in
- * order. The three cells of a row are consecutive in the cell order, so
- * their particles form one contiguous run of cell_particles. Each particle
+ * order (hs_block_runs: one contiguous run of slots per row). Each particle
  * sums only its own force: no atomics, and the summation order is fixed, so
  * the result does not depend on scheduling. */
 HS_FN hs_float2 hs_small_force(int i, HS_GLOBAL const hs_float2* position,
@@ -22,23 +22,14 @@ HS_FN hs_float2 hs_small_force(int i, HS_GLOBAL const hs_float2* position,
   hs_float2 vi = velocity[i];
   hs_float2 force = hs_make_float2(0.0f, 0.0f);
   float reach = p.radius + p.radius;
-  int cell = cell_of[i];
-  if (cell >= 0) {
-    int cx = cell % p.grid.nx;
-    int cy = cell / p.grid.nx;
-    int x0 = cx > 0 ? cx - 1 : 0;
-    int x1 = cx + 1 < p.grid.nx ? cx + 1 : p.grid.nx - 1;
-    for (int y = cy - 1; y <= cy + 1; ++y) {
-      if (y < 0 || y >= p.grid.ny) continue;
-      int row = y * p.grid.nx;
-      unsigned int begin = cell_start[row + x0];
-      unsigned int end = cell_start[row + x1] + cell_count[row + x1];
-      for (unsigned int s = begin; s < end; ++s) {
-        int j = (int)cell_particles[s];
-        if (j == i) continue;
-        force += hs_contact_force(position[j] - xi, velocity[j] - vi, reach, p.stiffness, p.damping_pair,
-                                  p.friction, p.inv_dt);
-      }
+  unsigned int begin[3], end[3];
+  hs_block_runs(cell_of[i], p.grid, cell_start, cell_count, begin, end);
+  for (int k = 0; k < 3; ++k) {
+    for (unsigned int s = begin[k]; s < end[k]; ++s) {
+      int j = (int)cell_particles[s];
+      if (j == i) continue;
+      force += hs_contact_force(position[j] - xi, velocity[j] - vi, reach, p.stiffness, p.damping_pair,
+                                p.friction, p.inv_dt);
     }
   }
   for (int w = 0; w < p.wall_count; ++w) {

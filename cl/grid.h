@@ -37,4 +37,27 @@ HS_FN void hs_cell_span(float lo, float hi, float origin, float inv_cell, int ce
   *last = (int)b > cells - 1 ? cells - 1 : (int)b;
 }
 
+/* The slots of the particles in the 3x3 block of cells around `cell`, as
+ * one run per row: the three cells of a row are consecutive in the cell
+ * order, so their particles form one contiguous run of cell_particles. Run k
+ * is [begin[k], end[k]); a row outside the grid, or a particle outside it
+ * (cell < 0), gives empty runs. Visiting the runs in order visits the rows
+ * bottom to top and, within a cell, the stored order. */
+HS_FN void hs_block_runs(int cell, hs_grid g, HS_GLOBAL const unsigned int* cell_start,
+                         HS_GLOBAL const unsigned int* cell_count, unsigned int* begin, unsigned int* end) {
+  for (int k = 0; k < 3; ++k) begin[k] = end[k] = 0u;
+  if (cell < 0) return;
+  int cx = cell % g.nx;
+  int cy = cell / g.nx;
+  int x0 = cx > 0 ? cx - 1 : 0;
+  int x1 = cx + 1 < g.nx ? cx + 1 : g.nx - 1;
+  for (int k = 0; k < 3; ++k) {
+    int y = cy - 1 + k;
+    if (y < 0 || y >= g.ny) continue;
+    int row = y * g.nx;
+    begin[k] = cell_start[row + x0];
+    end[k] = cell_start[row + x1] + cell_count[row + x1];
+  }
+}
+
 #endif /* HS_CL_GRID_H */
