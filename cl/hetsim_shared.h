@@ -10,7 +10,8 @@
  *   bodies.h     rigid-body shapes: contacts and fixed-point reaction sums
  *   grid.h       the uniform grid's cells
  *   gather.h     the small particles' per-particle gather
- *   integrate.h  symplectic Euler and the step's failure report */
+ *   integrate.h  symplectic Euler and the step's failure report
+ *   fluid.h      the fluid material: position-based fluids' passes */
 #ifndef HETSIM_SHARED_H
 #define HETSIM_SHARED_H
 
@@ -21,5 +22,6 @@
 #include "cl/grid.h"
 #include "cl/gather.h"
 #include "cl/integrate.h"
+#include "cl/fluid.h"
 
 #endif /* HETSIM_SHARED_H */

@@ -97,6 +97,28 @@ typedef struct {
   int wall_count;
 } hs_large_params;
 
+/* Everything the fluid's passes need (cl/fluid.h). The grid's cells are at
+ * least h wide. 104 bytes. */
+typedef struct {
+  hs_grid grid;
+  float h, inv_h;
+  float w2_norm;          /* 6 / (pi h^2) */
+  float w3_norm;          /* 10 / (pi h^2) */
+  float grad_scale;       /* (m / rho0) 12 / (pi h^3): |(m / rho0) grad W_spiky2| = grad_scale (1 - r/h) */
+  float mass;             /* of one particle */
+  float inv_rest_density;
+  float relaxation;       /* epsilon in lambda's denominator, 1/m^2 */
+  float viscosity;        /* XSPH's c */
+  float wall_gap;         /* the closest a centre comes to a wall: the radius */
+  float max_correction;   /* the longest correction of one iteration */
+  float dt, inv_dt;
+  float gravity_x, gravity_y;
+  int count;
+  int wall_count;
+  int table_size;         /* the boundary table holds table_size + 1 pairs */
+  int iterations;
+} hs_fluid_params;
+
 #ifndef __OPENCL_VERSION__
 static_assert(sizeof(hs_wall) == 44, "hs_wall: 44 bytes, as in OpenCL C");
 static_assert(sizeof(hs_grid) == 20, "hs_grid: 20 bytes, as in OpenCL C");
@@ -105,6 +127,7 @@ static_assert(sizeof(hs_body_shape) == 192, "hs_body_shape: 192 bytes, as in Ope
 static_assert(sizeof(hs_body_params) == 32, "hs_body_params: 32 bytes, as in OpenCL C");
 static_assert(sizeof(hs_cell_run) == 16, "hs_cell_run: 16 bytes, as in OpenCL C");
 static_assert(sizeof(hs_large_params) == 48, "hs_large_params: 48 bytes, as in OpenCL C");
+static_assert(sizeof(hs_fluid_params) == 96, "hs_fluid_params: 96 bytes, as in OpenCL C");
 #endif
 
 #endif /* HS_CL_TYPES_H */

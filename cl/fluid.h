@@ -1,0 +1,211 @@
+/* The fluid material of the small particles: position-based fluids
+ * (Macklin & Mueller 2013) in 2D, with the spiky kernels of the GPU SPH
+ * reference and a wall density term (a half-plane of boundary fluid behind
+ * every wall, as in Akinci et al. 2012's boundary handling). docs/physics.md,
+ * "The fluid", derives the normalisations. Every function here is a
+ * per-particle gather over the 3x3 block of cells of a grid whose cells are
+ * at least h wide, visiting cells row by row and, within a cell, the stored
+ * order (ascending id on every back end): the same sums on every path. */
+#ifndef HS_CL_FLUID_H
+#define HS_CL_FLUID_H
+
+#include "cl/platform.h"
+#include "cl/types.h"
+#include "cl/contact.h"
+#include "cl/grid.h"
+
+/* W_spiky2(r) = 6/(pi h^2) (1 - r/h)^2 and W_spiky3(r) = 10/(pi h^2) (1 - r/h)^3
+ * for r < h, 0 beyond; each integrates to 1 over the plane. */
+HS_FN float hs_fluid_w2(float r, hs_fluid_params p) {
+  float t = 1.0f - r * p.inv_h;
+  return t > 0.0f ? p.w2_norm * t * t : 0.0f;
+}
+HS_FN float hs_fluid_w3(float r, hs_fluid_params p) {
+  float t = 1.0f - r * p.inv_h;
+  return t > 0.0f ? p.w3_norm * t * t * t : 0.0f;
+}
+
+/* (m / rho0) grad_i W_spiky2(|d|), d = x_i - x_j, 0 < |d| = r < h: the
+ * gradient of particle j's share of C_i with respect to x_i. Swapping i and j
+ * negates d exactly, hence the result: pair corrections conserve momentum. */
+HS_FN hs_float2 hs_fluid_grad(hs_float2 d, float r, hs_fluid_params p) {
+  float t = 1.0f - r * p.inv_h;
+  return d * (-(p.grad_scale * t) / r);
+}
+
+/* A(q) and dA/dq (in *slope) at distance s = q h from a wall, by linear
+ * interpolation in the table (below); 0 from h on. */
+HS_FN float hs_fluid_wall_share(float s, HS_GLOBAL const float* table, hs_fluid_params p, float* slope) {
+  float f = s * p.inv_h * (float)p.table_size;
+  int k = (int)f;
+  if (!(f >= 0.0f) || k >= p.table_size) {
+    *slope = 0.0f;
+    return 0.0f;
+  }
+  float frac = f - (float)k;
+  *slope = table[2 * k + 1] + (table[2 * k + 3] - table[2 * k + 1]) * frac;
+  return table[2 * k] + (table[2 * k + 2] - table[2 * k]) * frac;
+}
+
+/* The boundary: the share A(q) of the kernel that a half-plane at distance
+ * q h covers, and dA/dq, tabulated at q = k / table_size (k = 0..table_size,
+ * pairs A, dA/dq), already scaled as a lattice of particles would fill it.
+ * Returns the walls' share of C_i (sum over walls of A) and their gradient
+ * with respect to x_i in *grad. */
+HS_FN float hs_fluid_wall_density(hs_float2 x, HS_GLOBAL const hs_wall* walls, HS_GLOBAL const float* table,
+                                  hs_fluid_params p, hs_float2* grad) {
+  float share = 0.0f;
+  hs_float2 g = hs_make_float2(0.0f, 0.0f);
+  for (int w = 0; w < p.wall_count; ++w) {
+    hs_float2 d = x - hs_wall_closest_point(walls[w], x);
+    float s2 = d.x * d.x + d.y * d.y;
+    if (s2 >= p.h * p.h || s2 == 0.0f) continue;
+    float s = hs_sqrt(s2);
+    float da;
+    share += hs_fluid_wall_share(s, table, p, &da);
+    g += d * (da * p.inv_h / s);
+  }
+  *grad = g;
+  return share;
+}
+
+/* PBF's lambda_i = -C_i / (sum_k |grad_k C_i|^2 + epsilon), with the
+ * unilateral constraint C_i = max(rho_i / rho0 - 1, 0) (a free surface is
+ * never pulled together), rho_i = sum_j m W_spiky2 + the walls' share. The
+ * density relative to rest, rho_i / rho0, goes to *relative_density. */
+HS_FN float hs_fluid_lambda(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const int* cell_of,
+                            HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
+                            HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                            HS_GLOBAL const float* table, hs_fluid_params p, float* relative_density) {
+  hs_float2 xi = position[i];
+  float rho = 0.0f;
+  float sum_grad2 = 0.0f;
+  hs_float2 grad_i = hs_make_float2(0.0f, 0.0f);
+  unsigned int begin[3], end[3];
+  hs_block_runs(cell_of[i], p.grid, cell_start, cell_count, begin, end);
+  for (int k = 0; k < 3; ++k) {
+    for (unsigned int s = begin[k]; s < end[k]; ++s) {
+      hs_float2 d = xi - position[cell_particles[s]];
+      float r2 = d.x * d.x + d.y * d.y;
+      if (r2 >= p.h * p.h) continue;
+      float r = hs_sqrt(r2);
+      rho += hs_fluid_w2(r, p);
+      if (r2 == 0.0f) continue;
+      hs_float2 g = hs_fluid_grad(d, r, p);
+      grad_i += g;
+      sum_grad2 += g.x * g.x + g.y * g.y;
+    }
+  }
+  hs_float2 grad_wall;
+  float wall_share = hs_fluid_wall_density(xi, walls, table, p, &grad_wall);
+  float relative = rho * p.mass * p.inv_rest_density + wall_share;
+  *relative_density = relative;
+  float c = relative - 1.0f;
+  if (!(c > 0.0f)) return 0.0f;
+  grad_i += grad_wall;
+  return -c / (grad_i.x * grad_i.x + grad_i.y * grad_i.y + sum_grad2 + p.relaxation);
+}
+
+/* PBF's position correction of particle i, dx_i = sum_j (lambda_i + lambda_j)
+ * (m / rho0) grad W_ij + lambda_i grad(walls' share), its length capped at
+ * p.max_correction. The walls' part goes to *wall_part. */
+HS_FN hs_float2 hs_fluid_correction(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const float* lambda,
+                                    HS_GLOBAL const int* cell_of, HS_GLOBAL const unsigned int* cell_start,
+                                    HS_GLOBAL const unsigned int* cell_count,
+                                    HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                                    HS_GLOBAL const float* table, hs_fluid_params p, hs_float2* wall_part) {
+  hs_float2 xi = position[i];
+  float li = lambda[i];
+  hs_float2 dx = hs_make_float2(0.0f, 0.0f);
+  unsigned int begin[3], end[3];
+  hs_block_runs(cell_of[i], p.grid, cell_start, cell_count, begin, end);
+  for (int k = 0; k < 3; ++k) {
+    for (unsigned int s = begin[k]; s < end[k]; ++s) {
+      int j = (int)cell_particles[s];
+      hs_float2 d = xi - position[j];
+      float r2 = d.x * d.x + d.y * d.y;
+      if (r2 >= p.h * p.h || r2 == 0.0f) continue;
+      dx += hs_fluid_grad(d, hs_sqrt(r2), p) * (li + lambda[j]);
+    }
+  }
+  hs_float2 grad_wall;
+  hs_fluid_wall_density(xi, walls, table, p, &grad_wall);
+  hs_float2 from_walls = grad_wall * li;
+  *wall_part = from_walls;
+  dx += from_walls;
+  float len2 = dx.x * dx.x + dx.y * dx.y;
+  if (len2 > p.max_correction * p.max_correction) dx = dx * (p.max_correction / hs_sqrt(len2));
+  return dx;
+}
+
+/* Keeps a centre at least p.wall_gap from every wall, on the side of each
+ * wall where the step started (`start`): a correction can never carry a
+ * particle through a wall. Walls in order; within a segment's span the
+ * centre is pushed along the wall's normal, beyond its ends away from the
+ * end point. */
+HS_FN hs_float2 hs_fluid_keep_inside(hs_float2 x, hs_float2 start, HS_GLOBAL const hs_wall* walls,
+                                     hs_fluid_params p) {
+  for (int w = 0; w < p.wall_count; ++w) {
+    hs_wall wall = walls[w];
+    float ex = wall.bx - wall.ax, ey = wall.by - wall.ay;
+    float side = ex * (start.y - wall.ay) - ey * (start.x - wall.ax) >= 0.0f ? 1.0f : -1.0f;
+    float t = ((x.x - wall.ax) * ex + (x.y - wall.ay) * ey) * wall.inv_length2;
+    if (t > 0.0f && t < 1.0f) {
+      float inv_len = hs_sqrt(wall.inv_length2);
+      float signed_dist = side * (ex * (x.y - wall.ay) - ey * (x.x - wall.ax)) * inv_len;
+      if (signed_dist < p.wall_gap) {
+        hs_float2 n = hs_make_float2(-ey * side * inv_len, ex * side * inv_len);
+        x = x + n * (p.wall_gap - signed_dist);
+      }
+    } else {
+      hs_float2 q = hs_wall_closest_point(wall, x);
+      hs_float2 d = x - q;
+      float dist2 = d.x * d.x + d.y * d.y;
+      if (dist2 < p.wall_gap * p.wall_gap && dist2 > 0.0f) x = q + d * (p.wall_gap / hs_sqrt(dist2));
+    }
+  }
+  return x;
+}
+
+/* XSPH viscosity: v_i + c sum_{j != i} (m / rho0) (v_j - v_i) W_spiky2(r_ij),
+ * symmetric in i and j, so it conserves momentum; the boundary fluid behind
+ * each wall moves with the wall and takes part with its share A (no-slip
+ * walls, as the boundary viscosity of Akinci et al. 2012). */
+HS_FN hs_float2 hs_fluid_xsph(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const hs_float2* velocity,
+                              HS_GLOBAL const int* cell_of, HS_GLOBAL const unsigned int* cell_start,
+                              HS_GLOBAL const unsigned int* cell_count, HS_GLOBAL const unsigned int* cell_particles,
+                              HS_GLOBAL const hs_wall* walls, HS_GLOBAL const float* table, hs_fluid_params p) {
+  hs_float2 xi = position[i];
+  hs_float2 vi = velocity[i];
+  hs_float2 sum = hs_make_float2(0.0f, 0.0f);
+  unsigned int begin[3], end[3];
+  hs_block_runs((p.viscosity > 0.0f) ? cell_of[i] : -1, p.grid, cell_start, cell_count, begin, end);
+  for (int k = 0; k < 3; ++k) {
+    for (unsigned int s = begin[k]; s < end[k]; ++s) {
+      int j = (int)cell_particles[s];
+      if (j == i) continue;
+      hs_float2 d = xi - position[j];
+      float r2 = d.x * d.x + d.y * d.y;
+      if (r2 >= p.h * p.h) continue;
+      sum += (velocity[j] - vi) * hs_fluid_w2(hs_sqrt(r2), p);
+    }
+  }
+  hs_float2 dv = sum * (p.viscosity * p.mass * p.inv_rest_density);
+  if (p.viscosity > 0.0f) {
+    for (int w = 0; w < p.wall_count; ++w) {
+      hs_float2 q = hs_wall_closest_point(walls[w], xi);
+      hs_float2 d = xi - q;
+      float s2 = d.x * d.x + d.y * d.y;
+      if (s2 >= p.h * p.h) continue;
+      float slope;
+      float share = hs_fluid_wall_share(hs_sqrt(s2), table, p, &slope);
+      hs_float2 arm = q - hs_make_float2(walls[w].pivot_x, walls[w].pivot_y);
+      hs_float2 wall_velocity = hs_make_float2(walls[w].vx - walls[w].angular_velocity * arm.y,
+                                               walls[w].vy + walls[w].angular_velocity * arm.x);
+      dv += (wall_velocity - vi) * (p.viscosity * share);
+    }
+  }
+  return vi + dv;
+}
+
+#endif /* HS_CL_FLUID_H */
