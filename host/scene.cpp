@@ -203,9 +203,10 @@ class SceneReader {
 
 
   std::vector<SmallFill> read_small(const json& v) {
-    in_.object(v, "small", {"radius", "density", "particles", "fills"});
+    in_.object(v, "small", {"radius", "density", "fluid", "particles", "fills"});
     scene_.small_radius = in_.required_number(v, "small", "radius", kPositive);
     scene_.small_density = in_.required_number(v, "small", "density", kPositive);
+    if (const json* fluid = Reader::find(v, "fluid")) read_fluid(*fluid);
     if (const json* list = Reader::find(v, "particles")) {
       in_.array(*list, "small.particles", "particles [x, y, vx, vy]");
       check_room(in_, 0, list->size(), kMaxSmall, "small", "small.particles", list);
@@ -219,6 +220,33 @@ class SceneReader {
     std::vector<SmallFill> fills;
     for_each_fill(v, "small", [&](const json& f, const std::string& path) { fills.push_back(read_small_fill(f, path)); });
     return fills;
+  }
+
+  // The small particles' fluid material (docs/scenes.md, "small.fluid").
+  void read_fluid(const json& v) {
+    const std::string path = "small.fluid";
+    in_.object(v, path, {"solver", "rest_density", "smoothing", "iterations", "viscosity", "relaxation"});
+    if (!scene_.bodies.empty())
+      in_.fail(path, &v, "a fluid cannot hold rigid bodies yet (the fluid-body coupling is not built); "
+                         "remove the bodies or the fluid");
+    FluidMaterial f;
+    if (const json* solver = Reader::find(v, "solver")) {
+      const std::string name = solver->is_string() ? solver->get<std::string>() : "";
+      if (name == "sph")
+        in_.fail(join(path, "solver"), solver, "the force-based SPH solver is not built yet; use \"pbf\"");
+      if (name != "pbf") in_.fail(join(path, "solver"), solver, "must be \"pbf\" (position-based fluids)");
+    }
+    f.rest_density = in_.optional_number(v, path, "rest_density", scene_.small_density, kPositive);
+    constexpr Rule kSmoothing{[](double x) { return x >= 1.0 && x <= 4.0; }, "must be in [1, 4] (h in particle spacings)"};
+    f.smoothing = in_.optional_number(v, path, "smoothing", f.smoothing, kSmoothing);
+    if (const json* it = Reader::find(v, "iterations")) {
+      const std::uint64_t n = in_.integer(*it, join(path, "iterations"), 1);
+      if (n > 100) in_.fail(join(path, "iterations"), it, "must be in [1, 100]");
+      f.iterations = int(n);
+    }
+    f.viscosity = in_.optional_number(v, path, "viscosity", f.viscosity, kUnitClosed);
+    f.relaxation = in_.optional_number(v, path, "relaxation", f.relaxation, kPositive);
+    scene_.fluid = f;
   }
 
   SmallFill read_small_fill(const json& v, const std::string& path) const {
@@ -342,6 +370,13 @@ const char* body_shape_name(BodyShape shape) {
     case BodyShape::box: return "box";
     case BodyShape::polygon: return "polygon";
     case BodyShape::circle: return "circle";
+  }
+  return "?";
+}
+
+const char* fluid_solver_name(FluidSolver solver) {
+  switch (solver) {
+    case FluidSolver::pbf: return "pbf";
   }
   return "?";
 }

@@ -66,6 +66,20 @@ struct RigidBody {
   float restitution = 0.0f;       // likewise
 };
 
+// The small particles as a liquid instead of grains (docs/scenes.md,
+// "small.fluid"; docs/physics.md, "The fluid").
+enum class FluidSolver { pbf };  // position-based fluids (Macklin & Mueller 2013)
+const char* fluid_solver_name(FluidSolver solver);
+
+struct FluidMaterial {
+  FluidSolver solver = FluidSolver::pbf;
+  float rest_density = 0.0f;  // rho0, areal kg/m^2 (default: small.density)
+  float smoothing = 2.0f;     // h as a multiple of the particle spacing 2 r
+  int iterations = 4;         // solver iterations per step
+  float viscosity = 0.01f;    // XSPH coefficient c, in [0, 1]
+  float relaxation = 0.01f;   // PBF's epsilon, in units of 1 / spacing^2
+};
+
 struct Scene {
   std::string source;  // file name used in messages ("<string>" when parsed from text)
   std::array<float, 2> domain_min{}, domain_max{};
@@ -76,6 +90,7 @@ struct Scene {
 
   float small_radius = 0.0f;   // shared by every small particle; 0 when there are none
   float small_density = 0.0f;  // areal density, kg/m^2
+  std::optional<FluidMaterial> fluid;  // empty: the small particles are grains
   std::vector<SmallParticle> small;
 
   float large_density = 0.0f;

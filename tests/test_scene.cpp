@@ -272,6 +272,23 @@ const BadCase kBadCases[] = {
     {"body_restitution_above_one",
      R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [0.2, 0.2], "density": 1, "restitution": 1.5}]})",
      "bodies[0].restitution", "1.5"},
+    // the fluid material
+    {"fluid_not_object", R"({"small": {"fluid": 3}})", "small.fluid", "3"},
+    {"fluid_unknown_field", R"({"small": {"fluid": {"stiffnes": 1}}})", "small.fluid.stiffnes", "1"},
+    {"fluid_solver_sph", R"({"small": {"fluid": {"solver": "sph"}}})", "small.fluid.solver", "\"sph\""},
+    {"fluid_solver_unknown", R"({"small": {"fluid": {"solver": "flip"}}})", "small.fluid.solver", "\"flip\""},
+    {"fluid_solver_not_string", R"({"small": {"fluid": {"solver": 1}}})", "small.fluid.solver", "1"},
+    {"fluid_rest_density_negative", R"({"small": {"fluid": {"rest_density": -1}}})", "small.fluid.rest_density", "-1"},
+    {"fluid_smoothing_below_one", R"({"small": {"fluid": {"smoothing": 0.5}}})", "small.fluid.smoothing", "0.5"},
+    {"fluid_smoothing_above_four", R"({"small": {"fluid": {"smoothing": 5}}})", "small.fluid.smoothing", "5"},
+    {"fluid_iterations_zero", R"({"small": {"fluid": {"iterations": 0}}})", "small.fluid.iterations", "0"},
+    {"fluid_iterations_too_many", R"({"small": {"fluid": {"iterations": 1000}}})", "small.fluid.iterations", "1000"},
+    {"fluid_iterations_fraction", R"({"small": {"fluid": {"iterations": 2.5}}})", "small.fluid.iterations", "2.5"},
+    {"fluid_viscosity_above_one", R"({"small": {"fluid": {"viscosity": 1.5}}})", "small.fluid.viscosity", "1.5"},
+    {"fluid_relaxation_zero", R"({"small": {"fluid": {"relaxation": 0}}})", "small.fluid.relaxation", "0"},
+    {"fluid_with_bodies",
+     R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [0.2, 0.2], "density": 1}], "small": {"fluid": {}}})",
+     "small.fluid", "{}"},
     // nothing to simulate
     {"empty_scene", R"({"small": {"particles": null}})", "", ""},
     {"empty_particle_list", R"({"small": {"particles": []}})", "", ""},
@@ -355,7 +372,7 @@ TEST(BadSceneText, MessagesSayWhatIsAllowed) {
   };
   EXPECT_NE(message(R"({"material": {"restitution": 1.5}})").find("must be in [0, 1]"), std::string::npos);
   EXPECT_NE(message(R"({"small": {"radius": null}})").find("missing (required)"), std::string::npos);
-  EXPECT_NE(message(R"({"small": {"raduis": 1}})").find("unknown field (expected one of: radius, density, particles, fills)"),
+  EXPECT_NE(message(R"({"small": {"raduis": 1}})").find("unknown field (expected one of: radius, density, fluid, particles, fills)"),
             std::string::npos);
   EXPECT_NE(message(R"({"gravity": [0, 1e39]})").find("does not fit in a 32-bit float"), std::string::npos);
   EXPECT_NE(message(R"({"small": {"fills": [{"rect": [0, 0, 0.1, 0.1], "count": 26}]}})").find("at most 25"),
