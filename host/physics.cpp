@@ -7,6 +7,7 @@
 
 #include "cl/contact.h"
 #include "host/errors.h"
+#include "host/fluid_reference.h"
 
 namespace hetsim {
 namespace {
@@ -23,16 +24,18 @@ std::string format_seconds(double s) {
 
 // Smallest effective mass m_i m_j / (m_i + m_j) over the kinds of contact the
 // scene can have (a wall counts as infinitely heavy); +inf when none can occur.
+// A fluid's small particles have no contacts (nor, yet, any with large ones).
 double lightest_pair_mass(const Scene& scene, double small_mass, const std::vector<float>& large_mass) {
   double lightest = std::numeric_limits<double>::infinity();
   auto pair = [](double a, double b) { return a * b / (a + b); };
   const bool walls = !scene.walls.empty();
-  if (scene.small.size() >= 2) lightest = std::min(lightest, small_mass / 2.0);
-  if (!scene.small.empty() && walls) lightest = std::min(lightest, small_mass);
+  const bool grains = !scene.small.empty() && !scene.fluid;
+  if (grains && scene.small.size() >= 2) lightest = std::min(lightest, small_mass / 2.0);
+  if (grains && walls) lightest = std::min(lightest, small_mass);
   if (!large_mass.empty()) {
     std::vector<float> sorted = large_mass;
     std::sort(sorted.begin(), sorted.end());
-    if (!scene.small.empty()) lightest = std::min(lightest, pair(small_mass, sorted[0]));
+    if (grains) lightest = std::min(lightest, pair(small_mass, sorted[0]));
     if (sorted.size() >= 2) lightest = std::min(lightest, pair(sorted[0], sorted[1]));
     if (walls) lightest = std::min(lightest, double(sorted[0]));
   }
@@ -96,7 +99,7 @@ PhysicsParams derive_physics(const Scene& scene) {
   p.gravity = {scene.gravity[0], scene.gravity[1]};
   p.small_radius = scene.small_radius;
   if (!scene.small.empty()) {
-    p.small_mass = float(disk_mass(scene.small_density, scene.small_radius));
+    p.small_mass = float(scene.fluid ? fluid_particle_mass(scene) : disk_mass(scene.small_density, scene.small_radius));
     p.small_inv_mass = 1.0f / p.small_mass;
   }
   for (const LargeParticle& l : scene.large) {
@@ -121,6 +124,15 @@ PhysicsParams derive_physics(const Scene& scene) {
                            " or lower the stiffness (the default dt is " +
                            format_seconds(p.contact_time / kDefaultStepsPerContact) + ")");
     }
+  } else if (scene.fluid && !scene.small.empty()) {
+    // A fluid's step: the Courant step, or less where large contacts need it.
+    const double fluid_dt = fluid_default_dt(scene);
+    if (fluid_dt <= 0.0)
+      throw SceneError(scene.source, "dt", "",
+                       "missing, and nothing moves in this fluid scene (no gravity, no initial speed) to derive "
+                       "it from; give dt");
+    p.dt = float(std::isfinite(p.contact_time) ? std::min(fluid_dt, double(p.contact_time) / kDefaultStepsPerContact)
+                                               : fluid_dt);
   } else {
     if (!std::isfinite(p.contact_time)) {
       throw SceneError(scene.source, "dt", "",

@@ -28,8 +28,11 @@ enum class Phase {
   body_reactions,    // waiting for the device's rigid-body reaction sums
   bodies,            // Box2D's step
   sync_integration,  // sync 2: waiting for the small integration
+  fluid_density,     // the fluid's density constraints (PBF's lambda), every iteration
+  fluid_correction,  // the fluid's position corrections and walls, every iteration
+  fluid_viscosity,   // the fluid's velocities from the corrected positions, and XSPH
 };
-inline constexpr std::size_t kPhaseCount = std::size_t(Phase::sync_integration) + 1;
+inline constexpr std::size_t kPhaseCount = std::size_t(Phase::fluid_viscosity) + 1;
 
 // Each phase's id (the --report key) and the label of its trace spans.
 template <>
@@ -48,7 +51,10 @@ struct EnumNames<Phase> {
       std::pair{Phase::integrate_large, "integrate_large"},
       std::pair{Phase::body_reactions, "body_reactions"},
       std::pair{Phase::bodies, "bodies"},
-      std::pair{Phase::sync_integration, "sync_integration"}};
+      std::pair{Phase::sync_integration, "sync_integration"},
+      std::pair{Phase::fluid_density, "fluid_density"},
+      std::pair{Phase::fluid_correction, "fluid_correction"},
+      std::pair{Phase::fluid_viscosity, "fluid_viscosity"}};
   static_assert(table.size() == kPhaseCount);
 };
 inline constexpr std::array<const char*, kPhaseCount> kPhaseLabels{
@@ -64,7 +70,10 @@ inline constexpr std::array<const char*, kPhaseCount> kPhaseLabels{
     "integrate large",
     "wait for the device's body reactions",
     "rigid bodies: Box2D step",
-    "sync 2: wait for the small integration"};
+    "sync 2: wait for the small integration",
+    "fluid: density constraints",
+    "fluid: position corrections",
+    "fluid: velocities and viscosity"};
 inline const char* phase_label(Phase phase) { return kPhaseLabels[std::size_t(phase)]; }
 
 // Wall-clock milliseconds of each phase of the last step.

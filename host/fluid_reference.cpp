@@ -1,0 +1,260 @@
+#include "host/fluid_reference.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <string>
+
+#include "cl/fluid.h"
+#include "cl/grid.h"
+#include "cl/integrate.h"
+#include "host/errors.h"
+#include "host/reference.h"
+
+namespace hetsim {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr int kWallTableSize = 64;
+
+// Composite Simpson's rule on [a, b] with an even number of intervals.
+template <class F>
+double simpson(F f, double a, double b, int intervals = 512) {
+  if (!(b > a)) return 0.0;
+  const double step = (b - a) / intervals;
+  double sum = f(a) + f(b);
+  for (int k = 1; k < intervals; ++k) sum += f(a + k * step) * (k % 2 ? 4.0 : 2.0);
+  return sum * step / 3.0;
+}
+
+hs_grid make_fluid_grid(const Scene& scene, double h) {
+  // Cells a hair wider than h, so float rounding of the inverse never makes
+  // them narrower: a neighbour within h is always in the 3x3 block.
+  const double cell = h * (1.0 + 1e-5);
+  hs_grid g{};
+  g.origin_x = scene.domain_min[0];
+  g.origin_y = scene.domain_min[1];
+  g.inv_cell_size = float(1.0 / cell);
+  const double nx = std::floor((double(scene.domain_max[0]) - scene.domain_min[0]) / cell) + 1.0;
+  const double ny = std::floor((double(scene.domain_max[1]) - scene.domain_min[1]) / cell) + 1.0;
+  constexpr double kMaxCells = double(1ll << 28);
+  if (nx * ny > kMaxCells) {
+    char value[128];
+    std::snprintf(value, sizeof value, "[%g, %g]..[%g, %g]", scene.domain_min[0], scene.domain_min[1],
+                  scene.domain_max[0], scene.domain_max[1]);
+    throw SceneError(scene.source, "domain", value,
+                     "needs " + std::to_string((long long)(nx * ny)) + " fluid grid cells of size h = " +
+                         std::to_string(h) + ", more than the 268435456 allowed; shrink the domain");
+  }
+  g.nx = int(nx);
+  g.ny = int(ny);
+  return g;
+}
+
+}  // namespace
+
+double fluid_lattice_sum(double smoothing) {
+  const int reach = int(std::ceil(smoothing));
+  double sum = 0.0;
+  for (int j = -reach; j <= reach; ++j)
+    for (int i = -reach; i <= reach; ++i) {
+      const double q = std::sqrt(double(i * i + j * j)) / smoothing;
+      if (q < 1.0) sum += 6.0 / (kPi * smoothing * smoothing) * (1.0 - q) * (1.0 - q);
+    }
+  return sum;
+}
+
+double fluid_particle_mass(const Scene& scene) {
+  const double d = fluid_spacing(scene);
+  return double(scene.fluid->rest_density) * d * d;
+}
+
+double fluid_default_dt(const Scene& scene) {
+  const double gx = scene.gravity[0], gy = scene.gravity[1];
+  const double g = std::sqrt(gx * gx + gy * gy);
+  double speed = 0.0;
+  if (g > 0.0) {
+    const double extent = (double(scene.domain_max[0]) - scene.domain_min[0]) * std::abs(gx) / g +
+                          (double(scene.domain_max[1]) - scene.domain_min[1]) * std::abs(gy) / g;
+    speed = std::sqrt(2.0 * g * extent);
+  }
+  for (const SmallParticle& p : scene.small) speed = std::max(speed, std::sqrt(double(p.vx) * p.vx + double(p.vy) * p.vy));
+  return speed > 0.0 ? kFluidCourant * fluid_spacing(scene) / speed : 0.0;
+}
+
+// A(q) = (12/pi) int_q^1 (1 - u)^2 u acos(q/u) du: the arc of radius u h
+// beyond the line at distance q h subtends 2 acos(q/u).
+double fluid_half_plane_share(double q) {
+  if (q >= 1.0) return 0.0;
+  q = std::max(q, 0.0);
+  return 12.0 / kPi * simpson([q](double u) { return (1.0 - u) * (1.0 - u) * u * std::acos(std::min(1.0, q / u)); }, q, 1.0);
+}
+
+// dA/dq = -(12/pi) int_0^sqrt(1 - q^2) (1 - sqrt(q^2 + t^2))^2 dt (u^2 = q^2 + t^2).
+double fluid_half_plane_slope(double q) {
+  if (q >= 1.0) return 0.0;
+  q = std::max(q, 0.0);
+  return -12.0 / kPi * simpson([q](double t) {
+    const double u = std::sqrt(q * q + t * t);
+    return (1.0 - u) * (1.0 - u);
+  }, 0.0, std::sqrt(1.0 - q * q));
+}
+
+FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics) {
+  const FluidMaterial& f = *scene.fluid;
+  const double d = fluid_spacing(scene);
+  const double h = f.smoothing * d;
+  const double lattice = fluid_lattice_sum(f.smoothing);
+  const double mass = fluid_particle_mass(scene);
+  FluidSetup s;
+  hs_fluid_params& p = s.params;
+  p.grid = make_fluid_grid(scene, h);
+  p.h = float(h);
+  p.inv_h = float(1.0 / h);
+  p.w2_norm = float(6.0 / (kPi * h * h));
+  p.w3_norm = float(10.0 / (kPi * h * h));
+  // The constraint's rest density is the kernel sum of the rest lattice,
+  // rho0 times the lattice sum (at h = 2 spacings the sum reads 12 % above
+  // the lattice's mass per area, rho0).
+  const double kernel_rest_density = double(f.rest_density) * lattice;
+  p.grad_scale = float(mass / kernel_rest_density * 12.0 / (kPi * h * h * h));
+  p.mass = float(mass);
+  p.inv_rest_density = float(1.0 / kernel_rest_density);
+  p.relaxation = float(f.relaxation / (d * d));
+  p.viscosity = f.viscosity;
+  p.wall_gap = scene.small_radius;
+  p.max_correction = 0.5f * scene.small_radius;
+  p.dt = physics.dt;
+  p.inv_dt = physics.inv_dt;
+  p.gravity_x = physics.gravity.x;
+  p.gravity_y = physics.gravity.y;
+  p.table_size = kWallTableSize;
+  p.iterations = f.iterations;
+  // Behind a wall, boundary fluid as dense as the lattice: mass m per
+  // spacing^2, a share A / lattice of the kernel rest density.
+  for (int k = 0; k <= kWallTableSize; ++k) {
+    const double q = double(k) / kWallTableSize;
+    s.wall_table.push_back(float(fluid_half_plane_share(q) / lattice));
+    s.wall_table.push_back(float(fluid_half_plane_slope(q) / lattice));
+  }
+  return s;
+}
+
+FluidDispatch serial_fluid_dispatch() {
+  FluidDispatch d;
+  d.for_range = [](std::size_t n, const std::function<void(std::size_t, std::size_t)>& body) { body(0, n); };
+  d.build_grid = [](const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
+                    CellGrid& cells) { build_grid_reference(grid, position, id, cells); };
+  return d;
+}
+
+PbfSolver::PbfSolver(const Scene& scene, const PhysicsParams& physics) : setup_(make_fluid_setup(scene, physics)) {}
+
+unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall> walls,
+                               const FluidDispatch& dispatch, SmallState& next, CellGrid& cells,
+                               StepProfile& profile) {
+  const std::size_t n = current.position.size();
+  hs_fluid_params p = setup_.params;
+  p.count = int(n);
+  p.wall_count = int(walls.size());
+  const float* table = setup_.wall_table.data();
+  const hs_float2 gravity{p.gravity_x, p.gravity_y};
+  predicted_.resize(n);
+  corrected_.resize(n);
+  pushed_.resize(n);
+  velocity_.resize(n);
+  lambda_.resize(n);
+  density_.resize(n);
+  failure_.resize(n);
+  next.position.resize(n);
+  next.velocity.resize(n);
+  next.id = current.id;
+
+  {
+    PhaseTimer t(profile, Phase::integrate_small);
+    dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        const hs_float2 v = current.velocity[i] + gravity * p.dt;
+        predicted_[i] = current.position[i] + v * p.dt;
+        pushed_[i] = hs_float2{0.0f, 0.0f};
+      }
+    });
+  }
+  {
+    PhaseTimer t(profile, Phase::grid_build);
+    dispatch.build_grid(p.grid, predicted_, current.id, cells);
+  }
+  for (int k = 0; k < p.iterations; ++k) {
+    {
+      PhaseTimer t(profile, Phase::fluid_density);
+      dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i)
+        lambda_[i] = hs_fluid_lambda(int(i), predicted_.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                     cells.cell_count.data(), cells.cell_particles.data(), walls.data(), table, p,
+                                     &density_[i]);
+    });
+    }
+    PhaseTimer t(profile, Phase::fluid_correction);
+    dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        hs_float2 from_walls;
+        const hs_float2 moved =
+            predicted_[i] + hs_fluid_correction(int(i), predicted_.data(), lambda_.data(), cells.cell_of.data(),
+                                                cells.cell_start.data(), cells.cell_count.data(),
+                                                cells.cell_particles.data(), walls.data(), table, p, &from_walls);
+        corrected_[i] = hs_fluid_keep_inside(moved, current.position[i], walls.data(), p);
+        pushed_[i] += from_walls + (corrected_[i] - moved);
+      }
+    });
+    std::swap(predicted_, corrected_);
+  }
+  PhaseTimer viscosity_timer(profile, Phase::fluid_viscosity);
+  dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) velocity_[i] = (predicted_[i] - current.position[i]) * p.inv_dt;
+  });
+  const float radius2 = p.wall_gap * p.wall_gap;
+  dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const hs_float2 v = hs_fluid_xsph(int(i), predicted_.data(), velocity_.data(), cells.cell_of.data(),
+                                        cells.cell_start.data(), cells.cell_count.data(),
+                                        cells.cell_particles.data(), walls.data(), table, p);
+      const hs_float2 x = predicted_[i];
+      next.position[i] = x;
+      next.velocity[i] = v;
+      const hs_float2 step = x - current.position[i];
+      unsigned int failure = HS_NO_FAILURE;
+      if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
+        failure = hs_failure(unsigned(current.id[i]), HS_STEP_NON_FINITE);
+      else if (step.x * step.x + step.y * step.y > radius2)
+        failure = hs_failure(unsigned(current.id[i]), HS_STEP_TOO_FAST);
+      failure_[i] = failure;
+    }
+  });
+  unsigned int failure = HS_NO_FAILURE;
+  double fx = 0.0, fy = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    failure = std::min(failure, failure_[i]);
+    fx += pushed_[i].x;
+    fy += pushed_[i].y;
+  }
+  const double scale = double(p.mass) * double(p.inv_dt) * double(p.inv_dt);
+  wall_force_ = {float(fx * scale), float(fy * scale)};
+  return failure;
+}
+
+void PbfSolver::relative_density(const SmallState& state, std::span<const hs_wall> walls,
+                                   std::vector<float>& out) const {
+  hs_fluid_params p = setup_.params;
+  p.count = int(state.position.size());
+  p.wall_count = int(walls.size());
+  CellGrid cells;
+  build_grid_reference(p.grid, state.position, state.id, cells);
+  out.resize(state.position.size());
+  for (std::size_t i = 0; i < state.position.size(); ++i)
+    hs_fluid_lambda(int(i), state.position.data(), cells.cell_of.data(), cells.cell_start.data(),
+                    cells.cell_count.data(), cells.cell_particles.data(), walls.data(), setup_.wall_table.data(), p,
+                    &out[i]);
+}
+
+}  // namespace hetsim

@@ -1,0 +1,90 @@
+// The fluid material on the host: its derived parameters (the particle mass,
+// the default step, the grid, the walls' boundary table) and one step of
+// position-based fluids (docs/physics.md, "The fluid") over the shared
+// per-particle passes of cl/fluid.h. The step's loops go through a
+// FluidDispatch: the reference runs them serially, the cpu mode on the pool.
+// Each particle's result depends only on its own index, so both give the
+// same bits whatever the thread count.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <span>
+#include <vector>
+
+#include "cl/platform.h"
+#include "cl/types.h"
+#include "host/physics.h"
+#include "host/state.h"
+#include "host/step_profile.h"
+
+namespace hetsim {
+
+// The fluid's particles fill a square lattice at spacing 2 r.
+inline double fluid_spacing(const Scene& scene) { return 2.0 * double(scene.small_radius); }
+
+// Sum of W_spiky2 over a square lattice of unit spacing, self included, for
+// h = smoothing spacings, times the spacing^2: 1 for a continuum.
+double fluid_lattice_sum(double smoothing);
+
+// The particle mass that makes a lattice at the spacing rest dense:
+// m = rho0 spacing^2. The solver's density constraint is relative to the
+// lattice's kernel sum, rho0 fluid_lattice_sum (docs/physics.md).
+double fluid_particle_mass(const Scene& scene);
+
+// The default step: kFluidCourant spacings at the speed of a fall over the
+// domain's extent along gravity (or the fastest initial particle); 0 when
+// neither gives a speed.
+inline constexpr double kFluidCourant = 0.2;
+double fluid_default_dt(const Scene& scene);
+
+// The share of the kernel a half-plane covers at distance q h, A(q), and its
+// derivative dA/dq (docs/physics.md), by quadrature in double.
+double fluid_half_plane_share(double q);
+double fluid_half_plane_slope(double q);
+
+struct FluidSetup {
+  hs_fluid_params params{};  // count and wall_count are set per step
+  std::vector<float> wall_table;
+};
+// Throws SceneError (field "domain") when the fluid grid would be too large.
+FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics);
+
+// How the step's loops run: for_range(n, body) calls body(begin, end) over
+// disjoint ranges covering [0, n); build_grid fills `cells` for the positions.
+struct FluidDispatch {
+  std::function<void(std::size_t, const std::function<void(std::size_t, std::size_t)>&)> for_range;
+  std::function<void(const hs_grid&, std::span<const hs_float2>, std::span<const std::int32_t>, CellGrid&)>
+      build_grid;
+};
+FluidDispatch serial_fluid_dispatch();
+
+class PbfSolver {
+ public:
+  PbfSolver(const Scene& scene, const PhysicsParams& physics);
+
+  // One step of the small particles from `current` into `next` (gravity,
+  // iterations, walls, XSPH); `cells` receives the grid of the predicted
+  // positions. Returns the failure code (HS_NO_FAILURE when all is well).
+  // Its passes are timed into `profile` (integrate_small, grid_build and
+  // the fluid's phases).
+  unsigned int step(const SmallState& current, std::span<const hs_wall> walls, const FluidDispatch& dispatch,
+                    SmallState& next, CellGrid& cells, StepProfile& profile);
+
+  // The walls' push on the fluid in the last step: sum of m dx / dt^2 over
+  // the walls' share of every correction (N, per unit depth).
+  hs_float2 last_wall_force() const { return wall_force_; }
+  // rho_i / rho0 of every slot of `state` (walls included; rho_i relative
+  // to the rest lattice's kernel sum).
+  void relative_density(const SmallState& state, std::span<const hs_wall> walls, std::vector<float>& out) const;
+  const hs_fluid_params& params() const { return setup_.params; }
+
+ private:
+  FluidSetup setup_;
+  std::vector<hs_float2> predicted_, corrected_, pushed_, velocity_;
+  std::vector<float> lambda_, density_;
+  std::vector<unsigned int> failure_;
+  hs_float2 wall_force_{0.0f, 0.0f};
+};
+
+}  // namespace hetsim
