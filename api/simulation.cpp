@@ -23,22 +23,32 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
   if (options_.sort != SortMode::off && options_.mode != Mode::cpu && options_.mode != Mode::hetero)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
-  switch (options_.mode) {
-    case Mode::hetero: {
-      const DeviceInfo device = select_device(options_.device);
-      check_device_memory(scene_, device);
-      engine_->stepper = make_hetero_stepper(scene_, physics_, device,
-                                     options_.shared_memory ? MemoryMode::shared : MemoryMode::copy, options_.sort);
-      break;
+  if (scene_.fluid) {
+    // The fluid's passes exist on the host only (no kernels yet).
+    if (options_.mode == Mode::gpu || options_.mode == Mode::hetero)
+      throw Error(scene_.source + ": its small particles are a fluid, which runs only in the cpu and reference "
+                  "modes so far (the device has no fluid kernels yet); use --mode cpu or --mode reference");
+    if (options_.sort != SortMode::off)
+      throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
+    engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu);
+  } else {
+    switch (options_.mode) {
+      case Mode::hetero: {
+        const DeviceInfo device = select_device(options_.device);
+        check_device_memory(scene_, device);
+        engine_->stepper = make_hetero_stepper(scene_, physics_, device,
+                                       options_.shared_memory ? MemoryMode::shared : MemoryMode::copy, options_.sort);
+        break;
+      }
+      case Mode::gpu: {
+        const DeviceInfo device = select_device(options_.device);
+        check_device_memory(scene_, device);
+        engine_->stepper = make_gpu_stepper(scene_, physics_, device);
+        break;
+      }
+      case Mode::cpu: engine_->stepper = make_cpu_stepper(scene_, physics_, options_.sort); break;
+      case Mode::reference: engine_->stepper = make_reference_stepper(scene_, physics_); break;
     }
-    case Mode::gpu: {
-      const DeviceInfo device = select_device(options_.device);
-      check_device_memory(scene_, device);
-      engine_->stepper = make_gpu_stepper(scene_, physics_, device);
-      break;
-    }
-    case Mode::cpu: engine_->stepper = make_cpu_stepper(scene_, physics_, options_.sort); break;
-    case Mode::reference: engine_->stepper = make_reference_stepper(scene_, physics_); break;
   }
   if (!scene_.bodies.empty()) rigid_ = std::make_unique<RigidWorld>(scene_, physics_);
 }

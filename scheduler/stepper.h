@@ -52,6 +52,8 @@ enum class SortMode;
 std::unique_ptr<Stepper> make_hetero_stepper(const Scene& scene, const PhysicsParams& physics,
                                              const DeviceInfo& device, MemoryMode memory, SortMode sort);
 std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics, SortMode sort);
+// A fluid scene (scene.fluid): the reference (pool false) or the cpu mode.
+std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool);
 std::unique_ptr<Stepper> make_gpu_stepper(const Scene& scene, const PhysicsParams& physics,
                                           const DeviceInfo& device);
 

@@ -1,0 +1,99 @@
+// The fluid step (a scene whose small particles are a liquid) in the
+// reference and cpu modes: position-based fluids for the small particles
+// (host/fluid_reference.h), serially or on the pool; the large particles
+// keep their granular contacts with each other and the walls. The fluid and
+// the large particles do not meet yet.
+#include "host/fluid_reference.h"
+#include "host/reference.h"
+#include "scheduler/host_stepper.h"
+#include "scheduler/large_parallel.h"
+#include "scheduler/parallel.h"
+#include "scheduler/small_parallel.h"
+
+namespace hetsim {
+namespace {
+
+// Particles per parallel range: each range's results depend only on its
+// own particles, so the grain changes the speed, never the bits.
+constexpr std::size_t kFluidGrain = 256;
+
+FluidDispatch pool_fluid_dispatch() {
+  FluidDispatch d;
+  d.for_range = [](std::size_t n, const std::function<void(std::size_t, std::size_t)>& body) {
+    parallel::for_range(0, n, kFluidGrain, body, "fluid pass");
+  };
+  d.build_grid = [](const hs_grid& grid, std::span<const hs_float2> position, std::span<const std::int32_t> id,
+                    CellGrid& cells) { build_grid_parallel(grid, position, id, cells); };
+  return d;
+}
+
+class FluidStepper final : public HostStepper {
+ public:
+  FluidStepper(const Scene& scene, const PhysicsParams& physics, bool pool)
+      : HostStepper(scene, physics),
+        pool_(pool),
+        fluid_(scene, physics),
+        dispatch_(pool ? pool_fluid_dispatch() : serial_fluid_dispatch()),
+        large_step_(large_, 0, physics) {}
+
+  void step(const StepContext& context) override {
+    profile_.clear();
+    PhaseTimer total(profile_, Phase::step);
+    unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
+    auto small_side = [&] {
+      small_failure = fluid_.step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
+    };
+    auto large_side = [&] {
+      {
+        PhaseTimer t(profile_, Phase::large_large);
+        if (pool_) large_step_.collide_without_small(large_, context.walls, context.bodies);
+        else large_forces_without_small_reference(large_, context.walls, context.bodies, physics_, large_force_);
+      }
+      PhaseTimer t(profile_, Phase::integrate_large);
+      large_failure = pool_ ? large_step_.integrate(large_, large_next_)
+                            : integrate_large(large_, large_force_, physics_, large_next_);
+    };
+    if (pool_) {
+      parallel::invoke(small_side, large_side);
+    } else {
+      small_side();
+      large_side();
+    }
+    {
+      PhaseTimer t(profile_, Phase::bodies);
+      context.advance_bodies();
+    }
+    throw_if_blown_up(context.step, small_failure, large_failure, small_next_, large_next_, physics_);
+    std::swap(small_, small_next_);
+    std::swap(large_, large_next_);
+    // Outside the domain: counted on the positions kept (the grid's cells
+    // are those of the predicted positions).
+    outside_ = {};
+    for (std::size_t i = 0; i < small_.position.size(); ++i) {
+      if (hs_cell_index(grid_, small_.position[i]) >= 0) continue;
+      ++outside_.small_count;
+      if (outside_.first_small_id < 0 || small_.id[i] < outside_.first_small_id) outside_.first_small_id = small_.id[i];
+    }
+    count_large_outside(large_, grid_, domain_max_, outside_);
+  }
+
+  std::string description() const override {
+    return pool_ ? "cpu (oneTBB pool; fluid: position-based fluids)"
+                 : "reference (single-threaded host; fluid: position-based fluids)";
+  }
+
+ private:
+  bool pool_;
+  PbfSolver fluid_;
+  FluidDispatch dispatch_;
+  LargeParallel large_step_;
+  std::vector<hs_float2> large_force_;
+};
+
+}  // namespace
+
+std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool) {
+  return std::make_unique<FluidStepper>(scene, physics, pool);
+}
+
+}  // namespace hetsim
