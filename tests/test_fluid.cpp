@@ -1,0 +1,254 @@
+// The fluid material (docs/physics.md, "The fluid"): its kernels, the
+// validation cases (a hydrostatic column, the dam break against Martin &
+// Moyce, momentum, no leaks), and the modes that run it.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "cl/fluid.h"
+#include "host/errors.h"
+#include "host/fluid_reference.h"
+#include "host/physics.h"
+#include "tests/test_support.h"
+
+namespace hetsim {
+namespace {
+
+std::string scene_path(const std::string& name) { return std::string(HETSIM_SOURCE_DIR) + "/scenes/" + name; }
+
+// (T, Z) points of a CSV file whose comment lines start with '#'.
+std::vector<std::pair<double, double>> read_points(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::pair<double, double>> points;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'T') continue;
+    std::istringstream row(line);
+    double t = 0, z = 0;
+    char comma = 0;
+    if (row >> t >> comma >> z) points.push_back({t, z});
+  }
+  return points;
+}
+
+// A block of fluid particles on the lattice, nx by ny, from (x0, y0).
+void add_block(Scene& s, float x0, float y0, int nx, int ny) {
+  const float d = 2.0f * s.small_radius;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) s.small.push_back({x0 + d * (float(i) + 0.5f), y0 + d * (float(j) + 0.5f), 0.0f, 0.0f});
+}
+
+TEST(FluidKernels, SpikyKernelsIntegrateToOne) {
+  hs_fluid_params p{};
+  const double h = 0.01;
+  p.h = float(h);
+  p.inv_h = float(1.0 / h);
+  p.w2_norm = float(6.0 / (std::numbers::pi * h * h));
+  p.w3_norm = float(10.0 / (std::numbers::pi * h * h));
+  double w2 = 0.0, w3 = 0.0;
+  const int n = 800;
+  const double cell = 2.0 * h / n;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const double x = -h + (i + 0.5) * cell, y = -h + (j + 0.5) * cell;
+      const float r = float(std::sqrt(x * x + y * y));
+      w2 += hs_fluid_w2(r, p) * cell * cell;
+      w3 += hs_fluid_w3(r, p) * cell * cell;
+    }
+  EXPECT_NEAR(w2, 1.0, 1e-3);
+  EXPECT_NEAR(w3, 1.0, 1e-3);
+  EXPECT_EQ(hs_fluid_w2(float(h), p), 0.0f);
+}
+
+TEST(FluidKernels, TheHalfPlaneShareAndItsSlopeAgree) {
+  EXPECT_NEAR(fluid_half_plane_share(0.0), 0.5, 1e-6);  // half the kernel
+  EXPECT_EQ(fluid_half_plane_share(1.0), 0.0);
+  for (double q : {0.05, 0.3, 0.6, 0.9}) {
+    const double e = 1e-4;
+    const double slope = (fluid_half_plane_share(q + e) - fluid_half_plane_share(q - e)) / (2 * e);
+    EXPECT_NEAR(fluid_half_plane_slope(q), slope, 1e-3) << "q = " << q;
+  }
+  // The lattice sum tends to the continuum's 1 as h grows (the self term
+  // 6 / (pi s^2) dominates the excess).
+  EXPECT_NEAR(fluid_lattice_sum(2.0), 1.0, 0.15);
+  EXPECT_LT(std::abs(fluid_lattice_sum(4.0) - 1.0), std::abs(fluid_lattice_sum(2.0) - 1.0));
+  EXPECT_NEAR(fluid_lattice_sum(4.0), 1.0, 0.05);
+}
+
+// A column at rest in a tank: rest dense inside, and the bottom wall carries
+// its weight, rho0 g H per unit width.
+TEST(FluidValidation, HydrostaticColumnHoldsRestDensityAndItsWeight) {
+  const Scene scene = load_scene(scene_path("hydrostatic.json"));
+  const PhysicsParams physics = derive_physics(scene);
+  PbfSolver solver(scene, physics);
+  SmallState state = initial_small_state(scene), next;
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  const FluidDispatch serial = serial_fluid_dispatch();
+  CellGrid cells;
+  StepProfile profile;
+  const int steps = int(0.4 / physics.dt), averaged = int(0.1 / physics.dt);
+  double force_y = 0.0;
+  for (int s = 0; s < steps; ++s) {
+    ASSERT_EQ(solver.step(state, walls, serial, next, cells, profile), HS_NO_FAILURE) << "step " << s;
+    std::swap(state, next);
+    if (s >= steps - averaged) force_y += solver.last_wall_force().y;
+  }
+  force_y /= averaged;
+  float top = -1e9f, fastest = 0.0f;
+  for (std::size_t i = 0; i < state.position.size(); ++i) {
+    top = std::max(top, state.position[i].y);
+    fastest = std::max(fastest, std::hypot(state.velocity[i].x, state.velocity[i].y));
+  }
+  const double rho0 = scene.fluid->rest_density, g = 9.81, width = 0.1;
+  const double height = top + scene.small_radius;  // the bottom wall is at y = 0
+  std::vector<float> density;
+  solver.relative_density(state, walls, density);
+  double sum = 0.0;
+  int inside = 0;
+  for (std::size_t i = 0; i < density.size(); ++i) {
+    if (state.position[i].y > top - solver.params().h) continue;  // the free surface lacks neighbours
+    sum += density[i];
+    ++inside;
+  }
+  const double mean = sum / inside;
+  const double expected = rho0 * g * height * width;
+  RecordProperty("mean_density_deviation", std::to_string(mean - 1.0));
+  RecordProperty("bottom_force_ratio", std::to_string(force_y / expected));
+  EXPECT_LE(std::abs(mean - 1.0), 0.01) << "mean rho / rho0 = " << mean << " over " << inside << " particles";
+  EXPECT_LE(std::abs(force_y / expected - 1.0), 0.05)
+      << "the bottom carries " << force_y << " N/m; rho0 g H W = " << expected << " (H = " << height << " m)";
+  EXPECT_LT(fastest, 0.05f) << "a column at rest";
+}
+
+// The front of the dam break, Z = x/a at T = t sqrt(2g/a), within 10 % of
+// Martin & Moyce's measurements for T <= 2.5 (tests/data/martin_moyce_1952.csv).
+TEST(FluidValidation, DamBreakFrontFollowsMartinAndMoyce) {
+  const auto data = read_points(std::string(HETSIM_SOURCE_DIR) + "/tests/data/martin_moyce_1952.csv");
+  ASSERT_EQ(data.size(), 5u);
+  Simulation sim(load_scene(scene_path("dam_break.json")), {Mode::cpu, ""});
+  const double a = 0.1, g = 9.81, time_scale = std::sqrt(2.0 * g / a);
+  int checked = 0;
+  for (const auto& [T, Z] : data) {
+    if (T > 2.5) continue;
+    while (sim.time() * time_scale < T) sim.step();
+    float front = 0.0f;
+    for (const ParticleRecord& p : sim.particles()) front = std::max(front, p.x + p.radius);
+    const double z = front / a;
+    EXPECT_LE(std::abs(z - Z) / Z, 0.10) << "T = " << T << ": Z = " << z << ", measured " << Z;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+}
+
+// The dam break runs on until it has hit the far wall and sloshed back: no
+// particle ever leaves the tank (its walls are at x = 0, 0.5 and y = 0, 0.3).
+TEST(FluidValidation, NoParticleLeavesTheTank) {
+  Simulation sim(load_scene(scene_path("dam_break.json")), {Mode::cpu, ""});
+  for (int block = 0; block < 30; ++block) {
+    for (int s = 0; s < 100; ++s) sim.step();
+    for (const ParticleRecord& p : sim.particles()) {
+      ASSERT_TRUE(p.x > 0.0f && p.x < 0.5f && p.y > 0.0f && p.y < 0.3f)
+          << "particle " << p.id << " at (" << p.x << ", " << p.y << ") after " << sim.steps_taken() << " steps";
+    }
+  }
+}
+
+// Without walls and gravity, a blob with random velocities keeps its
+// momentum: every pair term is antisymmetric.
+TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
+  Scene s = test::empty_scene();
+  s.small_radius = 0.005f;
+  s.fluid = FluidMaterial{};
+  s.fluid->rest_density = 1000.0f;
+  add_block(s, -0.1f, -0.1f, 20, 20);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> speed(-0.2f, 0.2f);
+  for (SmallParticle& p : s.small) {
+    p.vx = 0.1f + speed(rng);
+    p.vy = speed(rng);
+  }
+  Simulation sim(s, {Mode::reference, ""});
+  auto momentum = [&] {
+    double px = 0.0, py = 0.0, magnitude = 0.0;
+    for (const ParticleRecord& p : sim.particles()) {
+      px += p.vx;
+      py += p.vy;
+      magnitude += std::hypot(p.vx, p.vy);
+    }
+    return std::array<double, 3>{px, py, magnitude};
+  };
+  const auto before = momentum();
+  for (int i = 0; i < 300; ++i) sim.step();
+  const auto after = momentum();
+  EXPECT_NEAR(after[0], before[0], 1e-4 * before[2]);
+  EXPECT_NEAR(after[1], before[1], 1e-4 * before[2]);
+  EXPECT_LT(after[2], before[2]) << "XSPH damps the relative motion";
+}
+
+// The pool's passes give the reference's bits at any thread count.
+TEST(FluidDeterminism, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
+  const Scene scene = load_scene(scene_path("dam_break.json"));
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = test::run(reference, 120);
+  for (int threads : {1, 2, 3, 8}) {
+    for (int run = 0; run < 2; ++run) {
+      Simulation sim(scene, {Mode::cpu, "", threads});
+      EXPECT_EQ(test::first_difference(test::run(sim, 120), expected), "") << threads << " threads, run " << run;
+    }
+  }
+}
+
+TEST(Fluid, DeviceModesRefuseAFluidSceneNamingItAndTheWayOut) {
+  const std::string path = scene_path("dam_break.json");
+  for (Mode mode : {Mode::gpu, Mode::hetero}) {
+    try {
+      Simulation sim(load_scene(path), {mode, ""});
+      FAIL() << mode_name(mode) << " ran a fluid";
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(path), std::string::npos) << msg;
+      EXPECT_NE(msg.find("--mode cpu"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("--mode reference"), std::string::npos) << msg;
+    }
+  }
+  EXPECT_THROW(Simulation(load_scene(path), {Mode::cpu, "", 0, true, SortMode::incremental}), Error);
+}
+
+TEST(Fluid, AStillSceneWithoutGravityNeedsADt) {
+  Scene s = test::empty_scene();
+  s.small_radius = 0.005f;
+  s.fluid = FluidMaterial{};
+  s.fluid->rest_density = 1000.0f;
+  add_block(s, 0.0f, 0.0f, 4, 4);
+  try {
+    derive_physics(s);
+    FAIL() << "no error";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "dt") << e.what();
+    EXPECT_NE(std::string(e.what()).find("give dt"), std::string::npos) << e.what();
+  }
+  s.dt = 1e-4f;
+  EXPECT_EQ(derive_physics(s).dt, 1e-4f);
+}
+
+TEST(Fluid, ParametersAreDerivedFromTheScene) {
+  const Scene scene = load_scene(scene_path("hydrostatic.json"));
+  ASSERT_TRUE(scene.fluid);
+  EXPECT_EQ(scene.fluid->rest_density, scene.small_density);
+  const PhysicsParams physics = derive_physics(scene);
+  // A lattice at the spacing has the rest density as its mass per area.
+  const double d = 2.0 * scene.small_radius;
+  EXPECT_NEAR(physics.small_mass / (d * d), 1000.0, 0.01);
+  EXPECT_NEAR(physics.dt, kFluidCourant * d / std::sqrt(2.0 * 9.81 * 0.24), 1e-9);
+}
+
+}  // namespace
+}  // namespace hetsim
