@@ -333,7 +333,32 @@ TEST(Phases, EveryModeFillsThePhasesItRuns) {
     EXPECT_EQ(p[Phase::merge] > 0.0, merged) << mode_name(mode);
     EXPECT_EQ(p[Phase::sync_grid] > 0.0, mode == Mode::hetero) << mode_name(mode);
     EXPECT_EQ(p[Phase::sort], 0.0) << mode_name(mode) << ": no sorting asked for";
+    for (Phase phase : {Phase::fluid_density, Phase::fluid_correction, Phase::fluid_viscosity}) {
+      EXPECT_EQ(p[phase], 0.0) << mode_name(mode) << ": grains have no " << name_of(phase);
+    }
     // Serial phases lie inside the step.
+    if (mode == Mode::reference) {
+      double sum = 0.0;
+      for (std::size_t k = 1; k < kPhaseCount; ++k) sum += p.ms[k];
+      EXPECT_LE(sum, p[Phase::step]);
+    }
+  }
+}
+
+// A fluid scene's step: the fluid's phases, its grid and prediction, and
+// no granular collision.
+TEST(Phases, TheFluidFillsItsPhasesInTheModesThatRunIt) {
+  const Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/dam_break.json");
+  for (Mode mode : {Mode::reference, Mode::cpu}) {
+    Simulation sim(scene, {mode, ""});
+    test::run(sim, 3);
+    const StepProfile& p = sim.last_profile();
+    for (Phase phase : {Phase::grid_build, Phase::integrate_small, Phase::fluid_density, Phase::fluid_correction,
+                        Phase::fluid_viscosity}) {
+      EXPECT_GT(p[phase], 0.0) << mode_name(mode) << ": " << name_of(phase);
+    }
+    EXPECT_EQ(p[Phase::small_collision], 0.0) << mode_name(mode);
+    EXPECT_EQ(p[Phase::large_small], 0.0) << mode_name(mode);
     if (mode == Mode::reference) {
       double sum = 0.0;
       for (std::size_t k = 1; k < kPhaseCount; ++k) sum += p.ms[k];
