@@ -27,7 +27,8 @@ set(HETSIM_UNIT_SUITES BadSceneText GoodScene LoadScene RepoScenes Table/BadScen
 set(HETSIM_CLI_SUITES Cli RunErrors Modes/RunErrors)
 set(HETSIM_SLOW_TESTS Bodies.ALightBodyFloatsAndAHeavyOneSinks Bodies.ThePointerStirsAndADraggedParticleFollowsInEveryMode
     Determinism.SameHashAcrossThreadCountsRunsAndModes FluidValidation.HydrostaticColumnHoldsRestDensityAndItsWeight
-    FluidValidation.DamBreakFrontFollowsMartinAndMoyce FluidValidation.NoParticleLeavesTheTank)
+    FluidValidation.DamBreakFrontFollowsMartinAndMoyce FluidValidation.NoParticleLeavesTheTank
+    FluidValidation.ARockingTankKeepsItsLiquidIn)
 list(TRANSFORM HETSIM_UNIT_SUITES APPEND ".*" OUTPUT_VARIABLE unit_patterns)
 list(TRANSFORM HETSIM_CLI_SUITES APPEND ".*" OUTPUT_VARIABLE cli_patterns)
 list(JOIN unit_patterns ":" unit_filter)

@@ -161,6 +161,37 @@ TEST(FluidValidation, NoParticleLeavesTheTank) {
   }
 }
 
+// The hydrostatic column in a tank that rocks by 15 degrees every second:
+// the moving walls keep every centre inside (on the inner side of each of
+// the four walls where they are now) and nothing blows up.
+TEST(FluidValidation, ARockingTankKeepsItsLiquidIn) {
+  Scene scene = load_scene(scene_path("hydrostatic.json"));
+  scene.domain_min = {-0.1f, -0.1f};
+  scene.domain_max = {0.2f, 0.3f};
+  WallMotion motion;
+  motion.pivot = {0.05f, 0.1f};
+  motion.rotation_amplitude = float(15.0 * std::numbers::pi / 180.0);
+  motion.period = 1.0f;
+  scene.walls[0].motion = motion;
+  Simulation sim(scene, {Mode::cpu, ""});
+  const int steps = int(1.0 / sim.physics().dt);
+  while (sim.steps_taken() < steps) {
+    for (int s = 0; s < 100; ++s) sim.step();
+    const std::vector<hs_wall> walls = sim.walls_now();
+    ASSERT_EQ(walls.size(), 4u);
+    // The tank's centre is on the inner side of every wall.
+    const hs_float2 centre{0.05f, 0.1f};
+    for (const ParticleRecord& p : sim.particles()) {
+      for (const hs_wall& w : walls) {
+        auto side = [&](hs_float2 x) { return (w.bx - w.ax) * (x.y - w.ay) - (w.by - w.ay) * (x.x - w.ax); };
+        ASSERT_GT(side({p.x, p.y}) * side(centre), 0.0f)
+            << "particle " << p.id << " at (" << p.x << ", " << p.y << ") left the tank by " << sim.steps_taken()
+            << " steps";
+      }
+    }
+  }
+}
+
 // Without walls and gravity, a blob with random velocities keeps its
 // momentum: every pair term is antisymmetric.
 TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
