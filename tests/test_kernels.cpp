@@ -3,15 +3,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <random>
 #include <map>
 #include <set>
 #include <sstream>
 
+#include "cl/fluid.h"
 #include "host/cl_runtime.h"
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
+#include "host/fluid_reference.h"
 #include "host/reference.h"
 
 namespace hetsim {
@@ -22,6 +25,7 @@ const std::map<std::string, std::set<std::string>> kKernelsByFile = {
      {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "grid_rows", "sort_runs", "collide_small", "collide_bodies_small", "permute_small",
       "integrate_small"}},
     {"large_pipeline.cl", {"large_small_count", "large_forces", "reaction_rank", "merge_reactions", "integrate_large"}},
+    {"fluid_pipeline.cl", {"fluid_lambda", "fluid_correct", "fluid_xsph"}},
 };
 
 TEST(Kernels, EveryKernelBuildsAndIsNamed) {
@@ -134,6 +138,109 @@ TEST(Kernels, GridMatchesReferenceWithCrowdedCellsAndOutsiders) {
   EXPECT_EQ(actual.cell_start, expected.cell_start);
   EXPECT_EQ(actual.cell_particles, expected.cell_particles);
   EXPECT_GE(*std::max_element(expected.cell_count.begin(), expected.cell_count.end()), 3000u);
+}
+
+template <class T>
+cl::Buffer input_buffer(const cl::Context& context, const std::vector<T>& data) {
+  // OpenCL refuses empty buffers: one element at least.
+  std::vector<T> padded = data;
+  if (padded.empty()) padded.resize(1);
+  return cl::Buffer(context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, padded.size() * sizeof(T), padded.data());
+}
+
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+// The fluid's three passes on the device give the host's bits, on a dam
+// break in mid-surge (the host has advanced it 150 steps).
+TEST(Kernels, FluidPassesMatchTheHostBitForBit) {
+  const DeviceInfo device = select_device("");
+  const Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/dam_break.json");
+  const PhysicsParams physics = derive_physics(scene);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  SmallState state = initial_small_state(scene), next;
+  {
+    PbfSolver solver(scene, physics);
+    CellGrid scratch;
+    StepProfile profile;
+    for (int s = 0; s < 150; ++s) {
+      ASSERT_EQ(solver.step(state, walls, serial_fluid_dispatch(), next, scratch, profile), HS_NO_FAILURE);
+      std::swap(state, next);
+    }
+  }
+  const FluidSetup setup = make_fluid_setup(scene, physics);
+  hs_fluid_params p = setup.params;
+  const std::size_t n = state.position.size();
+  p.count = int(n);
+  p.wall_count = int(walls.size());
+  CellGrid cells;
+  build_grid_reference(p.grid, state.position, state.id, cells);
+  // Starts a little off the current positions, so keep_inside has work.
+  std::vector<hs_float2> start(n);
+  for (std::size_t i = 0; i < n; ++i) start[i] = state.position[i] - state.velocity[i] * p.dt;
+
+  std::vector<float> lambda(n), density(n);
+  std::vector<hs_float2> corrected(n), velocity(n);
+  for (std::size_t i = 0; i < n; ++i)
+    lambda[i] = hs_fluid_lambda(int(i), state.position.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                cells.cell_count.data(), cells.cell_particles.data(), walls.data(),
+                                setup.wall_table.data(), p, &density[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    hs_float2 from_walls;
+    const hs_float2 moved = state.position[i] + hs_fluid_correction(int(i), state.position.data(), lambda.data(),
+                                                                    cells.cell_of.data(), cells.cell_start.data(),
+                                                                    cells.cell_count.data(),
+                                                                    cells.cell_particles.data(), walls.data(),
+                                                                    setup.wall_table.data(), p, &from_walls);
+    corrected[i] = hs_fluid_keep_inside(moved, start[i], walls.data(), p);
+    velocity[i] = hs_fluid_xsph(int(i), state.position.data(), state.velocity.data(), cells.cell_of.data(),
+                                cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
+                                walls.data(), setup.wall_table.data(), p);
+  }
+  EXPECT_GT(std::count_if(lambda.begin(), lambda.end(), [](float l) { return l < 0.0f; }), 100)
+      << "the state is compressed somewhere";
+
+  cl::Context context(device.device);
+  cl::CommandQueue queue(context, device.device);
+  cl::Program program = build_program(context, device, "fluid_pipeline.cl");
+  const cl::Buffer position = input_buffer(context, state.position), velocity_in = input_buffer(context, state.velocity),
+                   start_in = input_buffer(context, start), cell_of = input_buffer(context, cells.cell_of),
+                   cell_start = input_buffer(context, cells.cell_start),
+                   cell_count = input_buffer(context, cells.cell_count),
+                   cell_particles = input_buffer(context, cells.cell_particles), walls_in = input_buffer(context, walls),
+                   table = input_buffer(context, setup.wall_table),
+                   params = input_buffer(context, std::vector<hs_fluid_params>{p}),
+                   lambda_in = input_buffer(context, lambda);
+  cl::Buffer lambda_out(context, CL_MEM_WRITE_ONLY, n * sizeof(float));
+  cl::Buffer density_out(context, CL_MEM_WRITE_ONLY, n * sizeof(float));
+  cl::Buffer corrected_out(context, CL_MEM_WRITE_ONLY, n * sizeof(hs_float2));
+  cl::Buffer velocity_out(context, CL_MEM_WRITE_ONLY, n * sizeof(hs_float2));
+  const cl::NDRange global((n + 63) / 64 * 64), local(64);
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer>(program, "fluid_lambda")(
+      cl::EnqueueArgs(queue, global, local), position, cell_of, cell_start, cell_count, cell_particles, walls_in, table,
+      params, lambda_out, density_out);
+  // The correction reads the host's lambda: each pass is checked on its own.
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer>(program, "fluid_correct")(
+      cl::EnqueueArgs(queue, global, local), position, start_in, lambda_in, cell_of, cell_start, cell_count,
+      cell_particles, walls_in, table, params, corrected_out);
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer>(program, "fluid_xsph")(
+      cl::EnqueueArgs(queue, global, local), position, velocity_in, cell_of, cell_start, cell_count, cell_particles,
+      walls_in, table, params, velocity_out);
+  std::vector<float> device_lambda(n), device_density(n);
+  std::vector<hs_float2> device_corrected(n), device_velocity(n);
+  queue.enqueueReadBuffer(lambda_out, CL_TRUE, 0, n * sizeof(float), device_lambda.data());
+  queue.enqueueReadBuffer(density_out, CL_TRUE, 0, n * sizeof(float), device_density.data());
+  queue.enqueueReadBuffer(corrected_out, CL_TRUE, 0, n * sizeof(hs_float2), device_corrected.data());
+  queue.enqueueReadBuffer(velocity_out, CL_TRUE, 0, n * sizeof(hs_float2), device_velocity.data());
+  EXPECT_TRUE(same_bits(device_lambda, lambda));
+  EXPECT_TRUE(same_bits(device_density, density));
+  EXPECT_TRUE(same_bits(device_corrected, corrected));
+  EXPECT_TRUE(same_bits(device_velocity, velocity));
 }
 
 TEST(Kernels, CellIndexNeverClampsIntoBorderCells) {
