@@ -24,10 +24,10 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
-    // The fluid's passes exist on the host only (no kernels yet).
+    // The fluid's step exists on the host only (no device step yet).
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero)
       throw Error(scene_.source + ": its small particles are a fluid, which runs only in the cpu and reference "
-                  "modes so far (the device has no fluid kernels yet); use --mode cpu or --mode reference");
+                  "modes so far (there is no device step for the fluid yet); use --mode cpu or --mode reference");
     if (options_.sort != SortMode::off)
       throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
     engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu);

@@ -85,6 +85,25 @@ TEST(Cli, BadSceneNamesFileFieldAndValueAndRunsNothing) {
   EXPECT_FALSE(std::ifstream(csv).good()) << "a bad scene still wrote output";
 }
 
+// The fluid runs end to end in the cpu mode; the default (hetero) mode
+// refuses it, naming the scene and the modes that run it.
+TEST(Cli, AFluidRunsInTheCpuModeAndTheDeviceModesSayWhichToUse) {
+  const std::string csv = temp_path("dam_break.csv");
+  std::remove(csv.c_str());
+  const Result ok = run_cli("run " + scene("dam_break.json") + " --mode cpu --steps 50 --quiet --out " + csv);
+  EXPECT_EQ(ok.status, 0) << ok.output;
+  std::ifstream in(csv);
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) ++lines;
+  EXPECT_EQ(lines, 1 + 2048);
+  for (const char* mode : {"hetero", "gpu"}) {
+    const Result r = run_cli("run " + scene("dam_break.json") + " --mode " + mode + " --steps 5");
+    EXPECT_EQ(r.status, 1) << mode;
+    EXPECT_NE(r.output.find(scene("dam_break.json")), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("use --mode cpu or --mode reference"), std::string::npos) << r.output;
+  }
+}
+
 TEST(Cli, BlowUpExitsWithStatus3AndWritesTheLastGoodState) {
   const std::string s = temp_path("fast.json"), csv = temp_path("fast.csv"), report = temp_path("fast_report.json");
   std::ofstream(s) << R"({"domain": {"min": [-1, -1], "max": [1, 1]}, "dt": 1e-3,

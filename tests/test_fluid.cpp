@@ -253,6 +253,31 @@ TEST(Fluid, DeviceModesRefuseAFluidSceneNamingItAndTheWayOut) {
   EXPECT_THROW(Simulation(load_scene(path), {Mode::cpu, "", 0, true, SortMode::incremental}), Error);
 }
 
+// A particle that moves farther than its radius in one step stops the run
+// with its id, and the state before the step is kept.
+TEST(Fluid, ATooFastParticleStopsTheRunAndKeepsTheLastGoodState) {
+  Scene s = test::empty_scene();
+  s.small_radius = 0.005f;
+  s.fluid = FluidMaterial{};
+  s.fluid->rest_density = 1000.0f;
+  s.gravity = {0.0f, -9.81f};
+  add_block(s, 0.0f, 0.0f, 4, 4);
+  const float dt = derive_physics(s).dt;
+  s.dt = dt;  // a given dt: the default would shrink to the fast particle's speed
+  s.small[5].vx = 3.0f * s.small_radius / dt;
+  Simulation sim(s, {Mode::cpu, ""});
+  const float x = sim.small_particle(5).x;
+  try {
+    sim.step();
+    FAIL() << "no blow-up detected";
+  } catch (const BlowUpError& e) {
+    EXPECT_EQ(e.group(), Group::small);
+    EXPECT_EQ(e.id(), 5);
+  }
+  EXPECT_EQ(sim.steps_taken(), 0);
+  EXPECT_EQ(sim.small_particle(5).x, x);
+}
+
 TEST(Fluid, AStillSceneWithoutGravityNeedsADt) {
   Scene s = test::empty_scene();
   s.small_radius = 0.005f;
