@@ -224,6 +224,33 @@ TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
   EXPECT_LT(after[2], before[2]) << "XSPH damps the relative motion";
 }
 
+// Large particles in a fluid scene keep their granular contacts with each
+// other and the walls (they do not meet the fluid yet): two fall onto the
+// floor beside the column, one onto another; the step shrinks to their
+// contacts; the cpu mode gives the reference's bits.
+TEST(Fluid, LargeParticlesKeepTheirContactsBesideTheFluid) {
+  Scene scene = load_scene(scene_path("dam_break.json"));
+  scene.small.resize(320);  // the column's bottom ten rows
+  scene.large_density = 500.0f;
+  scene.large = {{0.3f, 0.021f, 0.0f, 0.0f, 0.02f}, {0.3f, 0.065f, 0.0f, 0.0f, 0.02f}, {0.42f, 0.04f, 0.0f, 0.0f, 0.03f}};
+  const PhysicsParams physics = derive_physics(scene);
+  EXPECT_LT(physics.dt, fluid_default_dt(scene)) << "the large contacts need the smaller step";
+  EXPECT_FLOAT_EQ(physics.dt, physics.contact_time / kDefaultStepsPerContact);
+  Simulation reference(scene, {Mode::reference, ""}), cpu(scene, {Mode::cpu, "", 2});
+  const int steps = int(0.3 / physics.dt);
+  const std::vector<ParticleRecord> expected = test::run(reference, steps);
+  EXPECT_EQ(test::first_difference(test::run(cpu, steps), expected), "");
+  std::vector<ParticleRecord> large;
+  for (const ParticleRecord& p : expected)
+    if (p.group == Group::large) large.push_back(p);
+  ASSERT_EQ(large.size(), 3u);
+  // At rest on the floor (y = 0), the second on the first.
+  EXPECT_NEAR(large[0].y, 0.02f, 0.002f);
+  EXPECT_NEAR(large[1].y, 0.06f, 0.004f);
+  EXPECT_NEAR(large[2].y, 0.03f, 0.002f);
+  for (const ParticleRecord& p : large) EXPECT_LT(std::hypot(p.vx, p.vy), 0.05f) << "large " << p.id;
+}
+
 // The pool's passes give the reference's bits at any thread count.
 TEST(FluidDeterminism, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
   const Scene scene = load_scene(scene_path("dam_break.json"));
