@@ -25,8 +25,9 @@ HS_FN float hs_fluid_w3(float r, hs_fluid_params p) {
   return t > 0.0f ? p.w3_norm * t * t * t : 0.0f;
 }
 
-/* (m / rho0) grad_i W_spiky2(|d|), d = x_i - x_j, 0 < |d| = r < h: the
- * gradient of particle j's share of C_i with respect to x_i. Swapping i and j
+/* (m / rho0') grad_i W_spiky2(|d|), d = x_i - x_j, 0 < |d| = r < h: the
+ * gradient of particle j's share of C_i with respect to x_i (rho0' is the
+ * rest lattice's kernel sum, see hs_fluid_params). Swapping i and j
  * negates d exactly, hence the result: pair corrections conserve momentum. */
 HS_FN hs_float2 hs_fluid_grad(hs_float2 d, float r, hs_fluid_params p) {
   float t = 1.0f - r * p.inv_h;
@@ -70,9 +71,9 @@ HS_FN float hs_fluid_wall_density(hs_float2 x, HS_GLOBAL const hs_wall* walls, H
 }
 
 /* PBF's lambda_i = -C_i / (sum_k |grad_k C_i|^2 + epsilon), with the
- * unilateral constraint C_i = max(rho_i / rho0 - 1, 0) (a free surface is
+ * unilateral constraint C_i = max(rho_i / rho0' - 1, 0) (a free surface is
  * never pulled together), rho_i = sum_j m W_spiky2 + the walls' share. The
- * density relative to rest, rho_i / rho0, goes to *relative_density. */
+ * density relative to rest, rho_i / rho0', goes to *relative_density. */
 HS_FN float hs_fluid_lambda(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const int* cell_of,
                             HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
                             HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
@@ -107,7 +108,7 @@ HS_FN float hs_fluid_lambda(int i, HS_GLOBAL const hs_float2* position, HS_GLOBA
 }
 
 /* PBF's position correction of particle i, dx_i = sum_j (lambda_i + lambda_j)
- * (m / rho0) grad W_ij + lambda_i grad(walls' share), its length capped at
+ * (m / rho0') grad W_ij + lambda_i grad(walls' share), its length capped at
  * p.max_correction. The walls' part goes to *wall_part. */
 HS_FN hs_float2 hs_fluid_correction(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const float* lambda,
                                     HS_GLOBAL const int* cell_of, HS_GLOBAL const unsigned int* cell_start,
@@ -167,7 +168,7 @@ HS_FN hs_float2 hs_fluid_keep_inside(hs_float2 x, hs_float2 start, HS_GLOBAL con
   return x;
 }
 
-/* XSPH viscosity: v_i + c sum_{j != i} (m / rho0) (v_j - v_i) W_spiky2(r_ij),
+/* XSPH viscosity: v_i + c sum_{j != i} (m / rho0') (v_j - v_i) W_spiky2(r_ij),
  * symmetric in i and j, so it conserves momentum; the boundary fluid behind
  * each wall moves with the wall and takes part with its share A (no-slip
  * walls, as the boundary viscosity of Akinci et al. 2012). */

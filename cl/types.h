@@ -104,9 +104,9 @@ typedef struct {
   float h, inv_h;
   float w2_norm;          /* 6 / (pi h^2) */
   float w3_norm;          /* 10 / (pi h^2) */
-  float grad_scale;       /* (m / rho0) 12 / (pi h^3): |(m / rho0) grad W_spiky2| = grad_scale (1 - r/h) */
-  float mass;             /* of one particle */
-  float inv_rest_density;
+  float grad_scale;       /* (m / rho0') 12 / (pi h^3): |(m / rho0') grad W_spiky2| = grad_scale (1 - r/h) */
+  float mass;             /* of one particle, rho0 spacing^2 */
+  float inv_rest_density; /* 1 / rho0', rho0' = rho0 times the rest lattice's kernel sum */
   float relaxation;       /* epsilon in lambda's denominator, 1/m^2 */
   float viscosity;        /* XSPH's c */
   float wall_gap;         /* the closest a centre comes to a wall: the radius */
