@@ -98,6 +98,7 @@ PhysicsParams derive_physics(const Scene& scene) {
   p.two_zeta_sqrt_k = float(2.0 * zeta * std::sqrt(k));
   p.gravity = {scene.gravity[0], scene.gravity[1]};
   p.small_radius = scene.small_radius;
+  p.small_fluid = scene.fluid.has_value();
   if (!scene.small.empty()) {
     p.small_mass = float(scene.fluid ? fluid_particle_mass(scene) : disk_mass(scene.small_density, scene.small_radius));
     p.small_inv_mass = 1.0f / p.small_mass;

@@ -24,6 +24,7 @@ struct PhysicsParams {
   hs_float2 gravity{0.0f, 0.0f};
 
   float small_radius = 0.0f;
+  bool small_fluid = false;  // the small particles are a fluid (scene.fluid)
   float small_mass = 0.0f;
   float small_inv_mass = 0.0f;
   float damping_small_pair = 0.0f;  // c of a small-small contact

@@ -68,6 +68,11 @@ void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int 
                 "initial speeds, or remove initial overlaps.",
                 double(physics.dt), double(physics.dt_limit), double(physics.stiffness));
   const bool small = small_failure != HS_NO_FAILURE;
+  if (small && physics.small_fluid)  // no contacts: the step's length is what matters
+    std::snprintf(hint, sizeof hint,
+                  "Hint: dt = %g s; a fluid particle may move at most its radius in one step (the default dt "
+                  "is 0.2 spacings at the speed of a fall over the domain); lower dt or the initial speeds.",
+                  double(physics.dt));
   const unsigned int failure = small ? small_failure : large_failure;
   const int id = hs_failure_id(failure);
   const int code = hs_failure_code(failure);

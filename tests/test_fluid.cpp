@@ -300,6 +300,9 @@ TEST(Fluid, ATooFastParticleStopsTheRunAndKeepsTheLastGoodState) {
   } catch (const BlowUpError& e) {
     EXPECT_EQ(e.group(), Group::small);
     EXPECT_EQ(e.id(), 5);
+    const std::string message = e.what();
+    EXPECT_NE(message.find("fluid particle may move at most its radius"), std::string::npos) << message;
+    EXPECT_EQ(message.find("stiffness"), std::string::npos) << message;
   }
   EXPECT_EQ(sim.steps_taken(), 0);
   EXPECT_EQ(sim.small_particle(5).x, x);
