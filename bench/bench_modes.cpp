@@ -57,22 +57,39 @@ int main(int argc, char** argv) {
                   path.c_str(), scene.small.size(), scene.large.size(), dt, steps, warmup, repeats,
                   threads > 0 ? std::to_string(threads).c_str() : "all");
       const std::size_t modes = std::size(kModes);
+      // A mode that refuses the scene (a fluid has no device step yet) is
+      // reported as such; it says why when it is constructed.
+      std::vector<std::string> refused(modes);
+      for (std::size_t k = 0; k < modes; ++k) try {
+          Simulation probe(scene, {kModes[k].mode, device, threads, kModes[k].shared});
+        } catch (const BlowUpError&) {
+          throw;
+        } catch (const Error& e) {
+          refused[k] = e.what();
+        }
       std::vector<std::vector<Percentiles>> rounds(modes);
       for (int round = 0; round < repeats; ++round)
         for (std::size_t k = 0; k < modes; ++k)
-          rounds[k].push_back(
-              bench::measure(scene, {kModes[k].mode, device, threads, kModes[k].shared}, warmup, steps).ms);
+          if (refused[k].empty())
+            rounds[k].push_back(
+                bench::measure(scene, {kModes[k].mode, device, threads, kModes[k].shared}, warmup, steps).ms);
       std::vector<bench::Measurement> results;
       for (std::size_t k = 0; k < modes; ++k)
-        results.push_back({kModes[k].label, bench::median_of_rounds(rounds[k]), 0.0});
+        results.push_back({kModes[k].label, refused[k].empty() ? bench::median_of_rounds(rounds[k]) : Percentiles{}, 0.0});
       const double reference_ms = results.back().ms.median, shared_ms = results.front().ms.median;
       std::printf("%-14s %10s %8s %8s %14s %16s %12s\n", "mode", "median ms", "p10", "p90", "reference / x",
                   "x / hetero-shared", "wall s/sim s");
       for (std::size_t k = 0; k < results.size(); ++k) {
+        if (!refused[k].empty()) {
+          std::printf("%-14s %10s   refused: %s\n", kModes[k].label, "-", refused[k].c_str());
+          continue;
+        }
         const bench::Measurement& r = results[k];
         const double wall_per_simulated = r.ms.median * 1e-3 / dt;
-        std::printf("%-14s %10.3f %8.3f %8.3f %14.2f %16.2f %12.1f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
-                    reference_ms / r.ms.median, r.ms.median / shared_ms, wall_per_simulated);
+        char to_shared[32] = "-";
+        if (refused.front().empty()) std::snprintf(to_shared, sizeof to_shared, "%.2f", r.ms.median / shared_ms);
+        std::printf("%-14s %10.3f %8.3f %8.3f %14.2f %16s %12.1f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
+                    reference_ms / r.ms.median, to_shared, wall_per_simulated);
         if (out) out << path << "," << kModes[k].label << "," << r.ms.median << "," << r.ms.p10 << "," << r.ms.p90 << ","
                      << reference_ms / r.ms.median << "," << wall_per_simulated << "\n";
       }
