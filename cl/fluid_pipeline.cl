@@ -1,10 +1,14 @@
 /* The fluid's passes (cl/fluid.h), one work-item per particle: thin
  * kernels over the shared functions that the host reference calls, so the
- * device gives the host's bits (tests/test_kernels.cpp). Not yet driven by
- * a device step: the gpu and hetero modes refuse fluid scenes for now. */
+ * device gives the host's bits (tests/test_kernels.cpp). The device step
+ * (host/cl_fluid_pipeline.h) runs fluid_predict, the grid build of
+ * small_pipeline.cl over the predicted positions, the iterations of
+ * fluid_lambda and fluid_correct, then fluid_velocity and fluid_finish: the
+ * expressions of PbfSolver::step (host/fluid_reference.cpp), in its order. */
 #include "cl/platform.h"
 #include "cl/types.h"
 #include "cl/fluid.h"
+#include "cl/integrate.h"
 
 __kernel void fluid_lambda(__global const float2* position, __global const int* cell_of,
                            __global const unsigned int* cell_start, __global const unsigned int* cell_count,
@@ -45,4 +49,53 @@ __kernel void fluid_xsph(__global const float2* position, __global const float2*
   if (i >= p.count) return;
   new_velocity[i] = hs_fluid_xsph(i, position, velocity, cell_of, cell_start, cell_count, cell_particles, walls,
                                   table, p);
+}
+
+/* Gravity and the predicted position (PbfSolver::step's first pass). */
+__kernel void fluid_predict(__global const float2* position, __global const float2* velocity,
+                            __constant hs_fluid_params* params, __global float2* predicted) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  float2 gravity = (float2)(p.gravity_x, p.gravity_y);
+  float2 v = velocity[i] + gravity * p.dt;
+  predicted[i] = position[i] + v * p.dt;
+}
+
+/* The step's velocity before XSPH: (x* - x) / dt. */
+__kernel void fluid_velocity(__global const float2* predicted, __global const float2* position,
+                             __constant hs_fluid_params* params, __global float2* velocity) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  velocity[i] = (predicted[i] - position[i]) * p.inv_dt;
+}
+
+/* XSPH, the new state, the step's failure (lowest hs_failure code) and the
+ * particles outside the small particles' grid (`outside`: count, lowest id),
+ * counted on the positions kept, as the host stepper does. */
+__kernel void fluid_finish(__global const float2* predicted, __global const float2* velocity,
+                           __global const float2* position, __global const int* ids, __global const int* cell_of,
+                           __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                           __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                           __global const float* table, __constant hs_fluid_params* params,
+                           __constant hs_small_params* small, __global float2* position_out,
+                           __global float2* velocity_out, __global unsigned int* status, __global int* outside) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  float2 v = hs_fluid_xsph(i, predicted, velocity, cell_of, cell_start, cell_count, cell_particles, walls, table, p);
+  float2 x = predicted[i];
+  position_out[i] = x;
+  velocity_out[i] = v;
+  float2 step = x - position[i];
+  float radius2 = p.wall_gap * p.wall_gap;
+  if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
+    atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_NON_FINITE));
+  else if (step.x * step.x + step.y * step.y > radius2)
+    atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_TOO_FAST));
+  if (hs_cell_index(small->grid, x) < 0) {
+    atomic_inc(&outside[0]);
+    atomic_min(&outside[1], ids[i]);
+  }
 }

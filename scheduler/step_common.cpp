@@ -23,6 +23,11 @@ constexpr std::pair<std::string_view, Phase> kCommandPhases[] = {
     {"reaction_scatter", Phase::merge},          {"reaction_sort", Phase::merge},
     {"merge_reactions", Phase::merge},           {"integrate_small", Phase::integrate_small},
     {"integrate_large", Phase::integrate_large},
+    // The fluid (host/cl_fluid_pipeline.h): its grid build uses the
+    // small pipeline's kernels above.
+    {"fluid_predict", Phase::integrate_small},   {"fluid_lambda", Phase::fluid_density},
+    {"fluid_correct", Phase::fluid_correction},  {"fluid_velocity", Phase::fluid_viscosity},
+    {"fluid_finish", Phase::fluid_viscosity},
 };
 
 }  // namespace
