@@ -24,13 +24,21 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
-    // The fluid's step exists on the host only (no device step yet).
-    if (options_.mode == Mode::gpu || options_.mode == Mode::hetero)
-      throw Error(scene_.source + ": its small particles are a fluid, which runs only in the cpu and reference "
-                  "modes so far (there is no device step for the fluid yet); use --mode cpu or --mode reference");
     if (options_.sort != SortMode::off)
       throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
-    engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu);
+    if (options_.mode == Mode::gpu && !scene_.large.empty())
+      throw Error(scene_.source + ": the gpu mode runs a fluid without large particles only (this scene has " +
+                  std::to_string(scene_.large.size()) +
+                  "; there is no device step for their contacts beside the fluid yet); use --mode hetero, "
+                  "--mode cpu or --mode reference");
+    if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {
+      const DeviceInfo device = select_device(options_.device);
+      check_device_memory(scene_, device);
+      engine_->stepper = make_fluid_device_stepper(scene_, physics_, device, options_.mode == Mode::hetero,
+                                                   options_.shared_memory ? MemoryMode::shared : MemoryMode::copy);
+    } else {
+      engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu);
+    }
   } else {
     switch (options_.mode) {
       case Mode::hetero: {

@@ -54,6 +54,10 @@ std::unique_ptr<Stepper> make_hetero_stepper(const Scene& scene, const PhysicsPa
 std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics, SortMode sort);
 // A fluid scene (scene.fluid): the reference (pool false) or the cpu mode.
 std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool);
+// A fluid scene on the device: the gpu mode (hetero false; no large
+// particles) or the hetero mode (the large particles on the pool meanwhile).
+std::unique_ptr<Stepper> make_fluid_device_stepper(const Scene& scene, const PhysicsParams& physics,
+                                                   const DeviceInfo& device, bool hetero, MemoryMode memory);
 std::unique_ptr<Stepper> make_gpu_stepper(const Scene& scene, const PhysicsParams& physics,
                                           const DeviceInfo& device);
 

@@ -3,7 +3,8 @@ include(GoogleTest)
 
 add_executable(hetsim_tests
   test_support.cpp test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
-  test_cli.cpp test_modes.cpp test_zorder.cpp test_profile.cpp test_bodies.cpp test_fluid.cpp)
+  test_cli.cpp test_modes.cpp test_zorder.cpp test_profile.cpp test_bodies.cpp test_fluid.cpp
+  test_fluid_device.cpp)
 target_link_libraries(hetsim_tests PRIVATE hetsim_apps hetsim_scheduler hetsim_options nlohmann_json::nlohmann_json GTest::gtest_main)
 # cairo reads the profiler's PNG back.
 find_package(PkgConfig REQUIRED)

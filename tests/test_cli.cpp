@@ -85,22 +85,27 @@ TEST(Cli, BadSceneNamesFileFieldAndValueAndRunsNothing) {
   EXPECT_FALSE(std::ifstream(csv).good()) << "a bad scene still wrote output";
 }
 
-// The fluid runs end to end in the cpu mode; the default (hetero) mode
-// refuses it, naming the scene and the modes that run it.
-TEST(Cli, AFluidRunsInTheCpuModeAndTheDeviceModesSayWhichToUse) {
+// The fluid runs end to end in the cpu mode, and in the device modes with
+// the same output.
+TEST(Cli, AFluidRunsInEveryModeWithTheSameOutput) {
   const std::string csv = temp_path("dam_break.csv");
   std::remove(csv.c_str());
-  const Result ok = run_cli("run " + scene("dam_break.json") + " --mode cpu --steps 50 --quiet --out " + csv);
+  const Result ok = run_cli("run " + scene("dam_break.json") + " --mode cpu --steps 20 --quiet --out " + csv);
   EXPECT_EQ(ok.status, 0) << ok.output;
   std::ifstream in(csv);
+  std::stringstream expected;
+  expected << in.rdbuf();
   int lines = 0;
-  for (std::string line; std::getline(in, line);) ++lines;
+  for (std::string line; std::getline(expected, line);) ++lines;
   EXPECT_EQ(lines, 1 + 2048);
   for (const char* mode : {"hetero", "gpu"}) {
-    const Result r = run_cli("run " + scene("dam_break.json") + " --mode " + mode + " --steps 5");
-    EXPECT_EQ(r.status, 1) << mode;
-    EXPECT_NE(r.output.find(scene("dam_break.json")), std::string::npos) << r.output;
-    EXPECT_NE(r.output.find("use --mode cpu or --mode reference"), std::string::npos) << r.output;
+    const std::string out = temp_path(std::string("dam_break_") + mode + ".csv");
+    const Result r = run_cli("run " + scene("dam_break.json") + " --mode " + mode + " --steps 20 --quiet --out " + out);
+    EXPECT_EQ(r.status, 0) << mode << ": " << r.output;
+    std::ifstream got(out);
+    std::stringstream text;
+    text << got.rdbuf();
+    EXPECT_EQ(text.str(), expected.str()) << mode;
   }
 }
 

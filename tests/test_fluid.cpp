@@ -264,20 +264,25 @@ TEST(FluidDeterminism, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
   }
 }
 
-TEST(Fluid, DeviceModesRefuseAFluidSceneNamingItAndTheWayOut) {
+// The gpu mode runs a fluid without large particles only: with them, it
+// refuses, naming the scene and the modes that run it (before any device is
+// opened); Z-order sorting of a fluid is refused in every mode.
+TEST(Fluid, TheGpuModeRefusesAFluidWithLargeParticlesNamingItAndTheWayOut) {
   const std::string path = scene_path("dam_break.json");
-  for (Mode mode : {Mode::gpu, Mode::hetero}) {
-    try {
-      Simulation sim(load_scene(path), {mode, ""});
-      FAIL() << mode_name(mode) << " ran a fluid";
-    } catch (const Error& e) {
-      const std::string msg = e.what();
-      EXPECT_NE(msg.find(path), std::string::npos) << msg;
-      EXPECT_NE(msg.find("--mode cpu"), std::string::npos) << msg;
-      EXPECT_NE(msg.find("--mode reference"), std::string::npos) << msg;
-    }
+  Scene scene = load_scene(path);
+  scene.large = {{0.3f, 0.021f, 0.0f, 0.0f, 0.02f}};
+  try {
+    Simulation sim(scene, {Mode::gpu, ""});
+    FAIL() << "gpu ran a fluid with large particles";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(path), std::string::npos) << msg;
+    EXPECT_NE(msg.find("large particles"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("--mode cpu"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("--mode hetero"), std::string::npos) << msg;
   }
-  EXPECT_THROW(Simulation(load_scene(path), {Mode::cpu, "", 0, true, SortMode::incremental}), Error);
+  for (Mode mode : {Mode::cpu, Mode::hetero})
+    EXPECT_THROW(Simulation(load_scene(path), {mode, "", 0, true, SortMode::incremental}), Error) << mode_name(mode);
 }
 
 // A particle that moves farther than its radius in one step stops the run

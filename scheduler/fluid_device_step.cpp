@@ -1,0 +1,94 @@
+// The fluid step (a scene whose small particles are a liquid) in the gpu and
+// hetero modes: position-based fluids for the small particles on the OpenCL
+// device (host/cl_fluid_pipeline.h), every pass of PbfSolver::step as a
+// kernel, so both give the reference's bits. The whole step's commands are
+// enqueued at once and flushed; in the hetero mode the oneTBB pool then runs
+// the large particles' granular contacts (with each other, the walls and the
+// bodies) and their integration while the device runs the fluid, and the
+// step ends when both are done (docs/execution.md, "The fluid"). The fluid
+// and the large particles do not meet yet, so nothing is exchanged between
+// the two sides mid-step. The gpu mode has no large particles in a fluid
+// scene (api/simulation.cpp refuses them).
+#include "host/cl_fluid_pipeline.h"
+#include "host/fluid_reference.h"
+#include "host/reference.h"
+#include "scheduler/large_parallel.h"
+#include "scheduler/host_stepper.h"
+
+namespace hetsim {
+namespace {
+
+// The host side of the state (the large particles, the ids, the outside
+// report and the profile) as the host steppers keep it; the small
+// particles live on the device.
+class FluidDeviceStepper final : public HostStepper {
+ public:
+  FluidDeviceStepper(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device, bool hetero,
+                     MemoryMode memory)
+      : HostStepper(scene, physics),
+        hetero_(hetero),
+        fluid_(device, make_fluid_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
+               memory),
+        large_step_(large_, 0, physics) {
+    fluid_.upload(small_);
+  }
+
+  void step(const StepContext& context) override {
+    profile_.clear();
+    PhaseTimer total(profile_, Phase::step);
+    fluid_.enqueue_step(context.walls);
+    unsigned int large_failure = HS_NO_FAILURE;
+    if (!large_.position.empty()) {  // on the pool while the device runs the fluid
+      {
+        PhaseTimer t(profile_, Phase::large_large);
+        large_step_.collide_without_small(large_, context.walls, context.bodies);
+      }
+      PhaseTimer t(profile_, Phase::integrate_large);
+      large_failure = large_step_.integrate(large_, large_next_);
+    }
+    {
+      PhaseTimer t(profile_, Phase::bodies);
+      context.advance_bodies();
+    }
+    int outside_count = 0, first_outside = -1;
+    const unsigned int small_failure = fluid_.finish(outside_count, first_outside);
+    add_device_timings(fluid_.launch_log().collect(), profile_);
+    if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {
+      small_next_.id = small_.id;
+      fluid_.download_next(small_next_);
+      throw_if_blown_up(context.step, small_failure, large_failure, small_next_, large_next_, physics_);
+    }
+    fluid_.commit();
+    std::swap(large_, large_next_);
+    outside_ = {};
+    outside_.small_count = outside_count;
+    outside_.first_small_id = first_outside;
+    count_large_outside(large_, grid_, domain_max_, outside_);
+  }
+
+  // small_ keeps the ids (fixed: the fluid is not sorted); the positions
+  // and velocities come from the device.
+  void read_state(SmallState& small, LargeState& large) override {
+    fluid_.download(small);
+    small.id = small_.id;
+    large = large_;
+  }
+  std::string description() const override {
+    return std::string(hetero_ ? "hetero (fluid: position-based fluids on " : "gpu (fluid: position-based fluids on ") +
+           fluid_.device().name + (hetero_ ? "; large particles on the oneTBB pool)" : ")");
+  }
+
+ private:
+  bool hetero_;
+  ClFluidPipeline fluid_;
+  LargeParallel large_step_;
+};
+
+}  // namespace
+
+std::unique_ptr<Stepper> make_fluid_device_stepper(const Scene& scene, const PhysicsParams& physics,
+                                                   const DeviceInfo& device, bool hetero, MemoryMode memory) {
+  return std::make_unique<FluidDeviceStepper>(scene, physics, device, hetero, memory);
+}
+
+}  // namespace hetsim

@@ -1,0 +1,107 @@
+// The fluid on the device (host/cl_fluid_pipeline.h, scheduler/fluid_device_step.cpp):
+// the gpu and hetero modes give the reference's bits on the fluid scenes,
+// whatever the thread count and memory mode; a blow-up on the device keeps
+// the last good state; what is still refused says so.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "host/errors.h"
+#include "host/physics.h"
+#include "tests/test_support.h"
+
+namespace hetsim {
+namespace {
+
+std::string scene_path(const std::string& name) { return std::string(HETSIM_SOURCE_DIR) + "/scenes/" + name; }
+
+// Every mode against the reference: gpu (without large particles), hetero
+// shared and copy, cpu, at several thread counts.
+void expect_every_mode_matches(const Scene& scene, int steps, bool gpu = true) {
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = test::run(reference, steps);
+  if (gpu) {
+    Simulation sim(scene, {Mode::gpu, ""});
+    EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "") << "gpu";
+  }
+  for (int threads : {1, 3}) {
+    for (bool shared : {true, false}) {
+      Simulation sim(scene, {Mode::hetero, "", threads, shared});
+      EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "")
+          << "hetero " << (shared ? "shared" : "copy") << ", " << threads << " threads";
+    }
+    Simulation cpu(scene, {Mode::cpu, "", threads});
+    EXPECT_EQ(test::first_difference(test::run(cpu, steps), expected), "") << "cpu, " << threads << " threads";
+  }
+}
+
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnTheDamBreak) {
+  expect_every_mode_matches(load_scene(scene_path("dam_break.json")), 60);
+}
+
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnTheHydrostaticColumn) {
+  expect_every_mode_matches(load_scene(scene_path("hydrostatic.json")), 40);
+}
+
+// A small random fluid: a jittered block with random velocities in a box
+// whose walls move (a rocking tank), some particles near the walls.
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
+  Scene s = test::empty_scene();
+  s.small_radius = 0.005f;
+  s.fluid = FluidMaterial{};
+  s.fluid->rest_density = 1000.0f;
+  s.fluid->viscosity = 0.05f;
+  s.gravity = {0.0f, -9.81f};
+  s.domain_min = {-0.3f, -0.3f};
+  s.domain_max = {0.3f, 0.3f};
+  test::add_box(s, -0.2f, -0.2f, 0.2f, 0.2f);
+  WallMotion rock;
+  rock.rotation_amplitude = 0.2f;
+  rock.period = 0.5f;
+  s.walls.back().motion = rock;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> jitter(-0.001f, 0.001f), speed(-0.3f, 0.3f);
+  const float d = 2.0f * s.small_radius;
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 24; ++i)
+      s.small.push_back({-0.19f + d * (float(i) + 0.5f) + jitter(rng), -0.19f + d * (float(j) + 0.5f) + jitter(rng),
+                         speed(rng), speed(rng)});
+  expect_every_mode_matches(s, 80);
+}
+
+// Large particles beside the fluid: the hetero mode runs their contacts on
+// the pool while the device runs the fluid, with the reference's bits.
+TEST(FluidDevice, HeteroRunsLargeParticlesBesideTheFluidWithTheReferenceBits) {
+  Scene scene = load_scene(scene_path("dam_break.json"));
+  scene.small.resize(320);
+  scene.large_density = 500.0f;
+  scene.large = {{0.3f, 0.021f, 0.0f, 0.0f, 0.02f}, {0.3f, 0.065f, 0.0f, 0.0f, 0.02f}, {0.42f, 0.04f, 0.0f, 0.0f, 0.03f}};
+  expect_every_mode_matches(scene, 300, false);
+}
+
+// A too-fast particle stops the device run with its id, keeping the state
+// before the step, as in the cpu mode.
+TEST(FluidDevice, ATooFastParticleStopsTheDeviceRunAndKeepsTheLastGoodState) {
+  Scene s = load_scene(scene_path("hydrostatic.json"));
+  const float dt = derive_physics(s).dt;
+  s.dt = dt;  // a given dt: the default would shrink to the fast particle's speed
+  s.small[5].vx = 3.0f * s.small_radius / dt;
+  for (Mode mode : {Mode::gpu, Mode::hetero}) {
+    Simulation sim(s, {mode, ""});
+    const float x = sim.small_particle(5).x;
+    try {
+      sim.step();
+      FAIL() << mode_name(mode) << ": no blow-up detected";
+    } catch (const BlowUpError& e) {
+      EXPECT_NE(std::string(e.what()).find("fluid particle may move at most its radius"), std::string::npos)
+          << e.what();
+    }
+    EXPECT_EQ(sim.steps_taken(), 0);
+    EXPECT_EQ(sim.small_particle(5).x, x);
+  }
+}
+
+}  // namespace
+}  // namespace hetsim
