@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "cl/integrate.h"
+#include "host/cl_small_pipeline.h"
 
 namespace hetsim {
 namespace {
@@ -32,7 +33,15 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       cells_(std::size_t(setup_.params.grid.nx) * std::size_t(setup_.params.grid.ny)),
       wall_capacity_(std::max<std::size_t>(wall_count, 1)),
       group_(pick_group_size(device.device, 256)),
-      scan_(context_, grid_program_, device.device, cells_) {
+      scan_(context_, grid_program_, device.device, cells_),
+      predict_(fluid_program_, "fluid_predict"),
+      assign_(grid_program_, "grid_assign"),
+      scatter_(grid_program_, "grid_scatter"),
+      sort_cells_(grid_program_, "grid_sort_cells"),
+      lambda_kernel_(fluid_program_, "fluid_lambda"),
+      correct_(fluid_program_, "fluid_correct"),
+      velocity_kernel_(fluid_program_, "fluid_velocity"),
+      finish_(fluid_program_, "fluid_finish") {
   const std::size_t vec_bytes = std::max<std::size_t>(count_ * sizeof(hs_float2), 4);
   const std::size_t word_bytes = std::max<std::size_t>(count_ * sizeof(cl_uint), 4);
   for (int b = 0; b < 2; ++b) {
@@ -76,20 +85,11 @@ cl::Buffer ClFluidPipeline::make_state_buffer(std::size_t bytes) const {
 }
 
 void ClFluidPipeline::upload(const SmallState& state) {
-  if (count_ == 0) return;
-  const std::size_t bytes = count_ * sizeof(hs_float2);
-  log_.write("upload_positions", position_[current_], true, 0, bytes, state.position.data(), SpanKind::copy);
-  log_.write("upload_velocities", velocity_[current_], true, 0, bytes, state.velocity.data(), SpanKind::copy);
-  log_.write("upload_ids", ids_, true, 0, count_ * sizeof(cl_int), state.id.data(), SpanKind::copy);
+  upload_small_state(log_, position_[current_], velocity_[current_], ids_, state, count_);
 }
 
 void ClFluidPipeline::download(SmallState& state) {
-  state.position.resize(count_);
-  state.velocity.resize(count_);
-  if (count_ == 0) return;
-  const std::size_t bytes = count_ * sizeof(hs_float2);
-  log_.read("download_positions", position_[current_], true, 0, bytes, state.position.data());
-  log_.read("download_velocities", velocity_[current_], true, 0, bytes, state.velocity.data());
+  download_small_state(log_, position_[current_], velocity_[current_], state, count_);
 }
 
 void ClFluidPipeline::download_next(SmallState& state) {
@@ -123,47 +123,40 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls) {
     });
   };
 
-  cl::Kernel predict(fluid_program_, "fluid_predict");
-  set_args(predict, position, velocity, fluid_params_, predicted_);
-  run("fluid_predict", predict, global);
+  set_args(predict_, position, velocity, fluid_params_, predicted_);
+  run("fluid_predict", predict_, global);
 
   // The grid of the predicted positions: the small pipeline's counting sort
   // over every cell of the fluid's grid.
   log_.write("reset_outside", grid_outside_, false, 0, sizeof outside_init_, outside_init_);
   log_.fill("clear_cell_counts", cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint));
-  cl::Kernel assign(grid_program_, "grid_assign");
-  set_args(assign, predicted_, ids_, grid_params_, cell_of_, rank_, cell_count_, grid_outside_);
-  run("grid_assign", assign, global);
+  set_args(assign_, predicted_, ids_, grid_params_, cell_of_, rank_, cell_count_, grid_outside_);
+  run("grid_assign", assign_, global);
   scan_.run(queue_, cell_count_, cell_start_, cells_, log_);
-  cl::Kernel scatter(grid_program_, "grid_scatter");
-  set_args(scatter, cell_of_, rank_, cell_start_, cl_int(count_), cell_particles_);
-  run("grid_scatter", scatter, global);
-  cl::Kernel sort_cells(grid_program_, "grid_sort_cells");
-  set_args(sort_cells, cell_start_, cell_count_, cl_int(0), cl_int(cells_), ids_, cell_particles_);
-  run("grid_sort_cells", sort_cells, cl::NDRange(round_up(cells_, group_)));
+  set_args(scatter_, cell_of_, rank_, cell_start_, cl_int(count_), cell_particles_);
+  run("grid_scatter", scatter_, global);
+  set_args(sort_cells_, cell_start_, cell_count_, cl_int(0), cl_int(cells_), ids_, cell_particles_);
+  run("grid_sort_cells", sort_cells_, cl::NDRange(round_up(cells_, group_)));
 
-  cl::Kernel lambda(fluid_program_, "fluid_lambda"), correct(fluid_program_, "fluid_correct");
   for (int k = 0; k < setup_.params.iterations; ++k) {
-    set_args(lambda, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_, fluid_params_,
+    set_args(lambda_kernel_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_, fluid_params_,
              lambda_, density_);
-    run("fluid_lambda", lambda, global);
-    set_args(correct, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_,
+    run("fluid_lambda", lambda_kernel_, global);
+    set_args(correct_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_,
              table_, fluid_params_, corrected_);
-    run("fluid_correct", correct, global);
+    run("fluid_correct", correct_, global);
     std::swap(predicted_, corrected_);
   }
 
-  cl::Kernel step_velocity(fluid_program_, "fluid_velocity");
-  set_args(step_velocity, predicted_, position, fluid_params_, step_velocity_);
-  run("fluid_velocity", step_velocity, global);
+  set_args(velocity_kernel_, predicted_, position, fluid_params_, step_velocity_);
+  run("fluid_velocity", velocity_kernel_, global);
   log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
   const int next = 1 - current_;
-  cl::Kernel finish_kernel(fluid_program_, "fluid_finish");
-  set_args(finish_kernel, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
+  set_args(finish_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
            cell_particles_, walls_, table_, fluid_params_, small_params_, position_[next], velocity_[next], status_,
            outside_);
-  run("fluid_finish", finish_kernel, global);
+  run("fluid_finish", finish_, global);
   log_.read("read_small_status", status_, false, 0, sizeof status_host_, &status_host_);
   log_.read("read_outside", outside_, false, 0, sizeof outside_host_, outside_host_);
   queue_.flush();

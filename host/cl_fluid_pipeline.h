@@ -74,6 +74,8 @@ class ClFluidPipeline {
   const cl_int outside_init_[2] = {0, 0x7fffffff};  // count, lowest id
   cl_uint status_host_ = 0;
   cl_int outside_host_[2] = {0, -1};
+  // Made once; their arguments are set at every launch.
+  cl::Kernel predict_, assign_, scatter_, sort_cells_, lambda_kernel_, correct_, velocity_kernel_, finish_;
 };
 
 }  // namespace hetsim

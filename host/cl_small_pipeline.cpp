@@ -193,22 +193,32 @@ void ClSmallPipeline::set_full_window() {
   cleared_last_ = cells_;
 }
 
+void upload_small_state(LaunchLog& log, const cl::Buffer& position, const cl::Buffer& velocity,
+                        const cl::Buffer& ids, const SmallState& state, std::size_t count) {
+  const std::size_t bytes = count * sizeof(hs_float2);
+  if (bytes == 0) return;
+  log.write("upload_positions", position, true, 0, bytes, state.position.data(), SpanKind::copy);
+  log.write("upload_velocities", velocity, true, 0, bytes, state.velocity.data(), SpanKind::copy);
+  log.write("upload_ids", ids, true, 0, count * sizeof(cl_int), state.id.data(), SpanKind::copy);
+}
+
+void download_small_state(LaunchLog& log, const cl::Buffer& position, const cl::Buffer& velocity,
+                          SmallState& state, std::size_t count) {
+  state.position.resize(count);
+  state.velocity.resize(count);
+  const std::size_t bytes = count * sizeof(hs_float2);
+  if (bytes == 0) return;
+  log.read("download_positions", position, true, 0, bytes, state.position.data());
+  log.read("download_velocities", velocity, true, 0, bytes, state.velocity.data());
+}
+
 void ClSmallPipeline::upload(const SmallState& state) {
   set_full_window();
-  const std::size_t bytes = count_ * sizeof(hs_float2);
-  if (bytes == 0) return;
-  log_.write("upload_positions", position_[current_], true, 0, bytes, state.position.data(), SpanKind::copy);
-  log_.write("upload_velocities", velocity_[current_], true, 0, bytes, state.velocity.data(), SpanKind::copy);
-  log_.write("upload_ids", ids_, true, 0, count_ * sizeof(cl_int), state.id.data(), SpanKind::copy);
+  upload_small_state(log_, position_[current_], velocity_[current_], ids_, state, count_);
 }
 
 void ClSmallPipeline::download(SmallState& state) {
-  state.position.resize(count_);
-  state.velocity.resize(count_);
-  const std::size_t bytes = count_ * sizeof(hs_float2);
-  if (bytes == 0) return;
-  log_.read("download_positions", position_[current_], true, 0, bytes, state.position.data());
-  log_.read("download_velocities", velocity_[current_], true, 0, bytes, state.velocity.data());
+  download_small_state(log_, position_[current_], velocity_[current_], state, count_);
 }
 
 void ClSmallPipeline::set_walls(const std::vector<hs_wall>& walls) {

@@ -70,6 +70,15 @@ struct SmallBuffers {
   const cl::Buffer& external_force;  // written by the large pipeline
 };
 
+// The small particles' state between host and device (blocking), `count`
+// particles: upload writes positions, velocities and ids; download reads
+// positions and velocities into `state` (resized). Shared with the fluid's
+// pipeline (host/cl_fluid_pipeline.h).
+void upload_small_state(LaunchLog& log, const cl::Buffer& position, const cl::Buffer& velocity,
+                        const cl::Buffer& ids, const SmallState& state, std::size_t count);
+void download_small_state(LaunchLog& log, const cl::Buffer& position, const cl::Buffer& velocity,
+                          SmallState& state, std::size_t count);
+
 class ClSmallPipeline {
  public:
   // profiling: time every device command with events (see launch_log()).
