@@ -24,6 +24,14 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
+    // The fluid's coupling with large particles exists on the host only:
+    // refused by the device modes whether or not they run a fluid alone.
+    if ((options_.mode == Mode::gpu || options_.mode == Mode::hetero) && !scene_.large.empty() &&
+        !scene_.small.empty())
+      throw Error(scene_.source + ": its small particles are a fluid coupled with " +
+                  std::to_string(scene_.large.size()) +
+                  " large particles, a coupling that runs only in the cpu and reference modes so far (the device "
+                  "step has no fluid-large coupling yet); use --mode cpu or --mode reference");
     // The fluid's step exists on the host only (no device step yet).
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero)
       throw Error(scene_.source + ": its small particles are a fluid, which runs only in the cpu and reference "

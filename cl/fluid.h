@@ -70,14 +70,72 @@ HS_FN float hs_fluid_wall_density(hs_float2 x, HS_GLOBAL const hs_wall* walls, H
   return share;
 }
 
+/* The large particles as boundaries of the fluid: the share A(q, t) of the
+ * kernel that a solid disk of radius R covers at distance s = q h from its
+ * surface, t = h / (R + h) (t = 0: the half-plane; the disk table's rows
+ * t = j / HS_FLUID_DISK_ROWS, j = 0..HS_FLUID_DISK_ROWS, each as the wall
+ * table: table_size + 1 pairs A, dA/dq at q = k / table_size, scaled as a
+ * lattice would fill the disk). Bilinear in q and t; *slope is dA/dq. */
+#define HS_FLUID_DISK_ROWS 16
+HS_FN float hs_fluid_disk_table_share(float s, float radius, HS_GLOBAL const float* disk_table, hs_fluid_params p,
+                                      float* slope) {
+  float t = p.h / (radius + p.h);
+  float ft = t * (float)HS_FLUID_DISK_ROWS;
+  int j = (int)ft;
+  if (j > HS_FLUID_DISK_ROWS - 1) j = HS_FLUID_DISK_ROWS - 1;
+  if (j < 0) j = 0;
+  float wt = ft - (float)j;
+  int row = 2 * (p.table_size + 1);
+  float slope0, slope1;
+  float a0 = hs_fluid_wall_share(s, disk_table + j * row, p, &slope0);
+  float a1 = hs_fluid_wall_share(s, disk_table + (j + 1) * row, p, &slope1);
+  *slope = slope0 + (slope1 - slope0) * wt;
+  return a0 + (a1 - a0) * wt;
+}
+
+/* The share of the kernel that large particle (centre c, radius R) covers
+ * at x (from the disk table at s = |x - c| - R, clamped at 0 inside the
+ * disk), and its gradient with respect to x in *grad; 0 from R + h on. */
+HS_FN float hs_fluid_disk_share(hs_float2 x, hs_float2 c, float radius, HS_GLOBAL const float* disk_table,
+                                hs_fluid_params p, hs_float2* grad) {
+  hs_float2 d = x - c;
+  float r2 = d.x * d.x + d.y * d.y;
+  float reach = radius + p.h;
+  *grad = hs_make_float2(0.0f, 0.0f);
+  if (r2 >= reach * reach || r2 == 0.0f) return 0.0f;
+  float r = hs_sqrt(r2);
+  float s = r - radius;
+  float da;
+  float share = hs_fluid_disk_table_share(s > 0.0f ? s : 0.0f, radius, disk_table, p, &da);
+  *grad = d * (da * p.inv_h / r);
+  return share;
+}
+
+/* The sum of hs_fluid_disk_share over `count` large particles, in index
+ * order, and its gradient in *grad. */
+HS_FN float hs_fluid_disks_density(hs_float2 x, HS_GLOBAL const hs_float2* centre, HS_GLOBAL const float* radius,
+                                   int count, HS_GLOBAL const float* table, hs_fluid_params p, hs_float2* grad) {
+  float share = 0.0f;
+  hs_float2 g = hs_make_float2(0.0f, 0.0f);
+  for (int k = 0; k < count; ++k) {
+    hs_float2 gk;
+    share += hs_fluid_disk_share(x, centre[k], radius[k], table, p, &gk);
+    g += gk;
+  }
+  *grad = g;
+  return share;
+}
+
 /* PBF's lambda_i = -C_i / (sum_k |grad_k C_i|^2 + epsilon), with the
  * unilateral constraint C_i = max(rho_i / rho0' - 1, 0) (a free surface is
- * never pulled together), rho_i = sum_j m W_spiky2 + the walls' share. The
- * density relative to rest, rho_i / rho0', goes to *relative_density. */
-HS_FN float hs_fluid_lambda(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const int* cell_of,
-                            HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
-                            HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
-                            HS_GLOBAL const float* table, hs_fluid_params p, float* relative_density) {
+ * never pulled together), rho_i = sum_j m W_spiky2 + the boundary's share
+ * (`boundary_share`, with gradient `boundary_grad`: the walls', and the
+ * large particles' where they couple). The density relative to rest,
+ * rho_i / rho0', goes to *relative_density. */
+HS_FN float hs_fluid_lambda_bounded(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const int* cell_of,
+                                    HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
+                                    HS_GLOBAL const unsigned int* cell_particles, float boundary_share,
+                                    hs_float2 boundary_grad, hs_fluid_params p, float* relative_density) {
   hs_float2 xi = position[i];
   float rho = 0.0f;
   float sum_grad2 = 0.0f;
@@ -97,24 +155,31 @@ HS_FN float hs_fluid_lambda(int i, HS_GLOBAL const hs_float2* position, HS_GLOBA
       sum_grad2 += g.x * g.x + g.y * g.y;
     }
   }
-  hs_float2 grad_wall;
-  float wall_share = hs_fluid_wall_density(xi, walls, table, p, &grad_wall);
-  float relative = rho * p.mass * p.inv_rest_density + wall_share;
+  float relative = rho * p.mass * p.inv_rest_density + boundary_share;
   *relative_density = relative;
   float c = relative - 1.0f;
   if (!(c > 0.0f)) return 0.0f;
-  grad_i += grad_wall;
+  grad_i += boundary_grad;
   return -c / (grad_i.x * grad_i.x + grad_i.y * grad_i.y + sum_grad2 + p.relaxation);
 }
 
-/* PBF's position correction of particle i, dx_i = sum_j (lambda_i + lambda_j)
- * (m / rho0') grad W_ij + lambda_i grad(walls' share), its length capped at
- * p.max_correction. The walls' part goes to *wall_part. */
-HS_FN hs_float2 hs_fluid_correction(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const float* lambda,
-                                    HS_GLOBAL const int* cell_of, HS_GLOBAL const unsigned int* cell_start,
-                                    HS_GLOBAL const unsigned int* cell_count,
-                                    HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
-                                    HS_GLOBAL const float* table, hs_fluid_params p, hs_float2* wall_part) {
+/* hs_fluid_lambda_bounded with the walls as the only boundary. */
+HS_FN float hs_fluid_lambda(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const int* cell_of,
+                            HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
+                            HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                            HS_GLOBAL const float* table, hs_fluid_params p, float* relative_density) {
+  hs_float2 grad_wall;
+  float wall_share = hs_fluid_wall_density(position[i], walls, table, p, &grad_wall);
+  return hs_fluid_lambda_bounded(i, position, cell_of, cell_start, cell_count, cell_particles, wall_share, grad_wall,
+                                 p, relative_density);
+}
+
+/* The pairs' part of PBF's position correction of particle i,
+ * sum_j (lambda_i + lambda_j) (m / rho0') grad W_ij, uncapped. */
+HS_FN hs_float2 hs_fluid_pair_correction(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const float* lambda,
+                                         HS_GLOBAL const int* cell_of, HS_GLOBAL const unsigned int* cell_start,
+                                         HS_GLOBAL const unsigned int* cell_count,
+                                         HS_GLOBAL const unsigned int* cell_particles, hs_fluid_params p) {
   hs_float2 xi = position[i];
   float li = lambda[i];
   hs_float2 dx = hs_make_float2(0.0f, 0.0f);
@@ -129,14 +194,69 @@ HS_FN hs_float2 hs_fluid_correction(int i, HS_GLOBAL const hs_float2* position, 
       dx += hs_fluid_grad(d, hs_sqrt(r2), p) * (li + lambda[j]);
     }
   }
+  return dx;
+}
+
+/* The factor that caps a correction's length at p.max_correction (1 when
+ * it is shorter). */
+HS_FN float hs_fluid_cap_factor(hs_float2 dx, hs_fluid_params p) {
+  float len2 = dx.x * dx.x + dx.y * dx.y;
+  return len2 > p.max_correction * p.max_correction ? p.max_correction / hs_sqrt(len2) : 1.0f;
+}
+
+/* PBF's position correction of particle i, dx_i = sum_j (lambda_i + lambda_j)
+ * (m / rho0') grad W_ij + lambda_i grad(walls' share), its length capped at
+ * p.max_correction. The walls' part goes to *wall_part. */
+HS_FN hs_float2 hs_fluid_correction(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const float* lambda,
+                                    HS_GLOBAL const int* cell_of, HS_GLOBAL const unsigned int* cell_start,
+                                    HS_GLOBAL const unsigned int* cell_count,
+                                    HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                                    HS_GLOBAL const float* table, hs_fluid_params p, hs_float2* wall_part) {
+  hs_float2 dx = hs_fluid_pair_correction(i, position, lambda, cell_of, cell_start, cell_count, cell_particles, p);
   hs_float2 grad_wall;
-  hs_fluid_wall_density(xi, walls, table, p, &grad_wall);
-  hs_float2 from_walls = grad_wall * li;
+  hs_fluid_wall_density(position[i], walls, table, p, &grad_wall);
+  hs_float2 from_walls = grad_wall * lambda[i];
   *wall_part = from_walls;
   dx += from_walls;
   float len2 = dx.x * dx.x + dx.y * dx.y;
   if (len2 > p.max_correction * p.max_correction) dx = dx * (p.max_correction / hs_sqrt(len2));
   return dx;
+}
+
+/* Keeps a centre at least p.wall_gap outside every large particle, in
+ * index order, each pushing it along the line from its centre; the push
+ * of large particle `which` (0 for another) goes to *push_of_which. */
+HS_FN hs_float2 hs_fluid_keep_outside_disks(hs_float2 x, HS_GLOBAL const hs_float2* centre,
+                                            HS_GLOBAL const float* radius, int count, hs_fluid_params p, int which,
+                                            hs_float2* push_of_which) {
+  hs_float2 push = hs_make_float2(0.0f, 0.0f);
+  for (int k = 0; k < count; ++k) {
+    hs_float2 d = x - centre[k];
+    float r2 = d.x * d.x + d.y * d.y;
+    float reach = radius[k] + p.wall_gap;
+    if (r2 < reach * reach && r2 > 0.0f) {
+      hs_float2 y = centre[k] + d * (reach / hs_sqrt(r2));
+      if (k == which) push = y - x;
+      x = y;
+    }
+  }
+  *push_of_which = push;
+  return x;
+}
+
+/* The large particles' part of XSPH: sum_k c A_k (v_k - v_i), the boundary
+ * fluid of each disk moving with its centre (large particles do not turn). */
+HS_FN hs_float2 hs_fluid_disks_drag(hs_float2 x, hs_float2 vi, HS_GLOBAL const hs_float2* centre,
+                                    HS_GLOBAL const float* radius, HS_GLOBAL const hs_float2* velocity, int count,
+                                    HS_GLOBAL const float* table, hs_fluid_params p) {
+  hs_float2 dv = hs_make_float2(0.0f, 0.0f);
+  if (!(p.viscosity > 0.0f)) return dv;
+  for (int k = 0; k < count; ++k) {
+    hs_float2 g;
+    float share = hs_fluid_disk_share(x, centre[k], radius[k], table, p, &g);
+    if (share > 0.0f) dv += (velocity[k] - vi) * (p.viscosity * share);
+  }
+  return dv;
 }
 
 /* Keeps a centre at least p.wall_gap from every wall, on the side of each

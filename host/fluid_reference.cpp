@@ -101,6 +101,26 @@ double fluid_half_plane_slope(double q) {
   }, 0.0, std::sqrt(1.0 - q * q));
 }
 
+// A(q) for a disk of radius rho (in h) at distance D = rho + q from x: the
+// arc of radius u inside it subtends 2 acos((u^2 + D^2 - rho^2) / (2 u D)).
+double fluid_disk_share(double q, double rho) {
+  if (q >= 1.0) return 0.0;
+  q = std::max(q, 0.0);
+  const double dist = rho + q;
+  return 12.0 / kPi * simpson([&](double u) {
+    if (u <= 0.0) return 0.0;
+    const double c = std::clamp((u * u + dist * dist - rho * rho) / (2.0 * u * dist), -1.0, 1.0);
+    return (1.0 - u) * (1.0 - u) * u * std::acos(c);
+  }, q, 1.0);
+}
+
+double fluid_disk_slope(double q, double rho) {
+  if (q >= 1.0) return 0.0;
+  const double e = 1e-4;
+  const double lo = std::max(q - e, 0.0), hi = std::min(q + e, 1.0);
+  return (fluid_disk_share(hi, rho) - fluid_disk_share(lo, rho)) / (hi - lo);
+}
+
 FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics) {
   const FluidMaterial& f = *scene.fluid;
   const double d = fluid_spacing(scene);
@@ -138,6 +158,18 @@ FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics) {
     s.wall_table.push_back(float(fluid_half_plane_share(q) / lattice));
     s.wall_table.push_back(float(fluid_half_plane_slope(q) / lattice));
   }
+  // Rows t = h / (R + h) = j / HS_FLUID_DISK_ROWS: the half-plane's row,
+  // then disks of radius rho = (1 - t) / t smoothing radii (0 at t = 1).
+  s.disk_table = s.wall_table;
+  for (int j = 1; j <= HS_FLUID_DISK_ROWS; ++j) {
+    const double t = double(j) / HS_FLUID_DISK_ROWS;
+    const double rho = (1.0 - t) / t;
+    for (int k = 0; k <= kWallTableSize; ++k) {
+      const double q = double(k) / kWallTableSize;
+      s.disk_table.push_back(float(fluid_disk_share(q, rho) / lattice));
+      s.disk_table.push_back(float(fluid_disk_slope(q, rho) / lattice));
+    }
+  }
   return s;
 }
 
@@ -154,11 +186,25 @@ PbfSolver::PbfSolver(const Scene& scene, const PhysicsParams& physics) : setup_(
 unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall> walls,
                                const FluidDispatch& dispatch, SmallState& next, CellGrid& cells,
                                StepProfile& profile) {
+  static const LargeState kNoLarge;
+  std::vector<hs_float2> no_force;
+  return step(current, kNoLarge, walls, dispatch, next, cells, profile, no_force);
+}
+
+unsigned int PbfSolver::step(const SmallState& current, const LargeState& large, std::span<const hs_wall> walls,
+                               const FluidDispatch& dispatch, SmallState& next, CellGrid& cells,
+                               StepProfile& profile, std::vector<hs_float2>& large_force) {
   const std::size_t n = current.position.size();
+  const std::size_t large_count = large.position.size();
+  const bool coupled = large_count > 0;
+  const int lc = int(large_count);
+  const hs_float2* centre = large.position.data();
+  const float* radius = large.radius.data();
   hs_fluid_params p = setup_.params;
   p.count = int(n);
   p.wall_count = int(walls.size());
   const float* table = setup_.wall_table.data();
+  const float* disk_table = setup_.disk_table.data();
   const hs_float2 gravity{p.gravity_x, p.gravity_y};
   predicted_.resize(n);
   corrected_.resize(n);
@@ -170,6 +216,13 @@ unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall>
   next.position.resize(n);
   next.velocity.resize(n);
   next.id = current.id;
+  if (coupled) {
+    cap_.resize(n);
+    moved_.resize(n);
+    disk_pushed_.resize(n);
+    large_dx_.assign(2 * large_count, 0.0);
+    large_dv_.assign(2 * large_count, 0.0);
+  }
 
   {
     PhaseTimer t(profile, Phase::integrate_small);
@@ -189,24 +242,80 @@ unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall>
     {
       PhaseTimer t(profile, Phase::fluid_density);
       dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i)
-        lambda_[i] = hs_fluid_lambda(int(i), predicted_.data(), cells.cell_of.data(), cells.cell_start.data(),
-                                     cells.cell_count.data(), cells.cell_particles.data(), walls.data(), table, p,
-                                     &density_[i]);
-    });
+        for (std::size_t i = begin; i < end; ++i) {
+          if (!coupled) {
+            lambda_[i] = hs_fluid_lambda(int(i), predicted_.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                         cells.cell_count.data(), cells.cell_particles.data(), walls.data(), table,
+                                         p, &density_[i]);
+            continue;
+          }
+          hs_float2 grad_wall, grad_disks;
+          const float wall_share = hs_fluid_wall_density(predicted_[i], walls.data(), table, p, &grad_wall);
+          const float disk_share =
+              hs_fluid_disks_density(predicted_[i], centre, radius, lc, disk_table, p, &grad_disks);
+          lambda_[i] = hs_fluid_lambda_bounded(int(i), predicted_.data(), cells.cell_of.data(),
+                                               cells.cell_start.data(), cells.cell_count.data(),
+                                               cells.cell_particles.data(), wall_share + disk_share,
+                                               grad_wall + grad_disks, p, &density_[i]);
+        }
+      });
     }
     PhaseTimer t(profile, Phase::fluid_correction);
     dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
       for (std::size_t i = begin; i < end; ++i) {
         hs_float2 from_walls;
-        const hs_float2 moved =
-            predicted_[i] + hs_fluid_correction(int(i), predicted_.data(), lambda_.data(), cells.cell_of.data(),
+        if (!coupled) {
+          const hs_float2 moved =
+              predicted_[i] + hs_fluid_correction(int(i), predicted_.data(), lambda_.data(), cells.cell_of.data(),
+                                                  cells.cell_start.data(), cells.cell_count.data(),
+                                                  cells.cell_particles.data(), walls.data(), table, p, &from_walls);
+          corrected_[i] = hs_fluid_keep_inside(moved, current.position[i], walls.data(), p);
+          pushed_[i] += from_walls + (corrected_[i] - moved);
+          continue;
+        }
+        hs_float2 dx = hs_fluid_pair_correction(int(i), predicted_.data(), lambda_.data(), cells.cell_of.data(),
                                                 cells.cell_start.data(), cells.cell_count.data(),
-                                                cells.cell_particles.data(), walls.data(), table, p, &from_walls);
-        corrected_[i] = hs_fluid_keep_inside(moved, current.position[i], walls.data(), p);
-        pushed_[i] += from_walls + (corrected_[i] - moved);
+                                                cells.cell_particles.data(), p);
+        hs_float2 grad_wall, grad_disks;
+        hs_fluid_wall_density(predicted_[i], walls.data(), table, p, &grad_wall);
+        hs_fluid_disks_density(predicted_[i], centre, radius, lc, disk_table, p, &grad_disks);
+        from_walls = grad_wall * lambda_[i];
+        dx += from_walls;
+        dx += grad_disks * lambda_[i];
+        cap_[i] = hs_fluid_cap_factor(dx, p);
+        const hs_float2 moved = predicted_[i] + dx * cap_[i];
+        moved_[i] = moved;
+        hs_float2 unused;
+        const hs_float2 outside = hs_fluid_keep_outside_disks(moved, centre, radius, lc, p, -1, &unused);
+        disk_pushed_[i] = (outside.x != moved.x || outside.y != moved.y) ? 1 : 0;
+        corrected_[i] = hs_fluid_keep_inside(outside, current.position[i], walls.data(), p);
+        pushed_[i] += from_walls + (corrected_[i] - outside);
       }
     });
+    if (coupled) {
+      // Each large particle gathers the fluid's displacements it caused
+      // (its share of the corrections, capped as they were, and its
+      // pushes), over the fluid particles in slot order.
+      dispatch.for_range(large_count, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t l = begin; l < end; ++l) {
+          double sx = 0.0, sy = 0.0;
+          for (std::size_t i = 0; i < n; ++i) {
+            hs_float2 g;
+            hs_fluid_disk_share(predicted_[i], centre[l], radius[l], disk_table, p, &g);
+            hs_float2 part = g * lambda_[i] * cap_[i];
+            if (disk_pushed_[i]) {
+              hs_float2 push;
+              hs_fluid_keep_outside_disks(moved_[i], centre, radius, lc, p, int(l), &push);
+              part += push;
+            }
+            sx += part.x;
+            sy += part.y;
+          }
+          large_dx_[2 * l] += sx;
+          large_dx_[2 * l + 1] += sy;
+        }
+      });
+    }
     std::swap(predicted_, corrected_);
   }
   PhaseTimer viscosity_timer(profile, Phase::fluid_viscosity);
@@ -216,9 +325,12 @@ unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall>
   const float radius2 = p.wall_gap * p.wall_gap;
   dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      const hs_float2 v = hs_fluid_xsph(int(i), predicted_.data(), velocity_.data(), cells.cell_of.data(),
-                                        cells.cell_start.data(), cells.cell_count.data(),
-                                        cells.cell_particles.data(), walls.data(), table, p);
+      hs_float2 v = hs_fluid_xsph(int(i), predicted_.data(), velocity_.data(), cells.cell_of.data(),
+                                  cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
+                                  walls.data(), table, p);
+      if (coupled)
+        v += hs_fluid_disks_drag(predicted_[i], velocity_[i], centre, radius, large.velocity.data(), lc, disk_table,
+                                 p);
       const hs_float2 x = predicted_[i];
       next.position[i] = x;
       next.velocity[i] = v;
@@ -240,6 +352,32 @@ unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall>
   }
   const double scale = double(p.mass) * double(p.inv_dt) * double(p.inv_dt);
   wall_force_ = {float(fx * scale), float(fy * scale)};
+  if (coupled) {
+    // The disks' drag on the fluid, gathered per large particle in slot order.
+    if (p.viscosity > 0.0f) {
+      dispatch.for_range(large_count, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t k = begin; k < end; ++k) {
+          double sx = 0.0, sy = 0.0;
+          for (std::size_t i = 0; i < n; ++i) {
+            hs_float2 g;
+            const float share = hs_fluid_disk_share(predicted_[i], centre[k], radius[k], disk_table, p, &g);
+            if (!(share > 0.0f)) continue;
+            const hs_float2 dv = (large.velocity[k] - velocity_[i]) * (p.viscosity * share);
+            sx += dv.x;
+            sy += dv.y;
+          }
+          large_dv_[2 * k] = sx;
+          large_dv_[2 * k + 1] = sy;
+        }
+      });
+    }
+    // Reactions: minus m dx / dt^2 and minus m dv / dt.
+    const double per_dv = double(p.mass) * double(p.inv_dt);
+    large_force.resize(large_count);
+    for (std::size_t k = 0; k < large_count; ++k)
+      large_force[k] = {float(-(large_dx_[2 * k] * scale + large_dv_[2 * k] * per_dv)),
+                        float(-(large_dx_[2 * k + 1] * scale + large_dv_[2 * k + 1] * per_dv))};
+  }
   return failure;
 }
 

@@ -42,10 +42,16 @@ double fluid_default_dt(const Scene& scene);
 // derivative dA/dq (docs/physics.md), by quadrature in double.
 double fluid_half_plane_share(double q);
 double fluid_half_plane_slope(double q);
+// The same for a solid disk of radius rho h at distance q h from its
+// surface (rho = infinity: the half-plane); the slope by central
+// differences.
+double fluid_disk_share(double q, double rho);
+double fluid_disk_slope(double q, double rho);
 
 struct FluidSetup {
   hs_fluid_params params{};  // count and wall_count are set per step
   std::vector<float> wall_table;
+  std::vector<float> disk_table;  // the large particles' share (cl/fluid.h)
 };
 // Throws SceneError (field "domain") when the fluid grid would be too large.
 FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics);
@@ -70,6 +76,15 @@ class PbfSolver {
   // the fluid's phases).
   unsigned int step(const SmallState& current, std::span<const hs_wall> walls, const FluidDispatch& dispatch,
                     SmallState& next, CellGrid& cells, StepProfile& profile);
+  // The same step with the large particles (`large`, at their positions at
+  // the step's start) as boundaries of the fluid (docs/physics.md,
+  // "Coupling with large particles"); the fluid's force on each goes to
+  // `large_force` (N per unit depth; the reactions of the fluid's pressure
+  // and viscosity, summed over the fluid particles in ascending slot order,
+  // so the same bits at any thread count).
+  unsigned int step(const SmallState& current, const LargeState& large, std::span<const hs_wall> walls,
+                    const FluidDispatch& dispatch, SmallState& next, CellGrid& cells, StepProfile& profile,
+                    std::vector<hs_float2>& large_force);
 
   // The walls' push on the fluid in the last step: sum of m dx / dt^2 over
   // the walls' share of every correction (N, per unit depth).
@@ -84,6 +99,13 @@ class PbfSolver {
   std::vector<hs_float2> predicted_, corrected_, pushed_, velocity_;
   std::vector<float> lambda_, density_;
   std::vector<unsigned int> failure_;
+  // The coupling's per-particle records: the cap's factor, the position
+  // after the correction, whether a large particle pushed it; per large
+  // particle, the sums of the fluid's displacements and velocity changes.
+  std::vector<float> cap_;
+  std::vector<hs_float2> moved_;
+  std::vector<unsigned char> disk_pushed_;
+  std::vector<double> large_dx_, large_dv_;
   hs_float2 wall_force_{0.0f, 0.0f};
 };
 

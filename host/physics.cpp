@@ -24,7 +24,8 @@ std::string format_seconds(double s) {
 
 // Smallest effective mass m_i m_j / (m_i + m_j) over the kinds of contact the
 // scene can have (a wall counts as infinitely heavy); +inf when none can occur.
-// A fluid's small particles have no contacts (nor, yet, any with large ones).
+// A fluid's small particles have no contacts (large particles are boundaries
+// of the fluid, through its density constraint, not contacts).
 double lightest_pair_mass(const Scene& scene, double small_mass, const std::vector<float>& large_mass) {
   double lightest = std::numeric_limits<double>::infinity();
   auto pair = [](double a, double b) { return a * b / (a + b); };

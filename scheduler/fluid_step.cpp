@@ -1,8 +1,10 @@
 // The fluid step (a scene whose small particles are a liquid) in the
 // reference and cpu modes: position-based fluids for the small particles
 // (host/fluid_reference.h), serially or on the pool; the large particles
-// keep their granular contacts with each other and the walls. The fluid and
-// the large particles do not meet yet.
+// keep their granular contacts with each other and the walls, and are
+// boundaries of the fluid, which pushes them back (docs/physics.md,
+// "Coupling with large particles"): their contacts run beside the fluid's
+// step, their integration after it, with the fluid's force added.
 #include "host/fluid_reference.h"
 #include "host/reference.h"
 #include "scheduler/host_stepper.h"
@@ -40,20 +42,39 @@ class FluidStepper final : public HostStepper {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
+    const bool coupled = !large_.position.empty() && !small_.position.empty();
     auto small_side = [&] {
-      small_failure = fluid_.step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
+      if (coupled)
+        small_failure = fluid_.step(small_, large_, context.walls, dispatch_, small_next_, cells_, profile_,
+                                    fluid_force_);
+      else
+        small_failure = fluid_.step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
+    };
+    auto large_contacts = [&] {
+      PhaseTimer t(profile_, Phase::large_large);
+      if (pool_) large_step_.collide_without_small(large_, context.walls, context.bodies);
+      else large_forces_without_small_reference(large_, context.walls, context.bodies, physics_, large_force_);
     };
     auto large_side = [&] {
-      {
-        PhaseTimer t(profile_, Phase::large_large);
-        if (pool_) large_step_.collide_without_small(large_, context.walls, context.bodies);
-        else large_forces_without_small_reference(large_, context.walls, context.bodies, physics_, large_force_);
-      }
+      large_contacts();
       PhaseTimer t(profile_, Phase::integrate_large);
       large_failure = pool_ ? large_step_.integrate(large_, large_next_)
                             : integrate_large(large_, large_force_, physics_, large_next_);
     };
-    if (pool_) {
+    if (coupled) {
+      // The integration needs the fluid's force: contacts beside the
+      // fluid's step, then contacts + fluid, integrated the same way in
+      // both modes.
+      if (pool_) parallel::invoke(small_side, large_contacts);
+      else {
+        small_side();
+        large_contacts();
+      }
+      PhaseTimer t(profile_, Phase::integrate_large);
+      if (pool_) large_force_ = large_step_.force();
+      for (std::size_t k = 0; k < large_force_.size(); ++k) large_force_[k] += fluid_force_[k];
+      large_failure = integrate_large(large_, large_force_, physics_, large_next_);
+    } else if (pool_) {
       parallel::invoke(small_side, large_side);
     } else {
       small_side();
@@ -87,7 +108,7 @@ class FluidStepper final : public HostStepper {
   PbfSolver fluid_;
   FluidDispatch dispatch_;
   LargeParallel large_step_;
-  std::vector<hs_float2> large_force_;
+  std::vector<hs_float2> large_force_, fluid_force_;
 };
 
 }  // namespace

@@ -23,12 +23,13 @@ set(HETSIM_TEST_ENV "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
 # of its kind (seconds, several times what it takes here).
 set(HETSIM_UNIT_SUITES BadSceneText GoodScene LoadScene RepoScenes Table/BadScene Physics BlockTransitionSort
     Broadphase ControlThread CpuGather CpuIntegration Merge Morton RadixSort SmallReorder Fluid FluidKernels
-    FluidDeterminism)
+    FluidDeterminism FluidCoupling)
 set(HETSIM_CLI_SUITES Cli RunErrors Modes/RunErrors)
 set(HETSIM_SLOW_TESTS Bodies.ALightBodyFloatsAndAHeavyOneSinks Bodies.ThePointerStirsAndADraggedParticleFollowsInEveryMode
     Determinism.SameHashAcrossThreadCountsRunsAndModes FluidValidation.HydrostaticColumnHoldsRestDensityAndItsWeight
     FluidValidation.DamBreakFrontFollowsMartinAndMoyce FluidValidation.NoParticleLeavesTheTank
-    FluidValidation.ARockingTankKeepsItsLiquidIn)
+    FluidValidation.ARockingTankKeepsItsLiquidIn FluidBuoyancy.ALightDiskFloatsWithItsDensityRatioSubmerged
+    FluidBuoyancy.ADenseDiskSinksToTheFloor)
 list(TRANSFORM HETSIM_UNIT_SUITES APPEND ".*" OUTPUT_VARIABLE unit_patterns)
 list(TRANSFORM HETSIM_CLI_SUITES APPEND ".*" OUTPUT_VARIABLE cli_patterns)
 list(JOIN unit_patterns ":" unit_filter)

@@ -192,14 +192,21 @@ TEST(FluidValidation, ARockingTankKeepsItsLiquidIn) {
   }
 }
 
-// Without walls and gravity, a blob with random velocities keeps its
-// momentum: every pair term is antisymmetric.
-TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
+// A square of liquid, 20 by 20 particles of radius 5 mm, without walls or
+// gravity.
+Scene free_blob() {
   Scene s = test::empty_scene();
   s.small_radius = 0.005f;
   s.fluid = FluidMaterial{};
   s.fluid->rest_density = 1000.0f;
   add_block(s, -0.1f, -0.1f, 20, 20);
+  return s;
+}
+
+// Without walls and gravity, a blob with random velocities keeps its
+// momentum: every pair term is antisymmetric.
+TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
+  Scene s = free_blob();
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> speed(-0.2f, 0.2f);
   for (SmallParticle& p : s.small) {
@@ -225,8 +232,8 @@ TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
 }
 
 // Large particles in a fluid scene keep their granular contacts with each
-// other and the walls (they do not meet the fluid yet): two fall onto the
-// floor beside the column, one onto another; the step shrinks to their
+// other and the walls (besides being boundaries of the liquid): two fall
+// onto the floor beside the column, one onto another; the step shrinks to their
 // contacts; the cpu mode gives the reference's bits.
 TEST(Fluid, LargeParticlesKeepTheirContactsBesideTheFluid) {
   Scene scene = load_scene(scene_path("dam_break.json"));
@@ -334,6 +341,170 @@ TEST(Fluid, ParametersAreDerivedFromTheScene) {
   const double d = 2.0 * scene.small_radius;
   EXPECT_NEAR(physics.small_mass / (d * d), 1000.0, 0.01);
   EXPECT_NEAR(physics.dt, kFluidCourant * d / std::sqrt(2.0 * 9.81 * 0.24), 1e-9);
+}
+
+// Coupling with large particles (docs/physics.md, "Coupling with large
+// particles"): a tank 0.2 m wide with 0.08 m of liquid and one disk of
+// radius 0.025 m, ρ_s/ρ0 = `ratio` (areal densities), its centre starting at
+// the free surface; the liquid that the disk covers is left out.
+Scene floating_disk_scene(float ratio) {
+  Scene s = test::empty_scene();
+  s.domain_min = {-0.02f, -0.02f};
+  s.domain_max = {0.22f, 0.22f};
+  s.small_radius = 0.002f;
+  s.fluid = FluidMaterial{};
+  s.fluid->rest_density = 1000.0f;
+  s.gravity = {0.0f, -9.81f};
+  test::add_box(s, 0.0f, 0.0f, 0.2f, 0.2f);
+  const float radius = 0.025f, centre_y = 0.08f;
+  add_block(s, 0.0f, 0.0f, 50, 20);
+  std::erase_if(s.small, [&](const SmallParticle& p) {
+    return std::hypot(p.x - 0.1f, p.y - centre_y) < radius + s.small_radius;
+  });
+  s.large_density = ratio * s.fluid->rest_density;
+  s.large = {{0.1f, centre_y, 0.0f, 0.0f, radius}};
+  return s;
+}
+
+// The area fraction of a disk (centre height y, radius r) below a level.
+double submerged_fraction(double y, double r, double level) {
+  const double depth = std::clamp(level - (y - r), 0.0, 2.0 * r);
+  const double c = r - depth;
+  return (r * r * std::acos(c / r) - c * std::sqrt(std::max(0.0, r * r - c * c))) / (std::numbers::pi * r * r);
+}
+
+struct Floating {
+  double fraction = 0, y = 0, level = 0, speed = 0;
+};
+// Runs `seconds` of the scene and averages, over its last 0.5 s, the disk's
+// height, the free surface's level (the top particles' centres plus a
+// radius, away from the disk) and the submerged fraction.
+Floating run_floating(const Scene& scene, double seconds, Mode mode = Mode::cpu) {
+  Simulation sim(scene, {mode, ""});
+  const double dt = derive_physics(scene).dt;
+  const int steps = int(seconds / dt), average_from = int((seconds - 0.5) / dt);
+  Floating f;
+  int samples = 0;
+  for (int i = 0; i < steps; ++i) {
+    sim.step();
+    if (i < average_from || i % 10) continue;
+    double top = -1.0;
+    for (const ParticleRecord& p : sim.particles())
+      if (p.group == Group::small && (p.x < 0.05f || p.x > 0.15f)) top = std::max(top, double(p.y));
+    const ParticleRecord disk = sim.large_particle(0);
+    const double level = top + scene.small_radius;
+    f.y += disk.y;
+    f.level += level;
+    f.fraction += submerged_fraction(disk.y, disk.radius, level);
+    f.speed = std::max(f.speed, double(std::hypot(disk.vx, disk.vy)));
+    ++samples;
+  }
+  f.y /= samples;
+  f.level /= samples;
+  f.fraction /= samples;
+  return f;
+}
+
+// The disk's share against a brute-force sum over the kernel's support, and
+// the half-plane's as the disk grows.
+TEST(FluidCoupling, TheDiskShareIsTheKernelsPartInsideTheDisk) {
+  for (double rho : {0.5, 2.0, 5.0}) {
+    for (double q : {0.0, 0.2, 0.5, 0.8}) {
+      const int n = 600;
+      double sum = 0.0;
+      const double cell = 2.0 / n, dist = rho + q;
+      for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+          const double x = -1.0 + (i + 0.5) * cell, y = -1.0 + (j + 0.5) * cell;
+          const double u = std::hypot(x, y);
+          if (u < 1.0 && std::hypot(x - dist, y) < rho) sum += 6.0 / std::numbers::pi * (1 - u) * (1 - u) * cell * cell;
+        }
+      EXPECT_NEAR(fluid_disk_share(q, rho), sum, 2e-3) << "rho " << rho << ", q " << q;
+    }
+  }
+  EXPECT_NEAR(fluid_disk_share(0.3, 1e4), fluid_half_plane_share(0.3), 1e-4);
+  EXPECT_LT(fluid_disk_share(0.3, 3.0), fluid_half_plane_share(0.3));
+  const double e = 1e-3;
+  EXPECT_NEAR(fluid_disk_slope(0.4, 3.0), (fluid_disk_share(0.4 + e, 3.0) - fluid_disk_share(0.4 - e, 3.0)) / (2 * e),
+              1e-3);
+}
+
+TEST(FluidBuoyancy, ALightDiskFloatsWithItsDensityRatioSubmerged) {
+  Scene scene = floating_disk_scene(0.5f);
+  scene.material.stiffness = 2e4f;  // its walls' contacts never happen: a step as long as the fluid's
+  const Floating f = run_floating(scene, 2.0);
+  std::printf("light disk: centre %.5f m, level %.5f m, submerged fraction %.4f (expected 0.5), speed %.4f m/s\n",
+              f.y, f.level, f.fraction, f.speed);
+  EXPECT_NEAR(f.fraction, 0.5, 0.025) << "centre " << f.y << " m, level " << f.level << " m";
+  EXPECT_LT(f.speed, 0.05);
+}
+
+TEST(FluidBuoyancy, ADenseDiskSinksToTheFloor) {
+  const Scene scene = floating_disk_scene(2.0f);
+  const Floating f = run_floating(scene, 1.5);
+  std::printf("dense disk: centre %.5f m, level %.5f m\n", f.y, f.level);
+  EXPECT_NEAR(f.y, 0.025, 0.002) << "at rest on the floor";
+  EXPECT_GT(f.level, f.y + 0.025) << "under the surface";
+}
+
+// Without walls and gravity, a blob of liquid thrown at a disk (and the
+// disk at it) keeps the system's momentum: the disk receives minus the
+// fluid's displacements it causes.
+TEST(FluidCoupling, MomentumIsConservedWithALargeParticleWithoutWalls) {
+  Scene s = free_blob();
+  std::erase_if(s.small, [](const SmallParticle& p) { return std::hypot(p.x, p.y) < 0.045f; });
+  for (SmallParticle& p : s.small) p.vx = 0.3f;
+  s.large_density = 500.0f;
+  s.large = {{0.0f, 0.0f, -0.2f, 0.05f, 0.04f}};
+  Simulation sim(s, {Mode::reference, ""});
+  const double small_mass = fluid_particle_mass(s), large_mass = 500.0 * std::numbers::pi * 0.04 * 0.04;
+  auto momentum = [&] {
+    std::array<double, 3> m{0.0, 0.0, 0.0};
+    for (const ParticleRecord& p : sim.particles()) {
+      const double mass = p.group == Group::large ? large_mass : small_mass;
+      m[0] += mass * p.vx;
+      m[1] += mass * p.vy;
+      m[2] += mass * std::hypot(p.vx, p.vy);
+    }
+    return m;
+  };
+  const auto before = momentum();
+  const float large_vx = sim.large_particle(0).vx;
+  for (int i = 0; i < 300; ++i) sim.step();
+  const auto after = momentum();
+  EXPECT_GT(sim.large_particle(0).vx, large_vx + 0.1f) << "the liquid pushed the disk";
+  EXPECT_NEAR(after[0], before[0], 1e-4 * before[2]);
+  EXPECT_NEAR(after[1], before[1], 1e-4 * before[2]);
+}
+
+// The coupling's gathers give the reference's bits at any thread count.
+TEST(FluidCoupling, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
+  Scene scene = floating_disk_scene(0.5f);
+  scene.large.push_back({0.04f, 0.1f, 0.0f, -0.3f, 0.012f});
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = test::run(reference, 150);
+  for (int threads = 1; threads <= 8; ++threads) {
+    Simulation sim(scene, {Mode::cpu, "", threads});
+    EXPECT_EQ(test::first_difference(test::run(sim, 150), expected), "") << threads << " threads";
+  }
+}
+
+// The device modes have no coupling: they refuse a fluid with large
+// particles, naming it and the way out.
+TEST(FluidCoupling, DeviceModesRefuseAFluidWithLargeParticles) {
+  Scene scene = floating_disk_scene(0.5f);
+  scene.source = "floating.json";
+  for (Mode mode : {Mode::gpu, Mode::hetero}) {
+    try {
+      Simulation sim(scene, {mode, ""});
+      FAIL() << mode_name(mode) << " ran a fluid with large particles";
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("floating.json"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("large particles"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("--mode cpu"), std::string::npos) << msg;
+    }
+  }
 }
 
 }  // namespace
