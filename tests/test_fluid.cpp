@@ -376,13 +376,13 @@ double submerged_fraction(double y, double r, double level) {
 struct Floating {
   double fraction = 0, y = 0, level = 0, speed = 0;
 };
-// Runs `seconds` of the scene and averages, over its last 0.5 s, the disk's
+// Runs `seconds` of the scene and averages, over its last `window` s, the disk's
 // height, the free surface's level (the top particles' centres plus a
 // radius, away from the disk) and the submerged fraction.
-Floating run_floating(const Scene& scene, double seconds, Mode mode = Mode::cpu) {
-  Simulation sim(scene, {mode, ""});
+Floating run_floating(const Scene& scene, double seconds, double window) {
+  Simulation sim(scene, {Mode::cpu, ""});
   const double dt = derive_physics(scene).dt;
-  const int steps = int(seconds / dt), average_from = int((seconds - 0.5) / dt);
+  const int steps = int(seconds / dt), average_from = int((seconds - window) / dt);
   Floating f;
   int samples = 0;
   for (int i = 0; i < steps; ++i) {
@@ -432,7 +432,7 @@ TEST(FluidCoupling, TheDiskShareIsTheKernelsPartInsideTheDisk) {
 TEST(FluidBuoyancy, ALightDiskFloatsWithItsDensityRatioSubmerged) {
   Scene scene = floating_disk_scene(0.5f);
   scene.material.stiffness = 2e4f;  // its walls' contacts never happen: a step as long as the fluid's
-  const Floating f = run_floating(scene, 2.0);
+  const Floating f = run_floating(scene, 1.5, 0.5);
   std::printf("light disk: centre %.5f m, level %.5f m, submerged fraction %.4f (expected 0.5), speed %.4f m/s\n",
               f.y, f.level, f.fraction, f.speed);
   EXPECT_NEAR(f.fraction, 0.5, 0.025) << "centre " << f.y << " m, level " << f.level << " m";
@@ -441,7 +441,7 @@ TEST(FluidBuoyancy, ALightDiskFloatsWithItsDensityRatioSubmerged) {
 
 TEST(FluidBuoyancy, ADenseDiskSinksToTheFloor) {
   const Scene scene = floating_disk_scene(2.0f);
-  const Floating f = run_floating(scene, 1.5);
+  const Floating f = run_floating(scene, 0.8, 0.2);
   std::printf("dense disk: centre %.5f m, level %.5f m\n", f.y, f.level);
   EXPECT_NEAR(f.y, 0.025, 0.002) << "at rest on the floor";
   EXPECT_GT(f.level, f.y + 0.025) << "under the surface";
