@@ -24,13 +24,15 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
+    // The fluid's coupling with large particles exists on the host only.
+    if ((options_.mode == Mode::gpu || options_.mode == Mode::hetero) && !scene_.large.empty() &&
+        !scene_.small.empty())
+      throw Error(scene_.source + ": its small particles are a fluid coupled with " +
+                  std::to_string(scene_.large.size()) +
+                  " large particles, a coupling that runs only in the cpu and reference modes so far (the device "
+                  "step has no fluid-large coupling yet); use --mode cpu or --mode reference");
     if (options_.sort != SortMode::off)
       throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
-    if (options_.mode == Mode::gpu && !scene_.large.empty())
-      throw Error(scene_.source + ": the gpu mode runs a fluid without large particles only (this scene has " +
-                  std::to_string(scene_.large.size()) +
-                  "; there is no device step for their contacts beside the fluid yet); use --mode hetero, "
-                  "--mode cpu or --mode reference");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {
       const DeviceInfo device = select_device(options_.device);
       check_device_memory(scene_, device);

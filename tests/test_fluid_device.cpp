@@ -71,16 +71,6 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
   expect_every_mode_matches(s, 80);
 }
 
-// Large particles beside the fluid: the hetero mode runs their contacts on
-// the pool while the device runs the fluid, with the reference's bits.
-TEST(FluidDevice, HeteroRunsLargeParticlesBesideTheFluidWithTheReferenceBits) {
-  Scene scene = load_scene(scene_path("dam_break.json"));
-  scene.small.resize(320);
-  scene.large_density = 500.0f;
-  scene.large = {{0.3f, 0.021f, 0.0f, 0.0f, 0.02f}, {0.3f, 0.065f, 0.0f, 0.0f, 0.02f}, {0.42f, 0.04f, 0.0f, 0.0f, 0.03f}};
-  expect_every_mode_matches(scene, 300, false);
-}
-
 // A too-fast particle stops the device run with its id, keeping the state
 // before the step, as in the cpu mode.
 TEST(FluidDevice, ATooFastParticleStopsTheDeviceRunAndKeepsTheLastGoodState) {
