@@ -6,7 +6,6 @@
 #include "host/fixed_point.h"
 #include "host/cl_large_pipeline.h"
 #include "host/cl_small_pipeline.h"
-#include "host/reference.h"
 #include "scheduler/step_common.h"
 #include "scheduler/stepper.h"
 

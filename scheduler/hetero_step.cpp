@@ -15,7 +15,6 @@
 // kernel, by a gather on the device.
 #include "host/cl_small_pipeline.h"
 #include "host/fixed_point.h"
-#include "host/reference.h"
 #include "scheduler/control_thread.h"
 #include "scheduler/large_parallel.h"
 #include "scheduler/step_common.h"

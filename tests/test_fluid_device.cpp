@@ -17,12 +17,12 @@ namespace {
 
 std::string scene_path(const std::string& name) { return std::string(HETSIM_SOURCE_DIR) + "/scenes/" + name; }
 
-// Every mode against the reference: gpu (without large particles), hetero
-// shared and copy, cpu, at several thread counts.
-void expect_every_mode_matches(const Scene& scene, int steps, bool gpu = true) {
+// Every mode against the reference: gpu, hetero shared and copy, cpu, at
+// several thread counts.
+void expect_every_mode_matches(const Scene& scene, int steps) {
   Simulation reference(scene, {Mode::reference, ""});
   const std::vector<ParticleRecord> expected = test::run(reference, steps);
-  if (gpu) {
+  {
     Simulation sim(scene, {Mode::gpu, ""});
     EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "") << "gpu";
   }
