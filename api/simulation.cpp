@@ -31,6 +31,9 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
                   std::to_string(scene_.large.size()) +
                   " large particles, a coupling that runs only in the cpu and reference modes so far (the device "
                   "step has no fluid-large coupling yet); use --mode cpu or --mode reference");
+    if (scene_.fluid->solver == FluidSolver::sph && !scene_.large.empty())  // a Scene built in code
+      throw Error(scene_.source + ": small.fluid.solver \"sph\" does not couple with large particles yet (" +
+                  std::to_string(scene_.large.size()) + " in this scene); use \"pbf\" for coupling");
     if (options_.sort != SortMode::off)
       throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {

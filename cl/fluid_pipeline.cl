@@ -4,10 +4,14 @@
  * (host/cl_fluid_pipeline.h) runs fluid_predict, the grid build of
  * small_pipeline.cl over the predicted positions, the iterations of
  * fluid_lambda and fluid_correct, then fluid_velocity and fluid_finish: the
- * expressions of PbfSolver::step (host/fluid_reference.cpp), in its order. */
+ * expressions of PbfSolver::step (host/fluid_reference.cpp), in its order.
+ * The sph solver's step (cl/fluid_sph.h) runs the same grid build over the
+ * current positions, then sph_density and sph_force: SphSolver::step
+ * (host/fluid_sph.cpp). */
 #include "cl/platform.h"
 #include "cl/types.h"
 #include "cl/fluid.h"
+#include "cl/fluid_sph.h"
 #include "cl/integrate.h"
 
 __kernel void fluid_lambda(__global const float2* position, __global const int* cell_of,
@@ -93,6 +97,55 @@ __kernel void fluid_finish(__global const float2* predicted, __global const floa
   if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
     atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_NON_FINITE));
   else if (step.x * step.x + step.y * step.y > radius2)
+    atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_TOO_FAST));
+  if (hs_cell_index(small->grid, x) < 0) {
+    atomic_inc(&outside[0]);
+    atomic_min(&outside[1], ids[i]);
+  }
+}
+
+/* sph: rho_i and rho_near_i (SphSolver::step's density pass). */
+__kernel void sph_density(__global const float2* position, __global const int* cell_of,
+                          __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                          __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                          __global const float* table, __constant hs_fluid_params* params,
+                          __constant hs_sph_params* sph, __global float* density, __global float* near_density) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  float near;
+  density[i] = hs_sph_density(i, position, cell_of, cell_start, cell_count, cell_particles, walls, table, p, *sph,
+                              &near);
+  near_density[i] = near;
+}
+
+/* sph: the pressure and walls' acceleration, the symplectic Euler step, the
+ * step's failure and the particles outside the small particles' grid, as
+ * fluid_finish reports them (SphSolver::step's force pass). */
+__kernel void sph_force(__global const float2* position, __global const float2* velocity,
+                        __global const float* density, __global const float* near_density, __global const int* ids,
+                        __global const int* cell_of, __global const unsigned int* cell_start,
+                        __global const unsigned int* cell_count, __global const unsigned int* cell_particles,
+                        __global const hs_wall* walls, __global const float* table,
+                        __constant hs_fluid_params* params, __constant hs_sph_params* sph,
+                        __constant hs_small_params* small, __global float2* position_out,
+                        __global float2* velocity_out, __global unsigned int* status, __global int* outside) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  float2 wall_part;
+  float2 a = hs_sph_pressure_acceleration(i, position, density, near_density, cell_of, cell_start, cell_count,
+                                          cell_particles, walls, table, p, *sph, &wall_part);
+  float2 x, contact;
+  float2 v = hs_sph_advance(i, position, velocity, a, cell_of, cell_start, cell_count, cell_particles, walls, table, p,
+                            &x, &contact);
+  position_out[i] = x;
+  velocity_out[i] = v;
+  float2 moved = x - position[i];
+  float radius2 = sph->max_move * sph->max_move;
+  if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
+    atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_NON_FINITE));
+  else if (moved.x * moved.x + moved.y * moved.y > radius2)
     atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_TOO_FAST));
   if (hs_cell_index(small->grid, x) < 0) {
     atomic_inc(&outside[0]);

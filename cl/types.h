@@ -119,6 +119,18 @@ typedef struct {
   int iterations;
 } hs_fluid_params;
 
+/* The sph solver's constants beside its hs_fluid_params (cl/fluid_sph.h),
+ * whose viscosity field holds mu dt there. 32 bytes. */
+typedef struct {
+  float rest_density;   /* rho0' = rho0 times the rest lattice's kernel sum, kg/m^2 */
+  float stiffness;      /* k of P = k (rho - rho0'), m^2/s^2 */
+  float near_stiffness; /* k_near of P_near = k_near rho_near, m^2/s^2 */
+  float grad2_scale;    /* m 12 / (pi h^3): |m grad W_spiky2| = grad2_scale (1 - r/h) */
+  float grad3_scale;    /* m 30 / (pi h^3): |m grad W_spiky3| = grad3_scale (1 - r/h)^2 */
+  float max_move;       /* the longest step a particle may take: its radius */
+  float pad0, pad1;
+} hs_sph_params;
+
 #ifndef __OPENCL_VERSION__
 static_assert(sizeof(hs_wall) == 44, "hs_wall: 44 bytes, as in OpenCL C");
 static_assert(sizeof(hs_grid) == 20, "hs_grid: 20 bytes, as in OpenCL C");
@@ -128,6 +140,7 @@ static_assert(sizeof(hs_body_params) == 32, "hs_body_params: 32 bytes, as in Ope
 static_assert(sizeof(hs_cell_run) == 16, "hs_cell_run: 16 bytes, as in OpenCL C");
 static_assert(sizeof(hs_large_params) == 48, "hs_large_params: 48 bytes, as in OpenCL C");
 static_assert(sizeof(hs_fluid_params) == 96, "hs_fluid_params: 96 bytes, as in OpenCL C");
+static_assert(sizeof(hs_sph_params) == 32, "hs_sph_params: 32 bytes, as in OpenCL C");
 #endif
 
 #endif /* HS_CL_TYPES_H */

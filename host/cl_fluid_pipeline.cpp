@@ -41,7 +41,9 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       lambda_kernel_(fluid_program_, "fluid_lambda"),
       correct_(fluid_program_, "fluid_correct"),
       velocity_kernel_(fluid_program_, "fluid_velocity"),
-      finish_(fluid_program_, "fluid_finish") {
+      finish_(fluid_program_, "fluid_finish"),
+      sph_density_(fluid_program_, "sph_density"),
+      sph_force_(fluid_program_, "sph_force") {
   const std::size_t vec_bytes = std::max<std::size_t>(count_ * sizeof(hs_float2), 4);
   const std::size_t word_bytes = std::max<std::size_t>(count_ * sizeof(cl_uint), 4);
   for (int b = 0; b < 2; ++b) {
@@ -77,6 +79,11 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
   small_params_host_.count = int(count_);
   log_.write("write_fluid_grid_params", grid_params_, true, 0, sizeof grid_params_host_, &grid_params_host_);
   log_.write("write_fluid_small_params", small_params_, true, 0, sizeof small_params_host_, &small_params_host_);
+  if (setup_.sph) {
+    near_density_ = device_buffer(context_, word_bytes);
+    sph_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_sph_params));
+    log_.write("write_sph_params", sph_params_, true, 0, sizeof(hs_sph_params), &*setup_.sph);
+  }
 }
 
 cl::Buffer ClFluidPipeline::make_state_buffer(std::size_t bytes) const {
@@ -115,51 +122,72 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls) {
   const cl::NDRange global = per_particle(), local(group_);
   const cl::Buffer& position = position_[current_];
   const cl::Buffer& velocity = velocity_[current_];
-  auto run = [&](const char* name, cl::Kernel& kernel, const cl::NDRange& range) {
-    log_.launch(name, [&] {
-      cl::Event event;
-      queue_.enqueueNDRangeKernel(kernel, cl::NullRange, range, local, nullptr, &event);
-      return event;
-    });
-  };
+  const int next = 1 - current_;
+  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
+  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
 
-  set_args(predict_, position, velocity, fluid_params_, predicted_);
-  run("fluid_predict", predict_, global);
+  if (setup_.sph) {
+    enqueue_grid(position, global, local);
+    set_args(sph_density_, position, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_,
+             fluid_params_, sph_params_, density_, near_density_);
+    run("sph_density", sph_density_, global, local);
+    set_args(sph_force_, position, velocity, density_, near_density_, ids_, cell_of_, cell_start_, cell_count_,
+             cell_particles_, walls_, table_, fluid_params_, sph_params_, small_params_, position_[next],
+             velocity_[next], status_, outside_);
+    run("sph_force", sph_force_, global, local);
+  } else {
+    enqueue_pbf(position, velocity, next, global, local);
+  }
+  log_.read("read_small_status", status_, false, 0, sizeof status_host_, &status_host_);
+  log_.read("read_outside", outside_, false, 0, sizeof outside_host_, outside_host_);
+  queue_.flush();
+}
 
-  // The grid of the predicted positions: the small pipeline's counting sort
-  // over every cell of the fluid's grid.
+void ClFluidPipeline::run(const char* name, cl::Kernel& kernel, const cl::NDRange& global, const cl::NDRange& local) {
+  log_.launch(name, [&] {
+    cl::Event event;
+    queue_.enqueueNDRangeKernel(kernel, cl::NullRange, global, local, nullptr, &event);
+    return event;
+  });
+}
+
+// The small pipeline's counting sort over every cell of the fluid's grid.
+void ClFluidPipeline::enqueue_grid(const cl::Buffer& positions, const cl::NDRange& global,
+                                   const cl::NDRange& local) {
   log_.write("reset_outside", grid_outside_, false, 0, sizeof outside_init_, outside_init_);
   log_.fill("clear_cell_counts", cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint));
-  set_args(assign_, predicted_, ids_, grid_params_, cell_of_, rank_, cell_count_, grid_outside_);
-  run("grid_assign", assign_, global);
+  set_args(assign_, positions, ids_, grid_params_, cell_of_, rank_, cell_count_, grid_outside_);
+  run("grid_assign", assign_, global, local);
   scan_.run(queue_, cell_count_, cell_start_, cells_, log_);
   set_args(scatter_, cell_of_, rank_, cell_start_, cl_int(count_), cell_particles_);
-  run("grid_scatter", scatter_, global);
+  run("grid_scatter", scatter_, global, local);
   set_args(sort_cells_, cell_start_, cell_count_, cl_int(0), cl_int(cells_), ids_, cell_particles_);
-  run("grid_sort_cells", sort_cells_, cl::NDRange(round_up(cells_, group_)));
+  run("grid_sort_cells", sort_cells_, cl::NDRange(round_up(cells_, group_)), local);
+}
+
+void ClFluidPipeline::enqueue_pbf(const cl::Buffer& position, const cl::Buffer& velocity, int next,
+                                  const cl::NDRange& global, const cl::NDRange& local) {
+  set_args(predict_, position, velocity, fluid_params_, predicted_);
+  run("fluid_predict", predict_, global, local);
+  // The grid of the predicted positions.
+  enqueue_grid(predicted_, global, local);
 
   for (int k = 0; k < setup_.params.iterations; ++k) {
     set_args(lambda_kernel_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_, fluid_params_,
              lambda_, density_);
-    run("fluid_lambda", lambda_kernel_, global);
+    run("fluid_lambda", lambda_kernel_, global, local);
     set_args(correct_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_,
              table_, fluid_params_, corrected_);
-    run("fluid_correct", correct_, global);
+    run("fluid_correct", correct_, global, local);
     std::swap(predicted_, corrected_);
   }
 
   set_args(velocity_kernel_, predicted_, position, fluid_params_, step_velocity_);
-  run("fluid_velocity", velocity_kernel_, global);
-  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
-  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
-  const int next = 1 - current_;
+  run("fluid_velocity", velocity_kernel_, global, local);
   set_args(finish_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
            cell_particles_, walls_, table_, fluid_params_, small_params_, position_[next], velocity_[next], status_,
            outside_);
-  run("fluid_finish", finish_, global);
-  log_.read("read_small_status", status_, false, 0, sizeof status_host_, &status_host_);
-  log_.read("read_outside", outside_, false, 0, sizeof outside_host_, outside_host_);
-  queue_.flush();
+  run("fluid_finish", finish_, global, local);
 }
 
 unsigned int ClFluidPipeline::finish(int& outside_count, int& first_outside) {

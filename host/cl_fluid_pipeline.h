@@ -4,7 +4,9 @@
 // build of small_pipeline.cl (grid_assign, the device prefix sum,
 // grid_scatter, grid_sort_cells) on the fluid's grid of cells h wide. Every
 // command goes through the LaunchLog, named, so the step's phases fill from
-// the device's events (scheduler/step_common.cpp).
+// the device's events (scheduler/step_common.cpp). A setup with sph
+// constants (make_sph_setup) runs SphSolver::step (host/fluid_sph.h)
+// instead: the grid of the current positions, sph_density, sph_force.
 #pragma once
 
 #include <CL/opencl.hpp>
@@ -49,6 +51,11 @@ class ClFluidPipeline {
 
  private:
   cl::Buffer make_state_buffer(std::size_t bytes) const;
+  // The grid of `positions` into cell_of_ .. cell_particles_.
+  void enqueue_grid(const cl::Buffer& positions, const cl::NDRange& global, const cl::NDRange& local);
+  void enqueue_pbf(const cl::Buffer& position, const cl::Buffer& velocity, int next, const cl::NDRange& global,
+                   const cl::NDRange& local);
+  void run(const char* name, cl::Kernel& kernel, const cl::NDRange& global, const cl::NDRange& local);
   cl::NDRange per_particle() const { return cl::NDRange(round_up(count_, group_)); }
 
   DeviceInfo device_;
@@ -67,6 +74,7 @@ class ClFluidPipeline {
   cl::Buffer predicted_, corrected_, step_velocity_, lambda_, density_;
   cl::Buffer cell_of_, rank_, cell_count_, cell_start_, cell_particles_, grid_outside_;
   cl::Buffer walls_, table_, fluid_params_, grid_params_, small_params_, status_, outside_;
+  cl::Buffer near_density_, sph_params_;  // sph only
   // Host memory read by non-blocking writes: it must outlive the enqueue.
   hs_fluid_params params_host_{};
   hs_small_params grid_params_host_{}, small_params_host_{};
@@ -76,6 +84,7 @@ class ClFluidPipeline {
   cl_int outside_host_[2] = {0, -1};
   // Made once; their arguments are set at every launch.
   cl::Kernel predict_, assign_, scatter_, sort_cells_, lambda_kernel_, correct_, velocity_kernel_, finish_;
+  cl::Kernel sph_density_, sph_force_;
 };
 
 }  // namespace hetsim

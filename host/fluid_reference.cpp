@@ -70,7 +70,7 @@ double fluid_particle_mass(const Scene& scene) {
   return double(scene.fluid->rest_density) * d * d;
 }
 
-double fluid_default_dt(const Scene& scene) {
+double fluid_reference_speed(const Scene& scene) {
   const double gx = scene.gravity[0], gy = scene.gravity[1];
   const double g = std::sqrt(gx * gx + gy * gy);
   double speed = 0.0;
@@ -80,24 +80,36 @@ double fluid_default_dt(const Scene& scene) {
     speed = std::sqrt(2.0 * g * extent);
   }
   for (const SmallParticle& p : scene.small) speed = std::max(speed, std::sqrt(double(p.vx) * p.vx + double(p.vy) * p.vy));
+  return speed;
+}
+
+double fluid_default_dt(const Scene& scene) {
+  const double speed = fluid_reference_speed(scene);
   return speed > 0.0 ? kFluidCourant * fluid_spacing(scene) / speed : 0.0;
 }
 
 // A(q) = (12/pi) int_q^1 (1 - u)^2 u acos(q/u) du: the arc of radius u h
-// beyond the line at distance q h subtends 2 acos(q/u).
-double fluid_half_plane_share(double q) {
+// beyond the line at distance q h subtends 2 acos(q/u). For W_spiky3
+// (power 3): (20/pi) int_q^1 (1 - u)^3 u acos(q/u) du.
+double fluid_half_plane_share(double q, int power) {
   if (q >= 1.0) return 0.0;
   q = std::max(q, 0.0);
-  return 12.0 / kPi * simpson([q](double u) { return (1.0 - u) * (1.0 - u) * u * std::acos(std::min(1.0, q / u)); }, q, 1.0);
+  const double norm = power == 3 ? 20.0 / kPi : 12.0 / kPi;
+  return norm * simpson([q, power](double u) {
+    const double t = 1.0 - u;
+    return (power == 3 ? t * t * t : t * t) * u * std::acos(std::min(1.0, q / u));
+  }, q, 1.0);
 }
 
-// dA/dq = -(12/pi) int_0^sqrt(1 - q^2) (1 - sqrt(q^2 + t^2))^2 dt (u^2 = q^2 + t^2).
-double fluid_half_plane_slope(double q) {
+// dA/dq = -(12/pi) int_0^sqrt(1 - q^2) (1 - sqrt(q^2 + t^2))^2 dt (u^2 = q^2 + t^2);
+// power 3: -(20/pi) int (1 - u)^3 dt.
+double fluid_half_plane_slope(double q, int power) {
   if (q >= 1.0) return 0.0;
   q = std::max(q, 0.0);
-  return -12.0 / kPi * simpson([q](double t) {
-    const double u = std::sqrt(q * q + t * t);
-    return (1.0 - u) * (1.0 - u);
+  const double norm = power == 3 ? 20.0 / kPi : 12.0 / kPi;
+  return -norm * simpson([q, power](double t) {
+    const double w = 1.0 - std::sqrt(q * q + t * t);
+    return power == 3 ? w * w * w : w * w;
   }, 0.0, std::sqrt(1.0 - q * q));
 }
 

@@ -9,6 +9,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -32,16 +33,19 @@ double fluid_lattice_sum(double smoothing);
 // lattice's kernel sum, rho0 fluid_lattice_sum (docs/physics.md).
 double fluid_particle_mass(const Scene& scene);
 
-// The default step: kFluidCourant spacings at the speed of a fall over the
-// domain's extent along gravity (or the fastest initial particle); 0 when
-// neither gives a speed.
+// The speed of a fall over the domain's extent along gravity, or of the
+// fastest initial particle where that is more; 0 when neither gives one.
+double fluid_reference_speed(const Scene& scene);
+// The default step: kFluidCourant spacings at fluid_reference_speed; 0 when
+// there is no speed.
 inline constexpr double kFluidCourant = 0.2;
 double fluid_default_dt(const Scene& scene);
 
 // The share of the kernel a half-plane covers at distance q h, A(q), and its
-// derivative dA/dq (docs/physics.md), by quadrature in double.
-double fluid_half_plane_share(double q);
-double fluid_half_plane_slope(double q);
+// derivative dA/dq (docs/physics.md), by quadrature in double: of W_spiky2
+// (power 2), or of W_spiky3 (power 3, the sph solver's near density).
+double fluid_half_plane_share(double q, int power = 2);
+double fluid_half_plane_slope(double q, int power = 2);
 // The same for a solid disk of radius rho h at distance q h from its
 // surface (rho = infinity: the half-plane); the slope by central
 // differences.
@@ -52,6 +56,8 @@ struct FluidSetup {
   hs_fluid_params params{};  // count and wall_count are set per step
   std::vector<float> wall_table;
   std::vector<float> disk_table;  // the large particles' share (cl/fluid.h)
+  // The sph solver's constants (make_sph_setup, host/fluid_sph.h); empty: pbf.
+  std::optional<hs_sph_params> sph;
 };
 // Throws SceneError (field "domain") when the fluid grid would be too large.
 FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics);

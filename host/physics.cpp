@@ -8,6 +8,7 @@
 #include "cl/contact.h"
 #include "host/errors.h"
 #include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
 
 namespace hetsim {
 namespace {
@@ -116,6 +117,17 @@ PhysicsParams derive_physics(const Scene& scene) {
   // Symplectic Euler on x'' = -w^2 x - 2 zeta w x' is stable for
   // w dt < 2 (sqrt(1 + zeta^2) - zeta).
   p.dt_limit = float(2.0 * (std::sqrt(1.0 + zeta * zeta) - zeta) / omega);
+  const bool sph = scene.fluid && scene.fluid->solver == FluidSolver::sph && !scene.small.empty();
+  if (sph && scene.dt) {
+    // The sound speed bounds the step: one kernel support per step at c.
+    const SphConstants c = sph_constants(scene);
+    if (double(*scene.dt) > c.h / c.sound_speed)
+      throw SceneError(scene.source, "dt", format_seconds(*scene.dt),
+                       "above h / c = " + format_seconds(float(c.h / c.sound_speed)) +
+                           " for the sph solver's sound speed c = " + std::to_string(c.sound_speed) +
+                           " m/s (k = c^2); use dt <= that, or leave it out for the default " +
+                           format_seconds(float(c.default_dt)));
+  }
   if (scene.dt) {
     p.dt = *scene.dt;
     if (std::isfinite(p.dt_limit) && p.dt > p.dt_limit) {
@@ -126,6 +138,10 @@ PhysicsParams derive_physics(const Scene& scene) {
                            " or lower the stiffness (the default dt is " +
                            format_seconds(p.contact_time / kDefaultStepsPerContact) + ")");
     }
+  } else if (sph) {
+    // The sph solver's step: kSphCourant h at the sound speed (no large
+    // particles share a scene with it).
+    p.dt = float(sph_constants(scene).default_dt);
   } else if (scene.fluid && !scene.small.empty()) {
     // A fluid's step: the Courant step, or less where large contacts need it.
     const double fluid_dt = fluid_default_dt(scene);

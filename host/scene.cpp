@@ -51,6 +51,10 @@ class SceneReader {
     if (small) small_fills = read_small(*small);
     if (large) large_fills = read_large(*large);
     expand_fills(scene_, large_fills, small_fills, in_);
+    if (scene_.fluid && scene_.fluid->solver == FluidSolver::sph && !scene_.large.empty())
+      in_.fail("small.fluid.solver", fluid_solver_,
+               "the sph solver does not couple with large particles yet (" + std::to_string(scene_.large.size()) +
+                   " in this scene); use \"pbf\" for coupling");
 
     if (scene_.small.empty() && scene_.large.empty())
       in_.fail("", nullptr, "the scene has no particles (give small or large particles or fills)");
@@ -223,19 +227,40 @@ class SceneReader {
   }
 
   // The small particles' fluid material (docs/scenes.md, "small.fluid").
+  // Each solver has fields of its own; one given with the other solver is
+  // an error naming it.
   void read_fluid(const json& v) {
     const std::string path = "small.fluid";
-    in_.object(v, path, {"solver", "rest_density", "smoothing", "iterations", "viscosity", "relaxation"});
-    if (!scene_.bodies.empty())
+    in_.object(v, path, {"solver", "rest_density", "smoothing", "iterations", "viscosity", "relaxation",
+                         "pressure_stiffness", "near_pressure_stiffness"});
+    FluidMaterial f;
+    fluid_solver_ = Reader::find(v, "solver");
+    if (fluid_solver_) {
+      const std::string name = fluid_solver_->is_string() ? fluid_solver_->get<std::string>() : "";
+      if (name == "sph") f.solver = FluidSolver::sph;
+      else if (name != "pbf")
+        in_.fail(join(path, "solver"), fluid_solver_,
+                 "must be \"pbf\" (position-based fluids) or \"sph\" (force-based SPH)");
+    }
+    if (!scene_.bodies.empty()) {
+      if (f.solver == FluidSolver::sph)
+        in_.fail(join(path, "solver"), fluid_solver_,
+                 "the sph solver does not couple with rigid bodies; use \"pbf\" for coupling (and it cannot hold "
+                 "rigid bodies yet either: remove the bodies or the fluid)");
       in_.fail(path, &v, "a fluid cannot hold rigid bodies yet (the fluid-body coupling is not built); "
                          "remove the bodies or the fluid");
-    FluidMaterial f;
-    if (const json* solver = Reader::find(v, "solver")) {
-      const std::string name = solver->is_string() ? solver->get<std::string>() : "";
-      if (name == "sph")
-        in_.fail(join(path, "solver"), solver, "the force-based SPH solver is not built yet; use \"pbf\"");
-      if (name != "pbf") in_.fail(join(path, "solver"), solver, "must be \"pbf\" (position-based fluids)");
     }
+    const bool sph = f.solver == FluidSolver::sph;
+    auto only_for = [&](const char* key, bool allowed, const char* solver) {
+      if (const json* x = Reader::find(v, key); x && !allowed)
+        in_.fail(join(path, key), x, std::string("belongs to the ") + solver + " solver only (solver is \"" +
+                                         fluid_solver_name(f.solver) + "\"); remove it or set \"solver\": \"" +
+                                         solver + "\"");
+    };
+    only_for("iterations", !sph, "pbf");
+    only_for("relaxation", !sph, "pbf");
+    only_for("pressure_stiffness", sph, "sph");
+    only_for("near_pressure_stiffness", sph, "sph");
     f.rest_density = in_.optional_number(v, path, "rest_density", scene_.small_density, kPositive);
     constexpr Rule kSmoothing{[](double x) { return x >= 1.0 && x <= 4.0; }, "must be in [1, 4] (h in particle spacings)"};
     f.smoothing = in_.optional_number(v, path, "smoothing", f.smoothing, kSmoothing);
@@ -244,7 +269,18 @@ class SceneReader {
       if (n > 100) in_.fail(join(path, "iterations"), it, "must be in [1, 100]");
       f.iterations = int(n);
     }
-    f.viscosity = in_.optional_number(v, path, "viscosity", f.viscosity, kUnitClosed);
+    if (sph) {
+      constexpr Rule kAlpha{[](double x) { return x >= 0 && x <= 1; },
+                            "must be in [0, 1] (sph: alpha of the viscosity mu = alpha c / h)"};
+      f.viscosity = in_.optional_number(v, path, "viscosity", kSphDefaultViscosity, kAlpha);
+      if (const json* k = Reader::find(v, "pressure_stiffness"))
+        f.pressure_stiffness = in_.number(*k, join(path, "pressure_stiffness"), kPositive);
+      if (const json* k = Reader::find(v, "near_pressure_stiffness"))
+        f.near_pressure_stiffness = in_.number(*k, join(path, "near_pressure_stiffness"), kNonNegative);
+    } else {
+      constexpr Rule kXsph{[](double x) { return x >= 0 && x <= 1; }, "must be in [0, 1] (pbf: XSPH's c)"};
+      f.viscosity = in_.optional_number(v, path, "viscosity", f.viscosity, kXsph);
+    }
     f.relaxation = in_.optional_number(v, path, "relaxation", f.relaxation, kPositive);
     scene_.fluid = f;
   }
@@ -361,6 +397,7 @@ class SceneReader {
 
   Reader in_;
   Scene scene_;
+  const json* fluid_solver_ = nullptr;  // small.fluid.solver, named in later refusals
 };
 
 }  // namespace
@@ -377,6 +414,7 @@ const char* body_shape_name(BodyShape shape) {
 const char* fluid_solver_name(FluidSolver solver) {
   switch (solver) {
     case FluidSolver::pbf: return "pbf";
+    case FluidSolver::sph: return "sph";
   }
   return "?";
 }

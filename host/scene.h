@@ -68,7 +68,10 @@ struct RigidBody {
 
 // The small particles as a liquid instead of grains (docs/scenes.md,
 // "small.fluid"; docs/physics.md, "The fluid").
-enum class FluidSolver { pbf };  // position-based fluids (Macklin & Mueller 2013)
+enum class FluidSolver {
+  pbf,  // position-based fluids (Macklin & Mueller 2013)
+  sph,  // force-based, weakly compressible SPH (the GPU SPH reference's formulation)
+};
 const char* fluid_solver_name(FluidSolver solver);
 
 struct FluidMaterial {
@@ -76,9 +79,14 @@ struct FluidMaterial {
   float rest_density = 0.0f;  // rho0, areal kg/m^2 (default: small.density)
   float smoothing = 2.0f;     // h as a multiple of the particle spacing 2 r
   int iterations = 4;         // solver iterations per step
-  float viscosity = 0.01f;    // XSPH coefficient c, in [0, 1]
-  float relaxation = 0.01f;   // PBF's epsilon, in units of 1 / spacing^2
+  float viscosity = 0.01f;    // pbf: XSPH coefficient c; sph: alpha, mu = alpha c / h; in [0, 1]
+  float relaxation = 0.01f;   // pbf: PBF's epsilon, in units of 1 / spacing^2
+  // sph: k of P = k (rho - rho0) and k_near of P_near = k_near rho_near,
+  // m^2/s^2; empty: derived from the sound speed (host/fluid_sph.h).
+  std::optional<float> pressure_stiffness, near_pressure_stiffness;
 };
+// The sph solver's default viscosity alpha (the pbf default is above).
+inline constexpr float kSphDefaultViscosity = 0.3f;
 
 struct Scene {
   std::string source;  // file name used in messages ("<string>" when parsed from text)

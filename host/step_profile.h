@@ -28,11 +28,12 @@ enum class Phase {
   body_reactions,    // waiting for the device's rigid-body reaction sums
   bodies,            // Box2D's step
   sync_integration,  // sync 2: waiting for the small integration
-  fluid_density,     // the fluid's density constraints (PBF's lambda), every iteration
+  fluid_density,     // the fluid's densities: PBF's constraints (lambda), every iteration; sph's rho, rho_near
   fluid_correction,  // the fluid's position corrections and walls, every iteration
   fluid_viscosity,   // the fluid's velocities from the corrected positions, and XSPH
+  fluid_force,       // sph: pressure, near-pressure, walls and viscosity, and the symplectic Euler step
 };
-inline constexpr std::size_t kPhaseCount = std::size_t(Phase::fluid_viscosity) + 1;
+inline constexpr std::size_t kPhaseCount = std::size_t(Phase::fluid_force) + 1;
 
 // Each phase's id (the --report key) and the label of its trace spans.
 template <>
@@ -54,7 +55,8 @@ struct EnumNames<Phase> {
       std::pair{Phase::sync_integration, "sync_integration"},
       std::pair{Phase::fluid_density, "fluid_density"},
       std::pair{Phase::fluid_correction, "fluid_correction"},
-      std::pair{Phase::fluid_viscosity, "fluid_viscosity"}};
+      std::pair{Phase::fluid_viscosity, "fluid_viscosity"},
+      std::pair{Phase::fluid_force, "fluid_force"}};
   static_assert(table.size() == kPhaseCount);
 };
 inline constexpr std::array<const char*, kPhaseCount> kPhaseLabels{
@@ -71,9 +73,10 @@ inline constexpr std::array<const char*, kPhaseCount> kPhaseLabels{
     "wait for the device's body reactions",
     "rigid bodies: Box2D step",
     "sync 2: wait for the small integration",
-    "fluid: density constraints",
+    "fluid: densities (pbf: constraints)",
     "fluid: position corrections",
-    "fluid: velocities and viscosity"};
+    "fluid: velocities and viscosity",
+    "fluid: forces and integration (sph)"};
 inline const char* phase_label(Phase phase) { return kPhaseLabels[std::size_t(phase)]; }
 
 // Wall-clock milliseconds of each phase of the last step.

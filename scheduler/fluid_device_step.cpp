@@ -8,9 +8,12 @@
 // step ends when both are done (docs/execution.md, "The fluid"). The fluid
 // and the large particles do not meet yet, so nothing is exchanged between
 // the two sides mid-step. The gpu mode has no large particles in a fluid
-// scene (api/simulation.cpp refuses them).
+// scene (api/simulation.cpp refuses them). The sph solver's step
+// (host/fluid_sph.h) runs the same way, its passes as sph_density and
+// sph_force.
 #include "host/cl_fluid_pipeline.h"
 #include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
 #include "host/reference.h"
 #include "scheduler/large_parallel.h"
 #include "scheduler/host_stepper.h"
@@ -27,7 +30,8 @@ class FluidDeviceStepper final : public HostStepper {
                      MemoryMode memory)
       : HostStepper(scene, physics),
         hetero_(hetero),
-        fluid_(device, make_fluid_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
+        sph_(scene.fluid->solver == FluidSolver::sph),
+        fluid_(device, sph_ ? make_sph_setup(scene, physics) : make_fluid_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
                memory),
         large_step_(large_, 0, physics) {
     fluid_.upload(small_);
@@ -74,12 +78,14 @@ class FluidDeviceStepper final : public HostStepper {
     large = large_;
   }
   std::string description() const override {
-    return std::string(hetero_ ? "hetero (fluid: position-based fluids on " : "gpu (fluid: position-based fluids on ") +
-           fluid_.device().name + (hetero_ ? "; large particles on the oneTBB pool)" : ")");
+    return std::string(hetero_ ? "hetero (fluid: " : "gpu (fluid: ") +
+           (sph_ ? "force-based SPH on " : "position-based fluids on ") + fluid_.device().name +
+           (hetero_ ? "; large particles on the oneTBB pool)" : ")");
   }
 
  private:
   bool hetero_;
+  bool sph_;
   ClFluidPipeline fluid_;
   LargeParallel large_step_;
 };

@@ -4,8 +4,13 @@
 // keep their granular contacts with each other and the walls, and are
 // boundaries of the fluid, which pushes them back (docs/physics.md,
 // "Coupling with large particles"): their contacts run beside the fluid's
-// step, their integration after it, with the fluid's force added.
+// step, their integration after it, with the fluid's force added. With the
+// sph solver (host/fluid_sph.h) the small particles' step is SphSolver's,
+// over the same dispatch; it has no large particles (the scene refuses them).
+#include <optional>
+
 #include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
 #include "host/reference.h"
 #include "scheduler/host_stepper.h"
 #include "scheduler/large_parallel.h"
@@ -34,9 +39,11 @@ class FluidStepper final : public HostStepper {
   FluidStepper(const Scene& scene, const PhysicsParams& physics, bool pool)
       : HostStepper(scene, physics),
         pool_(pool),
-        fluid_(scene, physics),
         dispatch_(pool ? pool_fluid_dispatch() : serial_fluid_dispatch()),
-        large_step_(large_, 0, physics) {}
+        large_step_(large_, 0, physics) {
+    if (scene.fluid->solver == FluidSolver::sph) sph_.emplace(scene, physics);
+    else pbf_.emplace(scene, physics);
+  }
 
   void step(const StepContext& context) override {
     profile_.clear();
@@ -44,11 +51,13 @@ class FluidStepper final : public HostStepper {
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     const bool coupled = !large_.position.empty() && !small_.position.empty();
     auto small_side = [&] {
-      if (coupled)
-        small_failure = fluid_.step(small_, large_, context.walls, dispatch_, small_next_, cells_, profile_,
-                                    fluid_force_);
+      if (sph_)
+        small_failure = sph_->step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
+      else if (coupled)
+        small_failure = pbf_->step(small_, large_, context.walls, dispatch_, small_next_, cells_, profile_,
+                                   fluid_force_);
       else
-        small_failure = fluid_.step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
+        small_failure = pbf_->step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
     };
     auto large_contacts = [&] {
       PhaseTimer t(profile_, Phase::large_large);
@@ -99,13 +108,14 @@ class FluidStepper final : public HostStepper {
   }
 
   std::string description() const override {
-    return pool_ ? "cpu (oneTBB pool; fluid: position-based fluids)"
-                 : "reference (single-threaded host; fluid: position-based fluids)";
+    const std::string fluid = sph_ ? "fluid: force-based SPH" : "fluid: position-based fluids";
+    return pool_ ? "cpu (oneTBB pool; " + fluid + ")" : "reference (single-threaded host; " + fluid + ")";
   }
 
  private:
   bool pool_;
-  PbfSolver fluid_;
+  std::optional<PbfSolver> pbf_;  // one of the two, as the scene's solver says
+  std::optional<SphSolver> sph_;
   FluidDispatch dispatch_;
   LargeParallel large_step_;
   std::vector<hs_float2> large_force_, fluid_force_;

@@ -27,7 +27,8 @@ constexpr std::pair<std::string_view, Phase> kCommandPhases[] = {
     // small pipeline's kernels above.
     {"fluid_predict", Phase::integrate_small},   {"fluid_lambda", Phase::fluid_density},
     {"fluid_correct", Phase::fluid_correction},  {"fluid_velocity", Phase::fluid_viscosity},
-    {"fluid_finish", Phase::fluid_viscosity},
+    {"fluid_finish", Phase::fluid_viscosity},    {"sph_density", Phase::fluid_density},
+    {"sph_force", Phase::fluid_force},
 };
 
 }  // namespace

@@ -71,6 +71,55 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
   expect_every_mode_matches(s, 80);
 }
 
+// The sph solver in every mode (its kernels: sph_density, sph_force).
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithTheSphSolver) {
+  expect_every_mode_matches(load_scene(scene_path("dam_break_sph.json")), 60);
+  expect_every_mode_matches(load_scene(scene_path("hydrostatic_sph.json")), 40);
+}
+
+// The sph solver with a random fluid in a rocking tank: the walls' velocity
+// enters its viscosity, their motion its wall pressure.
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithTheSphSolverInARockingTank) {
+  Scene s = test::empty_scene();
+  s.small_radius = 0.005f;
+  s.fluid = FluidMaterial{};
+  s.fluid->solver = FluidSolver::sph;
+  s.fluid->viscosity = 0.2f;
+  s.fluid->rest_density = 1000.0f;
+  s.gravity = {0.0f, -9.81f};
+  s.domain_min = {-0.3f, -0.3f};
+  s.domain_max = {0.3f, 0.3f};
+  test::add_box(s, -0.2f, -0.2f, 0.2f, 0.2f);
+  WallMotion rock;
+  rock.rotation_amplitude = 0.2f;
+  rock.period = 0.5f;
+  s.walls.back().motion = rock;
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> jitter(-0.001f, 0.001f), speed(-0.3f, 0.3f);
+  const float d = 2.0f * s.small_radius;
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 24; ++i)
+      s.small.push_back({-0.19f + d * (float(i) + 0.5f) + jitter(rng), -0.19f + d * (float(j) + 0.5f) + jitter(rng),
+                         speed(rng), speed(rng)});
+  expect_every_mode_matches(s, 80);
+}
+
+// The sph solver's passes fill the density and force phases in every mode,
+// from the host's timers or the device's events.
+TEST(FluidDevice, TheSphSolverFillsItsPhasesInEveryMode) {
+  const Scene scene = load_scene(scene_path("dam_break_sph.json"));
+  for (Mode mode : {Mode::reference, Mode::cpu, Mode::gpu, Mode::hetero}) {
+    Simulation sim(scene, {mode, ""});
+    test::run(sim, 3);
+    const StepProfile& p = sim.last_profile();
+    for (Phase phase : {Phase::grid_build, Phase::fluid_density, Phase::fluid_force})
+      EXPECT_GT(p[phase], 0.0) << mode_name(mode) << ": " << name_of(phase);
+    for (Phase phase : {Phase::fluid_correction, Phase::fluid_viscosity, Phase::small_collision})
+      EXPECT_EQ(p[phase], 0.0) << mode_name(mode) << ": " << name_of(phase);
+    EXPECT_NE(sim.description().find("force-based SPH"), std::string::npos) << sim.description();
+  }
+}
+
 // A too-fast particle stops the device run with its id, keeping the state
 // before the step, as in the cpu mode.
 TEST(FluidDevice, ATooFastParticleStopsTheDeviceRunAndKeepsTheLastGoodState) {

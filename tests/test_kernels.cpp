@@ -15,6 +15,8 @@
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
 #include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
+#include "cl/fluid_sph.h"
 #include "host/reference.h"
 
 namespace hetsim {
@@ -25,7 +27,8 @@ const std::map<std::string, std::set<std::string>> kKernelsByFile = {
      {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "grid_rows", "sort_runs", "collide_small", "collide_bodies_small", "permute_small",
       "integrate_small"}},
     {"large_pipeline.cl", {"large_small_count", "large_forces", "reaction_rank", "merge_reactions", "integrate_large"}},
-    {"fluid_pipeline.cl", {"fluid_lambda", "fluid_correct", "fluid_xsph", "fluid_predict", "fluid_velocity", "fluid_finish"}},
+    {"fluid_pipeline.cl", {"fluid_lambda", "fluid_correct", "fluid_xsph", "fluid_predict", "fluid_velocity", "fluid_finish",
+                           "sph_density", "sph_force"}},
 };
 
 TEST(Kernels, EveryKernelBuildsAndIsNamed) {
@@ -241,6 +244,112 @@ TEST(Kernels, FluidPassesMatchTheHostBitForBit) {
   EXPECT_TRUE(same_bits(device_density, density));
   EXPECT_TRUE(same_bits(device_corrected, corrected));
   EXPECT_TRUE(same_bits(device_velocity, velocity));
+}
+
+// The sph solver's two passes on the device give the host's bits, on its
+// dam break in mid-surge (150 host steps) in a tank whose walls move, so
+// the walls' velocity and pressure both take part.
+TEST(Kernels, SphPassesMatchTheHostBitForBit) {
+  const DeviceInfo device = select_device("");
+  Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/dam_break_sph.json");
+  WallMotion motion;
+  motion.velocity = {0.05f, 0.02f};
+  motion.angular_velocity = 0.3f;
+  motion.pivot = {0.25f, 0.15f};
+  scene.walls[0].motion = motion;
+  const PhysicsParams physics = derive_physics(scene);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.01);
+  SmallState state = initial_small_state(scene), next;
+  SphSolver solver(scene, physics);
+  {
+    CellGrid scratch;
+    StepProfile profile;
+    for (int s = 0; s < 150; ++s) {
+      ASSERT_EQ(solver.step(state, walls, serial_fluid_dispatch(), next, scratch, profile), HS_NO_FAILURE);
+      std::swap(state, next);
+    }
+  }
+  const FluidSetup setup = make_sph_setup(scene, physics);
+  hs_fluid_params p = setup.params;
+  const hs_sph_params sph = *setup.sph;
+  const std::size_t n = state.position.size();
+  p.count = int(n);
+  p.wall_count = int(walls.size());
+  CellGrid cells;
+  build_grid_reference(p.grid, state.position, state.id, cells);
+  std::vector<float> density(n), near(n);
+  std::vector<hs_float2> position(n), velocity(n);
+  for (std::size_t i = 0; i < n; ++i)
+    density[i] = hs_sph_density(int(i), state.position.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                cells.cell_count.data(), cells.cell_particles.data(), walls.data(),
+                                setup.wall_table.data(), p, sph, &near[i]);
+  int pushed_by_walls = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    hs_float2 from_walls;
+    const hs_float2 a = hs_sph_pressure_acceleration(
+        int(i), state.position.data(), density.data(), near.data(), cells.cell_of.data(), cells.cell_start.data(),
+        cells.cell_count.data(), cells.cell_particles.data(), walls.data(), setup.wall_table.data(), p, sph,
+        &from_walls);
+    if (from_walls.x != 0.0f || from_walls.y != 0.0f) ++pushed_by_walls;
+    hs_float2 contact;
+    velocity[i] = hs_sph_advance(int(i), state.position.data(), state.velocity.data(), a, cells.cell_of.data(),
+                                 cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
+                                 walls.data(), setup.wall_table.data(), p, &position[i], &contact);
+  }
+  EXPECT_GT(pushed_by_walls, 30) << "the walls push on the liquid";
+  EXPECT_GT(std::count_if(density.begin(), density.end(), [&](float r) { return r > sph.rest_density; }), 100)
+      << "the state is compressed somewhere";
+
+  hs_small_params small{};
+  small.grid = make_small_grid(scene);
+  small.count = int(n);
+  cl::Context context(device.device);
+  cl::CommandQueue queue(context, device.device);
+  cl::Program program = build_program(context, device, "fluid_pipeline.cl");
+  const cl::Buffer position_in = input_buffer(context, state.position),
+                   velocity_in = input_buffer(context, state.velocity), ids = input_buffer(context, state.id),
+                   cell_of = input_buffer(context, cells.cell_of), cell_start = input_buffer(context, cells.cell_start),
+                   cell_count = input_buffer(context, cells.cell_count),
+                   cell_particles = input_buffer(context, cells.cell_particles), walls_in = input_buffer(context, walls),
+                   table = input_buffer(context, setup.wall_table),
+                   params = input_buffer(context, std::vector<hs_fluid_params>{p}),
+                   sph_params = input_buffer(context, std::vector<hs_sph_params>{sph}),
+                   small_params = input_buffer(context, std::vector<hs_small_params>{small}),
+                   density_in = input_buffer(context, density), near_in = input_buffer(context, near);
+  cl::Buffer density_out(context, CL_MEM_WRITE_ONLY, n * sizeof(float));
+  cl::Buffer near_out(context, CL_MEM_WRITE_ONLY, n * sizeof(float));
+  cl::Buffer position_out(context, CL_MEM_WRITE_ONLY, n * sizeof(hs_float2));
+  cl::Buffer velocity_out(context, CL_MEM_WRITE_ONLY, n * sizeof(hs_float2));
+  const cl_uint no_failure = HS_NO_FAILURE;
+  const cl_int outside_init[2] = {0, 0x7fffffff};
+  cl::Buffer status(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sizeof no_failure, const_cast<cl_uint*>(&no_failure));
+  cl::Buffer outside(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sizeof outside_init,
+                     const_cast<cl_int*>(outside_init));
+  const cl::NDRange global((n + 63) / 64 * 64), local(64);
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer>(program, "sph_density")(
+      cl::EnqueueArgs(queue, global, local), position_in, cell_of, cell_start, cell_count, cell_particles, walls_in,
+      table, params, sph_params, density_out, near_out);
+  // The force pass reads the host's densities: each pass is checked on its own.
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer>(program, "sph_force")(
+      cl::EnqueueArgs(queue, global, local), position_in, velocity_in, density_in, near_in, ids, cell_of, cell_start,
+      cell_count, cell_particles, walls_in, table, params, sph_params, small_params, position_out, velocity_out,
+      status, outside);
+  std::vector<float> device_density(n), device_near(n);
+  std::vector<hs_float2> device_position(n), device_velocity(n);
+  cl_uint device_status = 0;
+  queue.enqueueReadBuffer(density_out, CL_TRUE, 0, n * sizeof(float), device_density.data());
+  queue.enqueueReadBuffer(near_out, CL_TRUE, 0, n * sizeof(float), device_near.data());
+  queue.enqueueReadBuffer(position_out, CL_TRUE, 0, n * sizeof(hs_float2), device_position.data());
+  queue.enqueueReadBuffer(velocity_out, CL_TRUE, 0, n * sizeof(hs_float2), device_velocity.data());
+  queue.enqueueReadBuffer(status, CL_TRUE, 0, sizeof device_status, &device_status);
+  EXPECT_TRUE(same_bits(device_density, density));
+  EXPECT_TRUE(same_bits(device_near, near));
+  EXPECT_TRUE(same_bits(device_position, position));
+  EXPECT_TRUE(same_bits(device_velocity, velocity));
+  EXPECT_EQ(device_status, cl_uint(HS_NO_FAILURE));
 }
 
 TEST(Kernels, CellIndexNeverClampsIntoBorderCells) {

@@ -333,7 +333,7 @@ TEST(Phases, EveryModeFillsThePhasesItRuns) {
     EXPECT_EQ(p[Phase::merge] > 0.0, merged) << mode_name(mode);
     EXPECT_EQ(p[Phase::sync_grid] > 0.0, mode == Mode::hetero) << mode_name(mode);
     EXPECT_EQ(p[Phase::sort], 0.0) << mode_name(mode) << ": no sorting asked for";
-    for (Phase phase : {Phase::fluid_density, Phase::fluid_correction, Phase::fluid_viscosity}) {
+    for (Phase phase : {Phase::fluid_density, Phase::fluid_correction, Phase::fluid_viscosity, Phase::fluid_force}) {
       EXPECT_EQ(p[phase], 0.0) << mode_name(mode) << ": grains have no " << name_of(phase);
     }
     // Serial phases lie inside the step.

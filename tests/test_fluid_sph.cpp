@@ -1,0 +1,262 @@
+// The fluid's sph solver (docs/physics.md, "The sph solver"): its derived
+// constants and refusals, the validation cases (a hydrostatic column, the
+// dam break against Martin & Moyce, momentum) and its determinism on the
+// host. The device's bits: tests/test_kernels.cpp (each pass) and
+// tests/test_fluid_device.cpp (every mode).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "host/errors.h"
+#include "host/fluid_sph.h"
+#include "host/physics.h"
+#include "tests/test_support.h"
+
+namespace hetsim {
+namespace {
+
+std::string scene_path(const std::string& name) { return std::string(HETSIM_SOURCE_DIR) + "/scenes/" + name; }
+
+// A square of liquid, 20 by 20 particles of radius 5 mm, without walls or
+// gravity, with the sph solver.
+Scene free_sph_blob() {
+  Scene s = test::empty_scene();
+  s.small_radius = 0.005f;
+  s.fluid = FluidMaterial{};
+  s.fluid->solver = FluidSolver::sph;
+  s.fluid->viscosity = kSphDefaultViscosity;
+  s.fluid->rest_density = 1000.0f;
+  const float d = 2.0f * s.small_radius;
+  for (int j = 0; j < 20; ++j)
+    for (int i = 0; i < 20; ++i) s.small.push_back({-0.1f + d * (float(i) + 0.5f), -0.1f + d * (float(j) + 0.5f), 0, 0});
+  return s;
+}
+
+TEST(FluidSph, ConstantsAreDerivedFromTheSoundSpeed) {
+  const Scene scene = load_scene(scene_path("hydrostatic_sph.json"));
+  ASSERT_EQ(scene.fluid->solver, FluidSolver::sph);
+  EXPECT_EQ(scene.fluid->viscosity, kSphDefaultViscosity);
+  const SphConstants c = sph_constants(scene);
+  const double fall = std::sqrt(2.0 * 9.81 * 0.24);  // the domain's height
+  EXPECT_NEAR(c.sound_speed / (10.0 * fall), 1.0, 1e-6);  // the domain is in float
+  EXPECT_NEAR(c.stiffness / (100.0 * fall * fall), 1.0, 1e-6);
+  EXPECT_NEAR(c.near_stiffness, kSphNearFraction * c.stiffness, 1e-9);
+  EXPECT_NEAR(c.h, 2.0 * 2.0 * scene.small_radius, 1e-9);
+  EXPECT_NEAR(c.viscosity_rate, kSphDefaultViscosity * c.sound_speed / c.h, 1e-6);
+  const PhysicsParams physics = derive_physics(scene);
+  EXPECT_NEAR(physics.dt, kSphCourant * c.h / c.sound_speed, 1e-9);
+  // A given k sets the sound speed, c = sqrt(k), and k_near follows it.
+  Scene given = scene;
+  given.fluid->pressure_stiffness = 400.0f;
+  const SphConstants g = sph_constants(given);
+  EXPECT_NEAR(g.sound_speed, 20.0, 1e-9);
+  EXPECT_NEAR(g.near_stiffness, kSphNearFraction * 400.0, 1e-9);
+  given.fluid->near_pressure_stiffness = 0.0f;
+  EXPECT_EQ(sph_constants(given).near_stiffness, 0.0);
+  // pbf keeps its own defaults.
+  EXPECT_EQ(load_scene(scene_path("hydrostatic.json")).fluid->viscosity, FluidMaterial{}.viscosity);
+}
+
+// The sph fields as given in a scene file.
+TEST(FluidSph, ItsFieldsAreRead) {
+  const Scene s = parse_scene(R"({"domain": {"min": [0, 0], "max": [1, 1]}, "material": {"stiffness": 1e4,
+    "restitution": 0.5}, "small": {"radius": 0.01, "density": 1000, "particles": [[0.5, 0.5, 0, 0]],
+    "fluid": {"solver": "sph", "pressure_stiffness": 900, "near_pressure_stiffness": 3, "viscosity": 0.05}}})",
+                              "sph.json");
+  ASSERT_TRUE(s.fluid);
+  EXPECT_EQ(s.fluid->solver, FluidSolver::sph);
+  EXPECT_EQ(s.fluid->pressure_stiffness, 900.0f);
+  EXPECT_EQ(s.fluid->near_pressure_stiffness, 3.0f);
+  EXPECT_EQ(s.fluid->viscosity, 0.05f);
+  EXPECT_STREQ(fluid_solver_name(s.fluid->solver), "sph");
+  const SphConstants c = sph_constants(s);
+  EXPECT_NEAR(c.sound_speed, 30.0, 1e-9);
+  EXPECT_NEAR(c.near_stiffness, 3.0, 1e-9);
+}
+
+// A still scene without gravity has no speed to derive k from: k is asked
+// for, and once given it also sets the step.
+TEST(FluidSph, AStillSceneNeedsAStiffnessAndAGivenStepIsBoundedByTheSoundSpeed) {
+  Scene s = free_sph_blob();
+  s.source = "still.json";
+  try {
+    derive_physics(s);
+    FAIL() << "no error";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "small.fluid.pressure_stiffness") << e.what();
+    EXPECT_NE(std::string(e.what()).find("still.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("give pressure_stiffness"), std::string::npos) << e.what();
+  }
+  s.fluid->pressure_stiffness = 100.0f;  // c = 10 m/s
+  const double h = 4.0 * s.small_radius;
+  EXPECT_NEAR(derive_physics(s).dt, kSphCourant * h / 10.0, 1e-9);
+  s.dt = float(1.5 * h / 10.0);
+  try {
+    derive_physics(s);
+    FAIL() << "a step over h / c was taken";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "dt") << e.what();
+    EXPECT_NE(std::string(e.what()).find("h / c"), std::string::npos) << e.what();
+  }
+  s.dt = float(0.5 * h / 10.0);
+  EXPECT_EQ(derive_physics(s).dt, s.dt);
+}
+
+// A scene built in code with large particles, and Z-order sorting, are
+// refused with the way out.
+TEST(FluidSph, LargeParticlesAndSortingAreRefused) {
+  Scene s = free_sph_blob();
+  s.source = "blob.json";
+  s.dt = 1e-4f;
+  s.fluid->pressure_stiffness = 100.0f;
+  EXPECT_THROW(Simulation(s, {Mode::cpu, "", 0, true, SortMode::incremental}), Error);
+  s.large_density = 500.0f;
+  s.large = {{0.3f, 0.3f, 0.0f, 0.0f, 0.02f}};
+  for (Mode mode : {Mode::reference, Mode::cpu}) {
+    try {
+      Simulation sim(s, {mode, ""});
+      FAIL() << mode_name(mode) << " ran sph with large particles";
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("blob.json"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("\"pbf\""), std::string::npos) << msg;
+    }
+  }
+}
+
+// Without walls and gravity a blob with random velocities keeps its
+// momentum: every pair term of the pressure and the viscosity is minus its
+// partner's, bit for bit.
+TEST(FluidSph, MomentumIsConservedWithoutWallsAndGravity) {
+  Scene s = free_sph_blob();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> speed(-0.2f, 0.2f);
+  for (SmallParticle& p : s.small) {
+    p.vx = 0.1f + speed(rng);
+    p.vy = speed(rng);
+  }
+  Simulation sim(s, {Mode::reference, ""});
+  auto momentum = [&] {
+    double px = 0.0, py = 0.0, magnitude = 0.0;
+    for (const ParticleRecord& p : sim.particles()) {
+      px += p.vx;
+      py += p.vy;
+      magnitude += std::hypot(p.vx, p.vy);
+    }
+    return std::array<double, 3>{px, py, magnitude};
+  };
+  const auto before = momentum();
+  for (int i = 0; i < 300; ++i) sim.step();
+  const auto after = momentum();
+  EXPECT_NEAR(after[0], before[0], 1e-4 * before[2]);
+  EXPECT_NEAR(after[1], before[1], 1e-4 * before[2]);
+  EXPECT_LT(after[2], before[2]) << "the viscosity damps the relative motion";
+}
+
+// The pool's passes give the reference's bits at 1, 2 and 4 threads.
+TEST(FluidSph, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
+  const Scene scene = load_scene(scene_path("dam_break_sph.json"));
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = test::run(reference, 200);
+  for (int threads : {1, 2, 4}) {
+    Simulation sim(scene, {Mode::cpu, "", threads});
+    EXPECT_EQ(test::first_difference(test::run(sim, 200), expected), "") << threads << " threads";
+  }
+}
+
+// A column at rest in a tank: within 1 % of rest density inside, and the
+// bottom wall carries its weight, rho0 g H per unit width (as the pbf test
+// FluidValidation.HydrostaticColumnHoldsRestDensityAndItsWeight measures).
+TEST(FluidSphValidation, HydrostaticColumnHoldsRestDensityAndItsWeight) {
+  const Scene scene = load_scene(scene_path("hydrostatic_sph.json"));
+  const PhysicsParams physics = derive_physics(scene);
+  SphSolver solver(scene, physics);
+  SmallState state = initial_small_state(scene), next;
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  const FluidDispatch serial = serial_fluid_dispatch();
+  CellGrid cells;
+  StepProfile profile;
+  const int steps = int(0.4 / physics.dt), averaged = int(0.1 / physics.dt);
+  double force_y = 0.0;
+  for (int s = 0; s < steps; ++s) {
+    ASSERT_EQ(solver.step(state, walls, serial, next, cells, profile), HS_NO_FAILURE) << "step " << s;
+    std::swap(state, next);
+    if (s >= steps - averaged) force_y += solver.last_wall_force().y;
+  }
+  force_y /= averaged;
+  float top = -1e9f, fastest = 0.0f;
+  for (std::size_t i = 0; i < state.position.size(); ++i) {
+    top = std::max(top, state.position[i].y);
+    fastest = std::max(fastest, std::hypot(state.velocity[i].x, state.velocity[i].y));
+  }
+  const double rho0 = scene.fluid->rest_density, g = 9.81, width = 0.1;
+  const double height = top + scene.small_radius;  // the bottom wall is at y = 0
+  std::vector<float> density;
+  solver.relative_density(state, walls, density);
+  double sum = 0.0;
+  int inside = 0;
+  for (std::size_t i = 0; i < density.size(); ++i) {
+    if (state.position[i].y > top - solver.params().h) continue;  // the free surface lacks neighbours
+    sum += density[i];
+    ++inside;
+  }
+  const double mean = sum / inside;
+  const double expected = rho0 * g * height * width;
+  std::printf("sph hydrostatic: mean rho / rho0' - 1 = %.5f over %d particles, bottom force / (rho0 g H W) = %.4f, "
+              "fastest %.4f m/s, %d steps of %.3g s\n",
+              mean - 1.0, inside, force_y / expected, fastest, steps, double(physics.dt));
+  RecordProperty("mean_density_deviation", std::to_string(mean - 1.0));
+  RecordProperty("bottom_force_ratio", std::to_string(force_y / expected));
+  EXPECT_LE(std::abs(mean - 1.0), 0.01) << "mean rho / rho0 = " << mean << " over " << inside << " particles";
+  EXPECT_LE(std::abs(force_y / expected - 1.0), 0.05)
+      << "the bottom carries " << force_y << " N/m; rho0 g H W = " << expected << " (H = " << height << " m)";
+  EXPECT_LT(fastest, 0.05f) << "a column at rest";
+}
+
+// (T, Z) points of a CSV file whose comment lines start with '#'.
+std::vector<std::pair<double, double>> read_points(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::pair<double, double>> points;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'T') continue;
+    std::istringstream row(line);
+    double t = 0, z = 0;
+    char comma = 0;
+    if (row >> t >> comma >> z) points.push_back({t, z});
+  }
+  return points;
+}
+
+// The front of the dam break with sph, Z = x/a at T = t sqrt(2g/a), within
+// 10 % of Martin & Moyce for T <= 2.5, at the resolution of the pbf test.
+TEST(FluidSphValidation, DamBreakFrontFollowsMartinAndMoyce) {
+  const auto data = read_points(std::string(HETSIM_SOURCE_DIR) + "/tests/data/martin_moyce_1952.csv");
+  ASSERT_EQ(data.size(), 5u);
+  Simulation sim(load_scene(scene_path("dam_break_sph.json")), {Mode::cpu, ""});
+  const double a = 0.1, g = 9.81, time_scale = std::sqrt(2.0 * g / a);
+  int checked = 0;
+  for (const auto& [T, Z] : data) {
+    if (T > 2.5) continue;
+    while (sim.time() * time_scale < T) sim.step();
+    float front = 0.0f;
+    for (const ParticleRecord& p : sim.particles()) front = std::max(front, p.x + p.radius);
+    const double z = front / a;
+    std::printf("sph dam break: T = %.3f, Z = %.3f, measured %.3f\n", T, z, Z);
+    EXPECT_LE(std::abs(z - Z) / Z, 0.10) << "T = " << T << ": Z = " << z << ", measured " << Z;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+}
+
+}  // namespace
+}  // namespace hetsim
