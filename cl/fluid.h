@@ -13,6 +13,7 @@
 #include "cl/types.h"
 #include "cl/contact.h"
 #include "cl/grid.h"
+#include "cl/integrate.h"
 
 /* W_spiky2(r) = 6/(pi h^2) (1 - r/h)^2 and W_spiky3(r) = 10/(pi h^2) (1 - r/h)^3
  * for r < h, 0 beyond; each integrates to 1 over the plane. */
@@ -195,6 +196,18 @@ HS_FN hs_float2 hs_fluid_pair_correction(int i, HS_GLOBAL const hs_float2* posit
     }
   }
   return dx;
+}
+
+/* The blow-up check of a fluid particle's step from `start` to x with
+ * velocity v: a non-finite value, or a step longer than sqrt(max_move2);
+ * the hs_failure code (HS_NO_FAILURE when all is well). */
+HS_FN unsigned int hs_fluid_step_failure(hs_float2 x, hs_float2 v, hs_float2 start, unsigned int id,
+                                         float max_move2) {
+  hs_float2 step = x - start;
+  if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
+    return hs_failure(id, HS_STEP_NON_FINITE);
+  if (step.x * step.x + step.y * step.y > max_move2) return hs_failure(id, HS_STEP_TOO_FAST);
+  return HS_NO_FAILURE;
 }
 
 /* The factor that caps a correction's length at p.max_correction (1 when

@@ -141,12 +141,8 @@ __kernel void sph_force(__global const float2* position, __global const float2* 
                             &x, &contact);
   position_out[i] = x;
   velocity_out[i] = v;
-  float2 moved = x - position[i];
-  float radius2 = sph->max_move * sph->max_move;
-  if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
-    atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_NON_FINITE));
-  else if (moved.x * moved.x + moved.y * moved.y > radius2)
-    atomic_min(&status[0], hs_failure((unsigned int)ids[i], HS_STEP_TOO_FAST));
+  unsigned int failure = hs_fluid_step_failure(x, v, position[i], (unsigned int)ids[i], sph->max_move * sph->max_move);
+  if (failure != HS_NO_FAILURE) atomic_min(&status[0], failure);
   if (hs_cell_index(small->grid, x) < 0) {
     atomic_inc(&outside[0]);
     atomic_min(&outside[1], ids[i]);

@@ -193,6 +193,15 @@ FluidDispatch serial_fluid_dispatch() {
   return d;
 }
 
+hs_fluid_params fluid_pass_setup(const FluidSetup& setup, const SmallState& state, std::span<const hs_wall> walls,
+                                 CellGrid& cells) {
+  hs_fluid_params p = setup.params;
+  p.count = int(state.position.size());
+  p.wall_count = int(walls.size());
+  build_grid_reference(p.grid, state.position, state.id, cells);
+  return p;
+}
+
 PbfSolver::PbfSolver(const Scene& scene, const PhysicsParams& physics) : setup_(make_fluid_setup(scene, physics)) {}
 
 unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall> walls,
@@ -395,11 +404,8 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
 
 void PbfSolver::relative_density(const SmallState& state, std::span<const hs_wall> walls,
                                    std::vector<float>& out) const {
-  hs_fluid_params p = setup_.params;
-  p.count = int(state.position.size());
-  p.wall_count = int(walls.size());
   CellGrid cells;
-  build_grid_reference(p.grid, state.position, state.id, cells);
+  const hs_fluid_params p = fluid_pass_setup(setup_, state, walls, cells);
   out.resize(state.position.size());
   for (std::size_t i = 0; i < state.position.size(); ++i)
     hs_fluid_lambda(int(i), state.position.data(), cells.cell_of.data(), cells.cell_start.data(),

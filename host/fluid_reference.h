@@ -71,6 +71,12 @@ struct FluidDispatch {
 };
 FluidDispatch serial_fluid_dispatch();
 
+// The parameters of one pass over `state` (count and wall_count set) and
+// the reference's grid of its positions in `cells`: for the solvers'
+// diagnostics (relative_density).
+hs_fluid_params fluid_pass_setup(const FluidSetup& setup, const SmallState& state, std::span<const hs_wall> walls,
+                                 CellGrid& cells);
+
 class PbfSolver {
  public:
   PbfSolver(const Scene& scene, const PhysicsParams& physics);

@@ -109,35 +109,26 @@ unsigned int SphSolver::step(const SmallState& current, std::span<const hs_wall>
         wall_part_[i] += contact;
         next.position[i] = x;
         next.velocity[i] = v;
-        const hs_float2 moved = x - current.position[i];
-        unsigned int failure = HS_NO_FAILURE;
-        if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
-          failure = hs_failure(unsigned(current.id[i]), HS_STEP_NON_FINITE);
-        else if (moved.x * moved.x + moved.y * moved.y > radius2)
-          failure = hs_failure(unsigned(current.id[i]), HS_STEP_TOO_FAST);
-        failure_[i] = failure;
+        failure_[i] = hs_fluid_step_failure(x, v, current.position[i], unsigned(current.id[i]), radius2);
       }
     });
   }
-  // Slot order: the same sums at any thread count.
-  unsigned int failure = HS_NO_FAILURE;
-  double fx = 0.0, fy = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    failure = std::min(failure, failure_[i]);
-    fx += wall_part_[i].x;
-    fy += wall_part_[i].y;
+  // Slot order: the same sum at any thread count.
+  double force[2] = {0.0, 0.0};
+  for (const hs_float2& a : wall_part_) {
+    force[0] += a.x;
+    force[1] += a.y;
   }
-  wall_force_ = {float(fx * p.mass), float(fy * p.mass)};
+  wall_force_ = {float(force[0] * p.mass), float(force[1] * p.mass)};
+  unsigned int failure = HS_NO_FAILURE;  // the lowest code: the lowest id's
+  for (const unsigned int f : failure_) failure = std::min(failure, f);
   return failure;
 }
 
 void SphSolver::relative_density(const SmallState& state, std::span<const hs_wall> walls,
                                  std::vector<float>& out) const {
-  hs_fluid_params p = setup_.params;
-  p.count = int(state.position.size());
-  p.wall_count = int(walls.size());
   CellGrid cells;
-  build_grid_reference(p.grid, state.position, state.id, cells);
+  const hs_fluid_params p = fluid_pass_setup(setup_, state, walls, cells);
   out.resize(state.position.size());
   for (std::size_t i = 0; i < state.position.size(); ++i) {
     float near;

@@ -5,10 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numbers>
-#include <random>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,27 +14,13 @@
 #include "host/errors.h"
 #include "host/fluid_reference.h"
 #include "host/physics.h"
+#include "tests/fluid_checks.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
 namespace {
 
 std::string scene_path(const std::string& name) { return std::string(HETSIM_SOURCE_DIR) + "/scenes/" + name; }
-
-// (T, Z) points of a CSV file whose comment lines start with '#'.
-std::vector<std::pair<double, double>> read_points(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<std::pair<double, double>> points;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#' || line[0] == 'T') continue;
-    std::istringstream row(line);
-    double t = 0, z = 0;
-    char comma = 0;
-    if (row >> t >> comma >> z) points.push_back({t, z});
-  }
-  return points;
-}
 
 // A block of fluid particles on the lattice, nx by ny, from (x0, y0).
 void add_block(Scene& s, float x0, float y0, int nx, int ny) {
@@ -89,63 +72,20 @@ TEST(FluidValidation, HydrostaticColumnHoldsRestDensityAndItsWeight) {
   const Scene scene = load_scene(scene_path("hydrostatic.json"));
   const PhysicsParams physics = derive_physics(scene);
   PbfSolver solver(scene, physics);
-  SmallState state = initial_small_state(scene), next;
-  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
-  const FluidDispatch serial = serial_fluid_dispatch();
-  CellGrid cells;
-  StepProfile profile;
-  const int steps = int(0.4 / physics.dt), averaged = int(0.1 / physics.dt);
-  double force_y = 0.0;
-  for (int s = 0; s < steps; ++s) {
-    ASSERT_EQ(solver.step(state, walls, serial, next, cells, profile), HS_NO_FAILURE) << "step " << s;
-    std::swap(state, next);
-    if (s >= steps - averaged) force_y += solver.last_wall_force().y;
-  }
-  force_y /= averaged;
-  float top = -1e9f, fastest = 0.0f;
-  for (std::size_t i = 0; i < state.position.size(); ++i) {
-    top = std::max(top, state.position[i].y);
-    fastest = std::max(fastest, std::hypot(state.velocity[i].x, state.velocity[i].y));
-  }
-  const double rho0 = scene.fluid->rest_density, g = 9.81, width = 0.1;
-  const double height = top + scene.small_radius;  // the bottom wall is at y = 0
-  std::vector<float> density;
-  solver.relative_density(state, walls, density);
-  double sum = 0.0;
-  int inside = 0;
-  for (std::size_t i = 0; i < density.size(); ++i) {
-    if (state.position[i].y > top - solver.params().h) continue;  // the free surface lacks neighbours
-    sum += density[i];
-    ++inside;
-  }
-  const double mean = sum / inside;
-  const double expected = rho0 * g * height * width;
-  RecordProperty("mean_density_deviation", std::to_string(mean - 1.0));
-  RecordProperty("bottom_force_ratio", std::to_string(force_y / expected));
-  EXPECT_LE(std::abs(mean - 1.0), 0.01) << "mean rho / rho0 = " << mean << " over " << inside << " particles";
-  EXPECT_LE(std::abs(force_y / expected - 1.0), 0.05)
-      << "the bottom carries " << force_y << " N/m; rho0 g H W = " << expected << " (H = " << height << " m)";
-  EXPECT_LT(fastest, 0.05f) << "a column at rest";
+  const test::Column c = test::settle_column(scene, physics, solver);
+  RecordProperty("mean_density_deviation", std::to_string(c.mean_density - 1.0));
+  RecordProperty("bottom_force_ratio", std::to_string(c.bottom_force / c.weight));
+  test::expect_column_at_rest(c);
 }
 
 // The front of the dam break, Z = x/a at T = t sqrt(2g/a), within 10 % of
 // Martin & Moyce's measurements for T <= 2.5 (tests/data/martin_moyce_1952.csv).
 TEST(FluidValidation, DamBreakFrontFollowsMartinAndMoyce) {
-  const auto data = read_points(std::string(HETSIM_SOURCE_DIR) + "/tests/data/martin_moyce_1952.csv");
-  ASSERT_EQ(data.size(), 5u);
-  Simulation sim(load_scene(scene_path("dam_break.json")), {Mode::cpu, ""});
-  const double a = 0.1, g = 9.81, time_scale = std::sqrt(2.0 * g / a);
-  int checked = 0;
-  for (const auto& [T, Z] : data) {
-    if (T > 2.5) continue;
-    while (sim.time() * time_scale < T) sim.step();
-    float front = 0.0f;
-    for (const ParticleRecord& p : sim.particles()) front = std::max(front, p.x + p.radius);
-    const double z = front / a;
-    EXPECT_LE(std::abs(z - Z) / Z, 0.10) << "T = " << T << ": Z = " << z << ", measured " << Z;
-    ++checked;
-  }
-  EXPECT_EQ(checked, 3);
+  const std::vector<test::FrontPoint> front = test::dam_break_front(load_scene(scene_path("dam_break.json")));
+  ASSERT_EQ(front.size(), 3u);
+  for (const test::FrontPoint& f : front)
+    EXPECT_LE(std::abs(f.simulated - f.measured) / f.measured, 0.10)
+        << "T = " << f.T << ": Z = " << f.simulated << ", measured " << f.measured;
 }
 
 // The dam break runs on until it has hit the far wall and sloshed back: no
@@ -206,29 +146,10 @@ Scene free_blob() {
 // Without walls and gravity, a blob with random velocities keeps its
 // momentum: every pair term is antisymmetric.
 TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
-  Scene s = free_blob();
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<float> speed(-0.2f, 0.2f);
-  for (SmallParticle& p : s.small) {
-    p.vx = 0.1f + speed(rng);
-    p.vy = speed(rng);
-  }
-  Simulation sim(s, {Mode::reference, ""});
-  auto momentum = [&] {
-    double px = 0.0, py = 0.0, magnitude = 0.0;
-    for (const ParticleRecord& p : sim.particles()) {
-      px += p.vx;
-      py += p.vy;
-      magnitude += std::hypot(p.vx, p.vy);
-    }
-    return std::array<double, 3>{px, py, magnitude};
-  };
-  const auto before = momentum();
-  for (int i = 0; i < 300; ++i) sim.step();
-  const auto after = momentum();
-  EXPECT_NEAR(after[0], before[0], 1e-4 * before[2]);
-  EXPECT_NEAR(after[1], before[1], 1e-4 * before[2]);
-  EXPECT_LT(after[2], before[2]) << "XSPH damps the relative motion";
+  const test::Momentum m = test::run_with_random_velocities(free_blob(), 3);
+  EXPECT_NEAR(m.after[0], m.before[0], 1e-4 * m.before[2]);
+  EXPECT_NEAR(m.after[1], m.before[1], 1e-4 * m.before[2]);
+  EXPECT_LT(m.after[2], m.before[2]) << "XSPH damps the relative motion";
 }
 
 // Large particles in a fluid scene keep their granular contacts with each

@@ -47,12 +47,13 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnTheHydrostaticColumn) {
 
 // A small random fluid: a jittered block with random velocities in a box
 // whose walls move (a rocking tank), some particles near the walls.
-TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
+Scene random_fluid_in_a_rocking_tank(FluidSolver solver, float viscosity, unsigned seed) {
   Scene s = test::empty_scene();
   s.small_radius = 0.005f;
   s.fluid = FluidMaterial{};
+  s.fluid->solver = solver;
   s.fluid->rest_density = 1000.0f;
-  s.fluid->viscosity = 0.05f;
+  s.fluid->viscosity = viscosity;
   s.gravity = {0.0f, -9.81f};
   s.domain_min = {-0.3f, -0.3f};
   s.domain_max = {0.3f, 0.3f};
@@ -61,14 +62,18 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
   rock.rotation_amplitude = 0.2f;
   rock.period = 0.5f;
   s.walls.back().motion = rock;
-  std::mt19937 rng(11);
+  std::mt19937 rng(seed);
   std::uniform_real_distribution<float> jitter(-0.001f, 0.001f), speed(-0.3f, 0.3f);
   const float d = 2.0f * s.small_radius;
   for (int j = 0; j < 16; ++j)
     for (int i = 0; i < 24; ++i)
       s.small.push_back({-0.19f + d * (float(i) + 0.5f) + jitter(rng), -0.19f + d * (float(j) + 0.5f) + jitter(rng),
                          speed(rng), speed(rng)});
-  expect_every_mode_matches(s, 80);
+  return s;
+}
+
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
+  expect_every_mode_matches(random_fluid_in_a_rocking_tank(FluidSolver::pbf, 0.05f, 11), 80);
 }
 
 // The sph solver in every mode (its kernels: sph_density, sph_force).
@@ -80,28 +85,7 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithTheSphSolver) {
 // The sph solver with a random fluid in a rocking tank: the walls' velocity
 // enters its viscosity, their motion its wall pressure.
 TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithTheSphSolverInARockingTank) {
-  Scene s = test::empty_scene();
-  s.small_radius = 0.005f;
-  s.fluid = FluidMaterial{};
-  s.fluid->solver = FluidSolver::sph;
-  s.fluid->viscosity = 0.2f;
-  s.fluid->rest_density = 1000.0f;
-  s.gravity = {0.0f, -9.81f};
-  s.domain_min = {-0.3f, -0.3f};
-  s.domain_max = {0.3f, 0.3f};
-  test::add_box(s, -0.2f, -0.2f, 0.2f, 0.2f);
-  WallMotion rock;
-  rock.rotation_amplitude = 0.2f;
-  rock.period = 0.5f;
-  s.walls.back().motion = rock;
-  std::mt19937 rng(13);
-  std::uniform_real_distribution<float> jitter(-0.001f, 0.001f), speed(-0.3f, 0.3f);
-  const float d = 2.0f * s.small_radius;
-  for (int j = 0; j < 16; ++j)
-    for (int i = 0; i < 24; ++i)
-      s.small.push_back({-0.19f + d * (float(i) + 0.5f) + jitter(rng), -0.19f + d * (float(j) + 0.5f) + jitter(rng),
-                         speed(rng), speed(rng)});
-  expect_every_mode_matches(s, 80);
+  expect_every_mode_matches(random_fluid_in_a_rocking_tank(FluidSolver::sph, 0.2f, 13), 80);
 }
 
 // The sph solver's passes fill the density and force phases in every mode,

@@ -156,6 +156,20 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
+// `steps` serial steps of a fluid solver (PbfSolver or SphSolver) with the
+// walls fixed; false at a failure.
+template <class Solver>
+bool advance_serially(Solver& solver, const std::vector<hs_wall>& walls, int steps, SmallState& state) {
+  SmallState next;
+  CellGrid scratch;
+  StepProfile profile;
+  for (int s = 0; s < steps; ++s) {
+    if (solver.step(state, walls, serial_fluid_dispatch(), next, scratch, profile) != HS_NO_FAILURE) return false;
+    std::swap(state, next);
+  }
+  return true;
+}
+
 // The fluid's three passes on the device give the host's bits, on a dam
 // break in mid-surge (the host has advanced it 150 steps).
 TEST(Kernels, FluidPassesMatchTheHostBitForBit) {
@@ -163,23 +177,13 @@ TEST(Kernels, FluidPassesMatchTheHostBitForBit) {
   const Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/dam_break.json");
   const PhysicsParams physics = derive_physics(scene);
   const std::vector<hs_wall> walls = walls_at(scene, 0.0);
-  SmallState state = initial_small_state(scene), next;
-  {
-    PbfSolver solver(scene, physics);
-    CellGrid scratch;
-    StepProfile profile;
-    for (int s = 0; s < 150; ++s) {
-      ASSERT_EQ(solver.step(state, walls, serial_fluid_dispatch(), next, scratch, profile), HS_NO_FAILURE);
-      std::swap(state, next);
-    }
-  }
+  SmallState state = initial_small_state(scene);
+  PbfSolver solver(scene, physics);
+  ASSERT_TRUE(advance_serially(solver, walls, 150, state));
   const FluidSetup setup = make_fluid_setup(scene, physics);
-  hs_fluid_params p = setup.params;
   const std::size_t n = state.position.size();
-  p.count = int(n);
-  p.wall_count = int(walls.size());
   CellGrid cells;
-  build_grid_reference(p.grid, state.position, state.id, cells);
+  const hs_fluid_params p = fluid_pass_setup(setup, state, walls, cells);
   // Starts a little off the current positions, so keep_inside has work.
   std::vector<hs_float2> start(n);
   for (std::size_t i = 0; i < n; ++i) start[i] = state.position[i] - state.velocity[i] * p.dt;
@@ -259,24 +263,14 @@ TEST(Kernels, SphPassesMatchTheHostBitForBit) {
   scene.walls[0].motion = motion;
   const PhysicsParams physics = derive_physics(scene);
   const std::vector<hs_wall> walls = walls_at(scene, 0.01);
-  SmallState state = initial_small_state(scene), next;
+  SmallState state = initial_small_state(scene);
   SphSolver solver(scene, physics);
-  {
-    CellGrid scratch;
-    StepProfile profile;
-    for (int s = 0; s < 150; ++s) {
-      ASSERT_EQ(solver.step(state, walls, serial_fluid_dispatch(), next, scratch, profile), HS_NO_FAILURE);
-      std::swap(state, next);
-    }
-  }
+  ASSERT_TRUE(advance_serially(solver, walls, 150, state));
   const FluidSetup setup = make_sph_setup(scene, physics);
-  hs_fluid_params p = setup.params;
   const hs_sph_params sph = *setup.sph;
   const std::size_t n = state.position.size();
-  p.count = int(n);
-  p.wall_count = int(walls.size());
   CellGrid cells;
-  build_grid_reference(p.grid, state.position, state.id, cells);
+  const hs_fluid_params p = fluid_pass_setup(setup, state, walls, cells);
   std::vector<float> density(n), near(n);
   std::vector<hs_float2> position(n), velocity(n);
   for (std::size_t i = 0; i < n; ++i)
