@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "host/errors.h"
+#include "host/fluid_sph.h"
 #include "host/physics.h"
 #include "tests/test_support.h"
 
@@ -107,22 +108,27 @@ TEST(FluidDevice, TheSphSolverFillsItsPhasesInEveryMode) {
 // A too-fast particle stops the device run with its id, keeping the state
 // before the step, as in the cpu mode.
 TEST(FluidDevice, ATooFastParticleStopsTheDeviceRunAndKeepsTheLastGoodState) {
-  Scene s = load_scene(scene_path("hydrostatic.json"));
-  const float dt = derive_physics(s).dt;
-  s.dt = dt;  // a given dt: the default would shrink to the fast particle's speed
-  s.small[5].vx = 3.0f * s.small_radius / dt;
-  for (Mode mode : {Mode::gpu, Mode::hetero}) {
-    Simulation sim(s, {mode, ""});
-    const float x = sim.small_particle(5).x;
-    try {
-      sim.step();
-      FAIL() << mode_name(mode) << ": no blow-up detected";
-    } catch (const BlowUpError& e) {
-      EXPECT_NE(std::string(e.what()).find("fluid particle may move at most its radius"), std::string::npos)
-          << e.what();
+  for (const char* name : {"hydrostatic.json", "hydrostatic_sph.json"}) {  // pbf, then sph
+    Scene s = load_scene(scene_path(name));
+    const float dt = derive_physics(s).dt;
+    // Given dt and k: the defaults would follow the fast particle's speed.
+    s.dt = dt;
+    if (s.fluid->solver == FluidSolver::sph) s.fluid->pressure_stiffness = float(sph_constants(s).stiffness);
+    s.small[5].vx = 3.0f * s.small_radius / dt;
+    for (Mode mode : {Mode::reference, Mode::gpu, Mode::hetero}) {
+      Simulation sim(s, {mode, ""});
+      const float x = sim.small_particle(5).x;
+      try {
+        sim.step();
+        FAIL() << name << ", " << mode_name(mode) << ": no blow-up detected";
+      } catch (const BlowUpError& e) {
+        EXPECT_EQ(e.id(), 5) << name << ", " << mode_name(mode);
+        EXPECT_NE(std::string(e.what()).find("fluid particle may move at most its radius"), std::string::npos)
+            << e.what();
+      }
+      EXPECT_EQ(sim.steps_taken(), 0);
+      EXPECT_EQ(sim.small_particle(5).x, x);
     }
-    EXPECT_EQ(sim.steps_taken(), 0);
-    EXPECT_EQ(sim.small_particle(5).x, x);
   }
 }
 

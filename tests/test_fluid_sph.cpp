@@ -62,6 +62,20 @@ TEST(FluidSph, ConstantsAreDerivedFromTheSoundSpeed) {
   EXPECT_EQ(load_scene(scene_path("hydrostatic.json")).fluid->viscosity, FluidMaterial{}.viscosity);
 }
 
+// The walls' share of W_spiky3 (the near density's table): half the kernel
+// at the wall, none from h on, its slope the share's derivative, and less
+// than W_spiky2's share away from the wall (W_spiky3 is the narrower).
+TEST(FluidSph, TheHalfPlaneShareOfTheNearKernelAndItsSlopeAgree) {
+  EXPECT_NEAR(fluid_half_plane_share(0.0, 3), 0.5, 1e-6);
+  EXPECT_EQ(fluid_half_plane_share(1.0, 3), 0.0);
+  for (double q : {0.05, 0.3, 0.6, 0.9}) {
+    const double e = 1e-4;
+    const double slope = (fluid_half_plane_share(q + e, 3) - fluid_half_plane_share(q - e, 3)) / (2 * e);
+    EXPECT_NEAR(fluid_half_plane_slope(q, 3), slope, 1e-3) << "q = " << q;
+    EXPECT_LT(fluid_half_plane_share(q, 3), fluid_half_plane_share(q)) << "q = " << q;
+  }
+}
+
 // The sph fields as given in a scene file.
 TEST(FluidSph, ItsFieldsAreRead) {
   const Scene s = parse_scene(R"({"domain": {"min": [0, 0], "max": [1, 1]}, "material": {"stiffness": 1e4,
