@@ -5,6 +5,7 @@
 #include "host/cl_runtime.h"
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
+#include "host/fluid_reference.h"
 #include "scheduler/parallel.h"
 #include "scheduler/stepper.h"
 
@@ -143,6 +144,18 @@ void Simulation::step() {
 }
 
 std::vector<BodyRecord> Simulation::bodies() const { return rigid_ ? rigid_->records() : std::vector<BodyRecord>{}; }
+
+std::vector<float> Simulation::fluid_relative_density() {
+  if (!scene_.fluid) return {};
+  SmallState small;
+  LargeState large;
+  engine_->stepper->read_state(small, large);
+  const std::vector<hs_wall> walls = walls_now();
+  std::vector<float> by_slot, by_id(small.position.size());
+  PbfSolver(scene_, physics_).relative_density(small, walls, by_slot);
+  for (std::size_t s = 0; s < by_slot.size(); ++s) by_id[std::size_t(small.id[s])] = by_slot[s];
+  return by_id;
+}
 
 std::vector<hs_wall> Simulation::walls_now() const { return rigid_ ? rigid_->walls() : walls_at(scene_, time()); }
 

@@ -1,6 +1,7 @@
 #include "apps/output.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -72,6 +73,29 @@ void write_report_json(const std::string& path, Simulation& sim, const RunSummar
         {"max_small", summary.outside_max.small_count},
         {"max_large", summary.outside_max.large_count}}},
   };
+  // What a user waits for: wall seconds of stepping per simulated second.
+  double stepping_ms = 0.0;
+  for (double t : summary.step_ms) stepping_ms += t;
+  if (summary.steps > 0)
+    report["wall_s_per_simulated_s"] = stepping_ms * 1e-3 / (double(summary.steps) * double(sim.physics().dt));
+  const std::vector<float> density = sim.fluid_relative_density();
+  if (!density.empty()) {
+    // The free surface reads below rest (the kernel reaches out of the
+    // liquid), so the compression is the error a solver answers for.
+    double sum = 0.0, deviation = 0.0, compression = 0.0;
+    float lo = density.front(), hi = density.front();
+    for (float d : density) {
+      sum += d;
+      deviation += std::abs(double(d) - 1.0);
+      compression += std::max(double(d) - 1.0, 0.0);
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+    const double n = double(density.size());
+    report["fluid"] = {{"relative_density",
+                        {{"mean", sum / n}, {"mean_abs_deviation", deviation / n},
+                         {"mean_compression", compression / n}, {"min", lo}, {"max", hi}}}};
+  }
   if (!summary.error.empty()) report["error"] = summary.error;
   // Every phase, in every mode (0 where a mode has no such work): the
   // median over the steps.

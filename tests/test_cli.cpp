@@ -61,6 +61,25 @@ TEST(Cli, RunWritesTheCsvAndTheReport) {
   }
 }
 
+TEST(Cli, AFluidReportHoldsItsDensityAndTheWallTimePerSimulatedSecond) {
+  const std::string report = temp_path("fluid_report.json");
+  const Result r = run_cli("run " + scene("hydrostatic.json") + " --steps 20 --mode cpu --quiet --report " + report);
+  ASSERT_EQ(r.status, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(report));
+  const nlohmann::json& density = j["fluid"]["relative_density"];
+  // The column starts on its rest lattice: near rest density, the free
+  // surface's particles below it.
+  EXPECT_NEAR(density["mean"].get<double>(), 1.0, 0.05);
+  EXPECT_LT(density["mean_abs_deviation"].get<double>(), 0.05);
+  EXPECT_LT(density["mean_compression"].get<double>(), 0.01);
+  EXPECT_LT(density["min"].get<double>(), density["max"].get<double>());
+  EXPECT_GT(j["wall_s_per_simulated_s"].get<double>(), 0.0);
+  // A granular report has no fluid section.
+  const std::string grains = temp_path("grains_report.json");
+  ASSERT_EQ(run_cli("run " + scene("head_on.json") + " --steps 5 --quiet --mode reference --report " + grains).status, 0);
+  EXPECT_FALSE(nlohmann::json::parse(std::ifstream(grains)).contains("fluid"));
+}
+
 TEST(Cli, GpuAndReferenceWriteTheSameCsv) {
   const std::string a = temp_path("same_gpu.csv"), b = temp_path("same_ref.csv");
   ASSERT_EQ(run_cli("run " + scene("head_on.json") + " --steps 400 --quiet --out " + a).status, 0);

@@ -63,6 +63,12 @@ class Simulation {
   double kinetic_energy();
   std::array<double, 2> momentum();  // of the particles
 
+  // A fluid scene's density now relative to rest, rho_i / rho0', of every
+  // small particle in id order (empty for grains), the walls counted as the
+  // boundary (docs/physics.md, "The fluid"); large particles and bodies are
+  // left out, so beside them it reads low.
+  std::vector<float> fluid_relative_density();
+
   // The free rigid bodies now (empty when the scene has none), and the
   // reaction the particles put on body b in the last step (force x, y and
   // torque about its centre of mass).
