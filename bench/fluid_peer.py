@@ -28,7 +28,6 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -81,7 +80,6 @@ def run_hetsim(hetsim, spacing, threads, times, tmp):
 
 PYSPH_DRIVER = r'''
 import json, sys, time
-import numpy as np
 from pysph.examples.dam_break_2d import DamBreak2D
 from pysph.solver.utils import iter_output
 times, out = json.loads(sys.argv[1]), sys.argv[2]
