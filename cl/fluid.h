@@ -111,16 +111,88 @@ HS_FN float hs_fluid_disk_share(hs_float2 x, hs_float2 c, float radius, HS_GLOBA
   return share;
 }
 
-/* The sum of hs_fluid_disk_share over `count` large particles, in index
- * order, and its gradient in *grad. */
-HS_FN float hs_fluid_disks_density(hs_float2 x, HS_GLOBAL const hs_float2* centre, HS_GLOBAL const float* radius,
-                                   int count, HS_GLOBAL const float* table, hs_fluid_params p, hs_float2* grad) {
+/* The large particles as the fluid's passes see them (views, never copied
+ * between host and device): their state at the step's start and their grid
+ * (p.large_grid: cell_start and cell_count per cell, cell_index the large
+ * indices in cell order, ascending within a cell). */
+typedef struct {
+  HS_GLOBAL const hs_float2* centre;
+  HS_GLOBAL const float* radius;
+  HS_GLOBAL const hs_float2* velocity;
+  HS_GLOBAL const unsigned int* cell_start;
+  HS_GLOBAL const unsigned int* cell_count;
+  HS_GLOBAL const unsigned int* cell_index;
+  HS_GLOBAL const float* table; /* the disk table */
+} hs_fluid_disks;
+
+/* The cell of x on the large particles' grid, clamped into it (NaN counts
+ * as below): a large particle outside the domain still meets the fluid
+ * beside it. Cells are at least 2 R_max + max(h, wall_gap) wide, so every
+ * large particle within R + max(h, wall_gap) of x is in the 3x3 block
+ * around x's cell (clamping both sides keeps them within one cell). */
+HS_FN int hs_fluid_large_cell(hs_grid g, hs_float2 x) {
+  float fx = hs_floor((x.x - g.origin_x) * g.inv_cell_size);
+  float fy = hs_floor((x.y - g.origin_y) * g.inv_cell_size);
+  fx = fx > 0.0f ? fx : 0.0f;
+  fy = fy > 0.0f ? fy : 0.0f;
+  fx = fx < (float)(g.nx - 1) ? fx : (float)(g.nx - 1);
+  fy = fy < (float)(g.ny - 1) ? fy : (float)(g.ny - 1);
+  return (int)fy * g.nx + (int)fx;
+}
+
+/* Whether large-grid cells a and b are neighbours (or the same). */
+HS_FN int hs_fluid_large_near(hs_grid g, int a, int b) {
+  int dx = a % g.nx - b % g.nx, dy = a / g.nx - b / g.nx;
+  return dx >= -1 && dx <= 1 && dy >= -1 && dy <= 1;
+}
+
+/* The fluid-grid cells [x0, x1] x [y0, y1] that large particle (c, R)
+ * gathers its reaction over: those under c +- (R + p.large_reach). */
+HS_FN void hs_fluid_gather_span(hs_float2 c, float radius, hs_fluid_params p, int* x0, int* x1, int* y0, int* y1) {
+  float reach = radius + p.large_reach;
+  hs_cell_span(c.x - reach, c.x + reach, p.grid.origin_x, p.grid.inv_cell_size, p.grid.nx, x0, x1);
+  hs_cell_span(c.y - reach, c.y + reach, p.grid.origin_y, p.grid.inv_cell_size, p.grid.ny, y0, y1);
+}
+
+/* Whether fluid-grid cell `cell` (a particle's cell_of) is one that large
+ * particle (c, R) gathers over. A fluid particle meets a large particle
+ * only where this holds and the large particle is in the 3x3 block of its
+ * large-grid cell: the same pairs on the fluid's side and the large
+ * particle's, so every push has its reaction (the span's margin, h beyond
+ * the reach, covers the drift since the grid was built). */
+HS_FN int hs_fluid_in_gather(int cell, hs_float2 c, float radius, hs_fluid_params p) {
+  if (cell < 0) return 0;
+  int x0, x1, y0, y1;
+  hs_fluid_gather_span(c, radius, p, &x0, &x1, &y0, &y1);
+  int cx = cell % p.grid.nx, cy = cell / p.grid.nx;
+  return cx >= x0 && cx <= x1 && cy >= y0 && cy <= y1;
+}
+
+/* The runs of cell_index of the large particles in the 3x3 block around
+ * x's large cell (empty without large particles): visited in order, the
+ * rows bottom to top and ascending index within a cell. */
+HS_FN void hs_fluid_disk_runs(hs_float2 x, hs_fluid_disks d, hs_fluid_params p, unsigned int* begin,
+                              unsigned int* end) {
+  hs_block_runs(p.large_count > 0 ? hs_fluid_large_cell(p.large_grid, x) : -1, p.large_grid, d.cell_start,
+                d.cell_count, begin, end);
+}
+
+/* The sum of hs_fluid_disk_share over the large particles that meet a fluid
+ * particle at x in fluid cell `cell`, in the block's order, and its gradient
+ * in *grad. */
+HS_FN float hs_fluid_disks_density(hs_float2 x, int cell, hs_fluid_disks d, hs_fluid_params p, hs_float2* grad) {
   float share = 0.0f;
   hs_float2 g = hs_make_float2(0.0f, 0.0f);
-  for (int k = 0; k < count; ++k) {
-    hs_float2 gk;
-    share += hs_fluid_disk_share(x, centre[k], radius[k], table, p, &gk);
-    g += gk;
+  unsigned int begin[3], end[3];
+  hs_fluid_disk_runs(x, d, p, begin, end);
+  for (int k = 0; k < 3; ++k) {
+    for (unsigned int s = begin[k]; s < end[k]; ++s) {
+      int l = (int)d.cell_index[s];
+      if (!hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p)) continue;
+      hs_float2 gk;
+      share += hs_fluid_disk_share(x, d.centre[l], d.radius[l], d.table, p, &gk);
+      g += gk;
+    }
   }
   *grad = g;
   return share;
@@ -223,38 +295,51 @@ HS_FN hs_float2 hs_fluid_correction(int i, HS_GLOBAL const hs_float2* position, 
   return dx;
 }
 
-/* Keeps a centre at least p.wall_gap outside every large particle, in
- * index order, each pushing it along the line from its centre; the push
- * of large particle `which` (0 for another) goes to *push_of_which. */
-HS_FN hs_float2 hs_fluid_keep_outside_disks(hs_float2 x, HS_GLOBAL const hs_float2* centre,
-                                            HS_GLOBAL const float* radius, int count, hs_fluid_params p, int which,
+/* Keeps a centre at least p.wall_gap outside the large particles that meet
+ * it (fluid cell `cell`, the block of x's large cell on entry), one after
+ * another in the block's order, each pushing it along the line from its
+ * centre; the push of large particle `which` (-1 for none) goes to
+ * *push_of_which. */
+HS_FN hs_float2 hs_fluid_keep_outside_disks(hs_float2 x, int cell, hs_fluid_disks d, hs_fluid_params p, int which,
                                             hs_float2* push_of_which) {
   hs_float2 push = hs_make_float2(0.0f, 0.0f);
-  for (int k = 0; k < count; ++k) {
-    hs_float2 d = x - centre[k];
-    float r2 = d.x * d.x + d.y * d.y;
-    float reach = radius[k] + p.wall_gap;
-    if (r2 < reach * reach && r2 > 0.0f) {
-      hs_float2 y = centre[k] + d * (reach / hs_sqrt(r2));
-      if (k == which) push = y - x;
-      x = y;
+  unsigned int begin[3], end[3];
+  hs_fluid_disk_runs(x, d, p, begin, end);
+  for (int k = 0; k < 3; ++k) {
+    for (unsigned int s = begin[k]; s < end[k]; ++s) {
+      int l = (int)d.cell_index[s];
+      hs_float2 c = d.centre[l];
+      if (!hs_fluid_in_gather(cell, c, d.radius[l], p)) continue;
+      hs_float2 dl = x - c;
+      float r2 = dl.x * dl.x + dl.y * dl.y;
+      float reach = d.radius[l] + p.wall_gap;
+      if (r2 < reach * reach && r2 > 0.0f) {
+        hs_float2 y = c + dl * (reach / hs_sqrt(r2));
+        if (l == which) push = y - x;
+        x = y;
+      }
     }
   }
   *push_of_which = push;
   return x;
 }
 
-/* The large particles' part of XSPH: sum_k c A_k (v_k - v_i), the boundary
- * fluid of each disk moving with its centre (large particles do not turn). */
-HS_FN hs_float2 hs_fluid_disks_drag(hs_float2 x, hs_float2 vi, HS_GLOBAL const hs_float2* centre,
-                                    HS_GLOBAL const float* radius, HS_GLOBAL const hs_float2* velocity, int count,
-                                    HS_GLOBAL const float* table, hs_fluid_params p) {
+/* The large particles' part of XSPH: sum_k c A_k (v_k - v_i) over those
+ * that meet the particle, the boundary fluid of each disk moving with its
+ * centre (large particles do not turn). */
+HS_FN hs_float2 hs_fluid_disks_drag(hs_float2 x, hs_float2 vi, int cell, hs_fluid_disks d, hs_fluid_params p) {
   hs_float2 dv = hs_make_float2(0.0f, 0.0f);
   if (!(p.viscosity > 0.0f)) return dv;
-  for (int k = 0; k < count; ++k) {
-    hs_float2 g;
-    float share = hs_fluid_disk_share(x, centre[k], radius[k], table, p, &g);
-    if (share > 0.0f) dv += (velocity[k] - vi) * (p.viscosity * share);
+  unsigned int begin[3], end[3];
+  hs_fluid_disk_runs(x, d, p, begin, end);
+  for (int k = 0; k < 3; ++k) {
+    for (unsigned int s = begin[k]; s < end[k]; ++s) {
+      int l = (int)d.cell_index[s];
+      if (!hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p)) continue;
+      hs_float2 g;
+      float share = hs_fluid_disk_share(x, d.centre[l], d.radius[l], d.table, p, &g);
+      if (share > 0.0f) dv += (d.velocity[l] - vi) * (p.viscosity * share);
+    }
   }
   return dv;
 }
@@ -327,6 +412,127 @@ HS_FN hs_float2 hs_fluid_xsph(int i, HS_GLOBAL const hs_float2* position, HS_GLO
     }
   }
   return vi + dv;
+}
+
+/* PBF's lambda_i with the walls and the large particles as boundaries. */
+HS_FN float hs_fluid_lambda_coupled(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const int* cell_of,
+                                    HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
+                                    HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                                    HS_GLOBAL const float* table, hs_fluid_disks d, hs_fluid_params p,
+                                    float* relative_density) {
+  hs_float2 grad_wall, grad_disks;
+  float wall_share = hs_fluid_wall_density(position[i], walls, table, p, &grad_wall);
+  float disk_share = hs_fluid_disks_density(position[i], cell_of[i], d, p, &grad_disks);
+  return hs_fluid_lambda_bounded(i, position, cell_of, cell_start, cell_count, cell_particles, wall_share + disk_share,
+                                 grad_wall + grad_disks, p, relative_density);
+}
+
+/* What one coupled correction of a particle leaves for the large side's
+ * gathers and the walls' force. */
+typedef struct {
+  float cap;          /* the cap's factor on the correction */
+  hs_float2 moved;    /* the position after the capped correction */
+  int disk_pushed;    /* whether a large particle pushed it */
+  hs_float2 wall_push; /* the walls' part: their share of the correction and their push */
+} hs_fluid_coupled_record;
+
+/* PBF's position correction of particle i with the walls and the large
+ * particles as boundaries, capped, then kept outside the large particles
+ * and inside the walls (on the side of `start`): the corrected position. */
+HS_FN hs_float2 hs_fluid_correct_coupled(int i, HS_GLOBAL const hs_float2* position, hs_float2 start,
+                                         HS_GLOBAL const float* lambda, HS_GLOBAL const int* cell_of,
+                                         HS_GLOBAL const unsigned int* cell_start,
+                                         HS_GLOBAL const unsigned int* cell_count,
+                                         HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                                         HS_GLOBAL const float* table, hs_fluid_disks d, hs_fluid_params p,
+                                         hs_fluid_coupled_record* record) {
+  hs_float2 dx = hs_fluid_pair_correction(i, position, lambda, cell_of, cell_start, cell_count, cell_particles, p);
+  hs_float2 grad_wall, grad_disks;
+  hs_fluid_wall_density(position[i], walls, table, p, &grad_wall);
+  hs_fluid_disks_density(position[i], cell_of[i], d, p, &grad_disks);
+  hs_float2 from_walls = grad_wall * lambda[i];
+  dx += from_walls;
+  dx += grad_disks * lambda[i];
+  float cap = hs_fluid_cap_factor(dx, p);
+  hs_float2 moved = position[i] + dx * cap;
+  hs_float2 unused;
+  hs_float2 outside = hs_fluid_keep_outside_disks(moved, cell_of[i], d, p, -1, &unused);
+  hs_float2 corrected = hs_fluid_keep_inside(outside, start, walls, p);
+  record->cap = cap;
+  record->moved = moved;
+  record->disk_pushed = (outside.x != moved.x || outside.y != moved.y) ? 1 : 0;
+  record->wall_push = from_walls + (corrected - outside);
+  return corrected;
+}
+
+/* The fluid's displacements that large particle l caused in one iteration:
+ * over the fluid cells of its gather span (rows bottom to top, within a
+ * cell the stored order: ascending id, whatever the slots), its share's
+ * gradient times lambda and the cap, and its pushes, for the particles it
+ * met in hs_fluid_correct_coupled. Summed in float, in that order. */
+HS_FN hs_float2 hs_fluid_large_reaction(int l, HS_GLOBAL const hs_float2* position, HS_GLOBAL const float* lambda,
+                                        HS_GLOBAL const float* cap, HS_GLOBAL const hs_float2* moved,
+                                        HS_GLOBAL const int* disk_pushed, HS_GLOBAL const int* cell_of,
+                                        HS_GLOBAL const unsigned int* cell_start,
+                                        HS_GLOBAL const unsigned int* cell_count,
+                                        HS_GLOBAL const unsigned int* cell_particles, hs_fluid_disks d,
+                                        hs_fluid_params p) {
+  hs_float2 c = d.centre[l];
+  float radius = d.radius[l];
+  int large_cell = hs_fluid_large_cell(p.large_grid, c);
+  int x0, x1, y0, y1;
+  hs_fluid_gather_span(c, radius, p, &x0, &x1, &y0, &y1);
+  hs_float2 sum = hs_make_float2(0.0f, 0.0f);
+  if (x0 > x1) return sum;
+  for (int y = y0; y <= y1; ++y) {
+    int row = y * p.grid.nx;
+    unsigned int begin = cell_start[row + x0], end = cell_start[row + x1] + cell_count[row + x1];
+    for (unsigned int s = begin; s < end; ++s) {
+      int i = (int)cell_particles[s];
+      hs_float2 part = hs_make_float2(0.0f, 0.0f);
+      if (hs_fluid_large_near(p.large_grid, large_cell, hs_fluid_large_cell(p.large_grid, position[i]))) {
+        hs_float2 g;
+        hs_fluid_disk_share(position[i], c, radius, d.table, p, &g);
+        part = g * lambda[i] * cap[i];
+      }
+      if (disk_pushed[i]) {
+        hs_float2 push;
+        hs_fluid_keep_outside_disks(moved[i], cell_of[i], d, p, l, &push);
+        part += push;
+      }
+      sum += part;
+    }
+  }
+  return sum;
+}
+
+/* The drag of large particle l's boundary fluid on the fluid, sum of
+ * c A (v_l - v_i) over the particles it met in hs_fluid_disks_drag, in the
+ * order of hs_fluid_large_reaction; 0 without viscosity. */
+HS_FN hs_float2 hs_fluid_large_drag(int l, HS_GLOBAL const hs_float2* position, HS_GLOBAL const hs_float2* velocity,
+                                    HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
+                                    HS_GLOBAL const unsigned int* cell_particles, hs_fluid_disks d,
+                                    hs_fluid_params p) {
+  hs_float2 sum = hs_make_float2(0.0f, 0.0f);
+  if (!(p.viscosity > 0.0f)) return sum;
+  hs_float2 c = d.centre[l];
+  float radius = d.radius[l];
+  int large_cell = hs_fluid_large_cell(p.large_grid, c);
+  int x0, x1, y0, y1;
+  hs_fluid_gather_span(c, radius, p, &x0, &x1, &y0, &y1);
+  if (x0 > x1) return sum;
+  for (int y = y0; y <= y1; ++y) {
+    int row = y * p.grid.nx;
+    unsigned int begin = cell_start[row + x0], end = cell_start[row + x1] + cell_count[row + x1];
+    for (unsigned int s = begin; s < end; ++s) {
+      int i = (int)cell_particles[s];
+      if (!hs_fluid_large_near(p.large_grid, large_cell, hs_fluid_large_cell(p.large_grid, position[i]))) continue;
+      hs_float2 g;
+      float share = hs_fluid_disk_share(position[i], c, radius, d.table, p, &g);
+      if (share > 0.0f) sum += (d.velocity[l] - velocity[i]) * (p.viscosity * share);
+    }
+  }
+  return sum;
 }
 
 #endif /* HS_CL_FLUID_H */

@@ -1,10 +1,14 @@
 /* The fluid's passes (cl/fluid.h), one work-item per particle: thin
  * kernels over the shared functions that the host reference calls, so the
- * device gives the host's bits (tests/test_kernels.cpp). The device step
- * (host/cl_fluid_pipeline.h) runs fluid_predict, the grid build of
- * small_pipeline.cl over the predicted positions, the iterations of
- * fluid_lambda and fluid_correct, then fluid_velocity and fluid_finish: the
- * expressions of PbfSolver::step (host/fluid_reference.cpp), in its order. */
+ * device gives the host's bits (tests/test_kernels.cpp,
+ * tests/test_fluid_device.cpp). The device step (host/cl_fluid_pipeline.h)
+ * runs fluid_predict, the grid build of small_pipeline.cl over the
+ * predicted positions, the iterations of fluid_lambda and fluid_correct,
+ * then fluid_velocity and fluid_finish: the expressions of PbfSolver::step
+ * (host/fluid_reference.cpp), in its order. Coupled with large particles,
+ * the _coupled passes take their place, and after each correction
+ * fluid_large_reaction, after the finish fluid_large_drag gather the
+ * reactions, one work-item per large particle. */
 #include "cl/platform.h"
 #include "cl/types.h"
 #include "cl/fluid.h"
@@ -51,6 +55,77 @@ __kernel void fluid_xsph(__global const float2* position, __global const float2*
                                   table, p);
 }
 
+/* The large particles as boundaries (hs_fluid_disks), from their buffers. */
+#define HS_DISK_ARGS                                                                                          \
+  __global const float2 *large_centre, __global const float *large_radius, __global const float2 *large_velocity, \
+      __global const unsigned int *large_start, __global const unsigned int *large_count,                     \
+      __global const unsigned int *large_index, __global const float *disk_table
+#define HS_DISKS                                                                                       \
+  {large_centre, large_radius, large_velocity, large_start, large_count, large_index, disk_table}
+
+__kernel void fluid_lambda_coupled(__global const float2* position, __global const int* cell_of,
+                                   __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                                   __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                                   __global const float* table, HS_DISK_ARGS, __constant hs_fluid_params* params,
+                                   __global float* lambda, __global float* relative_density) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  hs_fluid_disks d = HS_DISKS;
+  float density;
+  lambda[i] = hs_fluid_lambda_coupled(i, position, cell_of, cell_start, cell_count, cell_particles, walls, table, d,
+                                      p, &density);
+  relative_density[i] = density;
+}
+
+/* The corrected position, and what the reaction gather needs of it. */
+__kernel void fluid_correct_coupled(__global const float2* position, __global const float2* start,
+                                    __global const float* lambda, __global const int* cell_of,
+                                    __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                                    __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                                    __global const float* table, HS_DISK_ARGS, __constant hs_fluid_params* params,
+                                    __global float2* corrected, __global float* cap, __global float2* moved,
+                                    __global int* disk_pushed) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  hs_fluid_disks d = HS_DISKS;
+  hs_fluid_coupled_record record;
+  corrected[i] = hs_fluid_correct_coupled(i, position, start[i], lambda, cell_of, cell_start, cell_count,
+                                          cell_particles, walls, table, d, p, &record);
+  cap[i] = record.cap;
+  moved[i] = record.moved;
+  disk_pushed[i] = record.disk_pushed;
+}
+
+/* One work-item per large particle: its reaction sum of this iteration
+ * into reaction[l] (the caller offsets the buffer per iteration). */
+__kernel void fluid_large_reaction(__global const float2* position, __global const float* lambda,
+                                   __global const float* cap, __global const float2* moved,
+                                   __global const int* disk_pushed, __global const int* cell_of,
+                                   __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                                   __global const unsigned int* cell_particles, HS_DISK_ARGS,
+                                   __constant hs_fluid_params* params, int offset, __global float2* reaction) {
+  int l = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (l >= p.large_count) return;
+  hs_fluid_disks d = HS_DISKS;
+  reaction[offset + l] = hs_fluid_large_reaction(l, position, lambda, cap, moved, disk_pushed, cell_of, cell_start,
+                                                 cell_count, cell_particles, d, p);
+}
+
+/* One work-item per large particle: the drag of its boundary fluid. */
+__kernel void fluid_large_drag(__global const float2* position, __global const float2* velocity,
+                               __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                               __global const unsigned int* cell_particles, HS_DISK_ARGS,
+                               __constant hs_fluid_params* params, int offset, __global float2* reaction) {
+  int l = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (l >= p.large_count) return;
+  hs_fluid_disks d = HS_DISKS;
+  reaction[offset + l] = hs_fluid_large_drag(l, position, velocity, cell_start, cell_count, cell_particles, d, p);
+}
+
 /* Gravity and the predicted position (PbfSolver::step's first pass). */
 __kernel void fluid_predict(__global const float2* position, __global const float2* velocity,
                             __constant hs_fluid_params* params, __global float2* predicted) {
@@ -71,21 +146,13 @@ __kernel void fluid_velocity(__global const float2* predicted, __global const fl
   velocity[i] = (predicted[i] - position[i]) * p.inv_dt;
 }
 
-/* XSPH, the new state, the step's failure (lowest hs_failure code) and the
- * particles outside the small particles' grid (`outside`: count, lowest id),
- * counted on the positions kept, as the host stepper does. */
-__kernel void fluid_finish(__global const float2* predicted, __global const float2* velocity,
-                           __global const float2* position, __global const int* ids, __global const int* cell_of,
-                           __global const unsigned int* cell_start, __global const unsigned int* cell_count,
-                           __global const unsigned int* cell_particles, __global const hs_wall* walls,
-                           __global const float* table, __constant hs_fluid_params* params,
-                           __constant hs_small_params* small, __global float2* position_out,
-                           __global float2* velocity_out, __global unsigned int* status, __global int* outside) {
-  int i = get_global_id(0);
-  hs_fluid_params p = *params;
-  if (i >= p.count) return;
-  float2 v = hs_fluid_xsph(i, predicted, velocity, cell_of, cell_start, cell_count, cell_particles, walls, table, p);
-  float2 x = predicted[i];
+/* The new state of particle i (x, v), the step's failure (lowest hs_failure
+ * code) and the particles outside the small particles' grid (`outside`:
+ * count, lowest id), counted on the positions kept, as the host stepper
+ * does. */
+void finish_particle(int i, float2 x, float2 v, __global const float2* position, __global const int* ids,
+                     hs_fluid_params p, __constant hs_small_params* small, __global float2* position_out,
+                     __global float2* velocity_out, __global unsigned int* status, __global int* outside) {
   position_out[i] = x;
   velocity_out[i] = v;
   float2 step = x - position[i];
@@ -98,4 +165,38 @@ __kernel void fluid_finish(__global const float2* predicted, __global const floa
     atomic_inc(&outside[0]);
     atomic_min(&outside[1], ids[i]);
   }
+}
+
+/* XSPH and the new state (finish_particle). */
+__kernel void fluid_finish(__global const float2* predicted, __global const float2* velocity,
+                           __global const float2* position, __global const int* ids, __global const int* cell_of,
+                           __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                           __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                           __global const float* table, __constant hs_fluid_params* params,
+                           __constant hs_small_params* small, __global float2* position_out,
+                           __global float2* velocity_out, __global unsigned int* status, __global int* outside) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  float2 v = hs_fluid_xsph(i, predicted, velocity, cell_of, cell_start, cell_count, cell_particles, walls, table, p);
+  finish_particle(i, predicted[i], v, position, ids, p, small, position_out, velocity_out, status, outside);
+}
+
+/* fluid_finish with the large particles' drag. */
+__kernel void fluid_finish_coupled(__global const float2* predicted, __global const float2* velocity,
+                                   __global const float2* position, __global const int* ids,
+                                   __global const int* cell_of, __global const unsigned int* cell_start,
+                                   __global const unsigned int* cell_count,
+                                   __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                                   __global const float* table, HS_DISK_ARGS, __constant hs_fluid_params* params,
+                                   __constant hs_small_params* small, __global float2* position_out,
+                                   __global float2* velocity_out, __global unsigned int* status,
+                                   __global int* outside) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  hs_fluid_disks d = HS_DISKS;
+  float2 v = hs_fluid_xsph(i, predicted, velocity, cell_of, cell_start, cell_count, cell_particles, walls, table, p);
+  v += hs_fluid_disks_drag(predicted[i], velocity[i], cell_of[i], d, p);
+  finish_particle(i, predicted[i], v, position, ids, p, small, position_out, velocity_out, status, outside);
 }

@@ -98,7 +98,8 @@ typedef struct {
 } hs_large_params;
 
 /* Everything the fluid's passes need (cl/fluid.h). The grid's cells are at
- * least h wide. 104 bytes. */
+ * least h wide; the large particles' grid (large_grid) has cells at least
+ * 2 R_max + max(h, wall_gap) wide. 124 bytes. */
 typedef struct {
   hs_grid grid;
   float h, inv_h;
@@ -117,6 +118,9 @@ typedef struct {
   int wall_count;
   int table_size;         /* the boundary table holds table_size + 1 pairs */
   int iterations;
+  hs_grid large_grid;     /* the large particles' grid (hs_fluid_large_cell) */
+  float large_reach;      /* a large particle gathers over the fluid cells within R + large_reach */
+  int large_count;        /* large particles coupled with the fluid (0: none) */
 } hs_fluid_params;
 
 #ifndef __OPENCL_VERSION__
@@ -127,7 +131,7 @@ static_assert(sizeof(hs_body_shape) == 192, "hs_body_shape: 192 bytes, as in Ope
 static_assert(sizeof(hs_body_params) == 32, "hs_body_params: 32 bytes, as in OpenCL C");
 static_assert(sizeof(hs_cell_run) == 16, "hs_cell_run: 16 bytes, as in OpenCL C");
 static_assert(sizeof(hs_large_params) == 48, "hs_large_params: 48 bytes, as in OpenCL C");
-static_assert(sizeof(hs_fluid_params) == 96, "hs_fluid_params: 96 bytes, as in OpenCL C");
+static_assert(sizeof(hs_fluid_params) == 124, "hs_fluid_params: 124 bytes, as in OpenCL C");
 #endif
 
 #endif /* HS_CL_TYPES_H */

@@ -1,10 +1,13 @@
 #include "host/cl_fluid_pipeline.h"
 
 #include <algorithm>
+#include <cstring>
+#include <stdexcept>
 #include <utility>
 
 #include "cl/integrate.h"
 #include "host/cl_small_pipeline.h"
+#include "host/errors.h"
 
 namespace hetsim {
 namespace {
@@ -15,11 +18,49 @@ void set_args(cl::Kernel& kernel, const Args&... args) {
   (kernel.setArg(index++, args), ...);
 }
 
+std::string mib(unsigned long long bytes) { return std::to_string((bytes + (1u << 20) - 1) >> 20) + " MiB"; }
+
 }  // namespace
+
+unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t particles, std::size_t large_count,
+                                        std::size_t walls) {
+  const hs_fluid_params& p = setup.params;
+  const unsigned long long cells = std::size_t(p.grid.nx) * std::size_t(p.grid.ny);
+  const unsigned long long per_particle = 7 * sizeof(hs_float2)    // position, velocity twice; predicted,
+                                                                   // corrected, step velocity
+                                          + 7 * sizeof(cl_uint);   // id, lambda, density, cell, rank, cell list
+  const unsigned long long per_cell = 2 * sizeof(cl_uint) + 1;     // count, start, scan levels
+  unsigned long long bytes = particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) +
+                             setup.wall_table.size() * sizeof(float) + 256;
+  if (large_count > 0 && particles > 0) {
+    const unsigned long long large_cells = std::size_t(p.large_grid.nx) * std::size_t(p.large_grid.ny);
+    bytes += particles * (sizeof(hs_float2) + 2 * sizeof(cl_uint))  // moved, cap, pushed
+             + large_count * (2 * sizeof(hs_float2) + sizeof(float) + sizeof(cl_uint))  // centre, velocity, radius, index
+             + large_cells * 2 * sizeof(cl_uint)                                          // the large grid
+             + std::size_t(p.iterations + 1) * large_count * sizeof(hs_float2)           // reactions
+             + setup.disk_table.size() * sizeof(float);
+  }
+  return bytes;
+}
+
+void check_fluid_device_memory(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device) {
+  const FluidSetup setup = make_fluid_setup(scene, physics);
+  const unsigned long long need = fluid_pipeline_bytes(setup, scene.small.size(), scene.large.size(), 16);
+  const unsigned long long cells = std::size_t(setup.params.grid.nx) * std::size_t(setup.params.grid.ny);
+  const unsigned long long largest =
+      std::max<unsigned long long>(sizeof(hs_float2) * scene.small.size(), sizeof(cl_uint) * cells);
+  if (need > device.global_memory || largest > device.max_allocation) {
+    throw SceneError(scene.source, "small", std::to_string(scene.small.size()) + " fluid particles",
+                     "needs " + mib(need) + " of device memory for the fluid (largest buffer " + mib(largest) +
+                         "); device '" + device.name + "' has " + mib(device.global_memory) +
+                         " (largest allocation " + mib(device.max_allocation) +
+                         "). Use fewer particles, a smaller domain or another --device.");
+  }
+}
 
 ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, const hs_grid& small_grid,
                                  std::size_t particle_count, std::size_t wall_count, bool profiling,
-                                 MemoryMode memory)
+                                 MemoryMode memory, std::size_t large_count)
     : device_(device),
       memory_(memory),
       setup_(std::move(setup)),
@@ -32,6 +73,7 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       count_(particle_count),
       cells_(std::size_t(setup_.params.grid.nx) * std::size_t(setup_.params.grid.ny)),
       wall_capacity_(std::max<std::size_t>(wall_count, 1)),
+      large_count_(particle_count > 0 ? large_count : 0),
       group_(pick_group_size(device.device, 256)),
       scan_(context_, grid_program_, device.device, cells_),
       predict_(fluid_program_, "fluid_predict"),
@@ -41,7 +83,12 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       lambda_kernel_(fluid_program_, "fluid_lambda"),
       correct_(fluid_program_, "fluid_correct"),
       velocity_kernel_(fluid_program_, "fluid_velocity"),
-      finish_(fluid_program_, "fluid_finish") {
+      finish_(fluid_program_, "fluid_finish"),
+      lambda_coupled_(fluid_program_, "fluid_lambda_coupled"),
+      correct_coupled_(fluid_program_, "fluid_correct_coupled"),
+      reaction_kernel_(fluid_program_, "fluid_large_reaction"),
+      drag_kernel_(fluid_program_, "fluid_large_drag"),
+      finish_coupled_(fluid_program_, "fluid_finish_coupled") {
   const std::size_t vec_bytes = std::max<std::size_t>(count_ * sizeof(hs_float2), 4);
   const std::size_t word_bytes = std::max<std::size_t>(count_ * sizeof(cl_uint), 4);
   for (int b = 0; b < 2; ++b) {
@@ -77,6 +124,39 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
   small_params_host_.count = int(count_);
   log_.write("write_fluid_grid_params", grid_params_, true, 0, sizeof grid_params_host_, &grid_params_host_);
   log_.write("write_fluid_small_params", small_params_, true, 0, sizeof small_params_host_, &small_params_host_);
+  if (coupled()) {
+    const std::size_t large_cells =
+        std::size_t(setup_.params.large_grid.nx) * std::size_t(setup_.params.large_grid.ny);
+    large_centre_ = make_state_buffer(large_count_ * sizeof(hs_float2));
+    large_velocity_ = make_state_buffer(large_count_ * sizeof(hs_float2));
+    large_radius_ = make_state_buffer(large_count_ * sizeof(float));
+    large_index_ = make_state_buffer(large_count_ * sizeof(cl_uint));
+    large_start_ = make_state_buffer(large_cells * sizeof(cl_uint));
+    large_cell_count_ = make_state_buffer(large_cells * sizeof(cl_uint));
+    reaction_ = make_state_buffer(std::size_t(setup_.params.iterations + 1) * large_count_ * sizeof(hs_float2));
+    reaction_host_.resize(std::size_t(setup_.params.iterations + 1) * large_count_);
+    cap_ = device_buffer(context_, word_bytes);
+    moved_ = device_buffer(context_, vec_bytes);
+    disk_pushed_ = device_buffer(context_, word_bytes);
+    disk_table_ = cl::Buffer(context_, CL_MEM_READ_ONLY, setup_.disk_table.size() * sizeof(float));
+    log_.write("write_disk_table", disk_table_, true, 0, setup_.disk_table.size() * sizeof(float),
+               setup_.disk_table.data());
+  }
+}
+
+void ClFluidPipeline::put(const char* name, const cl::Buffer& buffer, const void* host, std::size_t bytes) {
+  if (bytes == 0) return;
+  if (memory_ == MemoryMode::shared) {
+    void* mapped = log_.map(name, buffer, CL_MAP_WRITE_INVALIDATE_REGION, bytes);
+    std::memcpy(mapped, host, bytes);
+    log_.unmap(name, buffer, mapped);
+  } else {
+    log_.write(name, buffer, false, 0, bytes, host, SpanKind::copy);
+  }
+}
+
+void ClFluidPipeline::large_forces(std::vector<hs_float2>& force) const {
+  fluid_large_forces(reaction_host_, large_count_, params_host_, force);
 }
 
 cl::Buffer ClFluidPipeline::make_state_buffer(std::size_t bytes) const {
@@ -98,8 +178,25 @@ void ClFluidPipeline::download_next(SmallState& state) {
   commit();
 }
 
-void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls) {
+void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls, const LargeState& large) {
   if (count_ == 0) return;
+  if (coupled()) {
+    if (large.position.size() != large_count_)
+      throw std::logic_error("ClFluidPipeline: " + std::to_string(large.position.size()) +
+                             " large particles, built for " + std::to_string(large_count_));
+    // The state at the step's start and its grid, read by the device later
+    // (copy mode) or copied in place now (shared mode).
+    large_host_ = large;
+    build_large_grid(setup_.params.large_grid, large_host_.position, large_grid_host_);
+    put("write_large_positions", large_centre_, large_host_.position.data(), large_count_ * sizeof(hs_float2));
+    put("write_large_velocities", large_velocity_, large_host_.velocity.data(), large_count_ * sizeof(hs_float2));
+    put("write_large_radii", large_radius_, large_host_.radius.data(), large_count_ * sizeof(float));
+    put("write_large_grid_starts", large_start_, large_grid_host_.cell_start.data(),
+        large_grid_host_.cell_start.size() * sizeof(cl_uint));
+    put("write_large_grid_counts", large_cell_count_, large_grid_host_.cell_count.data(),
+        large_grid_host_.cell_count.size() * sizeof(cl_uint));
+    put("write_large_grid_index", large_index_, large_grid_host_.cell_index.data(), large_count_ * sizeof(cl_uint));
+  }
   walls_host_.assign(walls.begin(), walls.end());  // non-blocking writes read the host memory later
   if (walls_host_.size() > wall_capacity_) {
     wall_capacity_ = walls_host_.size();
@@ -110,6 +207,7 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls) {
   params_host_ = setup_.params;
   params_host_.count = int(count_);
   params_host_.wall_count = int(walls_host_.size());
+  params_host_.large_count = int(large_count_);
   log_.write("write_fluid_params", fluid_params_, false, 0, sizeof params_host_, &params_host_);
 
   const cl::NDRange global = per_particle(), local(group_);
@@ -138,6 +236,10 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls) {
   set_args(sort_cells_, cell_start_, cell_count_, cl_int(0), cl_int(cells_), ids_, cell_particles_);
   run("grid_sort_cells", sort_cells_, cl::NDRange(round_up(cells_, group_)));
 
+  if (coupled()) {
+    enqueue_coupled_passes(position);
+    return;
+  }
   for (int k = 0; k < setup_.params.iterations; ++k) {
     set_args(lambda_kernel_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_, fluid_params_,
              lambda_, density_);
@@ -162,6 +264,58 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls) {
   queue_.flush();
 }
 
+// The coupled step after the grid build: PbfSolver::step's coupled passes,
+// each iteration's reactions gathered per large particle right after its
+// correction, the drag's after the finish; the sums come back with the
+// status (copy mode) or are mapped in finish() (shared mode).
+void ClFluidPipeline::enqueue_coupled_passes(const cl::Buffer& position) {
+  const cl::NDRange global = per_particle(), local(group_);
+  const cl::NDRange per_large(round_up(large_count_, group_));
+  auto run = [&](const char* name, cl::Kernel& kernel, const cl::NDRange& range) {
+    log_.launch(name, [&] {
+      cl::Event event;
+      queue_.enqueueNDRangeKernel(kernel, cl::NullRange, range, local, nullptr, &event);
+      return event;
+    });
+  };
+  const int iterations = setup_.params.iterations;
+  for (int k = 0; k < iterations; ++k) {
+    set_args(lambda_coupled_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_,
+             large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_,
+             disk_table_, fluid_params_, lambda_, density_);
+    run("fluid_lambda_coupled", lambda_coupled_, global);
+    set_args(correct_coupled_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_,
+             walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
+             large_index_, disk_table_, fluid_params_, corrected_, cap_, moved_, disk_pushed_);
+    run("fluid_correct_coupled", correct_coupled_, global);
+    set_args(reaction_kernel_, predicted_, lambda_, cap_, moved_, disk_pushed_, cell_of_, cell_start_, cell_count_,
+             cell_particles_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
+             large_index_, disk_table_, fluid_params_, cl_int(std::size_t(k) * large_count_), reaction_);
+    run("fluid_large_reaction", reaction_kernel_, per_large);
+    std::swap(predicted_, corrected_);
+  }
+  set_args(velocity_kernel_, predicted_, position, fluid_params_, step_velocity_);
+  run("fluid_velocity", velocity_kernel_, global);
+  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
+  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
+  const int next = 1 - current_;
+  set_args(finish_coupled_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
+           cell_particles_, walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_,
+           large_cell_count_, large_index_, disk_table_, fluid_params_, small_params_, position_[next],
+           velocity_[next], status_, outside_);
+  run("fluid_finish_coupled", finish_coupled_, global);
+  set_args(drag_kernel_, predicted_, step_velocity_, cell_start_, cell_count_, cell_particles_, large_centre_,
+           large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_, disk_table_, fluid_params_,
+           cl_int(std::size_t(iterations) * large_count_), reaction_);
+  run("fluid_large_drag", drag_kernel_, per_large);
+  log_.read("read_small_status", status_, false, 0, sizeof status_host_, &status_host_);
+  log_.read("read_outside", outside_, false, 0, sizeof outside_host_, outside_host_);
+  if (memory_ == MemoryMode::copy)
+    log_.read("read_large_reactions", reaction_, false, 0, reaction_host_.size() * sizeof(hs_float2),
+              reaction_host_.data(), SpanKind::copy);
+  queue_.flush();
+}
+
 unsigned int ClFluidPipeline::finish(int& outside_count, int& first_outside) {
   outside_count = 0;
   first_outside = -1;
@@ -173,6 +327,13 @@ unsigned int ClFluidPipeline::finish(int& outside_count, int& first_outside) {
   {
     ScopedSpan span("wait for the device", SpanKind::wait);
     queue_.finish();
+  }
+  if (coupled() && memory_ == MemoryMode::shared) {
+    const std::size_t bytes = reaction_host_.size() * sizeof(hs_float2);
+    void* mapped = log_.map("map_large_reactions", reaction_, CL_MAP_READ, bytes);
+    std::memcpy(reaction_host_.data(), mapped, bytes);
+    log_.unmap("unmap_large_reactions", reaction_, mapped);
+    queue_.finish();  // the unmap's event is complete before the log reads it
   }
   outside_count = outside_host_[0];
   first_outside = outside_host_[0] > 0 ? outside_host_[1] : -1;

@@ -4,7 +4,10 @@
 // build of small_pipeline.cl (grid_assign, the device prefix sum,
 // grid_scatter, grid_sort_cells) on the fluid's grid of cells h wide. Every
 // command goes through the LaunchLog, named, so the step's phases fill from
-// the device's events (scheduler/step_common.cpp).
+// the device's events (scheduler/step_common.cpp). Coupled with large
+// particles (docs/execution.md, "The fluid"), each step takes their state
+// at its start and their grid (build_large_grid), runs the coupled passes
+// and gathers each large particle's reaction on the device.
 #pragma once
 
 #include <CL/opencl.hpp>
@@ -20,14 +23,24 @@
 
 namespace hetsim {
 
+// Device bytes of the fluid pipeline (every buffer it makes), and the check
+// that they fit the device: a SceneError naming the scene's small particles
+// and what to do otherwise.
+unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t particles, std::size_t large_count,
+                                        std::size_t walls);
+void check_fluid_device_memory(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device);
+
 class ClFluidPipeline {
  public:
   // `setup`: the fluid's parameters and wall table (make_fluid_setup);
   // `small_grid`: the small particles' grid, on which the particles outside
   // the domain are counted. shared memory: the state buffers are host
   // visible (CL_MEM_ALLOC_HOST_PTR), otherwise device only.
+  // `large_count`: the large particles coupled with the fluid (0: none; with
+  // no fluid particles there is no coupling either).
   ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, const hs_grid& small_grid, std::size_t particle_count,
-                  std::size_t wall_count, bool profiling = false, MemoryMode memory = MemoryMode::copy);
+                  std::size_t wall_count, bool profiling = false, MemoryMode memory = MemoryMode::copy,
+                  std::size_t large_count = 0);
 
   void upload(const SmallState& state);
   // Positions and velocities of the current state.
@@ -35,11 +48,17 @@ class ClFluidPipeline {
   // Positions and velocities of the integrated state, before commit().
   void download_next(SmallState& state);
 
-  // Enqueues one step (walls of this step) and flushes; finish() waits.
-  void enqueue_step(std::span<const hs_wall> walls);
+  // Enqueues one step (walls of this step; the large particles at its
+  // start when coupled, else ignored) and flushes; finish() waits.
+  void enqueue_step(std::span<const hs_wall> walls, const LargeState& large);
+  void enqueue_step(std::span<const hs_wall> walls) { enqueue_step(walls, LargeState{}); }
   // Waits for the step; returns its failure (HS_NO_FAILURE when all is well)
   // and the particles outside the domain after it (count, lowest id or -1).
   unsigned int finish(int& outside_count, int& first_outside);
+  bool coupled() const { return large_count_ > 0; }
+  // After finish(), coupled: the fluid's force on each large particle
+  // (fluid_large_forces over the device's reaction sums).
+  void large_forces(std::vector<hs_float2>& force) const;
   // Makes the integrated state current (after a successful finish).
   void commit() { current_ = 1 - current_; }
 
@@ -49,6 +68,10 @@ class ClFluidPipeline {
 
  private:
   cl::Buffer make_state_buffer(std::size_t bytes) const;
+  // Copies `bytes` of `host` into a host-visible buffer: mapped in place in
+  // the shared mode, a non-blocking write otherwise (`host` outlives it).
+  void put(const char* name, const cl::Buffer& buffer, const void* host, std::size_t bytes);
+  void enqueue_coupled_passes(const cl::Buffer& position);
   cl::NDRange per_particle() const { return cl::NDRange(round_up(count_, group_)); }
 
   DeviceInfo device_;
@@ -58,7 +81,7 @@ class ClFluidPipeline {
   cl::CommandQueue queue_;
   cl::Program grid_program_, fluid_program_;
   LaunchLog log_;
-  std::size_t count_, cells_, wall_capacity_;
+  std::size_t count_, cells_, wall_capacity_, large_count_;
   std::size_t group_;
   ClPrefixSum scan_;
   int current_ = 0;
@@ -67,6 +90,14 @@ class ClFluidPipeline {
   cl::Buffer predicted_, corrected_, step_velocity_, lambda_, density_;
   cl::Buffer cell_of_, rank_, cell_count_, cell_start_, cell_particles_, grid_outside_;
   cl::Buffer walls_, table_, fluid_params_, grid_params_, small_params_, status_, outside_;
+  // The coupling: the large particles and their grid (host visible in the
+  // shared mode), the per-particle records of the corrections, and the
+  // reaction sums (iterations + 1 per large particle, host visible).
+  cl::Buffer large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_;
+  cl::Buffer disk_table_, cap_, moved_, disk_pushed_, reaction_;
+  LargeState large_host_;
+  LargeGrid large_grid_host_;
+  std::vector<hs_float2> reaction_host_;
   // Host memory read by non-blocking writes: it must outlive the enqueue.
   hs_fluid_params params_host_{};
   hs_small_params grid_params_host_{}, small_params_host_{};
@@ -76,6 +107,7 @@ class ClFluidPipeline {
   cl_int outside_host_[2] = {0, -1};
   // Made once; their arguments are set at every launch.
   cl::Kernel predict_, assign_, scatter_, sort_cells_, lambda_kernel_, correct_, velocity_kernel_, finish_;
+  cl::Kernel lambda_coupled_, correct_coupled_, reaction_kernel_, drag_kernel_, finish_coupled_;
 };
 
 }  // namespace hetsim

@@ -151,6 +151,21 @@ FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics) {
   p.gravity_y = physics.gravity.y;
   p.table_size = kWallTableSize;
   p.iterations = f.iterations;
+  // The large particles' grid: cells 2 R_max + max(h, gap) wide, so every
+  // large particle that meets a fluid particle is in the 3x3 block of its
+  // cell; a large particle gathers over the fluid cells within R + reach + h
+  // (the margin covers the fluid's drift since its grid was built).
+  float max_radius = 0.0f;
+  for (const LargeParticle& l : scene.large) max_radius = std::max(max_radius, l.radius);
+  const double reach = std::max(h, double(p.wall_gap));
+  const double large_cell = (2.0 * max_radius + reach) * (1.0 + 1e-5);
+  p.large_grid.origin_x = scene.domain_min[0];
+  p.large_grid.origin_y = scene.domain_min[1];
+  p.large_grid.inv_cell_size = float(1.0 / large_cell);
+  // No more cells than the fluid's grid (its cells are narrower), at least one.
+  p.large_grid.nx = std::max(1, int(std::floor((double(scene.domain_max[0]) - scene.domain_min[0]) / large_cell) + 1.0));
+  p.large_grid.ny = std::max(1, int(std::floor((double(scene.domain_max[1]) - scene.domain_min[1]) / large_cell) + 1.0));
+  p.large_reach = float(reach + h);
   // Behind a wall, boundary fluid as dense as the lattice: mass m per
   // spacing^2, a share A / lattice of the kernel rest density.
   for (int k = 0; k <= kWallTableSize; ++k) {
@@ -171,6 +186,42 @@ FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics) {
     }
   }
   return s;
+}
+
+void build_large_grid(const hs_grid& grid, std::span<const hs_float2> centre, LargeGrid& out) {
+  const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
+  out.cell_count.assign(cells, 0u);
+  out.cell_start.assign(cells, 0u);
+  out.cell_index.resize(centre.size());
+  std::vector<int> cell(centre.size());
+  for (std::size_t l = 0; l < centre.size(); ++l) {
+    cell[l] = hs_fluid_large_cell(grid, centre[l]);
+    ++out.cell_count[std::size_t(cell[l])];
+  }
+  unsigned int running = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    out.cell_start[c] = running;
+    running += out.cell_count[c];
+  }
+  // In index order: each cell's run ascends.
+  std::vector<unsigned int> cursor = out.cell_start;
+  for (std::size_t l = 0; l < centre.size(); ++l) out.cell_index[cursor[std::size_t(cell[l])]++] = unsigned(l);
+}
+
+void fluid_large_forces(std::span<const hs_float2> reaction, std::size_t large_count, const hs_fluid_params& p,
+                        std::vector<hs_float2>& force) {
+  const double scale = double(p.mass) * double(p.inv_dt) * double(p.inv_dt);
+  const double per_dv = double(p.mass) * double(p.inv_dt);
+  force.resize(large_count);
+  for (std::size_t l = 0; l < large_count; ++l) {
+    double dx = 0.0, dy = 0.0;
+    for (int k = 0; k < p.iterations; ++k) {
+      dx += reaction[std::size_t(k) * large_count + l].x;
+      dy += reaction[std::size_t(k) * large_count + l].y;
+    }
+    const hs_float2 dv = reaction[std::size_t(p.iterations) * large_count + l];
+    force[l] = {float(-(dx * scale + double(dv.x) * per_dv)), float(-(dy * scale + double(dv.y) * per_dv))};
+  }
 }
 
 FluidDispatch serial_fluid_dispatch() {
@@ -197,14 +248,11 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
   const std::size_t n = current.position.size();
   const std::size_t large_count = large.position.size();
   const bool coupled = large_count > 0;
-  const int lc = int(large_count);
-  const hs_float2* centre = large.position.data();
-  const float* radius = large.radius.data();
   hs_fluid_params p = setup_.params;
   p.count = int(n);
   p.wall_count = int(walls.size());
+  p.large_count = int(large_count);
   const float* table = setup_.wall_table.data();
-  const float* disk_table = setup_.disk_table.data();
   const hs_float2 gravity{p.gravity_x, p.gravity_y};
   predicted_.resize(n);
   corrected_.resize(n);
@@ -216,12 +264,16 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
   next.position.resize(n);
   next.velocity.resize(n);
   next.id = current.id;
+  hs_fluid_disks disks{};
   if (coupled) {
     cap_.resize(n);
     moved_.resize(n);
     disk_pushed_.resize(n);
-    large_dx_.assign(2 * large_count, 0.0);
-    large_dv_.assign(2 * large_count, 0.0);
+    reaction_.resize(std::size_t(p.iterations + 1) * large_count);
+    build_large_grid(p.large_grid, large.position, large_grid_);
+    disks = {large.position.data(),          large.radius.data(),           large.velocity.data(),
+             large_grid_.cell_start.data(), large_grid_.cell_count.data(), large_grid_.cell_index.data(),
+             setup_.disk_table.data()};
   }
 
   {
@@ -238,145 +290,107 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
     PhaseTimer t(profile, Phase::grid_build);
     dispatch.build_grid(p.grid, predicted_, current.id, cells);
   }
+  const int* cell_of = cells.cell_of.data();
+  const unsigned int* cell_start = cells.cell_start.data();
+  const unsigned int* cell_count = cells.cell_count.data();
+  const unsigned int* cell_particles = cells.cell_particles.data();
   for (int k = 0; k < p.iterations; ++k) {
     {
       PhaseTimer t(profile, Phase::fluid_density);
       dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i)
+          lambda_[i] = coupled ? hs_fluid_lambda_coupled(int(i), predicted_.data(), cell_of, cell_start, cell_count,
+                                                         cell_particles, walls.data(), table, disks, p, &density_[i])
+                               : hs_fluid_lambda(int(i), predicted_.data(), cell_of, cell_start, cell_count,
+                                                 cell_particles, walls.data(), table, p, &density_[i]);
+      });
+    }
+    {
+      PhaseTimer t(profile, Phase::fluid_correction);
+      dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
         for (std::size_t i = begin; i < end; ++i) {
-          if (!coupled) {
-            lambda_[i] = hs_fluid_lambda(int(i), predicted_.data(), cells.cell_of.data(), cells.cell_start.data(),
-                                         cells.cell_count.data(), cells.cell_particles.data(), walls.data(), table,
-                                         p, &density_[i]);
+          if (coupled) {
+            hs_fluid_coupled_record record;
+            corrected_[i] = hs_fluid_correct_coupled(int(i), predicted_.data(), current.position[i], lambda_.data(),
+                                                     cell_of, cell_start, cell_count, cell_particles, walls.data(),
+                                                     table, disks, p, &record);
+            cap_[i] = record.cap;
+            moved_[i] = record.moved;
+            disk_pushed_[i] = record.disk_pushed;
+            pushed_[i] += record.wall_push;
             continue;
           }
-          hs_float2 grad_wall, grad_disks;
-          const float wall_share = hs_fluid_wall_density(predicted_[i], walls.data(), table, p, &grad_wall);
-          const float disk_share =
-              hs_fluid_disks_density(predicted_[i], centre, radius, lc, disk_table, p, &grad_disks);
-          lambda_[i] = hs_fluid_lambda_bounded(int(i), predicted_.data(), cells.cell_of.data(),
-                                               cells.cell_start.data(), cells.cell_count.data(),
-                                               cells.cell_particles.data(), wall_share + disk_share,
-                                               grad_wall + grad_disks, p, &density_[i]);
+          hs_float2 from_walls;
+          const hs_float2 moved =
+              predicted_[i] + hs_fluid_correction(int(i), predicted_.data(), lambda_.data(), cell_of, cell_start,
+                                                  cell_count, cell_particles, walls.data(), table, p, &from_walls);
+          corrected_[i] = hs_fluid_keep_inside(moved, current.position[i], walls.data(), p);
+          pushed_[i] += from_walls + (corrected_[i] - moved);
         }
       });
     }
-    PhaseTimer t(profile, Phase::fluid_correction);
-    dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) {
-        hs_float2 from_walls;
-        if (!coupled) {
-          const hs_float2 moved =
-              predicted_[i] + hs_fluid_correction(int(i), predicted_.data(), lambda_.data(), cells.cell_of.data(),
-                                                  cells.cell_start.data(), cells.cell_count.data(),
-                                                  cells.cell_particles.data(), walls.data(), table, p, &from_walls);
-          corrected_[i] = hs_fluid_keep_inside(moved, current.position[i], walls.data(), p);
-          pushed_[i] += from_walls + (corrected_[i] - moved);
-          continue;
-        }
-        hs_float2 dx = hs_fluid_pair_correction(int(i), predicted_.data(), lambda_.data(), cells.cell_of.data(),
-                                                cells.cell_start.data(), cells.cell_count.data(),
-                                                cells.cell_particles.data(), p);
-        hs_float2 grad_wall, grad_disks;
-        hs_fluid_wall_density(predicted_[i], walls.data(), table, p, &grad_wall);
-        hs_fluid_disks_density(predicted_[i], centre, radius, lc, disk_table, p, &grad_disks);
-        from_walls = grad_wall * lambda_[i];
-        dx += from_walls;
-        dx += grad_disks * lambda_[i];
-        cap_[i] = hs_fluid_cap_factor(dx, p);
-        const hs_float2 moved = predicted_[i] + dx * cap_[i];
-        moved_[i] = moved;
-        hs_float2 unused;
-        const hs_float2 outside = hs_fluid_keep_outside_disks(moved, centre, radius, lc, p, -1, &unused);
-        disk_pushed_[i] = (outside.x != moved.x || outside.y != moved.y) ? 1 : 0;
-        corrected_[i] = hs_fluid_keep_inside(outside, current.position[i], walls.data(), p);
-        pushed_[i] += from_walls + (corrected_[i] - outside);
-      }
-    });
     if (coupled) {
       // Each large particle gathers the fluid's displacements it caused
       // (its share of the corrections, capped as they were, and its
-      // pushes), over the fluid particles in slot order.
+      // pushes) over the fluid grid's cells within its reach.
+      PhaseTimer t(profile, Phase::large_small);
+      hs_float2* out = reaction_.data() + std::size_t(k) * large_count;
       dispatch.for_range(large_count, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t l = begin; l < end; ++l) {
-          double sx = 0.0, sy = 0.0;
-          for (std::size_t i = 0; i < n; ++i) {
-            hs_float2 g;
-            hs_fluid_disk_share(predicted_[i], centre[l], radius[l], disk_table, p, &g);
-            hs_float2 part = g * lambda_[i] * cap_[i];
-            if (disk_pushed_[i]) {
-              hs_float2 push;
-              hs_fluid_keep_outside_disks(moved_[i], centre, radius, lc, p, int(l), &push);
-              part += push;
-            }
-            sx += part.x;
-            sy += part.y;
-          }
-          large_dx_[2 * l] += sx;
-          large_dx_[2 * l + 1] += sy;
-        }
+        for (std::size_t l = begin; l < end; ++l)
+          out[l] = hs_fluid_large_reaction(int(l), predicted_.data(), lambda_.data(), cap_.data(), moved_.data(),
+                                           disk_pushed_.data(), cell_of, cell_start, cell_count, cell_particles,
+                                           disks, p);
       });
     }
     std::swap(predicted_, corrected_);
   }
-  PhaseTimer viscosity_timer(profile, Phase::fluid_viscosity);
-  dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) velocity_[i] = (predicted_[i] - current.position[i]) * p.inv_dt;
-  });
-  const float radius2 = p.wall_gap * p.wall_gap;
-  dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) {
-      hs_float2 v = hs_fluid_xsph(int(i), predicted_.data(), velocity_.data(), cells.cell_of.data(),
-                                  cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
-                                  walls.data(), table, p);
-      if (coupled)
-        v += hs_fluid_disks_drag(predicted_[i], velocity_[i], centre, radius, large.velocity.data(), lc, disk_table,
-                                 p);
-      const hs_float2 x = predicted_[i];
-      next.position[i] = x;
-      next.velocity[i] = v;
-      const hs_float2 step = x - current.position[i];
-      unsigned int failure = HS_NO_FAILURE;
-      if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
-        failure = hs_failure(unsigned(current.id[i]), HS_STEP_NON_FINITE);
-      else if (step.x * step.x + step.y * step.y > radius2)
-        failure = hs_failure(unsigned(current.id[i]), HS_STEP_TOO_FAST);
-      failure_[i] = failure;
-    }
-  });
+  {
+    PhaseTimer viscosity_timer(profile, Phase::fluid_viscosity);
+    dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) velocity_[i] = (predicted_[i] - current.position[i]) * p.inv_dt;
+    });
+    const float radius2 = p.wall_gap * p.wall_gap;
+    dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        hs_float2 v = hs_fluid_xsph(int(i), predicted_.data(), velocity_.data(), cell_of, cell_start, cell_count,
+                                    cell_particles, walls.data(), table, p);
+        if (coupled) v += hs_fluid_disks_drag(predicted_[i], velocity_[i], cell_of[i], disks, p);
+        const hs_float2 x = predicted_[i];
+        next.position[i] = x;
+        next.velocity[i] = v;
+        const hs_float2 step = x - current.position[i];
+        unsigned int failure = HS_NO_FAILURE;
+        if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
+          failure = hs_failure(unsigned(current.id[i]), HS_STEP_NON_FINITE);
+        else if (step.x * step.x + step.y * step.y > radius2)
+          failure = hs_failure(unsigned(current.id[i]), HS_STEP_TOO_FAST);
+        failure_[i] = failure;
+      }
+    });
+  }
   unsigned int failure = HS_NO_FAILURE;
+  for (std::size_t i = 0; i < n; ++i) failure = std::min(failure, failure_[i]);
+  // The walls' force in the grid's order (ascending id within a cell), so
+  // that it does not depend on the slots; the particles outside the grid
+  // are in no cell and push no wall.
   double fx = 0.0, fy = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    failure = std::min(failure, failure_[i]);
+  for (const unsigned int i : cells.cell_particles) {
     fx += pushed_[i].x;
     fy += pushed_[i].y;
   }
   const double scale = double(p.mass) * double(p.inv_dt) * double(p.inv_dt);
   wall_force_ = {float(fx * scale), float(fy * scale)};
   if (coupled) {
-    // The disks' drag on the fluid, gathered per large particle in slot order.
-    if (p.viscosity > 0.0f) {
-      dispatch.for_range(large_count, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t k = begin; k < end; ++k) {
-          double sx = 0.0, sy = 0.0;
-          for (std::size_t i = 0; i < n; ++i) {
-            hs_float2 g;
-            const float share = hs_fluid_disk_share(predicted_[i], centre[k], radius[k], disk_table, p, &g);
-            if (!(share > 0.0f)) continue;
-            const hs_float2 dv = (large.velocity[k] - velocity_[i]) * (p.viscosity * share);
-            sx += dv.x;
-            sy += dv.y;
-          }
-          large_dv_[2 * k] = sx;
-          large_dv_[2 * k + 1] = sy;
-        }
-      });
-    }
-    // Reactions: minus m dx / dt^2 and minus m dv / dt.
-    const double per_dv = double(p.mass) * double(p.inv_dt);
-    large_force.resize(large_count);
-    for (std::size_t k = 0; k < large_count; ++k)
-      large_force[k] = {float(-(large_dx_[2 * k] * scale + large_dv_[2 * k] * per_dv)),
-                        float(-(large_dx_[2 * k + 1] * scale + large_dv_[2 * k + 1] * per_dv))};
+    // The disks' drag on the fluid, gathered per large particle, then the
+    // reactions: minus m dx / dt^2 and minus m dv / dt.
+    PhaseTimer t(profile, Phase::large_small);
+    hs_float2* out = reaction_.data() + std::size_t(p.iterations) * large_count;
+    dispatch.for_range(large_count, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t l = begin; l < end; ++l)
+        out[l] = hs_fluid_large_drag(int(l), predicted_.data(), velocity_.data(), cell_start, cell_count,
+                                     cell_particles, disks, p);
+    });
+    fluid_large_forces(reaction_, large_count, p, large_force);
   }
   return failure;
 }

@@ -49,12 +49,29 @@ double fluid_disk_share(double q, double rho);
 double fluid_disk_slope(double q, double rho);
 
 struct FluidSetup {
-  hs_fluid_params params{};  // count and wall_count are set per step
+  hs_fluid_params params{};  // count, wall_count and large_count are set per step
   std::vector<float> wall_table;
   std::vector<float> disk_table;  // the large particles' share (cl/fluid.h)
 };
 // Throws SceneError (field "domain") when the fluid grid would be too large.
 FluidSetup make_fluid_setup(const Scene& scene, const PhysicsParams& physics);
+
+// The large particles' grid (params.large_grid) of their positions at the
+// step's start: per cell, the start and count of its run of cell_index,
+// the large indices in cell order, ascending within a cell. Built serially
+// on the host in every mode (a few hundred particles).
+struct LargeGrid {
+  std::vector<unsigned int> cell_start, cell_count, cell_index;
+};
+void build_large_grid(const hs_grid& grid, std::span<const hs_float2> centre, LargeGrid& out);
+
+// The fluid's force on each large particle from one step's reaction sums
+// (hs_fluid_large_reaction per iteration k at reaction[k * L + l], then
+// hs_fluid_large_drag at k = iterations): minus m dx / dt^2 minus m dv / dt,
+// the iterations summed in double in their order. Every mode finishes the
+// device's or the host's sums with it.
+void fluid_large_forces(std::span<const hs_float2> reaction, std::size_t large_count, const hs_fluid_params& p,
+                        std::vector<hs_float2>& force);
 
 // How the step's loops run: for_range(n, body) calls body(begin, end) over
 // disjoint ranges covering [0, n); build_grid fills `cells` for the positions.
@@ -80,14 +97,16 @@ class PbfSolver {
   // the step's start) as boundaries of the fluid (docs/physics.md,
   // "Coupling with large particles"); the fluid's force on each goes to
   // `large_force` (N per unit depth; the reactions of the fluid's pressure
-  // and viscosity, summed over the fluid particles in ascending slot order,
-  // so the same bits at any thread count).
+  // and viscosity, each large particle gathering over the fluid grid's
+  // cells within its reach in cell order, ascending id within a cell: the
+  // same bits at any thread count and slot order).
   unsigned int step(const SmallState& current, const LargeState& large, std::span<const hs_wall> walls,
                     const FluidDispatch& dispatch, SmallState& next, CellGrid& cells, StepProfile& profile,
                     std::vector<hs_float2>& large_force);
 
   // The walls' push on the fluid in the last step: sum of m dx / dt^2 over
-  // the walls' share of every correction (N, per unit depth).
+  // the walls' share of every correction (N, per unit depth), summed in the
+  // grid's cell order (ascending id within a cell), whatever the slots.
   hs_float2 last_wall_force() const { return wall_force_; }
   // rho_i / rho0 of every slot of `state` (walls included; rho_i relative
   // to the rest lattice's kernel sum).
@@ -100,12 +119,13 @@ class PbfSolver {
   std::vector<float> lambda_, density_;
   std::vector<unsigned int> failure_;
   // The coupling's per-particle records: the cap's factor, the position
-  // after the correction, whether a large particle pushed it; per large
-  // particle, the sums of the fluid's displacements and velocity changes.
+  // after the correction, whether a large particle pushed it; the large
+  // grid; per iteration and large particle, the reaction sums.
   std::vector<float> cap_;
   std::vector<hs_float2> moved_;
-  std::vector<unsigned char> disk_pushed_;
-  std::vector<double> large_dx_, large_dv_;
+  std::vector<int> disk_pushed_;
+  LargeGrid large_grid_;
+  std::vector<hs_float2> reaction_;
   hs_float2 wall_force_{0.0f, 0.0f};
 };
 

@@ -5,12 +5,15 @@
 // enqueued at once and flushed; in the hetero mode the oneTBB pool then runs
 // the large particles' granular contacts (with each other, the walls and the
 // bodies) and their integration while the device runs the fluid, and the
-// step ends when both are done (docs/execution.md, "The fluid"). The fluid
-// and the large particles do not meet yet, so nothing is exchanged between
-// the two sides mid-step. The gpu mode has no large particles in a fluid
-// scene (api/simulation.cpp refuses them).
+// step ends when both are done (docs/execution.md, "The fluid"). With large
+// particles the fluid is coupled with them on the device: the large
+// particles' state at the step's start goes to the device with the step,
+// the device gathers the fluid's reaction on each, and the pool's
+// integration of the large particles waits for those sums (the step's one
+// synchronisation). The gpu mode runs the same step.
 #include "host/cl_fluid_pipeline.h"
 #include "host/fluid_reference.h"
+#include "host/reference.h"
 #include "host/reference.h"
 #include "scheduler/large_parallel.h"
 #include "scheduler/host_stepper.h"
@@ -28,7 +31,7 @@ class FluidDeviceStepper final : public HostStepper {
       : HostStepper(scene, physics),
         hetero_(hetero),
         fluid_(device, make_fluid_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
-               memory),
+               memory, large_.position.size()),
         large_step_(large_, 0, physics) {
     fluid_.upload(small_);
   }
@@ -36,13 +39,14 @@ class FluidDeviceStepper final : public HostStepper {
   void step(const StepContext& context) override {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
-    fluid_.enqueue_step(context.walls);
+    const bool coupled = fluid_.coupled();
+    fluid_.enqueue_step(context.walls, large_);
     unsigned int large_failure = HS_NO_FAILURE;
     if (!large_.position.empty()) {  // on the pool while the device runs the fluid
-      {
-        PhaseTimer t(profile_, Phase::large_large);
-        large_step_.collide_without_small(large_, context.walls, context.bodies);
-      }
+      PhaseTimer t(profile_, Phase::large_large);
+      large_step_.collide_without_small(large_, context.walls, context.bodies);
+    }
+    if (!large_.position.empty() && !coupled) {
       PhaseTimer t(profile_, Phase::integrate_large);
       large_failure = large_step_.integrate(large_, large_next_);
     }
@@ -51,7 +55,22 @@ class FluidDeviceStepper final : public HostStepper {
       context.advance_bodies();
     }
     int outside_count = 0, first_outside = -1;
-    const unsigned int small_failure = fluid_.finish(outside_count, first_outside);
+    unsigned int small_failure = HS_NO_FAILURE;
+    if (coupled) {
+      // The large particles' integration needs the fluid's reaction: the
+      // pool waits for the device's whole fluid step here.
+      {
+        PhaseTimer t(profile_, Phase::sync_integration);
+        small_failure = fluid_.finish(outside_count, first_outside);
+      }
+      PhaseTimer t(profile_, Phase::integrate_large);
+      fluid_.large_forces(fluid_force_);
+      large_force_ = large_step_.force();
+      for (std::size_t k = 0; k < large_force_.size(); ++k) large_force_[k] += fluid_force_[k];
+      large_failure = integrate_large(large_, large_force_, physics_, large_next_);
+    } else {
+      small_failure = fluid_.finish(outside_count, first_outside);
+    }
     add_device_timings(fluid_.launch_log().collect(), profile_);
     if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {
       small_next_.id = small_.id;
@@ -82,6 +101,7 @@ class FluidDeviceStepper final : public HostStepper {
   bool hetero_;
   ClFluidPipeline fluid_;
   LargeParallel large_step_;
+  std::vector<hs_float2> large_force_, fluid_force_;
 };
 
 }  // namespace

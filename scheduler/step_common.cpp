@@ -28,6 +28,10 @@ constexpr std::pair<std::string_view, Phase> kCommandPhases[] = {
     {"fluid_predict", Phase::integrate_small},   {"fluid_lambda", Phase::fluid_density},
     {"fluid_correct", Phase::fluid_correction},  {"fluid_velocity", Phase::fluid_viscosity},
     {"fluid_finish", Phase::fluid_viscosity},
+    {"fluid_lambda_coupled", Phase::fluid_density},   {"fluid_correct_coupled", Phase::fluid_correction},
+    {"fluid_finish_coupled", Phase::fluid_viscosity},
+    // The coupling's reaction gathers, one work-item per large particle.
+    {"fluid_large_reaction", Phase::large_small},     {"fluid_large_drag", Phase::large_small},
 };
 
 }  // namespace

@@ -25,7 +25,10 @@ const std::map<std::string, std::set<std::string>> kKernelsByFile = {
      {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "grid_rows", "sort_runs", "collide_small", "collide_bodies_small", "permute_small",
       "integrate_small"}},
     {"large_pipeline.cl", {"large_small_count", "large_forces", "reaction_rank", "merge_reactions", "integrate_large"}},
-    {"fluid_pipeline.cl", {"fluid_lambda", "fluid_correct", "fluid_xsph", "fluid_predict", "fluid_velocity", "fluid_finish"}},
+    {"fluid_pipeline.cl",
+     {"fluid_lambda", "fluid_correct", "fluid_xsph", "fluid_predict", "fluid_velocity", "fluid_finish",
+      "fluid_lambda_coupled", "fluid_correct_coupled", "fluid_large_reaction", "fluid_large_drag",
+      "fluid_finish_coupled"}},
 };
 
 TEST(Kernels, EveryKernelBuildsAndIsNamed) {
