@@ -271,8 +271,7 @@ TEST(FluidDeterminism, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
   }
 }
 
-// Z-order sorting of a fluid is refused in every mode (a fluid with large
-// particles in the device modes: FluidCoupling.DeviceModesRefuse...).
+// Z-order sorting of a fluid is refused in every mode.
 TEST(Fluid, ZOrderSortingOfAFluidIsRefused) {
   const std::string path = scene_path("dam_break.json");
   for (Mode mode : {Mode::cpu, Mode::hetero})
@@ -478,24 +477,6 @@ TEST(FluidCoupling, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
   for (int threads = 1; threads <= 8; ++threads) {
     Simulation sim(scene, {Mode::cpu, "", threads});
     EXPECT_EQ(test::first_difference(test::run(sim, 150), expected), "") << threads << " threads";
-  }
-}
-
-// The device modes have no coupling: they refuse a fluid with large
-// particles, naming it and the way out.
-TEST(FluidCoupling, DeviceModesRefuseAFluidWithLargeParticles) {
-  Scene scene = floating_disk_scene(0.5f);
-  scene.source = "floating.json";
-  for (Mode mode : {Mode::gpu, Mode::hetero}) {
-    try {
-      Simulation sim(scene, {mode, ""});
-      FAIL() << mode_name(mode) << " ran a fluid with large particles";
-    } catch (const Error& e) {
-      const std::string msg = e.what();
-      EXPECT_NE(msg.find("floating.json"), std::string::npos) << msg;
-      EXPECT_NE(msg.find("large particles"), std::string::npos) << msg;
-      EXPECT_NE(msg.find("--mode cpu"), std::string::npos) << msg;
-    }
   }
 }
 

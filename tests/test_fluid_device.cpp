@@ -4,12 +4,20 @@
 // the last good state; what is still refused says so.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "cl/fluid.h"
+#include "host/cl_runtime.h"
+#include "host/cl_small_pipeline.h"
 #include "host/errors.h"
+#include "host/fluid_reference.h"
 #include "host/physics.h"
+#include "host/reference.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
@@ -26,7 +34,7 @@ void expect_every_mode_matches(const Scene& scene, int steps) {
     Simulation sim(scene, {Mode::gpu, ""});
     EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "") << "gpu";
   }
-  for (int threads : {1, 3}) {
+  for (int threads : {1, 2}) {
     for (bool shared : {true, false}) {
       Simulation sim(scene, {Mode::hetero, "", threads, shared});
       EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "")
@@ -69,6 +77,241 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
       s.small.push_back({-0.19f + d * (float(i) + 0.5f) + jitter(rng), -0.19f + d * (float(j) + 0.5f) + jitter(rng),
                          speed(rng), speed(rng)});
   expect_every_mode_matches(s, 80);
+}
+
+// The fluid coupled with large particles (docs/physics.md, "Coupling with
+// large particles"): a tank with 300 disks of wood among the liquid, some
+// sinking, some rising, with viscosity (the disks' drag) in every mode.
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithLargeParticlesInAFluid) {
+  const Scene scene = load_scene(scene_path("fluid_large.json"));
+  ASSERT_EQ(scene.large.size(), 300u);
+  expect_every_mode_matches(scene, 40);
+}
+
+// Disks thrown through a jittered liquid without viscosity, walls rocking,
+// one disk starting half outside the domain's grid.
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithThrownDisksInARockingTank) {
+  Scene s = test::empty_scene();
+  s.small_radius = 0.004f;
+  s.fluid = FluidMaterial{};
+  s.fluid->rest_density = 1000.0f;
+  s.fluid->viscosity = 0.0f;
+  s.gravity = {0.0f, -9.81f};
+  s.domain_min = {-0.25f, -0.25f};
+  s.domain_max = {0.25f, 0.25f};
+  test::add_box(s, -0.2f, -0.2f, 0.2f, 0.2f);
+  WallMotion rock;
+  rock.rotation_amplitude = 0.15f;
+  rock.period = 0.5f;
+  s.walls.back().motion = rock;
+  s.large_density = 800.0f;
+  s.large = {{-0.1f, -0.05f, 1.0f, 0.3f, 0.03f},
+             {0.08f, -0.12f, -0.6f, 0.8f, 0.02f},
+             {0.0f, 0.1f, 0.0f, -1.5f, 0.025f},
+             {0.249f, 0.0f, 0.0f, 0.0f, 0.01f}};
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> jitter(-0.0008f, 0.0008f), speed(-0.2f, 0.2f);
+  const float d = 2.0f * s.small_radius;
+  for (int j = 0; j < 24; ++j)
+    for (int i = 0; i < 48; ++i) {
+      const float x = -0.19f + d * (float(i) + 0.5f) + jitter(rng), y = -0.19f + d * (float(j) + 0.5f) + jitter(rng);
+      bool inside = false;
+      for (const LargeParticle& l : s.large) inside |= std::hypot(x - l.x, y - l.y) < l.radius + s.small_radius;
+      if (!inside) s.small.push_back({x, y, speed(rng), speed(rng)});
+    }
+  expect_every_mode_matches(s, 80);
+}
+
+template <class... Args>
+void set_args(cl::Kernel& kernel, const Args&... args) {
+  cl_uint index = 0;
+  (kernel.setArg(index++, args), ...);
+}
+
+template <class T>
+cl::Buffer input_buffer(const cl::Context& context, const std::vector<T>& data) {
+  std::vector<T> padded = data;  // OpenCL refuses empty buffers
+  if (padded.empty()) padded.resize(1);
+  return cl::Buffer(context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, padded.size() * sizeof(T), padded.data());
+}
+
+template <class T>
+std::vector<T> read_back(const cl::CommandQueue& queue, const cl::Buffer& buffer, std::size_t count) {
+  std::vector<T> out(count);
+  cl::copy(queue, buffer, out.begin(), out.end());
+  return out;
+}
+
+template <class T>
+bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+// Each coupled kernel against the host's call of the same function
+// (cl/fluid.h), on the tank of fluid_large.json after 30 host steps around
+// fixed disks moving with random velocities, some fluid particles set just
+// inside a disk so that the pushes have work: the same bits.
+TEST(FluidDevice, CoupledKernelsMatchTheHostBitForBit) {
+  const DeviceInfo device = select_device("");
+  const Scene scene = load_scene(scene_path("fluid_large.json"));
+  const PhysicsParams physics = derive_physics(scene);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  SmallState state = initial_small_state(scene), next;
+  LargeState large = initial_large_state(scene);
+  {
+    PbfSolver solver(scene, physics);
+    CellGrid scratch;
+    StepProfile profile;
+    std::vector<hs_float2> force;
+    for (int s = 0; s < 30; ++s) {
+      ASSERT_EQ(solver.step(state, large, walls, serial_fluid_dispatch(), next, scratch, profile, force),
+                HS_NO_FAILURE);
+      std::swap(state, next);
+    }
+  }
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> speed(-0.5f, 0.5f);
+  for (hs_float2& v : large.velocity) v = {speed(rng), speed(rng)};
+  for (std::size_t l = 0; l < 40; ++l)
+    state.position[l * 50] = large.position[l] + hs_float2{large.radius[l] - 0.5f * scene.small_radius, 0.0f};
+
+  const FluidSetup setup = make_fluid_setup(scene, physics);
+  hs_fluid_params p = setup.params;
+  const std::size_t n = state.position.size(), lc = large.position.size();
+  p.count = int(n);
+  p.wall_count = int(walls.size());
+  p.large_count = int(lc);
+  CellGrid cells;
+  build_grid_reference(p.grid, state.position, state.id, cells);
+  LargeGrid large_grid;
+  build_large_grid(p.large_grid, large.position, large_grid);
+  const hs_fluid_disks disks{large.position.data(),         large.radius.data(),          large.velocity.data(),
+                             large_grid.cell_start.data(), large_grid.cell_count.data(), large_grid.cell_index.data(),
+                             setup.disk_table.data()};
+  std::vector<hs_float2> start(n);
+  for (std::size_t i = 0; i < n; ++i) start[i] = state.position[i] - state.velocity[i] * p.dt;
+  start[7].x += 3.0f * scene.small_radius;  // a step too long: the finish reports it
+
+  std::vector<float> lambda(n), density(n), cap(n);
+  std::vector<hs_float2> corrected(n), moved(n), velocity(n), reaction(2 * lc);
+  std::vector<int> pushed(n);
+  for (std::size_t i = 0; i < n; ++i)
+    lambda[i] = hs_fluid_lambda_coupled(int(i), state.position.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                        cells.cell_count.data(), cells.cell_particles.data(), walls.data(),
+                                        setup.wall_table.data(), disks, p, &density[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    hs_fluid_coupled_record record;
+    corrected[i] = hs_fluid_correct_coupled(int(i), state.position.data(), start[i], lambda.data(),
+                                            cells.cell_of.data(), cells.cell_start.data(), cells.cell_count.data(),
+                                            cells.cell_particles.data(), walls.data(), setup.wall_table.data(), disks,
+                                            p, &record);
+    cap[i] = record.cap;
+    moved[i] = record.moved;
+    pushed[i] = record.disk_pushed;
+    velocity[i] = hs_fluid_xsph(int(i), state.position.data(), state.velocity.data(), cells.cell_of.data(),
+                                cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
+                                walls.data(), setup.wall_table.data(), p) +
+                  hs_fluid_disks_drag(state.position[i], state.velocity[i], cells.cell_of[i], disks, p);
+  }
+  for (std::size_t l = 0; l < lc; ++l) {
+    reaction[l] = hs_fluid_large_reaction(int(l), state.position.data(), lambda.data(), cap.data(), moved.data(),
+                                          pushed.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                          cells.cell_count.data(), cells.cell_particles.data(), disks, p);
+    reaction[lc + l] = hs_fluid_large_drag(int(l), state.position.data(), state.velocity.data(),
+                                           cells.cell_start.data(), cells.cell_count.data(),
+                                           cells.cell_particles.data(), disks, p);
+  }
+  EXPECT_GE(std::count(pushed.begin(), pushed.end(), 1), 40) << "the disks push";
+  EXPECT_GT(std::count_if(lambda.begin(), lambda.end(), [](float l) { return l < 0.0f; }), 100);
+  EXPECT_GT(std::count_if(reaction.begin(), reaction.begin() + std::ptrdiff_t(lc),
+                          [](hs_float2 r) { return r.x != 0.0f || r.y != 0.0f; }),
+            50)
+      << "the fluid pushes the disks";
+  EXPECT_GT(std::count_if(reaction.begin() + std::ptrdiff_t(lc), reaction.end(),
+                          [](hs_float2 r) { return r.x != 0.0f || r.y != 0.0f; }),
+            100)
+      << "the disks drag the fluid";
+
+  cl::Context context(device.device);
+  cl::CommandQueue queue(context, device.device);
+  cl::Program program = build_program(context, device, "fluid_pipeline.cl");
+  const cl::Buffer position_in = input_buffer(context, state.position),
+                   velocity_in = input_buffer(context, state.velocity), start_in = input_buffer(context, start),
+                   ids = input_buffer(context, state.id), cell_of = input_buffer(context, cells.cell_of),
+                   cell_start = input_buffer(context, cells.cell_start),
+                   cell_count = input_buffer(context, cells.cell_count),
+                   cell_particles = input_buffer(context, cells.cell_particles),
+                   walls_in = input_buffer(context, walls), table = input_buffer(context, setup.wall_table),
+                   params = input_buffer(context, std::vector<hs_fluid_params>{p}),
+                   lambda_in = input_buffer(context, lambda), cap_in = input_buffer(context, cap),
+                   moved_in = input_buffer(context, moved), pushed_in = input_buffer(context, pushed),
+                   centre = input_buffer(context, large.position), radius = input_buffer(context, large.radius),
+                   large_velocity = input_buffer(context, large.velocity),
+                   large_start = input_buffer(context, large_grid.cell_start),
+                   large_count = input_buffer(context, large_grid.cell_count),
+                   large_index = input_buffer(context, large_grid.cell_index),
+                   disk_table = input_buffer(context, setup.disk_table);
+  hs_small_params small{};
+  small.grid = make_small_grid(scene);
+  small.count = int(n);
+  const cl::Buffer small_params = input_buffer(context, std::vector<hs_small_params>{small});
+  const std::size_t vec = n * sizeof(hs_float2), word = n * sizeof(float);
+  cl::Buffer lambda_out(context, CL_MEM_READ_WRITE, word), density_out(context, CL_MEM_READ_WRITE, word),
+      corrected_out(context, CL_MEM_READ_WRITE, vec), cap_out(context, CL_MEM_READ_WRITE, word),
+      moved_out(context, CL_MEM_READ_WRITE, vec), pushed_out(context, CL_MEM_READ_WRITE, word),
+      reaction_out(context, CL_MEM_READ_WRITE, 2 * lc * sizeof(hs_float2)),
+      position_out(context, CL_MEM_READ_WRITE, vec), velocity_out(context, CL_MEM_READ_WRITE, vec);
+  const std::vector<cl_uint> status_init{HS_NO_FAILURE};
+  const std::vector<cl_int> outside_init{0, 0x7fffffff};
+  cl::Buffer status(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sizeof(cl_uint),
+                    const_cast<cl_uint*>(status_init.data()));
+  cl::Buffer outside(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 2 * sizeof(cl_int),
+                     const_cast<cl_int*>(outside_init.data()));
+  const cl::NDRange global((n + 63) / 64 * 64), per_large((lc + 63) / 64 * 64), local(64);
+  auto run = [&](cl::Kernel& kernel, const cl::NDRange& range) {
+    queue.enqueueNDRangeKernel(kernel, cl::NullRange, range, local);
+  };
+  // Each kernel reads the host's inputs: each is checked on its own.
+  cl::Kernel lambda_kernel(program, "fluid_lambda_coupled");
+  set_args(lambda_kernel, position_in, cell_of, cell_start, cell_count, cell_particles, walls_in, table, centre, radius,
+           large_velocity, large_start, large_count, large_index, disk_table, params, lambda_out, density_out);
+  run(lambda_kernel, global);
+  cl::Kernel correct(program, "fluid_correct_coupled");
+  set_args(correct, position_in, start_in, lambda_in, cell_of, cell_start, cell_count, cell_particles, walls_in, table,
+           centre, radius, large_velocity, large_start, large_count, large_index, disk_table, params, corrected_out,
+           cap_out, moved_out, pushed_out);
+  run(correct, global);
+  cl::Kernel gather(program, "fluid_large_reaction");
+  set_args(gather, position_in, lambda_in, cap_in, moved_in, pushed_in, cell_of, cell_start, cell_count,
+           cell_particles, centre, radius, large_velocity, large_start, large_count, large_index, disk_table, params,
+           cl_int(0), reaction_out);
+  run(gather, per_large);
+  cl::Kernel drag(program, "fluid_large_drag");
+  set_args(drag, position_in, velocity_in, cell_start, cell_count, cell_particles, centre, radius, large_velocity,
+           large_start, large_count, large_index, disk_table, params, cl_int(lc), reaction_out);
+  run(drag, per_large);
+  cl::Kernel finish(program, "fluid_finish_coupled");
+  set_args(finish, position_in, velocity_in, start_in, ids, cell_of, cell_start, cell_count, cell_particles, walls_in,
+           table, centre, radius, large_velocity, large_start, large_count, large_index, disk_table, params,
+           small_params, position_out, velocity_out, status, outside);
+  run(finish, global);
+  EXPECT_TRUE(same_bits(read_back<float>(queue, lambda_out, n), lambda));
+  EXPECT_TRUE(same_bits(read_back<float>(queue, density_out, n), density));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, corrected_out, n), corrected));
+  EXPECT_TRUE(same_bits(read_back<float>(queue, cap_out, n), cap));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, moved_out, n), moved));
+  EXPECT_TRUE(same_bits(read_back<int>(queue, pushed_out, n), pushed));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, reaction_out, 2 * lc), reaction));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, position_out, n), state.position));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, velocity_out, n), velocity));
+  unsigned int failure = HS_NO_FAILURE;
+  for (std::size_t i = 0; i < n; ++i) {
+    const hs_float2 step = state.position[i] - start[i];
+    if (step.x * step.x + step.y * step.y > p.wall_gap * p.wall_gap)
+      failure = std::min(failure, hs_failure(unsigned(state.id[i]), HS_STEP_TOO_FAST));
+  }
+  EXPECT_EQ(failure, hs_failure(unsigned(state.id[7]), HS_STEP_TOO_FAST));
+  EXPECT_EQ(read_back<cl_uint>(queue, status, 1)[0], failure);
 }
 
 // A too-fast particle stops the device run with its id, keeping the state
