@@ -188,9 +188,12 @@ HS_FN float hs_fluid_disks_density(hs_float2 x, int cell, hs_fluid_disks d, hs_f
   for (int k = 0; k < 3; ++k) {
     for (unsigned int s = begin[k]; s < end[k]; ++s) {
       int l = (int)d.cell_index[s];
-      if (!hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p)) continue;
       hs_float2 gk;
-      share += hs_fluid_disk_share(x, d.centre[l], d.radius[l], d.table, p, &gk);
+      float sk = hs_fluid_disk_share(x, d.centre[l], d.radius[l], d.table, p, &gk);
+      /* Beyond R + h the share is 0: the span test only where it counts. */
+      if (sk == 0.0f && gk.x == 0.0f && gk.y == 0.0f) continue;
+      if (!hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p)) continue;
+      share += sk;
       g += gk;
     }
   }
@@ -309,11 +312,10 @@ HS_FN hs_float2 hs_fluid_keep_outside_disks(hs_float2 x, int cell, hs_fluid_disk
     for (unsigned int s = begin[k]; s < end[k]; ++s) {
       int l = (int)d.cell_index[s];
       hs_float2 c = d.centre[l];
-      if (!hs_fluid_in_gather(cell, c, d.radius[l], p)) continue;
       hs_float2 dl = x - c;
       float r2 = dl.x * dl.x + dl.y * dl.y;
       float reach = d.radius[l] + p.wall_gap;
-      if (r2 < reach * reach && r2 > 0.0f) {
+      if (r2 < reach * reach && r2 > 0.0f && hs_fluid_in_gather(cell, c, d.radius[l], p)) {
         hs_float2 y = c + dl * (reach / hs_sqrt(r2));
         if (l == which) push = y - x;
         x = y;
@@ -335,10 +337,10 @@ HS_FN hs_float2 hs_fluid_disks_drag(hs_float2 x, hs_float2 vi, int cell, hs_flui
   for (int k = 0; k < 3; ++k) {
     for (unsigned int s = begin[k]; s < end[k]; ++s) {
       int l = (int)d.cell_index[s];
-      if (!hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p)) continue;
       hs_float2 g;
       float share = hs_fluid_disk_share(x, d.centre[l], d.radius[l], d.table, p, &g);
-      if (share > 0.0f) dv += (d.velocity[l] - vi) * (p.viscosity * share);
+      if (share > 0.0f && hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p))
+        dv += (d.velocity[l] - vi) * (p.viscosity * share);
     }
   }
   return dv;
@@ -490,11 +492,11 @@ HS_FN hs_float2 hs_fluid_large_reaction(int l, HS_GLOBAL const hs_float2* positi
     for (unsigned int s = begin; s < end; ++s) {
       int i = (int)cell_particles[s];
       hs_float2 part = hs_make_float2(0.0f, 0.0f);
-      if (hs_fluid_large_near(p.large_grid, large_cell, hs_fluid_large_cell(p.large_grid, position[i]))) {
-        hs_float2 g;
-        hs_fluid_disk_share(position[i], c, radius, d.table, p, &g);
+      hs_float2 g;
+      float share = hs_fluid_disk_share(position[i], c, radius, d.table, p, &g);
+      if ((share != 0.0f || g.x != 0.0f || g.y != 0.0f) &&
+          hs_fluid_large_near(p.large_grid, large_cell, hs_fluid_large_cell(p.large_grid, position[i])))
         part = g * lambda[i] * cap[i];
-      }
       if (disk_pushed[i]) {
         hs_float2 push;
         hs_fluid_keep_outside_disks(moved[i], cell_of[i], d, p, l, &push);
@@ -526,10 +528,11 @@ HS_FN hs_float2 hs_fluid_large_drag(int l, HS_GLOBAL const hs_float2* position, 
     unsigned int begin = cell_start[row + x0], end = cell_start[row + x1] + cell_count[row + x1];
     for (unsigned int s = begin; s < end; ++s) {
       int i = (int)cell_particles[s];
-      if (!hs_fluid_large_near(p.large_grid, large_cell, hs_fluid_large_cell(p.large_grid, position[i]))) continue;
       hs_float2 g;
       float share = hs_fluid_disk_share(position[i], c, radius, d.table, p, &g);
-      if (share > 0.0f) sum += (d.velocity[l] - velocity[i]) * (p.viscosity * share);
+      if (share > 0.0f &&
+          hs_fluid_large_near(p.large_grid, large_cell, hs_fluid_large_cell(p.large_grid, position[i])))
+        sum += (d.velocity[l] - velocity[i]) * (p.viscosity * share);
     }
   }
   return sum;
