@@ -17,6 +17,7 @@
 #include "host/errors.h"
 #include "host/fluid_reference.h"
 #include "host/physics.h"
+#include "host/reference.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
@@ -418,6 +419,85 @@ TEST(FluidCoupling, TheDiskShareIsTheKernelsPartInsideTheDisk) {
   const double e = 1e-3;
   EXPECT_NEAR(fluid_disk_slope(0.4, 3.0), (fluid_disk_share(0.4 + e, 3.0) - fluid_disk_share(0.4 - e, 3.0)) / (2 * e),
               1e-3);
+}
+
+// The grid gathers (cl/fluid.h) meet every disk within reach: against
+// all-pairs sums in double over random disks (a few outside the domain)
+// and random fluid particles, both sides of the coupling.
+TEST(FluidCoupling, TheGridGathersMeetEveryPairWithinReach) {
+  Scene s = free_blob();
+  s.domain_min = {-0.3f, -0.3f};
+  s.domain_max = {0.3f, 0.3f};
+  s.gravity = {0.0f, -9.81f};
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const float lo = s.domain_min[0], span = s.domain_max[0] - s.domain_min[0];
+  for (int k = 0; k < 60; ++k)
+    s.large.push_back({lo - 0.02f + (span + 0.04f) * unit(rng), lo - 0.02f + (span + 0.04f) * unit(rng), unit(rng),
+                       -unit(rng), 0.005f + 0.03f * unit(rng)});
+  s.large_density = 500.0f;
+  const PhysicsParams physics = derive_physics(s);
+  const FluidSetup setup = make_fluid_setup(s, physics);
+  hs_fluid_params p = setup.params;
+  SmallState fluid;
+  for (int i = 0; i < 3000; ++i) {
+    fluid.position.push_back({lo + span * unit(rng), lo + span * unit(rng)});
+    fluid.velocity.push_back({unit(rng), unit(rng)});
+    fluid.id.push_back(i);
+  }
+  const LargeState large = initial_large_state(s);
+  p.count = int(fluid.position.size());
+  p.large_count = int(large.position.size());
+  CellGrid cells;
+  build_grid_reference(p.grid, fluid.position, fluid.id, cells);
+  LargeGrid grid;
+  build_large_grid(p.large_grid, large.position, grid);
+  const hs_fluid_disks disks{large.position.data(),   large.radius.data(),     large.velocity.data(),
+                             grid.cell_start.data(), grid.cell_count.data(), grid.cell_index.data(),
+                             setup.disk_table.data()};
+  std::vector<float> lambda(fluid.position.size()), cap(fluid.position.size(), 1.0f);
+  for (float& l : lambda) l = -unit(rng);
+  std::vector<double> all_pairs(2 * large.position.size(), 0.0);
+  int met = 0;
+  for (std::size_t i = 0; i < fluid.position.size(); ++i) {
+    hs_float2 grad;
+    const float share = hs_fluid_disks_density(fluid.position[i], cells.cell_of[i], disks, p, &grad);
+    double expected = 0.0, gx = 0.0, gy = 0.0;
+    for (std::size_t l = 0; l < large.position.size(); ++l) {
+      hs_float2 g;
+      expected += hs_fluid_disk_share(fluid.position[i], large.position[l], large.radius[l], disks.table, p, &g);
+      gx += g.x;
+      gy += g.y;
+      all_pairs[2 * l] += double(g.x) * lambda[i];
+      all_pairs[2 * l + 1] += double(g.y) * lambda[i];
+    }
+    met += expected > 0.0;
+    EXPECT_NEAR(share, expected, 1e-5 * (1.0 + expected)) << "particle " << i;
+    EXPECT_NEAR(grad.x, gx, 1e-4 * (1.0 + std::abs(gx))) << "particle " << i;
+    EXPECT_NEAR(grad.y, gy, 1e-4 * (1.0 + std::abs(gy))) << "particle " << i;
+  }
+  EXPECT_GT(met, 300) << "the disks cover some of the fluid";
+  std::vector<hs_float2> moved = fluid.position;
+  std::vector<int> pushed(fluid.position.size(), 0);
+  for (std::size_t l = 0; l < large.position.size(); ++l) {
+    const hs_float2 r = hs_fluid_large_reaction(int(l), fluid.position.data(), lambda.data(), cap.data(), moved.data(),
+                                                pushed.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                                cells.cell_count.data(), cells.cell_particles.data(), disks, p);
+    const double scale = 1.0 + std::abs(all_pairs[2 * l]) + std::abs(all_pairs[2 * l + 1]);
+    EXPECT_NEAR(r.x, all_pairs[2 * l], 1e-4 * scale) << "large " << l;
+    EXPECT_NEAR(r.y, all_pairs[2 * l + 1], 1e-4 * scale) << "large " << l;
+  }
+  // A centre inside a disk is pushed out to r beyond its surface.
+  const std::size_t l = 3;
+  const hs_float2 inside = large.position[l] + hs_float2{0.5f * large.radius[l], 0.0f};
+  const int cell = hs_cell_index(p.grid, inside);
+  if (cell >= 0) {
+    hs_float2 push;
+    const hs_float2 out = hs_fluid_keep_outside_disks(inside, cell, disks, p, int(l), &push);
+    EXPECT_GT(push.x, 0.0f);
+    EXPECT_GE(std::hypot(out.x - large.position[l].x, out.y - large.position[l].y),
+              large.radius[l] + 0.99f * p.wall_gap);
+  }
 }
 
 TEST(FluidBuoyancy, ALightDiskFloatsWithItsDensityRatioSubmerged) {
