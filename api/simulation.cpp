@@ -25,15 +25,14 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
-    if (options_.sort != SortMode::off)
-      throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {
       const DeviceInfo device = select_device(options_.device);
       check_fluid_device_memory(scene_, physics_, device);
       engine_->stepper = make_fluid_device_stepper(scene_, physics_, device, options_.mode == Mode::hetero,
-                                                   options_.shared_memory ? MemoryMode::shared : MemoryMode::copy);
+                                                   options_.shared_memory ? MemoryMode::shared : MemoryMode::copy,
+                                                   options_.sort);
     } else {
-      engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu);
+      engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu, options_.sort);
     }
   } else {
     switch (options_.mode) {

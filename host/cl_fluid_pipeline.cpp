@@ -28,7 +28,8 @@ unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t par
   const unsigned long long cells = std::size_t(p.grid.nx) * std::size_t(p.grid.ny);
   const unsigned long long per_particle = 7 * sizeof(hs_float2)    // position, velocity twice; predicted,
                                                                    // corrected, step velocity
-                                          + 7 * sizeof(cl_uint);   // id, lambda, density, cell, rank, cell list
+                                          + 8 * sizeof(cl_uint);   // ids twice, order, lambda, density, cell,
+                                                                   // rank, cell list
   const unsigned long long per_cell = 2 * sizeof(cl_uint) + 1;     // count, start, scan levels
   unsigned long long bytes = particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) +
                              setup.wall_table.size() * sizeof(float) + 256;
@@ -84,6 +85,7 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       correct_(fluid_program_, "fluid_correct"),
       velocity_kernel_(fluid_program_, "fluid_velocity"),
       finish_(fluid_program_, "fluid_finish"),
+      permute_(grid_program_, "permute_small"),
       lambda_coupled_(fluid_program_, "fluid_lambda_coupled"),
       correct_coupled_(fluid_program_, "fluid_correct_coupled"),
       reaction_kernel_(fluid_program_, "fluid_large_reaction"),
@@ -96,6 +98,8 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
     velocity_[b] = make_state_buffer(vec_bytes);
   }
   ids_ = device_buffer(context_, word_bytes);
+  ids_spare_ = device_buffer(context_, word_bytes);
+  order_ = device_buffer(context_, word_bytes);
   predicted_ = device_buffer(context_, vec_bytes);
   corrected_ = device_buffer(context_, vec_bytes);
   step_velocity_ = device_buffer(context_, vec_bytes);
@@ -170,6 +174,41 @@ void ClFluidPipeline::upload(const SmallState& state) {
 
 void ClFluidPipeline::download(SmallState& state) {
   download_small_state(log_, position_[current_], velocity_[current_], state, count_);
+}
+
+std::span<const hs_float2> ClFluidPipeline::positions_for_host() {
+  const std::size_t bytes = std::max<std::size_t>(count_ * sizeof(hs_float2), 4);
+  if (memory_ == MemoryMode::shared) {
+    mapped_positions_ = log_.map("map_positions_for_sort", position_[current_], CL_MAP_READ, bytes);
+    return {static_cast<const hs_float2*>(mapped_positions_), count_};
+  }
+  host_positions_.resize(count_);
+  if (count_ > 0)
+    log_.read("read_positions_for_sort", position_[current_], true, 0, count_ * sizeof(hs_float2),
+              host_positions_.data(), SpanKind::copy);
+  return host_positions_;
+}
+
+void ClFluidPipeline::release_positions() {
+  if (mapped_positions_) log_.unmap("unmap_positions", position_[current_], mapped_positions_);
+  mapped_positions_ = nullptr;
+}
+
+void ClFluidPipeline::apply_order(const std::vector<std::uint32_t>& order) {
+  if (count_ == 0) return;
+  order_host_ = order;  // read later by the non-blocking write
+  log_.write("write_order", order_, false, 0, count_ * sizeof(cl_uint), order_host_.data());
+  const int next = 1 - current_;
+  set_args(permute_, order_, position_[current_], velocity_[current_], ids_, cl_int(count_), position_[next],
+           velocity_[next], ids_spare_);
+  log_.launch("permute_small", [&] {
+    cl::Event event;
+    queue_.enqueueNDRangeKernel(permute_, cl::NullRange, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_),
+                                nullptr, &event);
+    return event;
+  });
+  current_ = next;
+  std::swap(ids_, ids_spare_);
 }
 
 void ClFluidPipeline::download_next(SmallState& state) {

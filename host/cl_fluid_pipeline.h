@@ -62,6 +62,15 @@ class ClFluidPipeline {
   // Makes the integrated state current (after a successful finish).
   void commit() { current_ = 1 - current_; }
 
+  // Z-order sorting between steps: the current positions for the host to
+  // sort (mapped in the shared mode, read back in the copy mode), valid
+  // until release_positions(); then the new order (new slot k takes the
+  // particle of slot order[k]) applied on the device by the small
+  // pipeline's permute_small.
+  std::span<const hs_float2> positions_for_host();
+  void release_positions();
+  void apply_order(const std::vector<std::uint32_t>& order);
+
   LaunchLog& launch_log() { return log_; }
   const DeviceInfo& device() const { return device_; }
   MemoryMode memory() const { return memory_; }
@@ -86,7 +95,10 @@ class ClFluidPipeline {
   ClPrefixSum scan_;
   int current_ = 0;
 
-  cl::Buffer position_[2], velocity_[2], ids_;
+  cl::Buffer position_[2], velocity_[2], ids_, ids_spare_, order_;
+  std::vector<hs_float2> host_positions_;
+  std::vector<std::uint32_t> order_host_;
+  void* mapped_positions_ = nullptr;
   cl::Buffer predicted_, corrected_, step_velocity_, lambda_, density_;
   cl::Buffer cell_of_, rank_, cell_count_, cell_start_, cell_particles_, grid_outside_;
   cl::Buffer walls_, table_, fluid_params_, grid_params_, small_params_, status_, outside_;
@@ -106,7 +118,7 @@ class ClFluidPipeline {
   cl_uint status_host_ = 0;
   cl_int outside_host_[2] = {0, -1};
   // Made once; their arguments are set at every launch.
-  cl::Kernel predict_, assign_, scatter_, sort_cells_, lambda_kernel_, correct_, velocity_kernel_, finish_;
+  cl::Kernel predict_, assign_, scatter_, sort_cells_, lambda_kernel_, correct_, velocity_kernel_, finish_, permute_;
   cl::Kernel lambda_coupled_, correct_coupled_, reaction_kernel_, drag_kernel_, finish_coupled_;
 };
 

@@ -17,6 +17,7 @@
 #include "host/reference.h"
 #include "scheduler/large_parallel.h"
 #include "scheduler/host_stepper.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -27,9 +28,10 @@ namespace {
 class FluidDeviceStepper final : public HostStepper {
  public:
   FluidDeviceStepper(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device, bool hetero,
-                     MemoryMode memory)
+                     MemoryMode memory, SortMode sort)
       : HostStepper(scene, physics),
         hetero_(hetero),
+        reorder_(sort),
         fluid_(device, make_fluid_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
                memory, large_.position.size()),
         large_step_(large_, 0, physics) {
@@ -40,6 +42,15 @@ class FluidDeviceStepper final : public HostStepper {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
     const bool coupled = fluid_.coupled();
+    if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
+      // Between steps the pool sorts the device's positions; the device
+      // permutes its state (no sum depends on the slots' order).
+      PhaseTimer t(profile_, Phase::sort);
+      reorder_.find_order(grid_, fluid_.positions_for_host(), small_.id, new_order_);
+      fluid_.release_positions();
+      fluid_.apply_order(new_order_);
+      apply_order<std::int32_t>(new_order_, small_.id, scratch_ids_);
+    }
     fluid_.enqueue_step(context.walls, large_);
     unsigned int large_failure = HS_NO_FAILURE;
     if (!large_.position.empty()) {  // on the pool while the device runs the fluid
@@ -85,8 +96,8 @@ class FluidDeviceStepper final : public HostStepper {
     count_large_outside(large_, grid_, domain_max_, outside_);
   }
 
-  // small_ keeps the ids (fixed: the fluid is not sorted); the positions
-  // and velocities come from the device.
+  // small_ keeps the ids (in the device's slot order); the positions and
+  // velocities come from the device.
   void read_state(SmallState& small, LargeState& large) override {
     fluid_.download(small);
     small.id = small_.id;
@@ -94,11 +105,15 @@ class FluidDeviceStepper final : public HostStepper {
   }
   std::string description() const override {
     return std::string(hetero_ ? "hetero (fluid: position-based fluids on " : "gpu (fluid: position-based fluids on ") +
-           fluid_.device().name + (hetero_ ? "; large particles on the oneTBB pool)" : ")");
+           fluid_.device().name + (hetero_ ? "; large particles on the oneTBB pool" : "") + ", sort " +
+           sort_mode_name(reorder_.mode()) + ")";
   }
 
  private:
   bool hetero_;
+  SmallReorder reorder_;
+  std::vector<std::uint32_t> new_order_;
+  std::vector<std::int32_t> scratch_ids_;
   ClFluidPipeline fluid_;
   LargeParallel large_step_;
   std::vector<hs_float2> large_force_, fluid_force_;
@@ -107,8 +122,9 @@ class FluidDeviceStepper final : public HostStepper {
 }  // namespace
 
 std::unique_ptr<Stepper> make_fluid_device_stepper(const Scene& scene, const PhysicsParams& physics,
-                                                   const DeviceInfo& device, bool hetero, MemoryMode memory) {
-  return std::make_unique<FluidDeviceStepper>(scene, physics, device, hetero, memory);
+                                                   const DeviceInfo& device, bool hetero, MemoryMode memory,
+                                                   SortMode sort) {
+  return std::make_unique<FluidDeviceStepper>(scene, physics, device, hetero, memory, sort);
 }
 
 }  // namespace hetsim

@@ -11,6 +11,7 @@
 #include "scheduler/large_parallel.h"
 #include "scheduler/parallel.h"
 #include "scheduler/small_parallel.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -31,9 +32,10 @@ FluidDispatch pool_fluid_dispatch() {
 
 class FluidStepper final : public HostStepper {
  public:
-  FluidStepper(const Scene& scene, const PhysicsParams& physics, bool pool)
+  FluidStepper(const Scene& scene, const PhysicsParams& physics, bool pool, SortMode sort)
       : HostStepper(scene, physics),
         pool_(pool),
+        reorder_(sort),
         fluid_(scene, physics),
         dispatch_(pool ? pool_fluid_dispatch() : serial_fluid_dispatch()),
         large_step_(large_, 0, physics) {}
@@ -41,6 +43,13 @@ class FluidStepper final : public HostStepper {
   void step(const StepContext& context) override {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
+    if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
+      // Every fluid sum is a gather in cell order, ascending id within a
+      // cell: the slots' order changes no bits, only the memory's locality.
+      PhaseTimer t(profile_, Phase::sort);
+      reorder_.find_order(grid_, small_.position, small_.id, new_order_);
+      apply_order(new_order_, small_, order_scratch_);
+    }
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     const bool coupled = !large_.position.empty() && !small_.position.empty();
     auto small_side = [&] {
@@ -99,12 +108,16 @@ class FluidStepper final : public HostStepper {
   }
 
   std::string description() const override {
-    return pool_ ? "cpu (oneTBB pool; fluid: position-based fluids)"
+    return pool_ ? std::string("cpu (oneTBB pool; fluid: position-based fluids, sort ") +
+                       sort_mode_name(reorder_.mode()) + ")"
                  : "reference (single-threaded host; fluid: position-based fluids)";
   }
 
  private:
   bool pool_;
+  SmallReorder reorder_;
+  std::vector<std::uint32_t> new_order_;
+  SmallOrderScratch order_scratch_;
   PbfSolver fluid_;
   FluidDispatch dispatch_;
   LargeParallel large_step_;
@@ -113,8 +126,9 @@ class FluidStepper final : public HostStepper {
 
 }  // namespace
 
-std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool) {
-  return std::make_unique<FluidStepper>(scene, physics, pool);
+std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool,
+                                            SortMode sort) {
+  return std::make_unique<FluidStepper>(scene, physics, pool, sort);
 }
 
 }  // namespace hetsim

@@ -52,12 +52,15 @@ enum class SortMode;
 std::unique_ptr<Stepper> make_hetero_stepper(const Scene& scene, const PhysicsParams& physics,
                                              const DeviceInfo& device, MemoryMode memory, SortMode sort);
 std::unique_ptr<Stepper> make_cpu_stepper(const Scene& scene, const PhysicsParams& physics, SortMode sort);
-// A fluid scene (scene.fluid): the reference (pool false) or the cpu mode.
-std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool);
-// A fluid scene on the device: the gpu mode (hetero false; no large
-// particles) or the hetero mode (the large particles on the pool meanwhile).
+// A fluid scene (scene.fluid): the reference (pool false) or the cpu mode,
+// which may sort the fluid's slots in Z order.
+std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool,
+                                            SortMode sort);
+// A fluid scene on the device: the gpu mode (hetero false) or the hetero
+// mode (which may sort), the large particles on the pool meanwhile.
 std::unique_ptr<Stepper> make_fluid_device_stepper(const Scene& scene, const PhysicsParams& physics,
-                                                   const DeviceInfo& device, bool hetero, MemoryMode memory);
+                                                   const DeviceInfo& device, bool hetero, MemoryMode memory,
+                                                   SortMode sort);
 std::unique_ptr<Stepper> make_gpu_stepper(const Scene& scene, const PhysicsParams& physics,
                                           const DeviceInfo& device);
 

@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <numeric>
 #include <numbers>
 #include <random>
 #include <sstream>
@@ -272,13 +274,6 @@ TEST(FluidDeterminism, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
   }
 }
 
-// Z-order sorting of a fluid is refused in every mode.
-TEST(Fluid, ZOrderSortingOfAFluidIsRefused) {
-  const std::string path = scene_path("dam_break.json");
-  for (Mode mode : {Mode::cpu, Mode::hetero})
-    EXPECT_THROW(Simulation(load_scene(path), {mode, "", 0, true, SortMode::incremental}), Error) << mode_name(mode);
-}
-
 // A particle that moves farther than its radius in one step stops the run
 // with its id, and the state before the step is kept.
 TEST(Fluid, ATooFastParticleStopsTheRunAndKeepsTheLastGoodState) {
@@ -395,6 +390,70 @@ Floating run_floating(const Scene& scene, double seconds, double window) {
   f.level /= samples;
   f.fraction /= samples;
   return f;
+}
+
+// Z-order sorting moves the fluid's slots, never its bits: every sum is a
+// gather in cell order, ascending id within a cell (docs/execution.md,
+// "Z-order sorting"). The cpu mode sorted, incrementally or fully, against
+// the unsorted reference, by id, with and without large particles.
+TEST(Fluid, ZOrderSortingGivesTheUnsortedBitsById) {
+  Scene coupled = floating_disk_scene(0.5f);
+  coupled.large.push_back({0.04f, 0.1f, 0.0f, -0.3f, 0.012f});
+  for (const Scene& scene : {load_scene(scene_path("dam_break.json")), coupled}) {
+    Simulation reference(scene, {Mode::reference, ""});
+    const std::vector<ParticleRecord> expected = test::run(reference, 60);
+    for (SortMode sort : {SortMode::incremental, SortMode::full}) {
+      for (int threads : {1, 2}) {
+        Simulation sim(scene, {Mode::cpu, "", threads, true, sort});
+        EXPECT_EQ(test::first_difference(test::run(sim, 60), expected), "")
+            << scene.large.size() << " large, sort " << sort_mode_name(sort) << ", " << threads << " threads";
+      }
+    }
+  }
+}
+
+// One step from the same state stored in shuffled slots: the same state by
+// id, the same walls' force and the same force on each large particle.
+TEST(Fluid, AStepGivesTheSameBitsWhateverTheSlotOrder) {
+  Scene scene = floating_disk_scene(0.5f);
+  scene.large.push_back({0.04f, 0.1f, 0.0f, -0.3f, 0.012f});
+  const PhysicsParams physics = derive_physics(scene);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  PbfSolver solver(scene, physics);
+  SmallState state = initial_small_state(scene), next;
+  const LargeState large = initial_large_state(scene);
+  CellGrid cells;
+  StepProfile profile;
+  std::vector<hs_float2> force, shuffled_force;
+  for (int s = 0; s < 40; ++s) {  // the disks sink in and the liquid moves
+    ASSERT_EQ(solver.step(state, large, walls, serial_fluid_dispatch(), next, cells, profile, force), HS_NO_FAILURE);
+    std::swap(state, next);
+  }
+  ASSERT_EQ(solver.step(state, large, walls, serial_fluid_dispatch(), next, cells, profile, force), HS_NO_FAILURE);
+  const hs_float2 wall_force = solver.last_wall_force();
+  std::vector<std::uint32_t> order(state.position.size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::shuffle(order.begin(), order.end(), std::mt19937(4));
+  SmallState shuffled, shuffled_next;
+  for (std::uint32_t k : order) {
+    shuffled.position.push_back(state.position[k]);
+    shuffled.velocity.push_back(state.velocity[k]);
+    shuffled.id.push_back(state.id[k]);
+  }
+  ASSERT_EQ(solver.step(shuffled, large, walls, serial_fluid_dispatch(), shuffled_next, cells, profile,
+                        shuffled_force),
+            HS_NO_FAILURE);
+  EXPECT_GT(std::hypot(force[0].x, force[0].y), 0.0f) << "the fluid pushes the disk";
+  EXPECT_EQ(std::memcmp(force.data(), shuffled_force.data(), force.size() * sizeof(hs_float2)), 0);
+  const hs_float2 shuffled_wall_force = solver.last_wall_force();
+  EXPECT_EQ(std::memcmp(&wall_force, &shuffled_wall_force, sizeof wall_force), 0)
+      << wall_force.y << " N against " << shuffled_wall_force.y << " N";
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const std::size_t i = order[k];
+    ASSERT_EQ(shuffled_next.id[k], next.id[i]);
+    ASSERT_EQ(std::memcmp(&shuffled_next.position[k], &next.position[i], sizeof(hs_float2)), 0) << "id " << next.id[i];
+    ASSERT_EQ(std::memcmp(&shuffled_next.velocity[k], &next.velocity[i], sizeof(hs_float2)), 0) << "id " << next.id[i];
+  }
 }
 
 // The disk's share against a brute-force sum over the kernel's support, and

@@ -122,6 +122,22 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithThrownDisksInARockingTank) {
   expect_every_mode_matches(s, 80);
 }
 
+// Z-order sorting in the hetero mode (the pool sorts the device's
+// positions between steps, the device permutes its state): the unsorted
+// reference's bits, by id, with 300 large particles in the liquid.
+TEST(FluidDevice, HeteroZOrderSortingGivesTheUnsortedBitsById) {
+  const Scene scene = load_scene(scene_path("fluid_large.json"));
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = test::run(reference, 30);
+  for (SortMode sort : {SortMode::incremental, SortMode::full}) {
+    for (bool shared : {true, false}) {
+      Simulation sim(scene, {Mode::hetero, "", 2, shared, sort});
+      EXPECT_EQ(test::first_difference(test::run(sim, 30), expected), "")
+          << "sort " << sort_mode_name(sort) << ", " << (shared ? "shared" : "copy");
+    }
+  }
+}
+
 template <class... Args>
 void set_args(cl::Kernel& kernel, const Args&... args) {
   cl_uint index = 0;
