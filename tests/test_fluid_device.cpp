@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cl/fluid.h"
+#include "host/cl_fluid_pipeline.h"
 #include "host/cl_runtime.h"
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
@@ -136,6 +137,29 @@ TEST(FluidDevice, HeteroZOrderSortingGivesTheUnsortedBitsById) {
           << "sort " << sort_mode_name(sort) << ", " << (shared ? "shared" : "copy");
     }
   }
+}
+
+// The device memory check counts the coupling's buffers: a device a byte
+// short of the coupled pipeline refuses the scene, naming it, while the
+// same fluid without large particles fits.
+TEST(FluidDevice, TheMemoryCheckCountsTheCouplingsBuffers) {
+  Scene scene = load_scene(scene_path("fluid_large.json"));
+  const PhysicsParams physics = derive_physics(scene);
+  const FluidSetup setup = make_fluid_setup(scene, physics);
+  const unsigned long long coupled = fluid_pipeline_bytes(setup, scene.small.size(), scene.large.size(), 16);
+  const unsigned long long alone = fluid_pipeline_bytes(setup, scene.small.size(), 0, 16);
+  EXPECT_GT(coupled, alone + scene.small.size() * (sizeof(hs_float2) + 8) + scene.large.size() * 20);
+  DeviceInfo device = select_device("");
+  device.global_memory = coupled - 1;
+  try {
+    check_fluid_device_memory(scene, physics, device);
+    FAIL() << "a device too small for the coupled fluid was accepted";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("fluid_large.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("of device memory for the fluid"), std::string::npos) << e.what();
+  }
+  scene.large.clear();
+  EXPECT_NO_THROW(check_fluid_device_memory(scene, physics, device));
 }
 
 template <class... Args>
