@@ -5,7 +5,11 @@
  * "The fluid", derives the normalisations. Every function here is a
  * per-particle gather over the 3x3 block of cells of a grid whose cells are
  * at least h wide, visiting cells row by row and, within a cell, the stored
- * order (ascending id on every back end): the same sums on every path. */
+ * order (ascending id on every back end): the same sums on every path. The
+ * coupling with large particles gathers the same way: a fluid particle over
+ * the 3x3 block of the large particles' grid, a large particle over the
+ * fluid grid's cells within its reach (docs/physics.md, "Coupling with
+ * large particles"). */
 #ifndef HS_CL_FLUID_H
 #define HS_CL_FLUID_H
 
