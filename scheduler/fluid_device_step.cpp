@@ -71,7 +71,7 @@ class FluidDeviceStepper final : public HostStepper {
       // The large particles' integration needs the fluid's reaction: the
       // pool waits for the device's whole fluid step here.
       {
-        PhaseTimer t(profile_, Phase::sync_integration);
+        PhaseTimer t(profile_, Phase::sync_integration, SpanKind::wait);
         small_failure = fluid_.finish(outside_count, first_outside);
       }
       PhaseTimer t(profile_, Phase::integrate_large);
