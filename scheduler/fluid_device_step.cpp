@@ -5,15 +5,19 @@
 // enqueued at once and flushed; in the hetero mode the oneTBB pool then runs
 // the large particles' granular contacts (with each other, the walls and the
 // bodies) and their integration while the device runs the fluid, and the
-// step ends when both are done (docs/execution.md, "The fluid"). The fluid
-// and the large particles do not meet yet, so nothing is exchanged between
-// the two sides mid-step. The gpu mode has no large particles in a fluid
-// scene (api/simulation.cpp refuses them).
+// step ends when both are done (docs/execution.md, "The fluid"). With large
+// particles the fluid is coupled with them on the device: the large
+// particles' state at the step's start goes to the device with the step,
+// the device gathers the fluid's reaction on each, and the pool's
+// integration of the large particles waits for those sums (the step's one
+// synchronisation). The gpu mode runs the same step.
 #include "host/cl_fluid_pipeline.h"
 #include "host/fluid_reference.h"
 #include "host/reference.h"
+#include "host/reference.h"
 #include "scheduler/large_parallel.h"
 #include "scheduler/host_stepper.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -24,11 +28,12 @@ namespace {
 class FluidDeviceStepper final : public HostStepper {
  public:
   FluidDeviceStepper(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device, bool hetero,
-                     MemoryMode memory)
+                     MemoryMode memory, SortMode sort)
       : HostStepper(scene, physics),
         hetero_(hetero),
+        reorder_(sort),
         fluid_(device, make_fluid_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
-               memory),
+               memory, large_.position.size()),
         large_step_(large_, 0, physics) {
     fluid_.upload(small_);
   }
@@ -36,13 +41,23 @@ class FluidDeviceStepper final : public HostStepper {
   void step(const StepContext& context) override {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
-    fluid_.enqueue_step(context.walls);
+    const bool coupled = fluid_.coupled();
+    if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
+      // Between steps the pool sorts the device's positions; the device
+      // permutes its state (no sum depends on the slots' order).
+      PhaseTimer t(profile_, Phase::sort);
+      reorder_.find_order(grid_, fluid_.positions_for_host(), small_.id, new_order_);
+      fluid_.release_positions();
+      fluid_.apply_order(new_order_);
+      apply_order<std::int32_t>(new_order_, small_.id, scratch_ids_);
+    }
+    fluid_.enqueue_step(context.walls, large_);
     unsigned int large_failure = HS_NO_FAILURE;
     if (!large_.position.empty()) {  // on the pool while the device runs the fluid
-      {
-        PhaseTimer t(profile_, Phase::large_large);
-        large_step_.collide_without_small(large_, context.walls, context.bodies);
-      }
+      PhaseTimer t(profile_, Phase::large_large);
+      large_step_.collide_without_small(large_, context.walls, context.bodies);
+    }
+    if (!large_.position.empty() && !coupled) {
       PhaseTimer t(profile_, Phase::integrate_large);
       large_failure = large_step_.integrate(large_, large_next_);
     }
@@ -51,7 +66,22 @@ class FluidDeviceStepper final : public HostStepper {
       context.advance_bodies();
     }
     int outside_count = 0, first_outside = -1;
-    const unsigned int small_failure = fluid_.finish(outside_count, first_outside);
+    unsigned int small_failure = HS_NO_FAILURE;
+    if (coupled) {
+      // The large particles' integration needs the fluid's reaction: the
+      // pool waits for the device's whole fluid step here.
+      {
+        PhaseTimer t(profile_, Phase::sync_integration, SpanKind::wait);
+        small_failure = fluid_.finish(outside_count, first_outside);
+      }
+      PhaseTimer t(profile_, Phase::integrate_large);
+      fluid_.large_forces(fluid_force_);
+      large_force_ = large_step_.force();
+      for (std::size_t k = 0; k < large_force_.size(); ++k) large_force_[k] += fluid_force_[k];
+      large_failure = integrate_large(large_, large_force_, physics_, large_next_);
+    } else {
+      small_failure = fluid_.finish(outside_count, first_outside);
+    }
     add_device_timings(fluid_.launch_log().collect(), profile_);
     if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {
       small_next_.id = small_.id;
@@ -66,8 +96,8 @@ class FluidDeviceStepper final : public HostStepper {
     count_large_outside(large_, grid_, domain_max_, outside_);
   }
 
-  // small_ keeps the ids (fixed: the fluid is not sorted); the positions
-  // and velocities come from the device.
+  // small_ keeps the ids (in the device's slot order); the positions and
+  // velocities come from the device.
   void read_state(SmallState& small, LargeState& large) override {
     fluid_.download(small);
     small.id = small_.id;
@@ -75,20 +105,26 @@ class FluidDeviceStepper final : public HostStepper {
   }
   std::string description() const override {
     return std::string(hetero_ ? "hetero (fluid: position-based fluids on " : "gpu (fluid: position-based fluids on ") +
-           fluid_.device().name + (hetero_ ? "; large particles on the oneTBB pool)" : ")");
+           fluid_.device().name + (hetero_ ? "; large particles on the oneTBB pool" : "") + ", sort " +
+           sort_mode_name(reorder_.mode()) + ")";
   }
 
  private:
   bool hetero_;
+  SmallReorder reorder_;
+  std::vector<std::uint32_t> new_order_;
+  std::vector<std::int32_t> scratch_ids_;
   ClFluidPipeline fluid_;
   LargeParallel large_step_;
+  std::vector<hs_float2> large_force_, fluid_force_;
 };
 
 }  // namespace
 
 std::unique_ptr<Stepper> make_fluid_device_stepper(const Scene& scene, const PhysicsParams& physics,
-                                                   const DeviceInfo& device, bool hetero, MemoryMode memory) {
-  return std::make_unique<FluidDeviceStepper>(scene, physics, device, hetero, memory);
+                                                   const DeviceInfo& device, bool hetero, MemoryMode memory,
+                                                   SortMode sort) {
+  return std::make_unique<FluidDeviceStepper>(scene, physics, device, hetero, memory, sort);
 }
 
 }  // namespace hetsim
