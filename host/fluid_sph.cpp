@@ -63,6 +63,11 @@ FluidSetup make_sph_setup(const Scene& scene, const PhysicsParams& physics) {
   return setup;
 }
 
+FluidSetup make_solver_setup(const Scene& scene, const PhysicsParams& physics) {
+  return scene.fluid && scene.fluid->solver == FluidSolver::sph ? make_sph_setup(scene, physics)
+                                                                 : make_fluid_setup(scene, physics);
+}
+
 SphSolver::SphSolver(const Scene& scene, const PhysicsParams& physics) : setup_(make_sph_setup(scene, physics)) {}
 
 unsigned int SphSolver::step(const SmallState& current, std::span<const hs_wall> walls,
@@ -113,11 +118,13 @@ unsigned int SphSolver::step(const SmallState& current, std::span<const hs_wall>
       }
     });
   }
-  // Slot order: the same sum at any thread count.
+  // The grid's order (ascending id within a cell), as PbfSolver's: the same
+  // sum at any thread count and whatever the slots' order; the particles
+  // outside the grid are in no cell and push no wall.
   double force[2] = {0.0, 0.0};
-  for (const hs_float2& a : wall_part_) {
-    force[0] += a.x;
-    force[1] += a.y;
+  for (const unsigned int i : cells.cell_particles) {
+    force[0] += wall_part_[i].x;
+    force[1] += wall_part_[i].y;
   }
   wall_force_ = {float(force[0] * p.mass), float(force[1] * p.mass)};
   unsigned int failure = HS_NO_FAILURE;  // the lowest code: the lowest id's

@@ -43,6 +43,8 @@ SphConstants sph_constants(const Scene& scene);
 // make_fluid_setup with the sph constants (setup.sph) and the viscosity as
 // hs_fluid_xsph's coefficient mu dt.
 FluidSetup make_sph_setup(const Scene& scene, const PhysicsParams& physics);
+// The setup of the scene's solver: make_sph_setup or make_fluid_setup.
+FluidSetup make_solver_setup(const Scene& scene, const PhysicsParams& physics);
 
 class SphSolver {
  public:

@@ -1,6 +1,7 @@
 // The fluid's validation measurements, shared by the pbf and sph tests
 // (tests/test_fluid.cpp, tests/test_fluid_sph.cpp): a column settling in
-// its tank, and the dam break's front against Martin & Moyce.
+// its tank, the dam break's front against Martin & Moyce, and a step from
+// shuffled slots.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -9,7 +10,10 @@
 #include <array>
 #include <random>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -142,6 +146,50 @@ inline std::vector<FrontPoint> dam_break_front(const Scene& scene) {
     front.push_back({T, Z, x / a});
   }
   return front;
+}
+
+// `state` in shuffled slots: slot k holds slot order[k] of `state`.
+inline SmallState shuffled_state(const SmallState& state, unsigned seed, std::vector<std::uint32_t>& order) {
+  order.resize(state.position.size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::shuffle(order.begin(), order.end(), std::mt19937(seed));
+  SmallState shuffled;
+  for (std::uint32_t k : order) {
+    shuffled.position.push_back(state.position[k]);
+    shuffled.velocity.push_back(state.velocity[k]);
+    shuffled.id.push_back(state.id[k]);
+  }
+  return shuffled;
+}
+
+// A step from shuffled slots (shuffled_state's `order`) gave `expected`'s
+// bits, particle by particle.
+inline void expect_same_bits_by_order(const SmallState& shuffled, const SmallState& expected,
+                                      const std::vector<std::uint32_t>& order) {
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const std::size_t i = order[k];
+    ASSERT_EQ(shuffled.id[k], expected.id[i]);
+    ASSERT_EQ(std::memcmp(&shuffled.position[k], &expected.position[i], sizeof(hs_float2)), 0)
+        << "id " << expected.id[i];
+    ASSERT_EQ(std::memcmp(&shuffled.velocity[k], &expected.velocity[i], sizeof(hs_float2)), 0)
+        << "id " << expected.id[i];
+  }
+}
+
+// The cpu mode sorted (incrementally, fully; 1 and 2 threads) against the
+// unsorted reference, by id, over `steps`.
+inline void expect_cpu_sorting_matches(const Scene& scene, int steps) {
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = run(reference, steps);
+  for (SortMode sort : {SortMode::incremental, SortMode::full}) {
+    for (int threads : {1, 2}) {
+      Simulation sim(scene, {Mode::cpu, "", threads, true, sort});
+      EXPECT_EQ(first_difference(run(sim, steps), expected), "")
+          << sim.description() << ": " << scene.large.size() << " large, " << threads << " threads";
+      EXPECT_NE(sim.description().find("sort " + std::string(sort_mode_name(sort))), std::string::npos)
+          << sim.description();
+    }
+  }
 }
 
 }  // namespace hetsim::test

@@ -8,6 +8,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <numeric>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -123,12 +126,11 @@ TEST(FluidSph, AStillSceneNeedsAStiffnessAndAGivenStepIsBoundedByTheSoundSpeed) 
 
 // A scene built in code with large particles, and Z-order sorting, are
 // refused with the way out.
-TEST(FluidSph, LargeParticlesAndSortingAreRefused) {
+TEST(FluidSph, LargeParticlesAreRefused) {
   Scene s = free_sph_blob();
   s.source = "blob.json";
   s.dt = 1e-4f;
   s.fluid->pressure_stiffness = 100.0f;
-  EXPECT_THROW(Simulation(s, {Mode::cpu, "", 0, true, SortMode::incremental}), Error);
   s.large_density = 500.0f;
   s.large = {{0.3f, 0.3f, 0.0f, 0.0f, 0.02f}};
   for (Mode mode : {Mode::reference, Mode::cpu}) {
@@ -141,6 +143,66 @@ TEST(FluidSph, LargeParticlesAndSortingAreRefused) {
       EXPECT_NE(msg.find("\"pbf\""), std::string::npos) << msg;
     }
   }
+}
+
+// Z-order sorting moves the slots, never the bits: the sph solver's sums
+// are gathers in cell order, ascending id within a cell, as the pbf
+// solver's (docs/execution.md, "Z-order sorting"). The cpu mode sorted,
+// incrementally or fully, against the unsorted reference, by id.
+TEST(FluidSph, ZOrderSortingGivesTheUnsortedBitsById) {
+  test::expect_cpu_sorting_matches(load_scene(scene_path("dam_break_sph.json")), 60);
+}
+
+// One step from the same state stored in shuffled slots: the same state by
+// id and the same walls' force (summed in the grid's order, not the slots').
+TEST(FluidSph, AStepGivesTheSameBitsWhateverTheSlotOrder) {
+  const Scene scene = load_scene(scene_path("dam_break_sph.json"));
+  const PhysicsParams physics = derive_physics(scene);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  SphSolver solver(scene, physics);
+  SmallState state = initial_small_state(scene), next;
+  CellGrid cells;
+  StepProfile profile;
+  for (int s = 0; s < 40; ++s) {  // the column starts to fall and spread
+    ASSERT_EQ(solver.step(state, walls, serial_fluid_dispatch(), next, cells, profile), HS_NO_FAILURE);
+    std::swap(state, next);
+  }
+  ASSERT_EQ(solver.step(state, walls, serial_fluid_dispatch(), next, cells, profile), HS_NO_FAILURE);
+  const hs_float2 wall_force = solver.last_wall_force();
+  std::vector<std::uint32_t> order;
+  const SmallState shuffled = test::shuffled_state(state, 4, order);
+  SmallState shuffled_next;
+  ASSERT_EQ(solver.step(shuffled, walls, serial_fluid_dispatch(), shuffled_next, cells, profile), HS_NO_FAILURE);
+  const hs_float2 shuffled_wall_force = solver.last_wall_force();
+  EXPECT_GT(wall_force.y, 0.0f) << "the floor holds the liquid up";
+  EXPECT_EQ(std::memcmp(&wall_force, &shuffled_wall_force, sizeof wall_force), 0)
+      << wall_force.y << " N against " << shuffled_wall_force.y << " N";
+  test::expect_same_bits_by_order(shuffled_next, next, order);
+}
+
+// The report's fluid.relative_density (Simulation::fluid_relative_density)
+// is the sph solver's own rho_i / rho0' for an sph scene, by id.
+TEST(FluidSph, TheReportedRelativeDensityIsTheSphSolvers) {
+  const Scene scene = load_scene(scene_path("hydrostatic_sph.json"));
+  Simulation sim(scene, {Mode::cpu, "", 2, true, SortMode::full});  // sorted: the slots are not the ids
+  test::run(sim, 20);
+  const std::vector<float> reported = sim.fluid_relative_density();
+  SmallState state;  // in id order
+  for (int id = 0; id < int(scene.small.size()); ++id) {
+    const ParticleRecord r = sim.small_particle(id);
+    state.position.push_back({r.x, r.y});
+    state.velocity.push_back({r.vx, r.vy});
+    state.id.push_back(id);
+  }
+  std::vector<float> expected;
+  SphSolver(scene, sim.physics()).relative_density(state, sim.walls_now(), expected);
+  ASSERT_EQ(reported.size(), expected.size());
+  EXPECT_EQ(std::memcmp(reported.data(), expected.data(), expected.size() * sizeof(float)), 0);
+  double mean = 0.0;
+  for (float d : reported) mean += d;
+  mean /= double(reported.size());
+  EXPECT_GT(mean, 0.85) << "the column is near rest density";
+  EXPECT_LT(mean, 1.05);
 }
 
 // Without walls and gravity a blob with random velocities keeps its
