@@ -7,6 +7,7 @@
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
 #include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
 #include "scheduler/parallel.h"
 #include "scheduler/stepper.h"
 
@@ -26,6 +27,9 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
+    if (scene_.fluid->solver == FluidSolver::sph && !scene_.large.empty())  // a Scene built in code
+      throw Error(scene_.source + ": small.fluid.solver \"sph\" does not couple with large particles yet (" +
+                  std::to_string(scene_.large.size()) + " in this scene); use \"pbf\" for coupling");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {
       const DeviceInfo device = select_device(options_.device);
       check_fluid_device_memory(scene_, physics_, device);
@@ -145,7 +149,10 @@ std::vector<float> Simulation::fluid_relative_density() {
   engine_->stepper->read_state(small, large);
   const std::vector<hs_wall> walls = walls_now();
   std::vector<float> by_slot, by_id(small.position.size());
-  PbfSolver(scene_, physics_).relative_density(small, walls, by_slot);
+  // Each solver's own density and rest density: sph's rho_i / rho0' with
+  // its near-density's table and wall gap, pbf's constraint density.
+  if (scene_.fluid->solver == FluidSolver::sph) SphSolver(scene_, physics_).relative_density(small, walls, by_slot);
+  else PbfSolver(scene_, physics_).relative_density(small, walls, by_slot);
   for (std::size_t s = 0; s < by_slot.size(); ++s) by_id[std::size_t(small.id[s])] = by_slot[s];
   return by_id;
 }

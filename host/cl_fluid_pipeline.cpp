@@ -8,6 +8,7 @@
 #include "cl/integrate.h"
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
+#include "host/fluid_sph.h"
 
 namespace hetsim {
 namespace {
@@ -33,6 +34,7 @@ unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t par
   const unsigned long long per_cell = 2 * sizeof(cl_uint) + 1;     // count, start, scan levels
   unsigned long long bytes = particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) +
                              setup.wall_table.size() * sizeof(float) + 256;
+  if (setup.sph) bytes += particles * sizeof(float) + sizeof(hs_sph_params);  // near density, constants
   if (large_count > 0 && particles > 0) {
     const unsigned long long large_cells = std::size_t(p.large_grid.nx) * std::size_t(p.large_grid.ny);
     bytes += particles * (sizeof(hs_float2) + 2 * sizeof(cl_uint))  // moved, cap, pushed
@@ -45,7 +47,7 @@ unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t par
 }
 
 void check_fluid_device_memory(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device) {
-  const FluidSetup setup = make_fluid_setup(scene, physics);
+  const FluidSetup setup = make_solver_setup(scene, physics);
   const unsigned long long need = fluid_pipeline_bytes(setup, scene.small.size(), scene.large.size(), 16);
   const unsigned long long cells = std::size_t(setup.params.grid.nx) * std::size_t(setup.params.grid.ny);
   const unsigned long long largest =
@@ -90,7 +92,9 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       correct_coupled_(fluid_program_, "fluid_correct_coupled"),
       reaction_kernel_(fluid_program_, "fluid_large_reaction"),
       drag_kernel_(fluid_program_, "fluid_large_drag"),
-      finish_coupled_(fluid_program_, "fluid_finish_coupled") {
+      finish_coupled_(fluid_program_, "fluid_finish_coupled"),
+      sph_density_(fluid_program_, "sph_density"),
+      sph_force_(fluid_program_, "sph_force") {
   const std::size_t vec_bytes = std::max<std::size_t>(count_ * sizeof(hs_float2), 4);
   const std::size_t word_bytes = std::max<std::size_t>(count_ * sizeof(cl_uint), 4);
   for (int b = 0; b < 2; ++b) {
@@ -128,6 +132,11 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
   small_params_host_.count = int(count_);
   log_.write("write_fluid_grid_params", grid_params_, true, 0, sizeof grid_params_host_, &grid_params_host_);
   log_.write("write_fluid_small_params", small_params_, true, 0, sizeof small_params_host_, &small_params_host_);
+  if (setup_.sph) {
+    near_density_ = device_buffer(context_, word_bytes);
+    sph_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_sph_params));
+    log_.write("write_sph_params", sph_params_, true, 0, sizeof(hs_sph_params), &*setup_.sph);
+  }
   if (coupled()) {
     const std::size_t large_cells =
         std::size_t(setup_.params.large_grid.nx) * std::size_t(setup_.params.large_grid.ny);
@@ -252,28 +261,58 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls, const LargeSt
   const cl::NDRange global = per_particle(), local(group_);
   const cl::Buffer& position = position_[current_];
   const cl::Buffer& velocity = velocity_[current_];
-  auto run = [&](const char* name, cl::Kernel& kernel, const cl::NDRange& range) {
-    log_.launch(name, [&] {
-      cl::Event event;
-      queue_.enqueueNDRangeKernel(kernel, cl::NullRange, range, local, nullptr, &event);
-      return event;
-    });
-  };
+  const int next = 1 - current_;
+  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
+  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
 
-  set_args(predict_, position, velocity, fluid_params_, predicted_);
-  run("fluid_predict", predict_, global);
+  if (setup_.sph) {
+    enqueue_grid(position, global, local);
+    set_args(sph_density_, position, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_,
+             fluid_params_, sph_params_, density_, near_density_);
+    run("sph_density", sph_density_, global, local);
+    set_args(sph_force_, position, velocity, density_, near_density_, ids_, cell_of_, cell_start_, cell_count_,
+             cell_particles_, walls_, table_, fluid_params_, sph_params_, small_params_, position_[next],
+             velocity_[next], status_, outside_);
+    run("sph_force", sph_force_, global, local);
+  } else {
+    enqueue_pbf(position, velocity, next, global, local);
+  }
+  log_.read("read_small_status", status_, false, 0, sizeof status_host_, &status_host_);
+  log_.read("read_outside", outside_, false, 0, sizeof outside_host_, outside_host_);
+  if (coupled() && memory_ == MemoryMode::copy)
+    log_.read("read_large_reactions", reaction_, false, 0, reaction_host_.size() * sizeof(hs_float2),
+              reaction_host_.data(), SpanKind::copy);
+  queue_.flush();
+}
 
-  // The grid of the predicted positions: the small pipeline's counting sort
-  // over every cell of the fluid's grid.
+void ClFluidPipeline::run(const char* name, cl::Kernel& kernel, const cl::NDRange& global, const cl::NDRange& local) {
+  log_.launch(name, [&] {
+    cl::Event event;
+    queue_.enqueueNDRangeKernel(kernel, cl::NullRange, global, local, nullptr, &event);
+    return event;
+  });
+}
+
+// The small pipeline's counting sort over every cell of the fluid's grid.
+void ClFluidPipeline::enqueue_grid(const cl::Buffer& positions, const cl::NDRange& global,
+                                   const cl::NDRange& local) {
   log_.write("reset_outside", grid_outside_, false, 0, sizeof outside_init_, outside_init_);
   log_.fill("clear_cell_counts", cell_count_, cl_uint(0), 0, cells_ * sizeof(cl_uint));
-  set_args(assign_, predicted_, ids_, grid_params_, cell_of_, rank_, cell_count_, grid_outside_);
-  run("grid_assign", assign_, global);
+  set_args(assign_, positions, ids_, grid_params_, cell_of_, rank_, cell_count_, grid_outside_);
+  run("grid_assign", assign_, global, local);
   scan_.run(queue_, cell_count_, cell_start_, cells_, log_);
   set_args(scatter_, cell_of_, rank_, cell_start_, cl_int(count_), cell_particles_);
-  run("grid_scatter", scatter_, global);
+  run("grid_scatter", scatter_, global, local);
   set_args(sort_cells_, cell_start_, cell_count_, cl_int(0), cl_int(cells_), ids_, cell_particles_);
-  run("grid_sort_cells", sort_cells_, cl::NDRange(round_up(cells_, group_)));
+  run("grid_sort_cells", sort_cells_, cl::NDRange(round_up(cells_, group_)), local);
+}
+
+void ClFluidPipeline::enqueue_pbf(const cl::Buffer& position, const cl::Buffer& velocity, int next,
+                                  const cl::NDRange& global, const cl::NDRange& local) {
+  set_args(predict_, position, velocity, fluid_params_, predicted_);
+  run("fluid_predict", predict_, global, local);
+  // The grid of the predicted positions.
+  enqueue_grid(predicted_, global, local);
 
   if (coupled()) {
     enqueue_coupled_passes(position);
@@ -282,77 +321,56 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls, const LargeSt
   for (int k = 0; k < setup_.params.iterations; ++k) {
     set_args(lambda_kernel_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_, fluid_params_,
              lambda_, density_);
-    run("fluid_lambda", lambda_kernel_, global);
+    run("fluid_lambda", lambda_kernel_, global, local);
     set_args(correct_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_,
              table_, fluid_params_, corrected_);
-    run("fluid_correct", correct_, global);
+    run("fluid_correct", correct_, global, local);
     std::swap(predicted_, corrected_);
   }
 
   set_args(velocity_kernel_, predicted_, position, fluid_params_, step_velocity_);
-  run("fluid_velocity", velocity_kernel_, global);
-  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
-  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
-  const int next = 1 - current_;
+  run("fluid_velocity", velocity_kernel_, global, local);
   set_args(finish_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
            cell_particles_, walls_, table_, fluid_params_, small_params_, position_[next], velocity_[next], status_,
            outside_);
-  run("fluid_finish", finish_, global);
-  log_.read("read_small_status", status_, false, 0, sizeof status_host_, &status_host_);
-  log_.read("read_outside", outside_, false, 0, sizeof outside_host_, outside_host_);
-  queue_.flush();
+  run("fluid_finish", finish_, global, local);
 }
 
 // The coupled step after the grid build: PbfSolver::step's coupled passes,
 // each iteration's reactions gathered per large particle right after its
 // correction, the drag's after the finish; the sums come back with the
-// status (copy mode) or are mapped in finish() (shared mode).
+// status (copy mode, enqueue_step) or are mapped in finish() (shared mode).
 void ClFluidPipeline::enqueue_coupled_passes(const cl::Buffer& position) {
   const cl::NDRange global = per_particle(), local(group_);
   const cl::NDRange per_large(round_up(large_count_, group_));
-  auto run = [&](const char* name, cl::Kernel& kernel, const cl::NDRange& range) {
-    log_.launch(name, [&] {
-      cl::Event event;
-      queue_.enqueueNDRangeKernel(kernel, cl::NullRange, range, local, nullptr, &event);
-      return event;
-    });
-  };
   const int iterations = setup_.params.iterations;
   for (int k = 0; k < iterations; ++k) {
     set_args(lambda_coupled_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_,
              large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_,
              disk_table_, fluid_params_, lambda_, density_);
-    run("fluid_lambda_coupled", lambda_coupled_, global);
+    run("fluid_lambda_coupled", lambda_coupled_, global, local);
     set_args(correct_coupled_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_,
              walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
              large_index_, disk_table_, fluid_params_, corrected_, cap_, moved_, disk_pushed_);
-    run("fluid_correct_coupled", correct_coupled_, global);
+    run("fluid_correct_coupled", correct_coupled_, global, local);
     set_args(reaction_kernel_, predicted_, lambda_, cap_, moved_, disk_pushed_, cell_of_, cell_start_, cell_count_,
              cell_particles_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
              large_index_, disk_table_, fluid_params_, cl_int(std::size_t(k) * large_count_), reaction_);
-    run("fluid_large_reaction", reaction_kernel_, per_large);
+    run("fluid_large_reaction", reaction_kernel_, per_large, local);
     std::swap(predicted_, corrected_);
   }
   set_args(velocity_kernel_, predicted_, position, fluid_params_, step_velocity_);
-  run("fluid_velocity", velocity_kernel_, global);
-  log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
-  log_.write("reset_outside", outside_, false, 0, sizeof outside_init_, outside_init_);
+  run("fluid_velocity", velocity_kernel_, global, local);
   const int next = 1 - current_;
   set_args(finish_coupled_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
            cell_particles_, walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_,
            large_cell_count_, large_index_, disk_table_, fluid_params_, small_params_, position_[next],
            velocity_[next], status_, outside_);
-  run("fluid_finish_coupled", finish_coupled_, global);
+  run("fluid_finish_coupled", finish_coupled_, global, local);
   set_args(drag_kernel_, predicted_, step_velocity_, cell_start_, cell_count_, cell_particles_, large_centre_,
            large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_, disk_table_, fluid_params_,
            cl_int(std::size_t(iterations) * large_count_), reaction_);
-  run("fluid_large_drag", drag_kernel_, per_large);
-  log_.read("read_small_status", status_, false, 0, sizeof status_host_, &status_host_);
-  log_.read("read_outside", outside_, false, 0, sizeof outside_host_, outside_host_);
-  if (memory_ == MemoryMode::copy)
-    log_.read("read_large_reactions", reaction_, false, 0, reaction_host_.size() * sizeof(hs_float2),
-              reaction_host_.data(), SpanKind::copy);
-  queue_.flush();
+  run("fluid_large_drag", drag_kernel_, per_large, local);
 }
 
 unsigned int ClFluidPipeline::finish(int& outside_count, int& first_outside) {

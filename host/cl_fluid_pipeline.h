@@ -7,7 +7,9 @@
 // the device's events (scheduler/step_common.cpp). Coupled with large
 // particles (docs/execution.md, "The fluid"), each step takes their state
 // at its start and their grid (build_large_grid), runs the coupled passes
-// and gathers each large particle's reaction on the device.
+// and gathers each large particle's reaction on the device. A setup with
+// sph constants (make_sph_setup) runs SphSolver::step (host/fluid_sph.h)
+// instead: the grid of the current positions, sph_density, sph_force.
 #pragma once
 
 #include <CL/opencl.hpp>
@@ -32,7 +34,7 @@ void check_fluid_device_memory(const Scene& scene, const PhysicsParams& physics,
 
 class ClFluidPipeline {
  public:
-  // `setup`: the fluid's parameters and wall table (make_fluid_setup);
+  // `setup`: the fluid's parameters and wall table (make_solver_setup);
   // `small_grid`: the small particles' grid, on which the particles outside
   // the domain are counted. shared memory: the state buffers are host
   // visible (CL_MEM_ALLOC_HOST_PTR), otherwise device only.
@@ -81,6 +83,11 @@ class ClFluidPipeline {
   // the shared mode, a non-blocking write otherwise (`host` outlives it).
   void put(const char* name, const cl::Buffer& buffer, const void* host, std::size_t bytes);
   void enqueue_coupled_passes(const cl::Buffer& position);
+  // The grid of `positions` into cell_of_ .. cell_particles_.
+  void enqueue_grid(const cl::Buffer& positions, const cl::NDRange& global, const cl::NDRange& local);
+  void enqueue_pbf(const cl::Buffer& position, const cl::Buffer& velocity, int next, const cl::NDRange& global,
+                   const cl::NDRange& local);
+  void run(const char* name, cl::Kernel& kernel, const cl::NDRange& global, const cl::NDRange& local);
   cl::NDRange per_particle() const { return cl::NDRange(round_up(count_, group_)); }
 
   DeviceInfo device_;
@@ -102,6 +109,7 @@ class ClFluidPipeline {
   cl::Buffer predicted_, corrected_, step_velocity_, lambda_, density_;
   cl::Buffer cell_of_, rank_, cell_count_, cell_start_, cell_particles_, grid_outside_;
   cl::Buffer walls_, table_, fluid_params_, grid_params_, small_params_, status_, outside_;
+  cl::Buffer near_density_, sph_params_;  // sph only
   // The coupling: the large particles and their grid (host visible in the
   // shared mode), the per-particle records of the corrections, and the
   // reaction sums (iterations + 1 per large particle, host visible).
@@ -120,6 +128,7 @@ class ClFluidPipeline {
   // Made once; their arguments are set at every launch.
   cl::Kernel predict_, assign_, scatter_, sort_cells_, lambda_kernel_, correct_, velocity_kernel_, finish_, permute_;
   cl::Kernel lambda_coupled_, correct_coupled_, reaction_kernel_, drag_kernel_, finish_coupled_;
+  cl::Kernel sph_density_, sph_force_;
 };
 
 }  // namespace hetsim

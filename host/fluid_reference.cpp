@@ -70,7 +70,7 @@ double fluid_particle_mass(const Scene& scene) {
   return double(scene.fluid->rest_density) * d * d;
 }
 
-double fluid_default_dt(const Scene& scene) {
+double fluid_reference_speed(const Scene& scene) {
   const double gx = scene.gravity[0], gy = scene.gravity[1];
   const double g = std::sqrt(gx * gx + gy * gy);
   double speed = 0.0;
@@ -80,24 +80,36 @@ double fluid_default_dt(const Scene& scene) {
     speed = std::sqrt(2.0 * g * extent);
   }
   for (const SmallParticle& p : scene.small) speed = std::max(speed, std::sqrt(double(p.vx) * p.vx + double(p.vy) * p.vy));
+  return speed;
+}
+
+double fluid_default_dt(const Scene& scene) {
+  const double speed = fluid_reference_speed(scene);
   return speed > 0.0 ? kFluidCourant * fluid_spacing(scene) / speed : 0.0;
 }
 
 // A(q) = (12/pi) int_q^1 (1 - u)^2 u acos(q/u) du: the arc of radius u h
-// beyond the line at distance q h subtends 2 acos(q/u).
-double fluid_half_plane_share(double q) {
+// beyond the line at distance q h subtends 2 acos(q/u). For W_spiky3
+// (power 3): (20/pi) int_q^1 (1 - u)^3 u acos(q/u) du.
+double fluid_half_plane_share(double q, int power) {
   if (q >= 1.0) return 0.0;
   q = std::max(q, 0.0);
-  return 12.0 / kPi * simpson([q](double u) { return (1.0 - u) * (1.0 - u) * u * std::acos(std::min(1.0, q / u)); }, q, 1.0);
+  const double norm = power == 3 ? 20.0 / kPi : 12.0 / kPi;
+  return norm * simpson([q, power](double u) {
+    const double t = 1.0 - u;
+    return (power == 3 ? t * t * t : t * t) * u * std::acos(std::min(1.0, q / u));
+  }, q, 1.0);
 }
 
-// dA/dq = -(12/pi) int_0^sqrt(1 - q^2) (1 - sqrt(q^2 + t^2))^2 dt (u^2 = q^2 + t^2).
-double fluid_half_plane_slope(double q) {
+// dA/dq = -(12/pi) int_0^sqrt(1 - q^2) (1 - sqrt(q^2 + t^2))^2 dt (u^2 = q^2 + t^2);
+// power 3: -(20/pi) int (1 - u)^3 dt.
+double fluid_half_plane_slope(double q, int power) {
   if (q >= 1.0) return 0.0;
   q = std::max(q, 0.0);
-  return -12.0 / kPi * simpson([q](double t) {
-    const double u = std::sqrt(q * q + t * t);
-    return (1.0 - u) * (1.0 - u);
+  const double norm = power == 3 ? 20.0 / kPi : 12.0 / kPi;
+  return -norm * simpson([q, power](double t) {
+    const double w = 1.0 - std::sqrt(q * q + t * t);
+    return power == 3 ? w * w * w : w * w;
   }, 0.0, std::sqrt(1.0 - q * q));
 }
 
@@ -232,6 +244,15 @@ FluidDispatch serial_fluid_dispatch() {
   return d;
 }
 
+hs_fluid_params fluid_pass_setup(const FluidSetup& setup, const SmallState& state, std::span<const hs_wall> walls,
+                                 CellGrid& cells) {
+  hs_fluid_params p = setup.params;
+  p.count = int(state.position.size());
+  p.wall_count = int(walls.size());
+  build_grid_reference(p.grid, state.position, state.id, cells);
+  return p;
+}
+
 PbfSolver::PbfSolver(const Scene& scene, const PhysicsParams& physics) : setup_(make_fluid_setup(scene, physics)) {}
 
 unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall> walls,
@@ -358,13 +379,7 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
         const hs_float2 x = predicted_[i];
         next.position[i] = x;
         next.velocity[i] = v;
-        const hs_float2 step = x - current.position[i];
-        unsigned int failure = HS_NO_FAILURE;
-        if (!(hs_isfinite(x.x) && hs_isfinite(x.y) && hs_isfinite(v.x) && hs_isfinite(v.y)))
-          failure = hs_failure(unsigned(current.id[i]), HS_STEP_NON_FINITE);
-        else if (step.x * step.x + step.y * step.y > radius2)
-          failure = hs_failure(unsigned(current.id[i]), HS_STEP_TOO_FAST);
-        failure_[i] = failure;
+        failure_[i] = hs_fluid_step_failure(x, v, current.position[i], unsigned(current.id[i]), radius2);
       }
     });
   }
@@ -397,11 +412,8 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
 
 void PbfSolver::relative_density(const SmallState& state, std::span<const hs_wall> walls,
                                    std::vector<float>& out) const {
-  hs_fluid_params p = setup_.params;
-  p.count = int(state.position.size());
-  p.wall_count = int(walls.size());
   CellGrid cells;
-  build_grid_reference(p.grid, state.position, state.id, cells);
+  const hs_fluid_params p = fluid_pass_setup(setup_, state, walls, cells);
   out.resize(state.position.size());
   for (std::size_t i = 0; i < state.position.size(); ++i)
     hs_fluid_lambda(int(i), state.position.data(), cells.cell_of.data(), cells.cell_start.data(),

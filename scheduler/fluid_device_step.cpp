@@ -11,9 +11,12 @@
 // the device gathers the fluid's reaction on each, and the pool's
 // integration of the large particles waits for those sums (the step's one
 // synchronisation). The gpu mode runs the same step.
+// The sph solver's step (host/fluid_sph.h) runs the same way, its passes as
+// sph_density and sph_force; it has no large particles (the scene refuses
+// them).
 #include "host/cl_fluid_pipeline.h"
 #include "host/fluid_reference.h"
-#include "host/reference.h"
+#include "host/fluid_sph.h"
 #include "host/reference.h"
 #include "scheduler/large_parallel.h"
 #include "scheduler/host_stepper.h"
@@ -31,8 +34,9 @@ class FluidDeviceStepper final : public HostStepper {
                      MemoryMode memory, SortMode sort)
       : HostStepper(scene, physics),
         hetero_(hetero),
+        sph_(scene.fluid->solver == FluidSolver::sph),
         reorder_(sort),
-        fluid_(device, make_fluid_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
+        fluid_(device, make_solver_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
                memory, large_.position.size()),
         large_step_(large_, 0, physics) {
     fluid_.upload(small_);
@@ -104,13 +108,15 @@ class FluidDeviceStepper final : public HostStepper {
     large = large_;
   }
   std::string description() const override {
-    return std::string(hetero_ ? "hetero (fluid: position-based fluids on " : "gpu (fluid: position-based fluids on ") +
-           fluid_.device().name + (hetero_ ? "; large particles on the oneTBB pool" : "") + ", sort " +
-           sort_mode_name(reorder_.mode()) + ")";
+    return std::string(hetero_ ? "hetero (fluid: " : "gpu (fluid: ") +
+           (sph_ ? "force-based SPH on " : "position-based fluids on ") + fluid_.device().name +
+           (hetero_ ? "; large particles on the oneTBB pool" : "") + ", sort " + sort_mode_name(reorder_.mode()) +
+           ")";
   }
 
  private:
   bool hetero_;
+  bool sph_;
   SmallReorder reorder_;
   std::vector<std::uint32_t> new_order_;
   std::vector<std::int32_t> scratch_ids_;

@@ -32,6 +32,8 @@ constexpr std::pair<std::string_view, Phase> kCommandPhases[] = {
     {"fluid_finish_coupled", Phase::fluid_viscosity},
     // The coupling's reaction gathers, one work-item per large particle.
     {"fluid_large_reaction", Phase::large_small},     {"fluid_large_drag", Phase::large_small},
+    // The sph solver's passes.
+    {"sph_density", Phase::fluid_density},            {"sph_force", Phase::fluid_force},
 };
 
 }  // namespace

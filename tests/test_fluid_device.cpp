@@ -17,6 +17,7 @@
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
 #include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
 #include "host/physics.h"
 #include "host/reference.h"
 #include "tests/test_support.h"
@@ -56,12 +57,13 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnTheHydrostaticColumn) {
 
 // A small random fluid: a jittered block with random velocities in a box
 // whose walls move (a rocking tank), some particles near the walls.
-TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
+Scene random_fluid_in_a_rocking_tank(FluidSolver solver, float viscosity, unsigned seed) {
   Scene s = test::empty_scene();
   s.small_radius = 0.005f;
   s.fluid = FluidMaterial{};
+  s.fluid->solver = solver;
   s.fluid->rest_density = 1000.0f;
-  s.fluid->viscosity = 0.05f;
+  s.fluid->viscosity = viscosity;
   s.gravity = {0.0f, -9.81f};
   s.domain_min = {-0.3f, -0.3f};
   s.domain_max = {0.3f, 0.3f};
@@ -70,14 +72,46 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
   rock.rotation_amplitude = 0.2f;
   rock.period = 0.5f;
   s.walls.back().motion = rock;
-  std::mt19937 rng(11);
+  std::mt19937 rng(seed);
   std::uniform_real_distribution<float> jitter(-0.001f, 0.001f), speed(-0.3f, 0.3f);
   const float d = 2.0f * s.small_radius;
   for (int j = 0; j < 16; ++j)
     for (int i = 0; i < 24; ++i)
       s.small.push_back({-0.19f + d * (float(i) + 0.5f) + jitter(rng), -0.19f + d * (float(j) + 0.5f) + jitter(rng),
                          speed(rng), speed(rng)});
-  expect_every_mode_matches(s, 80);
+  return s;
+}
+
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsOnARandomFluidInARockingTank) {
+  expect_every_mode_matches(random_fluid_in_a_rocking_tank(FluidSolver::pbf, 0.05f, 11), 80);
+}
+
+// The sph solver in every mode (its kernels: sph_density, sph_force).
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithTheSphSolver) {
+  expect_every_mode_matches(load_scene(scene_path("dam_break_sph.json")), 60);
+  expect_every_mode_matches(load_scene(scene_path("hydrostatic_sph.json")), 40);
+}
+
+// The sph solver with a random fluid in a rocking tank: the walls' velocity
+// enters its viscosity, their motion its wall pressure.
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithTheSphSolverInARockingTank) {
+  expect_every_mode_matches(random_fluid_in_a_rocking_tank(FluidSolver::sph, 0.2f, 13), 80);
+}
+
+// The sph solver's passes fill the density and force phases in every mode,
+// from the host's timers or the device's events.
+TEST(FluidDevice, TheSphSolverFillsItsPhasesInEveryMode) {
+  const Scene scene = load_scene(scene_path("dam_break_sph.json"));
+  for (Mode mode : {Mode::reference, Mode::cpu, Mode::gpu, Mode::hetero}) {
+    Simulation sim(scene, {mode, ""});
+    test::run(sim, 3);
+    const StepProfile& p = sim.last_profile();
+    for (Phase phase : {Phase::grid_build, Phase::fluid_density, Phase::fluid_force})
+      EXPECT_GT(p[phase], 0.0) << mode_name(mode) << ": " << name_of(phase);
+    for (Phase phase : {Phase::fluid_correction, Phase::fluid_viscosity, Phase::small_collision})
+      EXPECT_EQ(p[phase], 0.0) << mode_name(mode) << ": " << name_of(phase);
+    EXPECT_NE(sim.description().find("force-based SPH"), std::string::npos) << sim.description();
+  }
 }
 
 // The fluid coupled with large particles (docs/physics.md, "Coupling with
@@ -126,16 +160,35 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithThrownDisksInARockingTank) {
 // Z-order sorting in the hetero mode (the pool sorts the device's
 // positions between steps, the device permutes its state): the unsorted
 // reference's bits, by id, with 300 large particles in the liquid.
-TEST(FluidDevice, HeteroZOrderSortingGivesTheUnsortedBitsById) {
-  const Scene scene = load_scene(scene_path("fluid_large.json"));
+// The hetero mode sorted (incrementally, fully; shared, copy) against the
+// unsorted reference, by id, over `steps`.
+void expect_hetero_sorting_matches(const Scene& scene, int steps) {
   Simulation reference(scene, {Mode::reference, ""});
-  const std::vector<ParticleRecord> expected = test::run(reference, 30);
+  const std::vector<ParticleRecord> expected = test::run(reference, steps);
   for (SortMode sort : {SortMode::incremental, SortMode::full}) {
     for (bool shared : {true, false}) {
       Simulation sim(scene, {Mode::hetero, "", 2, shared, sort});
-      EXPECT_EQ(test::first_difference(test::run(sim, 30), expected), "")
-          << "sort " << sort_mode_name(sort) << ", " << (shared ? "shared" : "copy");
+      EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "")
+          << sim.description() << ": sort " << sort_mode_name(sort) << ", " << (shared ? "shared" : "copy");
     }
+  }
+}
+
+TEST(FluidDevice, HeteroZOrderSortingGivesTheUnsortedBitsById) {
+  expect_hetero_sorting_matches(load_scene(scene_path("fluid_large.json")), 30);
+}
+
+// A device of global_memory `bytes` refuses the scene, naming its file.
+void expect_refused_with(const Scene& scene, const PhysicsParams& physics, unsigned long long bytes,
+                         const std::string& file) {
+  DeviceInfo device = select_device("");
+  device.global_memory = bytes;
+  try {
+    check_fluid_device_memory(scene, physics, device);
+    FAIL() << "a device of " << bytes << " bytes was accepted for " << file;
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("of device memory for the fluid"), std::string::npos) << e.what();
   }
 }
 
@@ -149,17 +202,35 @@ TEST(FluidDevice, TheMemoryCheckCountsTheCouplingsBuffers) {
   const unsigned long long coupled = fluid_pipeline_bytes(setup, scene.small.size(), scene.large.size(), 16);
   const unsigned long long alone = fluid_pipeline_bytes(setup, scene.small.size(), 0, 16);
   EXPECT_GT(coupled, alone + scene.small.size() * (sizeof(hs_float2) + 8) + scene.large.size() * 20);
+  expect_refused_with(scene, physics, coupled - 1, "fluid_large.json");
   DeviceInfo device = select_device("");
   device.global_memory = coupled - 1;
-  try {
-    check_fluid_device_memory(scene, physics, device);
-    FAIL() << "a device too small for the coupled fluid was accepted";
-  } catch (const SceneError& e) {
-    EXPECT_NE(std::string(e.what()).find("fluid_large.json"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("of device memory for the fluid"), std::string::npos) << e.what();
-  }
   scene.large.clear();
   EXPECT_NO_THROW(check_fluid_device_memory(scene, physics, device));
+}
+
+// The device memory check counts the sph solver's buffers (the near
+// density, its constants, the near density's wall table): a device a byte
+// short of the sph pipeline refuses an sph scene, naming it.
+TEST(FluidDevice, TheMemoryCheckCountsTheSphBuffers) {
+  const Scene scene = load_scene(scene_path("dam_break_sph.json"));
+  const PhysicsParams physics = derive_physics(scene);
+  const unsigned long long sph = fluid_pipeline_bytes(make_sph_setup(scene, physics), scene.small.size(), 0, 16);
+  const unsigned long long pbf = fluid_pipeline_bytes(make_fluid_setup(scene, physics), scene.small.size(), 0, 16);
+  EXPECT_GE(sph, pbf + scene.small.size() * sizeof(float) + sizeof(hs_sph_params));
+  expect_refused_with(scene, physics, sph - 1, "dam_break_sph.json");
+  DeviceInfo device = select_device("");
+  device.global_memory = sph;
+  EXPECT_NO_THROW(check_fluid_device_memory(scene, physics, device));
+}
+
+// Z-order sorting of the sph fluid in the hetero mode (the pool sorts the
+// device's positions between steps, the device permutes its state): the
+// unsorted reference's bits, by id.
+TEST(FluidDevice, HeteroZOrderSortingWithTheSphSolverGivesTheUnsortedBitsById) {
+  const Scene scene = load_scene(scene_path("dam_break_sph.json"));
+  ASSERT_EQ(scene.fluid->solver, FluidSolver::sph);
+  expect_hetero_sorting_matches(scene, 30);
 }
 
 template <class... Args>
@@ -357,22 +428,27 @@ TEST(FluidDevice, CoupledKernelsMatchTheHostBitForBit) {
 // A too-fast particle stops the device run with its id, keeping the state
 // before the step, as in the cpu mode.
 TEST(FluidDevice, ATooFastParticleStopsTheDeviceRunAndKeepsTheLastGoodState) {
-  Scene s = load_scene(scene_path("hydrostatic.json"));
-  const float dt = derive_physics(s).dt;
-  s.dt = dt;  // a given dt: the default would shrink to the fast particle's speed
-  s.small[5].vx = 3.0f * s.small_radius / dt;
-  for (Mode mode : {Mode::gpu, Mode::hetero}) {
-    Simulation sim(s, {mode, ""});
-    const float x = sim.small_particle(5).x;
-    try {
-      sim.step();
-      FAIL() << mode_name(mode) << ": no blow-up detected";
-    } catch (const BlowUpError& e) {
-      EXPECT_NE(std::string(e.what()).find("fluid particle may move at most its radius"), std::string::npos)
-          << e.what();
+  for (const char* name : {"hydrostatic.json", "hydrostatic_sph.json"}) {  // pbf, then sph
+    Scene s = load_scene(scene_path(name));
+    const float dt = derive_physics(s).dt;
+    // Given dt and k: the defaults would follow the fast particle's speed.
+    s.dt = dt;
+    if (s.fluid->solver == FluidSolver::sph) s.fluid->pressure_stiffness = float(sph_constants(s).stiffness);
+    s.small[5].vx = 3.0f * s.small_radius / dt;
+    for (Mode mode : {Mode::reference, Mode::gpu, Mode::hetero}) {
+      Simulation sim(s, {mode, ""});
+      const float x = sim.small_particle(5).x;
+      try {
+        sim.step();
+        FAIL() << name << ", " << mode_name(mode) << ": no blow-up detected";
+      } catch (const BlowUpError& e) {
+        EXPECT_EQ(e.id(), 5) << name << ", " << mode_name(mode);
+        EXPECT_NE(std::string(e.what()).find("fluid particle may move at most its radius"), std::string::npos)
+            << e.what();
+      }
+      EXPECT_EQ(sim.steps_taken(), 0);
+      EXPECT_EQ(sim.small_particle(5).x, x);
     }
-    EXPECT_EQ(sim.steps_taken(), 0);
-    EXPECT_EQ(sim.small_particle(5).x, x);
   }
 }
 
