@@ -8,7 +8,12 @@
 // whole round repeated (--repeats, default 3), and each mode reports the
 // median over the rounds of its per-round median.
 //
-//   bench_modes [--steps N] [--warmup N] [--repeats N] [--threads N] [--device D] [--csv FILE] [--scene FILE ...]
+//   bench_modes [--steps N] [--warmup N] [--repeats N] [--threads N] [--device D] [--csv FILE]
+//               [--modes LABEL,...] [--scene FILE ...]
+//
+// --modes keeps the listed modes only (labels as printed: hetero-shared,
+// hetero-copy, gpu, cpu, reference), for scenes too large for them all.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -22,7 +27,7 @@ using namespace hetsim;
 using bench::kModes;
 
 int main(int argc, char** argv) {
-  std::vector<std::string> scenes;
+  std::vector<std::string> scenes, only_modes;
   std::string device, csv;
   int steps = 60, warmup = 10, threads = 0, repeats = 3;
   bench::Options options("bench_modes", "ms per step of every execution and memory mode on the same scenes, in one run");
@@ -38,7 +43,17 @@ int main(int argc, char** argv) {
                   "(default scenes/wavemachine.json and scenes/large_heavy.json)")
       ->type_name("FILE")
       ->allow_extra_args(false);
+  std::vector<std::string> labels;
+  for (const bench::ModeChoice& m : kModes) labels.push_back(m.label);
+  options.app.add_option("--modes", only_modes, "only these modes (comma-separated labels)")
+      ->delimiter(',')
+      ->check(CLI::IsMember(labels))
+      ->type_name("LABEL,...");
   options.parse(argc, argv);
+  const std::string kSkipped = "skipped (not in --modes)";
+  auto wanted = [&](const bench::ModeChoice& m) {
+    return only_modes.empty() || std::find(only_modes.begin(), only_modes.end(), m.label) != only_modes.end();
+  };
   if (scenes.empty())
     scenes = {std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json",
               std::string(HETSIM_SOURCE_DIR) + "/scenes/large_heavy.json"};
@@ -61,6 +76,10 @@ int main(int argc, char** argv) {
       // reported as such; it says why when it is constructed.
       std::vector<std::string> refused(modes);
       for (std::size_t k = 0; k < modes; ++k) try {
+          if (!wanted(kModes[k])) {
+            refused[k] = kSkipped;
+            continue;
+          }
           Simulation probe(scene, {kModes[k].mode, device, threads, kModes[k].shared});
         } catch (const BlowUpError&) {
           throw;
@@ -81,17 +100,20 @@ int main(int argc, char** argv) {
                   "x / hetero-shared", "wall s/sim s");
       for (std::size_t k = 0; k < results.size(); ++k) {
         if (!refused[k].empty()) {
-          std::printf("%-14s %10s   refused: %s\n", kModes[k].label, "-", refused[k].c_str());
+          std::printf("%-14s %10s   %s%s\n", kModes[k].label, "-", refused[k] == kSkipped ? "" : "refused: ",
+                      refused[k].c_str());
           continue;
         }
         const bench::Measurement& r = results[k];
         const double wall_per_simulated = r.ms.median * 1e-3 / dt;
-        char to_shared[32] = "-";
+        char to_shared[32] = "-", to_reference[32] = "-";
         if (refused.front().empty()) std::snprintf(to_shared, sizeof to_shared, "%.2f", r.ms.median / shared_ms);
-        std::printf("%-14s %10.3f %8.3f %8.3f %14.2f %16s %12.1f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
-                    reference_ms / r.ms.median, to_shared, wall_per_simulated);
+        if (refused.back().empty()) std::snprintf(to_reference, sizeof to_reference, "%.2f", reference_ms / r.ms.median);
+        std::printf("%-14s %10.3f %8.3f %8.3f %14s %16s %12.2f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
+                    to_reference, to_shared, wall_per_simulated);
         if (out) out << path << "," << kModes[k].label << "," << r.ms.median << "," << r.ms.p10 << "," << r.ms.p90 << ","
-                     << reference_ms / r.ms.median << "," << wall_per_simulated << "\n";
+                     << (refused.back().empty() ? std::to_string(reference_ms / r.ms.median) : "") << ","
+                     << wall_per_simulated << "\n";
       }
     }
   } catch (const std::exception& e) {
