@@ -31,6 +31,13 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
                   std::to_string(scene_.large.size()) +
                   " large particles, a coupling that runs only in the cpu and reference modes so far (the device "
                   "step has no fluid-large coupling yet); use --mode cpu or --mode reference");
+    // So is its coupling with rigid bodies.
+    if ((options_.mode == Mode::gpu || options_.mode == Mode::hetero) && !scene_.bodies.empty() &&
+        !scene_.small.empty())
+      throw Error(scene_.source + ": its small particles are a fluid coupled with " +
+                  std::to_string(scene_.bodies.size()) +
+                  " rigid bodies, a coupling that runs only in the cpu and reference modes so far (the device "
+                  "step has no fluid-body coupling yet); use --mode cpu or --mode reference");
     if (options_.sort != SortMode::off)
       throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {

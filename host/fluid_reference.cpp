@@ -7,6 +7,7 @@
 #include <string>
 
 #include "cl/fluid.h"
+#include "cl/fluid_bodies.h"
 #include "cl/grid.h"
 #include "cl/integrate.h"
 #include "host/errors.h"
@@ -193,10 +194,14 @@ unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall>
 
 unsigned int PbfSolver::step(const SmallState& current, const LargeState& large, std::span<const hs_wall> walls,
                                const FluidDispatch& dispatch, SmallState& next, CellGrid& cells,
-                               StepProfile& profile, std::vector<hs_float2>& large_force) {
+                               StepProfile& profile, std::vector<hs_float2>& large_force,
+                               const BodyContacts& bodies) {
   const std::size_t n = current.position.size();
   const std::size_t large_count = large.position.size();
-  const bool coupled = large_count > 0;
+  // The rigid bodies' shapes (cl/fluid_bodies.h), boundaries beside the large particles.
+  const hs_body_shape* shapes = bodies.shapes.data();
+  const int shape_count = int(bodies.shapes.size());
+  const bool coupled = large_count > 0 || shape_count > 0;
   const int lc = int(large_count);
   const hs_float2* centre = large.position.data();
   const float* radius = large.radius.data();
@@ -253,10 +258,13 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
           const float wall_share = hs_fluid_wall_density(predicted_[i], walls.data(), table, p, &grad_wall);
           const float disk_share =
               hs_fluid_disks_density(predicted_[i], centre, radius, lc, disk_table, p, &grad_disks);
+          hs_float2 grad_bodies;
+          const float body_share =
+              hs_fluid_shapes_density(predicted_[i], shapes, shape_count, table, disk_table, p, &grad_bodies);
           lambda_[i] = hs_fluid_lambda_bounded(int(i), predicted_.data(), cells.cell_of.data(),
                                                cells.cell_start.data(), cells.cell_count.data(),
-                                               cells.cell_particles.data(), wall_share + disk_share,
-                                               grad_wall + grad_disks, p, &density_[i]);
+                                               cells.cell_particles.data(), wall_share + disk_share + body_share,
+                                               grad_wall + grad_disks + grad_bodies, p, &density_[i]);
         }
       });
     }
@@ -279,17 +287,22 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
         hs_float2 grad_wall, grad_disks;
         hs_fluid_wall_density(predicted_[i], walls.data(), table, p, &grad_wall);
         hs_fluid_disks_density(predicted_[i], centre, radius, lc, disk_table, p, &grad_disks);
+        hs_float2 grad_bodies;
+        hs_fluid_shapes_density(predicted_[i], shapes, shape_count, table, disk_table, p, &grad_bodies);
         from_walls = grad_wall * lambda_[i];
         dx += from_walls;
         dx += grad_disks * lambda_[i];
+        dx += grad_bodies * lambda_[i];
         cap_[i] = hs_fluid_cap_factor(dx, p);
         const hs_float2 moved = predicted_[i] + dx * cap_[i];
         moved_[i] = moved;
         hs_float2 unused;
         const hs_float2 outside = hs_fluid_keep_outside_disks(moved, centre, radius, lc, p, -1, &unused);
         disk_pushed_[i] = (outside.x != moved.x || outside.y != moved.y) ? 1 : 0;
-        corrected_[i] = hs_fluid_keep_inside(outside, current.position[i], walls.data(), p);
-        pushed_[i] += from_walls + (corrected_[i] - outside);
+        const hs_float2 clear = hs_fluid_shapes_correct(predicted_[i], outside, lambda_[i] * cap_[i], shapes,
+                                                        shape_count, table, disk_table, p, bodies.params, bodies.sums);
+        corrected_[i] = hs_fluid_keep_inside(clear, current.position[i], walls.data(), p);
+        pushed_[i] += from_walls + (corrected_[i] - clear);
       }
     });
     if (coupled) {
@@ -330,7 +343,9 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
                                   walls.data(), table, p);
       if (coupled)
         v += hs_fluid_disks_drag(predicted_[i], velocity_[i], centre, radius, large.velocity.data(), lc, disk_table,
-                                 p);
+                                 p) +
+             hs_fluid_shapes_drag(predicted_[i], velocity_[i], shapes, shape_count, table, disk_table, p,
+                                  bodies.params, bodies.sums);
       const hs_float2 x = predicted_[i];
       next.position[i] = x;
       next.velocity[i] = v;

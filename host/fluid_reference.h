@@ -81,10 +81,13 @@ class PbfSolver {
   // "Coupling with large particles"); the fluid's force on each goes to
   // `large_force` (N per unit depth; the reactions of the fluid's pressure
   // and viscosity, summed over the fluid particles in ascending slot order,
-  // so the same bits at any thread count).
+  // so the same bits at any thread count). With `bodies`, the rigid
+  // bodies' shapes are boundaries of the fluid too (docs/physics.md,
+  // "Coupling with rigid bodies"): their reactions are added to
+  // bodies.sums (fixed point, so any thread count gives the same bits).
   unsigned int step(const SmallState& current, const LargeState& large, std::span<const hs_wall> walls,
                     const FluidDispatch& dispatch, SmallState& next, CellGrid& cells, StepProfile& profile,
-                    std::vector<hs_float2>& large_force);
+                    std::vector<hs_float2>& large_force, const BodyContacts& bodies = {});
 
   // The walls' push on the fluid in the last step: sum of m dx / dt^2 over
   // the walls' share of every correction (N, per unit depth).

@@ -226,9 +226,6 @@ class SceneReader {
   void read_fluid(const json& v) {
     const std::string path = "small.fluid";
     in_.object(v, path, {"solver", "rest_density", "smoothing", "iterations", "viscosity", "relaxation"});
-    if (!scene_.bodies.empty())
-      in_.fail(path, &v, "a fluid cannot hold rigid bodies yet (the fluid-body coupling is not built); "
-                         "remove the bodies or the fluid");
     FluidMaterial f;
     if (const json* solver = Reader::find(v, "solver")) {
       const std::string name = solver->is_string() ? solver->get<std::string>() : "";

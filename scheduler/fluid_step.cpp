@@ -4,7 +4,9 @@
 // keep their granular contacts with each other and the walls, and are
 // boundaries of the fluid, which pushes them back (docs/physics.md,
 // "Coupling with large particles"): their contacts run beside the fluid's
-// step, their integration after it, with the fluid's force added.
+// step, their integration after it, with the fluid's force added. The rigid
+// bodies are boundaries of the fluid too ("Coupling with rigid bodies"):
+// the fluid's step adds their reactions before Box2D steps.
 #include "host/fluid_reference.h"
 #include "host/reference.h"
 #include "scheduler/host_stepper.h"
@@ -44,9 +46,11 @@ class FluidStepper final : public HostStepper {
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     const bool coupled = !large_.position.empty() && !small_.position.empty();
     auto small_side = [&] {
-      if (coupled)
+      // The bodies' reactions go to context.bodies.sums beside the large
+      // particles' contacts with them: fixed-point sums, in any order.
+      if (coupled || !context.bodies.empty())
         small_failure = fluid_.step(small_, large_, context.walls, dispatch_, small_next_, cells_, profile_,
-                                    fluid_force_);
+                                    fluid_force_, context.bodies);
       else
         small_failure = fluid_.step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
     };

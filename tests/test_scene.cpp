@@ -286,9 +286,6 @@ const BadCase kBadCases[] = {
     {"fluid_iterations_fraction", R"({"small": {"fluid": {"iterations": 2.5}}})", "small.fluid.iterations", "2.5"},
     {"fluid_viscosity_above_one", R"({"small": {"fluid": {"viscosity": 1.5}}})", "small.fluid.viscosity", "1.5"},
     {"fluid_relaxation_zero", R"({"small": {"fluid": {"relaxation": 0}}})", "small.fluid.relaxation", "0"},
-    {"fluid_with_bodies",
-     R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [0.2, 0.2], "density": 1}], "small": {"fluid": {}}})",
-     "small.fluid", "{}"},
     // nothing to simulate
     {"empty_scene", R"({"small": {"particles": null}})", "", ""},
     {"empty_particle_list", R"({"small": {"particles": []}})", "", ""},
