@@ -24,20 +24,16 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
-    // The fluid's coupling with large particles exists on the host only.
-    if ((options_.mode == Mode::gpu || options_.mode == Mode::hetero) && !scene_.large.empty() &&
-        !scene_.small.empty())
+    // The fluid's couplings with large particles and rigid bodies exist on the host only.
+    const bool device = options_.mode == Mode::gpu || options_.mode == Mode::hetero;
+    if (device && !scene_.small.empty() && (!scene_.large.empty() || !scene_.bodies.empty())) {
+      const bool large = !scene_.large.empty();
       throw Error(scene_.source + ": its small particles are a fluid coupled with " +
-                  std::to_string(scene_.large.size()) +
-                  " large particles, a coupling that runs only in the cpu and reference modes so far (the device "
-                  "step has no fluid-large coupling yet); use --mode cpu or --mode reference");
-    // So is its coupling with rigid bodies.
-    if ((options_.mode == Mode::gpu || options_.mode == Mode::hetero) && !scene_.bodies.empty() &&
-        !scene_.small.empty())
-      throw Error(scene_.source + ": its small particles are a fluid coupled with " +
-                  std::to_string(scene_.bodies.size()) +
-                  " rigid bodies, a coupling that runs only in the cpu and reference modes so far (the device "
-                  "step has no fluid-body coupling yet); use --mode cpu or --mode reference");
+                  std::to_string(large ? scene_.large.size() : scene_.bodies.size()) +
+                  (large ? " large particles" : " rigid bodies") +
+                  ", a coupling that runs only in the cpu and reference modes so far (the device step has no " +
+                  (large ? "fluid-large" : "fluid-body") + " coupling yet); use --mode cpu or --mode reference");
+    }
     if (options_.sort != SortMode::off)
       throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {

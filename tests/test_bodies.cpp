@@ -16,22 +16,8 @@
 namespace hetsim {
 namespace {
 
-hs_body_shape unit_square() {  // [-1, 1]^2, counter-clockwise, as Box2D stores it
-  hs_body_shape s{};
-  const float x[] = {-1, 1, 1, -1}, y[] = {-1, -1, 1, 1};
-  const float nx[] = {0, 1, 0, -1}, ny[] = {-1, 0, 1, 0};
-  for (int k = 0; k < 4; ++k) {
-    s.x[k] = x[k];
-    s.y[k] = y[k];
-    s.normal_x[k] = nx[k];
-    s.normal_y[k] = ny[k];
-  }
-  s.vertex_count = 4;
-  return s;
-}
-
 TEST(Bodies, DiskShapeContactsGiveTheNormalAndSeparation) {
-  const hs_body_shape square = unit_square();
+  const hs_body_shape square = test::unit_square();
   hs_float2 n{};
   float sep = 0.0f;
   ASSERT_TRUE(hs_shape_contact(&square, {1.5f, 0.0f}, 1.0f, &n, &sep));  // face

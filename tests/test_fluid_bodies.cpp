@@ -38,24 +38,6 @@ RigidBody box_body(float w, float h, float x, float y, float density) {
   return b;
 }
 
-// The square [-1, 1]^2 as Box2D stores it (counter-clockwise, outward normals).
-hs_body_shape unit_square() {
-  hs_body_shape s{};
-  const float x[] = {-1, 1, 1, -1}, y[] = {-1, -1, 1, 1};
-  const float nx[] = {0, 1, 0, -1}, ny[] = {-1, 0, 1, 0};
-  for (int k = 0; k < 4; ++k) {
-    s.x[k] = x[k];
-    s.y[k] = y[k];
-    s.normal_x[k] = nx[k];
-    s.normal_y[k] = ny[k];
-  }
-  s.vertex_count = 4;
-  s.min_x = s.min_y = -1.0f;
-  s.max_x = s.max_y = 1.0f;
-  s.body = 0;
-  return s;
-}
-
 // A liquid of radius-2 mm particles (h = 8 mm) in a 0.2 m tank, for its tables.
 Scene small_tank() {
   Scene s = test::empty_scene();
@@ -81,7 +63,7 @@ TEST(FluidBodies, ABodysShareIsTheBoundarysShareAtItsSurface) {
   const FluidSetup setup = make_fluid_setup(scene, derive_physics(scene));
   const hs_fluid_params& p = setup.params;
   const float h = p.h;
-  hs_body_shape square = unit_square();  // scaled to 10 h
+  hs_body_shape square = test::unit_square();  // scaled to 10 h
   for (int k = 0; k < 4; ++k) {
     square.x[k] *= 10 * h;
     square.y[k] *= 10 * h;
@@ -157,7 +139,7 @@ TEST(FluidBodies, KeepOutsideProjectsOutOfABodyAndTheBodyTakesThePush) {
   scene.small = {{0.1f, 0.1f, 0.0f, 0.0f}};
   const FluidSetup setup = make_fluid_setup(scene, derive_physics(scene));
   hs_fluid_params p = setup.params;
-  const hs_body_shape square = unit_square();
+  const hs_body_shape square = test::unit_square();
   hs_body_params bp{};
   bp.force_scale = 1024.0f;
   bp.torque_scale = 1024.0f;
@@ -399,23 +381,26 @@ TEST(FluidBodies, DeviceModesRefuseAFluidWithBodies) {
 
 
 // The fluid wave machine's step rule (docs/scenes.md, the scene): dt = 0.2
-// spacings at 5 m/s, the fastest speed expected (the long wave, sqrt(g D)
-// = 3.4 m/s at D = 1.2 m, plus the walls, up to 1.2 m/s at the tank's ends).
-double wave_machine_dt(double spacing) { return 0.2 * spacing / 5.0; }
+// spacings at 10 m/s, so that a particle may move at 25 m/s (its radius a
+// step): the jets that the waves throw up the end walls outrun the bores.
+double wave_machine_dt(double spacing) { return 0.2 * spacing / 10.0; }
 
-// scenes/wavemachine_fluid.json scaled for CI: the same tank, motion and
-// bodies, `count` fluid particles at `spacing` (the same depth), `large`
-// large particles of radius 0.05..0.08 m, and the scene's dt rule.
-Scene scaled_wave_machine(int count, double spacing, int large) {
+// scenes/wavemachine_fluid.json scaled for CI: the same tank, motion,
+// material and bodies, the same depth of liquid at `spacing` (50,000
+// particles at the scene's 7 mm, scaled by the area), `large` large
+// particles of radius 0.04..0.06 m (the scene's 0.015..0.03 m would be
+// smaller than the coarse fluid's particles), and the scene's dt rule.
+Scene scaled_wave_machine(double spacing, int large) {
   std::ifstream in(scene_path("wavemachine_fluid.json"));
   nlohmann::json j = nlohmann::json::parse(in);
-  EXPECT_EQ(float(double(j["dt"])), float(wave_machine_dt(double(j["small"]["fills"][0]["spacing"]))))
-      << "the scene follows its dt rule";
+  const double scene_spacing = j["small"]["fills"][0]["spacing"];
+  EXPECT_EQ(float(double(j["dt"])), float(wave_machine_dt(scene_spacing))) << "the scene follows its dt rule";
+  const double count = double(j["small"]["fills"][0]["count"]) * (scene_spacing / spacing) * (scene_spacing / spacing);
   j["small"]["radius"] = spacing / 2;
   j["small"]["fills"][0]["spacing"] = spacing;
-  j["small"]["fills"][0]["count"] = count;
+  j["small"]["fills"][0]["count"] = std::llround(count);
   j["large"]["fills"][0]["count"] = large;
-  j["large"]["fills"][0]["radius"] = {0.05, 0.08};
+  j["large"]["fills"][0]["radius"] = {0.04, 0.06};
   j["dt"] = wave_machine_dt(spacing);
   return parse_scene(j.dump(), "wavemachine_fluid.json (scaled)");
 }
@@ -427,13 +412,14 @@ Scene scaled_wave_machine(int count, double spacing, int large) {
 // (walls' share included) stays within bounds; a blow-up (non-finite or
 // too fast) throws from step().
 TEST(FluidSoak, TheFluidWaveMachineHoldsFor100000Steps) {
-  const Scene scene = scaled_wave_machine(3000, 0.044, 32);
+  const Scene scene = scaled_wave_machine(0.04, 16);
   Simulation sim(scene, {Mode::cpu, ""});
   PbfSolver densities(scene, sim.physics());
   const int steps = 100000, every = 1000;
   double lowest = 1e9, highest = 0.0;
   while (sim.steps_taken() < steps) {
     for (int s = 0; s < every; ++s) ASSERT_NO_THROW(sim.step()) << "step " << sim.steps_taken();
+    if (sim.steps_taken() % 10000 == 0) std::fprintf(stderr, "soak: %lld steps\n", sim.steps_taken());
     const std::vector<hs_wall> walls = sim.walls_now();
     ASSERT_EQ(walls.size(), 4u);
     const hs_float2 centre{0.0f, 0.0f};  // the pivot, the tank's centre

@@ -18,6 +18,23 @@ Scene empty_scene(float restitution, float friction) {
   return s;
 }
 
+hs_body_shape unit_square() {
+  hs_body_shape s{};
+  const float x[] = {-1, 1, 1, -1}, y[] = {-1, -1, 1, 1};
+  const float nx[] = {0, 1, 0, -1}, ny[] = {-1, 0, 1, 0};
+  for (int k = 0; k < 4; ++k) {
+    s.x[k] = x[k];
+    s.y[k] = y[k];
+    s.normal_x[k] = nx[k];
+    s.normal_y[k] = ny[k];
+  }
+  s.vertex_count = 4;
+  s.min_x = s.min_y = -1.0f;
+  s.max_x = s.max_y = 1.0f;
+  s.body = 0;
+  return s;
+}
+
 void add_box(Scene& scene, float x0, float y0, float x1, float y1) {
   WallGroup box;
   box.segments = {{{x0, y0}, {x1, y0}}, {{x1, y0}, {x1, y1}}, {{x1, y1}, {x0, y1}}, {{x0, y1}, {x0, y0}}};

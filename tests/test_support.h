@@ -5,6 +5,7 @@
 #include <random>
 #include <vector>
 
+#include "cl/types.h"
 #include "host/scene.h"
 #include "hetsim/simulation.h"
 
@@ -12,6 +13,10 @@ namespace hetsim::test {
 
 // An empty scene: domain [-1,-1]..[1,1], no gravity, k = 1e5, the given e.
 Scene empty_scene(float restitution = 0.5f, float friction = 0.0f);
+
+// The body shape of the square [-1, 1]^2 as Box2D stores it (vertices
+// counter-clockwise, outward normals), its bounding box, body 0.
+hs_body_shape unit_square();
 
 // Adds a closed static box of four walls.
 void add_box(Scene& scene, float x0, float y0, float x1, float y1);
