@@ -174,8 +174,8 @@ HS_FN hs_float2 hs_fluid_shapes_correct(hs_float2 xp, hs_float2 moved, float lam
   for (int k = 0; k < count; ++k) {
     HS_GLOBAL const hs_body_shape* s = &shapes[k];
     hs_float2 g, q;
-    float share = hs_fluid_shape_share(s, xp, table, disk_table, p, &g, &q);
-    if (share > 0.0f && lambda_capped != 0.0f) hs_fluid_add_body_reaction(s, g * (lambda_capped * per_dx), q, bp, body_sums);
+    if (lambda_capped != 0.0f && hs_fluid_shape_share(s, xp, table, disk_table, p, &g, &q) > 0.0f)
+      hs_fluid_add_body_reaction(s, g * (lambda_capped * per_dx), q, bp, body_sums);
     if (!hs_fluid_shape_near(s, x, p.wall_gap)) continue;
     hs_float2 n;
     float dist = hs_fluid_shape_distance(s, x, &q, &n);

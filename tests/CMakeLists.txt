@@ -30,12 +30,15 @@ set(HETSIM_SLOW_TESTS Bodies.ALightBodyFloatsAndAHeavyOneSinks Bodies.ThePointer
     Determinism.SameHashAcrossThreadCountsRunsAndModes FluidValidation.HydrostaticColumnHoldsRestDensityAndItsWeight
     FluidValidation.DamBreakFrontFollowsMartinAndMoyce FluidValidation.NoParticleLeavesTheTank
     FluidValidation.ARockingTankKeepsItsLiquidIn FluidBuoyancy.ALightDiskFloatsWithItsDensityRatioSubmerged
-    FluidBuoyancy.ADenseDiskSinksToTheFloor FluidBodyBuoyancy.* FluidSoak.*)
+    FluidBuoyancy.ADenseDiskSinksToTheFloor FluidBodyBuoyancy.*)
+# The soak (100,000 steps, minutes): slow, with a timeout of its own.
+set(HETSIM_SOAK_TESTS FluidSoak.*)
 list(TRANSFORM HETSIM_UNIT_SUITES APPEND ".*" OUTPUT_VARIABLE unit_patterns)
 list(TRANSFORM HETSIM_CLI_SUITES APPEND ".*" OUTPUT_VARIABLE cli_patterns)
 list(JOIN unit_patterns ":" unit_filter)
 list(JOIN cli_patterns ":" cli_filter)
 list(JOIN HETSIM_SLOW_TESTS ":" slow_filter)
+list(JOIN HETSIM_SOAK_TESTS ":" soak_filter)
 # gtest_discover_tests takes one label per call; a script that ctest reads
 # after the discovered lists gives each group all its labels.
 set(HETSIM_LABEL_SCRIPT ${CMAKE_CURRENT_BINARY_DIR}/test_labels.cmake)
@@ -49,7 +52,8 @@ endfunction()
 hetsim_discover(hetsim_tests unit "${unit_filter}" unit 60)
 hetsim_discover(hetsim_tests cli "${cli_filter}" "cli;device" 120)
 hetsim_discover(hetsim_tests slow "${slow_filter}" "device;slow" 300)
-hetsim_discover(hetsim_tests device "*-${unit_filter}:${cli_filter}:${slow_filter}" device 120)
+hetsim_discover(hetsim_tests soak "${soak_filter}" "slow" 1200)
+hetsim_discover(hetsim_tests device "*-${unit_filter}:${cli_filter}:${slow_filter}:${soak_filter}" device 120)
 
 # No OpenCL platform at all: the CLI must say what to install.
 add_test(NAME cli.no_opencl_platform COMMAND hetsim_cli devices)

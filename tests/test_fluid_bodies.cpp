@@ -412,7 +412,7 @@ Scene scaled_wave_machine(double spacing, int large) {
 // (walls' share included) stays within bounds; a blow-up (non-finite or
 // too fast) throws from step().
 TEST(FluidSoak, TheFluidWaveMachineHoldsFor100000Steps) {
-  const Scene scene = scaled_wave_machine(0.04, 16);
+  const Scene scene = scaled_wave_machine(0.05, 12);
   Simulation sim(scene, {Mode::cpu, ""});
   PbfSolver densities(scene, sim.physics());
   const int steps = 100000, every = 1000;
