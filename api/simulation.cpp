@@ -25,8 +25,8 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
     // The fluid's couplings with large particles and rigid bodies exist on the host only.
-    const bool device = options_.mode == Mode::gpu || options_.mode == Mode::hetero;
-    if (device && !scene_.small.empty() && (!scene_.large.empty() || !scene_.bodies.empty())) {
+    const bool on_device = options_.mode == Mode::gpu || options_.mode == Mode::hetero;
+    if (on_device && !scene_.small.empty() && (!scene_.large.empty() || !scene_.bodies.empty())) {
       const bool large = !scene_.large.empty();
       throw Error(scene_.source + ": its small particles are a fluid coupled with " +
                   std::to_string(large ? scene_.large.size() : scene_.bodies.size()) +
