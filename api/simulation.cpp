@@ -3,8 +3,11 @@
 #include <cmath>
 
 #include "host/cl_runtime.h"
+#include "host/cl_fluid_pipeline.h"
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
+#include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
 #include "scheduler/parallel.h"
 #include "scheduler/stepper.h"
 
@@ -24,25 +27,28 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     throw Error(std::string("Z-order sorting runs on the CPU threads of the hetero and cpu modes, not in mode ") +
                 mode_name(options_.mode) + "; use --sort off");
   if (scene_.fluid) {
-    // The fluid's couplings with large particles and rigid bodies exist on the host only.
-    const bool on_device = options_.mode == Mode::gpu || options_.mode == Mode::hetero;
-    if (on_device && !scene_.small.empty() && (!scene_.large.empty() || !scene_.bodies.empty())) {
-      const bool large = !scene_.large.empty();
+    if (scene_.fluid->solver == FluidSolver::sph && !scene_.large.empty())  // a Scene built in code
+      throw Error(scene_.source + ": small.fluid.solver \"sph\" does not couple with large particles yet (" +
+                  std::to_string(scene_.large.size()) + " in this scene); use \"pbf\" for coupling");
+    if (scene_.fluid->solver == FluidSolver::sph && !scene_.bodies.empty())  // a Scene built in code
+      throw Error(scene_.source + ": small.fluid.solver \"sph\" does not couple with rigid bodies (" +
+                  std::to_string(scene_.bodies.size()) + " in this scene); use \"pbf\" for coupling");
+    // The fluid's coupling with rigid bodies exists on the host only (its
+    // coupling with large particles runs in every mode).
+    if ((options_.mode == Mode::gpu || options_.mode == Mode::hetero) && !scene_.small.empty() &&
+        !scene_.bodies.empty())
       throw Error(scene_.source + ": its small particles are a fluid coupled with " +
-                  std::to_string(large ? scene_.large.size() : scene_.bodies.size()) +
-                  (large ? " large particles" : " rigid bodies") +
-                  ", a coupling that runs only in the cpu and reference modes so far (the device step has no " +
-                  (large ? "fluid-large" : "fluid-body") + " coupling yet); use --mode cpu or --mode reference");
-    }
-    if (options_.sort != SortMode::off)
-      throw Error(scene_.source + ": Z-order sorting is not built for the fluid yet; use --sort off");
+                  std::to_string(scene_.bodies.size()) +
+                  " rigid bodies, a coupling that runs only in the cpu and reference modes so far (the device "
+                  "step has no fluid-body coupling yet); use --mode cpu or --mode reference");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {
       const DeviceInfo device = select_device(options_.device);
-      check_device_memory(scene_, device);
+      check_fluid_device_memory(scene_, physics_, device);
       engine_->stepper = make_fluid_device_stepper(scene_, physics_, device, options_.mode == Mode::hetero,
-                                                   options_.shared_memory ? MemoryMode::shared : MemoryMode::copy);
+                                                   options_.shared_memory ? MemoryMode::shared : MemoryMode::copy,
+                                                   options_.sort);
     } else {
-      engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu);
+      engine_->stepper = make_fluid_stepper(scene_, physics_, options_.mode == Mode::cpu, options_.sort);
     }
   } else {
     switch (options_.mode) {
@@ -146,6 +152,21 @@ void Simulation::step() {
 }
 
 std::vector<BodyRecord> Simulation::bodies() const { return rigid_ ? rigid_->records() : std::vector<BodyRecord>{}; }
+
+std::vector<float> Simulation::fluid_relative_density() {
+  if (!scene_.fluid) return {};
+  SmallState small;
+  LargeState large;
+  engine_->stepper->read_state(small, large);
+  const std::vector<hs_wall> walls = walls_now();
+  std::vector<float> by_slot, by_id(small.position.size());
+  // Each solver's own density and rest density: sph's rho_i / rho0' with
+  // its near-density's table and wall gap, pbf's constraint density.
+  if (scene_.fluid->solver == FluidSolver::sph) SphSolver(scene_, physics_).relative_density(small, walls, by_slot);
+  else PbfSolver(scene_, physics_).relative_density(small, walls, by_slot);
+  for (std::size_t s = 0; s < by_slot.size(); ++s) by_id[std::size_t(small.id[s])] = by_slot[s];
+  return by_id;
+}
 
 std::vector<hs_wall> Simulation::walls_now() const { return rigid_ ? rigid_->walls() : walls_at(scene_, time()); }
 

@@ -214,4 +214,45 @@ HS_FN hs_float2 hs_fluid_shapes_drag(hs_float2 x, hs_float2 vi, HS_GLOBAL const 
   return dv;
 }
 
+/* PBF's lambda_i with the walls, the large particles and the body shapes
+ * as boundaries (hs_fluid_lambda_coupled with the shapes' share added). */
+HS_FN float hs_fluid_lambda_bodies(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL const int* cell_of,
+                                   HS_GLOBAL const unsigned int* cell_start, HS_GLOBAL const unsigned int* cell_count,
+                                   HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                                   HS_GLOBAL const float* table, hs_fluid_disks d,
+                                   HS_GLOBAL const hs_body_shape* shapes, int shape_count, hs_fluid_params p,
+                                   float* relative_density) {
+  hs_float2 grad_wall, grad_disks, grad_bodies;
+  float wall_share = hs_fluid_wall_density(position[i], walls, table, p, &grad_wall);
+  float disk_share = hs_fluid_disks_density(position[i], cell_of[i], d, p, &grad_disks);
+  float body_share = hs_fluid_shapes_density(position[i], shapes, shape_count, table, d.table, p, &grad_bodies);
+  return hs_fluid_lambda_bounded(i, position, cell_of, cell_start, cell_count, cell_particles,
+                                 wall_share + disk_share + body_share, grad_wall + grad_disks + grad_bodies, p,
+                                 relative_density);
+}
+
+/* hs_fluid_correct_coupled with the body shapes as boundaries too: their
+ * share's gradient in the correction, then kept outside the large
+ * particles, the shapes (their reactions to body_sums) and inside the
+ * walls. Per particle, shapes in index order: no slot order enters. */
+HS_FN hs_float2 hs_fluid_correct_bodies(int i, HS_GLOBAL const hs_float2* position, hs_float2 start,
+                                        HS_GLOBAL const float* lambda, HS_GLOBAL const int* cell_of,
+                                        HS_GLOBAL const unsigned int* cell_start,
+                                        HS_GLOBAL const unsigned int* cell_count,
+                                        HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
+                                        HS_GLOBAL const float* table, hs_fluid_disks d,
+                                        HS_GLOBAL const hs_body_shape* shapes, int shape_count, hs_fluid_params p,
+                                        hs_body_params bp, HS_GLOBAL unsigned int* body_sums,
+                                        hs_fluid_coupled_record* record) {
+  hs_float2 grad_bodies;
+  hs_fluid_shapes_density(position[i], shapes, shape_count, table, d.table, p, &grad_bodies);
+  hs_float2 outside = hs_fluid_correct_coupled_outside(i, position, lambda, cell_of, cell_start, cell_count,
+                                                       cell_particles, walls, table, d, p, grad_bodies, 1, record);
+  hs_float2 clear = hs_fluid_shapes_correct(position[i], outside, lambda[i] * record->cap, shapes, shape_count, table,
+                                            d.table, p, bp, body_sums);
+  hs_float2 corrected = hs_fluid_keep_inside(clear, start, walls, p);
+  record->wall_push = record->wall_push + (corrected - clear);
+  return corrected;
+}
+
 #endif /* HS_CL_FLUID_BODIES_H */

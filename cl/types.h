@@ -98,7 +98,8 @@ typedef struct {
 } hs_large_params;
 
 /* Everything the fluid's passes need (cl/fluid.h). The grid's cells are at
- * least h wide. 104 bytes. */
+ * least h wide; the large particles' grid (large_grid) has cells at least
+ * 2 R_max + max(h, wall_gap) wide. 124 bytes. */
 typedef struct {
   hs_grid grid;
   float h, inv_h;
@@ -117,7 +118,22 @@ typedef struct {
   int wall_count;
   int table_size;         /* the boundary table holds table_size + 1 pairs */
   int iterations;
+  hs_grid large_grid;     /* the large particles' grid (hs_fluid_large_cell) */
+  float large_reach;      /* a large particle gathers over the fluid cells within R + large_reach */
+  int large_count;        /* large particles coupled with the fluid (0: none) */
 } hs_fluid_params;
+
+/* The sph solver's constants beside its hs_fluid_params (cl/fluid_sph.h),
+ * whose viscosity field holds mu dt there. 32 bytes. */
+typedef struct {
+  float rest_density;   /* rho0' = rho0 times the rest lattice's kernel sum, kg/m^2 */
+  float stiffness;      /* k of P = k (rho - rho0'), m^2/s^2 */
+  float near_stiffness; /* k_near of P_near = k_near rho_near, m^2/s^2 */
+  float grad2_scale;    /* m 12 / (pi h^3): |m grad W_spiky2| = grad2_scale (1 - r/h) */
+  float grad3_scale;    /* m 30 / (pi h^3): |m grad W_spiky3| = grad3_scale (1 - r/h)^2 */
+  float max_move;       /* the longest step a particle may take: its radius */
+  float pad0, pad1;
+} hs_sph_params;
 
 #ifndef __OPENCL_VERSION__
 static_assert(sizeof(hs_wall) == 44, "hs_wall: 44 bytes, as in OpenCL C");
@@ -127,7 +143,8 @@ static_assert(sizeof(hs_body_shape) == 192, "hs_body_shape: 192 bytes, as in Ope
 static_assert(sizeof(hs_body_params) == 32, "hs_body_params: 32 bytes, as in OpenCL C");
 static_assert(sizeof(hs_cell_run) == 16, "hs_cell_run: 16 bytes, as in OpenCL C");
 static_assert(sizeof(hs_large_params) == 48, "hs_large_params: 48 bytes, as in OpenCL C");
-static_assert(sizeof(hs_fluid_params) == 96, "hs_fluid_params: 96 bytes, as in OpenCL C");
+static_assert(sizeof(hs_fluid_params) == 124, "hs_fluid_params: 124 bytes, as in OpenCL C");
+static_assert(sizeof(hs_sph_params) == 32, "hs_sph_params: 32 bytes, as in OpenCL C");
 #endif
 
 #endif /* HS_CL_TYPES_H */

@@ -6,13 +6,20 @@
 // "Coupling with large particles"): their contacts run beside the fluid's
 // step, their integration after it, with the fluid's force added. The rigid
 // bodies are boundaries of the fluid too ("Coupling with rigid bodies"):
-// the fluid's step adds their reactions before Box2D steps.
+// the fluid's step adds their reactions before Box2D steps. With the sph
+// solver (host/fluid_sph.h) the small particles' step is SphSolver's, over
+// the same dispatch; it has no large particles or bodies (the scene refuses
+// them).
+#include <optional>
+
 #include "host/fluid_reference.h"
+#include "host/fluid_sph.h"
 #include "host/reference.h"
 #include "scheduler/host_stepper.h"
 #include "scheduler/large_parallel.h"
 #include "scheduler/parallel.h"
 #include "scheduler/small_parallel.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -33,26 +40,38 @@ FluidDispatch pool_fluid_dispatch() {
 
 class FluidStepper final : public HostStepper {
  public:
-  FluidStepper(const Scene& scene, const PhysicsParams& physics, bool pool)
+  FluidStepper(const Scene& scene, const PhysicsParams& physics, bool pool, SortMode sort)
       : HostStepper(scene, physics),
         pool_(pool),
-        fluid_(scene, physics),
+        reorder_(sort),
         dispatch_(pool ? pool_fluid_dispatch() : serial_fluid_dispatch()),
-        large_step_(large_, 0, physics) {}
+        large_step_(large_, 0, physics) {
+    if (scene.fluid->solver == FluidSolver::sph) sph_.emplace(scene, physics);
+    else pbf_.emplace(scene, physics);
+  }
 
   void step(const StepContext& context) override {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
+    if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
+      // Every fluid sum is a gather in cell order, ascending id within a
+      // cell: the slots' order changes no bits, only the memory's locality.
+      PhaseTimer t(profile_, Phase::sort);
+      reorder_.find_order(grid_, small_.position, small_.id, new_order_);
+      apply_order(new_order_, small_, order_scratch_);
+    }
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     const bool coupled = !large_.position.empty() && !small_.position.empty();
     auto small_side = [&] {
       // The bodies' reactions go to context.bodies.sums beside the large
       // particles' contacts with them: fixed-point sums, in any order.
-      if (coupled || !context.bodies.empty())
-        small_failure = fluid_.step(small_, large_, context.walls, dispatch_, small_next_, cells_, profile_,
-                                    fluid_force_, context.bodies);
+      if (sph_)
+        small_failure = sph_->step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
+      else if (coupled || !context.bodies.empty())
+        small_failure = pbf_->step(small_, large_, context.walls, dispatch_, small_next_, cells_, profile_,
+                                   fluid_force_, context.bodies);
       else
-        small_failure = fluid_.step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
+        small_failure = pbf_->step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
     };
     auto large_contacts = [&] {
       PhaseTimer t(profile_, Phase::large_large);
@@ -103,13 +122,18 @@ class FluidStepper final : public HostStepper {
   }
 
   std::string description() const override {
-    return pool_ ? "cpu (oneTBB pool; fluid: position-based fluids)"
-                 : "reference (single-threaded host; fluid: position-based fluids)";
+    const std::string fluid = sph_ ? "fluid: force-based SPH" : "fluid: position-based fluids";
+    return pool_ ? "cpu (oneTBB pool; " + fluid + ", sort " + sort_mode_name(reorder_.mode()) + ")"
+                 : "reference (single-threaded host; " + fluid + ")";
   }
 
  private:
   bool pool_;
-  PbfSolver fluid_;
+  SmallReorder reorder_;
+  std::vector<std::uint32_t> new_order_;
+  SmallOrderScratch order_scratch_;
+  std::optional<PbfSolver> pbf_;  // one of the two, as the scene's solver says
+  std::optional<SphSolver> sph_;
   FluidDispatch dispatch_;
   LargeParallel large_step_;
   std::vector<hs_float2> large_force_, fluid_force_;
@@ -117,8 +141,9 @@ class FluidStepper final : public HostStepper {
 
 }  // namespace
 
-std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool) {
-  return std::make_unique<FluidStepper>(scene, physics, pool);
+std::unique_ptr<Stepper> make_fluid_stepper(const Scene& scene, const PhysicsParams& physics, bool pool,
+                                            SortMode sort) {
+  return std::make_unique<FluidStepper>(scene, physics, pool, sort);
 }
 
 }  // namespace hetsim

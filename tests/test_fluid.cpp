@@ -5,10 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <numeric>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -17,27 +18,14 @@
 #include "host/errors.h"
 #include "host/fluid_reference.h"
 #include "host/physics.h"
+#include "host/reference.h"
+#include "tests/fluid_checks.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
 namespace {
 
 std::string scene_path(const std::string& name) { return std::string(HETSIM_SOURCE_DIR) + "/scenes/" + name; }
-
-// (T, Z) points of a CSV file whose comment lines start with '#'.
-std::vector<std::pair<double, double>> read_points(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<std::pair<double, double>> points;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#' || line[0] == 'T') continue;
-    std::istringstream row(line);
-    double t = 0, z = 0;
-    char comma = 0;
-    if (row >> t >> comma >> z) points.push_back({t, z});
-  }
-  return points;
-}
 
 // A block of fluid particles on the lattice, nx by ny, from (x0, y0).
 void add_block(Scene& s, float x0, float y0, int nx, int ny) {
@@ -89,63 +77,20 @@ TEST(FluidValidation, HydrostaticColumnHoldsRestDensityAndItsWeight) {
   const Scene scene = load_scene(scene_path("hydrostatic.json"));
   const PhysicsParams physics = derive_physics(scene);
   PbfSolver solver(scene, physics);
-  SmallState state = initial_small_state(scene), next;
-  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
-  const FluidDispatch serial = serial_fluid_dispatch();
-  CellGrid cells;
-  StepProfile profile;
-  const int steps = int(0.4 / physics.dt), averaged = int(0.1 / physics.dt);
-  double force_y = 0.0;
-  for (int s = 0; s < steps; ++s) {
-    ASSERT_EQ(solver.step(state, walls, serial, next, cells, profile), HS_NO_FAILURE) << "step " << s;
-    std::swap(state, next);
-    if (s >= steps - averaged) force_y += solver.last_wall_force().y;
-  }
-  force_y /= averaged;
-  float top = -1e9f, fastest = 0.0f;
-  for (std::size_t i = 0; i < state.position.size(); ++i) {
-    top = std::max(top, state.position[i].y);
-    fastest = std::max(fastest, std::hypot(state.velocity[i].x, state.velocity[i].y));
-  }
-  const double rho0 = scene.fluid->rest_density, g = 9.81, width = 0.1;
-  const double height = top + scene.small_radius;  // the bottom wall is at y = 0
-  std::vector<float> density;
-  solver.relative_density(state, walls, density);
-  double sum = 0.0;
-  int inside = 0;
-  for (std::size_t i = 0; i < density.size(); ++i) {
-    if (state.position[i].y > top - solver.params().h) continue;  // the free surface lacks neighbours
-    sum += density[i];
-    ++inside;
-  }
-  const double mean = sum / inside;
-  const double expected = rho0 * g * height * width;
-  RecordProperty("mean_density_deviation", std::to_string(mean - 1.0));
-  RecordProperty("bottom_force_ratio", std::to_string(force_y / expected));
-  EXPECT_LE(std::abs(mean - 1.0), 0.01) << "mean rho / rho0 = " << mean << " over " << inside << " particles";
-  EXPECT_LE(std::abs(force_y / expected - 1.0), 0.05)
-      << "the bottom carries " << force_y << " N/m; rho0 g H W = " << expected << " (H = " << height << " m)";
-  EXPECT_LT(fastest, 0.05f) << "a column at rest";
+  const test::Column c = test::settle_column(scene, physics, solver);
+  RecordProperty("mean_density_deviation", std::to_string(c.mean_density - 1.0));
+  RecordProperty("bottom_force_ratio", std::to_string(c.bottom_force / c.weight));
+  test::expect_column_at_rest(c);
 }
 
 // The front of the dam break, Z = x/a at T = t sqrt(2g/a), within 10 % of
 // Martin & Moyce's measurements for T <= 2.5 (tests/data/martin_moyce_1952.csv).
 TEST(FluidValidation, DamBreakFrontFollowsMartinAndMoyce) {
-  const auto data = read_points(std::string(HETSIM_SOURCE_DIR) + "/tests/data/martin_moyce_1952.csv");
-  ASSERT_EQ(data.size(), 5u);
-  Simulation sim(load_scene(scene_path("dam_break.json")), {Mode::cpu, ""});
-  const double a = 0.1, g = 9.81, time_scale = std::sqrt(2.0 * g / a);
-  int checked = 0;
-  for (const auto& [T, Z] : data) {
-    if (T > 2.5) continue;
-    while (sim.time() * time_scale < T) sim.step();
-    float front = 0.0f;
-    for (const ParticleRecord& p : sim.particles()) front = std::max(front, p.x + p.radius);
-    const double z = front / a;
-    EXPECT_LE(std::abs(z - Z) / Z, 0.10) << "T = " << T << ": Z = " << z << ", measured " << Z;
-    ++checked;
-  }
-  EXPECT_EQ(checked, 3);
+  const std::vector<test::FrontPoint> front = test::dam_break_front(load_scene(scene_path("dam_break.json")));
+  ASSERT_EQ(front.size(), 3u);
+  for (const test::FrontPoint& f : front)
+    EXPECT_LE(std::abs(f.simulated - f.measured) / f.measured, 0.10)
+        << "T = " << f.T << ": Z = " << f.simulated << ", measured " << f.measured;
 }
 
 // The dam break runs on until it has hit the far wall and sloshed back: no
@@ -206,29 +151,10 @@ Scene free_blob() {
 // Without walls and gravity, a blob with random velocities keeps its
 // momentum: every pair term is antisymmetric.
 TEST(Fluid, MomentumIsConservedWithoutWallsAndGravity) {
-  Scene s = free_blob();
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<float> speed(-0.2f, 0.2f);
-  for (SmallParticle& p : s.small) {
-    p.vx = 0.1f + speed(rng);
-    p.vy = speed(rng);
-  }
-  Simulation sim(s, {Mode::reference, ""});
-  auto momentum = [&] {
-    double px = 0.0, py = 0.0, magnitude = 0.0;
-    for (const ParticleRecord& p : sim.particles()) {
-      px += p.vx;
-      py += p.vy;
-      magnitude += std::hypot(p.vx, p.vy);
-    }
-    return std::array<double, 3>{px, py, magnitude};
-  };
-  const auto before = momentum();
-  for (int i = 0; i < 300; ++i) sim.step();
-  const auto after = momentum();
-  EXPECT_NEAR(after[0], before[0], 1e-4 * before[2]);
-  EXPECT_NEAR(after[1], before[1], 1e-4 * before[2]);
-  EXPECT_LT(after[2], before[2]) << "XSPH damps the relative motion";
+  const test::Momentum m = test::run_with_random_velocities(free_blob(), 3);
+  EXPECT_NEAR(m.after[0], m.before[0], 1e-4 * m.before[2]);
+  EXPECT_NEAR(m.after[1], m.before[1], 1e-4 * m.before[2]);
+  EXPECT_LT(m.after[2], m.before[2]) << "XSPH damps the relative motion";
 }
 
 // Large particles in a fluid scene keep their granular contacts with each
@@ -269,14 +195,6 @@ TEST(FluidDeterminism, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
       EXPECT_EQ(test::first_difference(test::run(sim, 120), expected), "") << threads << " threads, run " << run;
     }
   }
-}
-
-// Z-order sorting of a fluid is refused in every mode (a fluid with large
-// particles in the device modes: FluidCoupling.DeviceModesRefuse...).
-TEST(Fluid, ZOrderSortingOfAFluidIsRefused) {
-  const std::string path = scene_path("dam_break.json");
-  for (Mode mode : {Mode::cpu, Mode::hetero})
-    EXPECT_THROW(Simulation(load_scene(path), {mode, "", 0, true, SortMode::incremental}), Error) << mode_name(mode);
 }
 
 // A particle that moves farther than its radius in one step stops the run
@@ -397,6 +315,50 @@ Floating run_floating(const Scene& scene, double seconds, double window) {
   return f;
 }
 
+// Z-order sorting moves the fluid's slots, never its bits: every sum is a
+// gather in cell order, ascending id within a cell (docs/execution.md,
+// "Z-order sorting"). The cpu mode sorted, incrementally or fully, against
+// the unsorted reference, by id, with and without large particles.
+TEST(Fluid, ZOrderSortingGivesTheUnsortedBitsById) {
+  Scene coupled = floating_disk_scene(0.5f);
+  coupled.large.push_back({0.04f, 0.1f, 0.0f, -0.3f, 0.012f});
+  for (const Scene& scene : {load_scene(scene_path("dam_break.json")), coupled})
+    test::expect_cpu_sorting_matches(scene, 60);
+}
+
+// One step from the same state stored in shuffled slots: the same state by
+// id, the same walls' force and the same force on each large particle.
+TEST(Fluid, AStepGivesTheSameBitsWhateverTheSlotOrder) {
+  Scene scene = floating_disk_scene(0.5f);
+  scene.large.push_back({0.04f, 0.1f, 0.0f, -0.3f, 0.012f});
+  const PhysicsParams physics = derive_physics(scene);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  PbfSolver solver(scene, physics);
+  SmallState state = initial_small_state(scene), next;
+  const LargeState large = initial_large_state(scene);
+  CellGrid cells;
+  StepProfile profile;
+  std::vector<hs_float2> force, shuffled_force;
+  for (int s = 0; s < 40; ++s) {  // the disks sink in and the liquid moves
+    ASSERT_EQ(solver.step(state, large, walls, serial_fluid_dispatch(), next, cells, profile, force), HS_NO_FAILURE);
+    std::swap(state, next);
+  }
+  ASSERT_EQ(solver.step(state, large, walls, serial_fluid_dispatch(), next, cells, profile, force), HS_NO_FAILURE);
+  const hs_float2 wall_force = solver.last_wall_force();
+  std::vector<std::uint32_t> order;
+  const SmallState shuffled = test::shuffled_state(state, 4, order);
+  SmallState shuffled_next;
+  ASSERT_EQ(solver.step(shuffled, large, walls, serial_fluid_dispatch(), shuffled_next, cells, profile,
+                        shuffled_force),
+            HS_NO_FAILURE);
+  EXPECT_GT(std::hypot(force[0].x, force[0].y), 0.0f) << "the fluid pushes the disk";
+  EXPECT_EQ(std::memcmp(force.data(), shuffled_force.data(), force.size() * sizeof(hs_float2)), 0);
+  const hs_float2 shuffled_wall_force = solver.last_wall_force();
+  EXPECT_EQ(std::memcmp(&wall_force, &shuffled_wall_force, sizeof wall_force), 0)
+      << wall_force.y << " N against " << shuffled_wall_force.y << " N";
+  test::expect_same_bits_by_order(shuffled_next, next, order);
+}
+
 // The disk's share against a brute-force sum over the kernel's support, and
 // the half-plane's as the disk grows.
 TEST(FluidCoupling, TheDiskShareIsTheKernelsPartInsideTheDisk) {
@@ -419,6 +381,85 @@ TEST(FluidCoupling, TheDiskShareIsTheKernelsPartInsideTheDisk) {
   const double e = 1e-3;
   EXPECT_NEAR(fluid_disk_slope(0.4, 3.0), (fluid_disk_share(0.4 + e, 3.0) - fluid_disk_share(0.4 - e, 3.0)) / (2 * e),
               1e-3);
+}
+
+// The grid gathers (cl/fluid.h) meet every disk within reach: against
+// all-pairs sums in double over random disks (a few outside the domain)
+// and random fluid particles, both sides of the coupling.
+TEST(FluidCoupling, TheGridGathersMeetEveryPairWithinReach) {
+  Scene s = free_blob();
+  s.domain_min = {-0.3f, -0.3f};
+  s.domain_max = {0.3f, 0.3f};
+  s.gravity = {0.0f, -9.81f};
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  const float lo = s.domain_min[0], span = s.domain_max[0] - s.domain_min[0];
+  for (int k = 0; k < 60; ++k)
+    s.large.push_back({lo - 0.02f + (span + 0.04f) * unit(rng), lo - 0.02f + (span + 0.04f) * unit(rng), unit(rng),
+                       -unit(rng), 0.005f + 0.03f * unit(rng)});
+  s.large_density = 500.0f;
+  const PhysicsParams physics = derive_physics(s);
+  const FluidSetup setup = make_fluid_setup(s, physics);
+  hs_fluid_params p = setup.params;
+  SmallState fluid;
+  for (int i = 0; i < 3000; ++i) {
+    fluid.position.push_back({lo + span * unit(rng), lo + span * unit(rng)});
+    fluid.velocity.push_back({unit(rng), unit(rng)});
+    fluid.id.push_back(i);
+  }
+  const LargeState large = initial_large_state(s);
+  p.count = int(fluid.position.size());
+  p.large_count = int(large.position.size());
+  CellGrid cells;
+  build_grid_reference(p.grid, fluid.position, fluid.id, cells);
+  LargeGrid grid;
+  build_large_grid(p.large_grid, large.position, grid);
+  const hs_fluid_disks disks{large.position.data(),   large.radius.data(),     large.velocity.data(),
+                             grid.cell_start.data(), grid.cell_count.data(), grid.cell_index.data(),
+                             setup.disk_table.data()};
+  std::vector<float> lambda(fluid.position.size()), cap(fluid.position.size(), 1.0f);
+  for (float& l : lambda) l = -unit(rng);
+  std::vector<double> all_pairs(2 * large.position.size(), 0.0);
+  int met = 0;
+  for (std::size_t i = 0; i < fluid.position.size(); ++i) {
+    hs_float2 grad;
+    const float share = hs_fluid_disks_density(fluid.position[i], cells.cell_of[i], disks, p, &grad);
+    double expected = 0.0, gx = 0.0, gy = 0.0;
+    for (std::size_t l = 0; l < large.position.size(); ++l) {
+      hs_float2 g;
+      expected += hs_fluid_disk_share(fluid.position[i], large.position[l], large.radius[l], disks.table, p, &g);
+      gx += g.x;
+      gy += g.y;
+      all_pairs[2 * l] += double(g.x) * lambda[i];
+      all_pairs[2 * l + 1] += double(g.y) * lambda[i];
+    }
+    met += expected > 0.0;
+    EXPECT_NEAR(share, expected, 1e-5 * (1.0 + expected)) << "particle " << i;
+    EXPECT_NEAR(grad.x, gx, 1e-4 * (1.0 + std::abs(gx))) << "particle " << i;
+    EXPECT_NEAR(grad.y, gy, 1e-4 * (1.0 + std::abs(gy))) << "particle " << i;
+  }
+  EXPECT_GT(met, 300) << "the disks cover some of the fluid";
+  std::vector<hs_float2> moved = fluid.position;
+  std::vector<int> pushed(fluid.position.size(), 0);
+  for (std::size_t l = 0; l < large.position.size(); ++l) {
+    const hs_float2 r = hs_fluid_large_reaction(int(l), fluid.position.data(), lambda.data(), cap.data(), moved.data(),
+                                                pushed.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                                cells.cell_count.data(), cells.cell_particles.data(), disks, p);
+    const double scale = 1.0 + std::abs(all_pairs[2 * l]) + std::abs(all_pairs[2 * l + 1]);
+    EXPECT_NEAR(r.x, all_pairs[2 * l], 1e-4 * scale) << "large " << l;
+    EXPECT_NEAR(r.y, all_pairs[2 * l + 1], 1e-4 * scale) << "large " << l;
+  }
+  // A centre inside a disk is pushed out to r beyond its surface.
+  const std::size_t l = 3;
+  const hs_float2 inside = large.position[l] + hs_float2{0.5f * large.radius[l], 0.0f};
+  const int cell = hs_cell_index(p.grid, inside);
+  if (cell >= 0) {
+    hs_float2 push;
+    const hs_float2 out = hs_fluid_keep_outside_disks(inside, cell, disks, p, int(l), &push);
+    EXPECT_GT(push.x, 0.0f);
+    EXPECT_GE(std::hypot(out.x - large.position[l].x, out.y - large.position[l].y),
+              large.radius[l] + 0.99f * p.wall_gap);
+  }
 }
 
 TEST(FluidBuoyancy, ALightDiskFloatsWithItsDensityRatioSubmerged) {
@@ -478,24 +519,6 @@ TEST(FluidCoupling, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
   for (int threads = 1; threads <= 8; ++threads) {
     Simulation sim(scene, {Mode::cpu, "", threads});
     EXPECT_EQ(test::first_difference(test::run(sim, 150), expected), "") << threads << " threads";
-  }
-}
-
-// The device modes have no coupling: they refuse a fluid with large
-// particles, naming it and the way out.
-TEST(FluidCoupling, DeviceModesRefuseAFluidWithLargeParticles) {
-  Scene scene = floating_disk_scene(0.5f);
-  scene.source = "floating.json";
-  for (Mode mode : {Mode::gpu, Mode::hetero}) {
-    try {
-      Simulation sim(scene, {mode, ""});
-      FAIL() << mode_name(mode) << " ran a fluid with large particles";
-    } catch (const Error& e) {
-      const std::string msg = e.what();
-      EXPECT_NE(msg.find("floating.json"), std::string::npos) << msg;
-      EXPECT_NE(msg.find("large particles"), std::string::npos) << msg;
-      EXPECT_NE(msg.find("--mode cpu"), std::string::npos) << msg;
-    }
   }
 }
 

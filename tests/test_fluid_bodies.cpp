@@ -331,20 +331,28 @@ TEST(FluidBodies, MomentumIsConservedWithABodyWithoutWalls) {
   EXPECT_NEAR(after[1], before[1], 1e-3 * before[2]);
 }
 
-// A box, a circle and a large particle in the small tank: the cpu mode at
-// 1 and 2 threads (and more) gives the reference's bits, bodies included.
-TEST(FluidBodies, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
+// A box, a spinning circle that falls in and a large particle in the small
+// tank: every coupling of the fluid at once.
+constexpr std::array<float, 2> kCircleStart{0.04f, 0.13f};
+Scene box_circle_disk_scene() {
   Scene scene = floating_box_scene(0.5f);
   RigidBody circle;
   circle.shape = BodyShape::circle;
   circle.radius = 0.015f;
-  circle.position = {0.04f, 0.13f};
+  circle.position = kCircleStart;
   circle.density = 1500.0f;
   circle.angular_velocity = 3.0f;
   scene.bodies.push_back(circle);
   scene.large_density = 600.0f;
   scene.large = {{0.16f, 0.12f, 0.0f, -0.3f, 0.012f}};
   scene.material.stiffness = 2e4f;
+  return scene;
+}
+
+// A box, a circle and a large particle in the small tank: the cpu mode at
+// 1 and 2 threads (and more) gives the reference's bits, bodies included.
+TEST(FluidBodies, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
+  const Scene scene = box_circle_disk_scene();
   Simulation reference(scene, {Mode::reference, ""});
   const std::vector<ParticleRecord> expected = test::run(reference, 200);
   const std::vector<BodyRecord> expected_bodies = reference.bodies();
@@ -358,6 +366,57 @@ TEST(FluidBodies, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
           << "body " << b << ", " << threads << " threads";
       EXPECT_EQ(std::memcmp(&bodies[b].angle, &expected_bodies[b].angle, sizeof(float)), 0) << "body " << b;
     }
+  }
+}
+
+// The cpu mode sorts the fluid in Z order (--sort incremental|full): the
+// bodies' reactions are per-particle fixed-point adds and every other sum
+// is in cell order, so the same bits by id as unsorted, bodies included.
+TEST(FluidBodies, ZOrderSortingGivesTheUnsortedBitsById) {
+  const Scene scene = box_circle_disk_scene();
+  Simulation unsorted(scene, {Mode::cpu, "", 2, true, SortMode::off});
+  const std::vector<ParticleRecord> expected = test::run(unsorted, 150);
+  const std::vector<BodyRecord> expected_bodies = unsorted.bodies();
+  ASSERT_EQ(expected_bodies.size(), 2u);
+  EXPECT_GT(std::hypot(expected_bodies[1].centre[0] - kCircleStart[0],
+                       expected_bodies[1].centre[1] - kCircleStart[1]),
+            1e-3f)
+      << "the circle moves, so its reactions count";
+  for (SortMode sort : {SortMode::incremental, SortMode::full}) {
+    for (int threads : {1, 2}) {
+      Simulation sim(scene, {Mode::cpu, "", threads, true, sort});
+      EXPECT_NE(sim.description().find("sort " + std::string(sort_mode_name(sort))), std::string::npos)
+          << sim.description();
+      EXPECT_EQ(test::first_difference(test::run(sim, 150), expected), "")
+          << sort_mode_name(sort) << ", " << threads << " threads";
+      const std::vector<BodyRecord> bodies = sim.bodies();
+      ASSERT_EQ(bodies.size(), expected_bodies.size());
+      for (std::size_t b = 0; b < bodies.size(); ++b) {
+        EXPECT_EQ(std::memcmp(&bodies[b].centre, &expected_bodies[b].centre, sizeof bodies[b].centre), 0)
+            << "body " << b << ", " << sort_mode_name(sort) << ", " << threads << " threads";
+        EXPECT_EQ(std::memcmp(&bodies[b].angle, &expected_bodies[b].angle, sizeof(float)), 0)
+            << "body " << b << ", " << sort_mode_name(sort);
+        EXPECT_EQ(std::memcmp(&bodies[b].velocity, &expected_bodies[b].velocity, sizeof bodies[b].velocity), 0)
+            << "body " << b << ", " << sort_mode_name(sort);
+      }
+    }
+  }
+}
+
+// The sph solver has no coupling with bodies: a Scene built in code (the
+// reader refuses the JSON) is refused too, with the way out.
+TEST(FluidBodies, TheSphSolverRefusesBodies) {
+  Scene scene = floating_box_scene(0.5f);
+  scene.source = "floating_box.json";
+  scene.fluid->solver = FluidSolver::sph;
+  try {
+    Simulation sim(scene, {Mode::cpu, ""});
+    FAIL() << "sph ran a fluid with rigid bodies";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("floating_box.json"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("rigid bodies"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("\"pbf\""), std::string::npos) << msg;
   }
 }
 
