@@ -455,6 +455,39 @@ typedef struct {
   hs_float2 wall_push; /* the walls' part: their share of the correction and their push */
 } hs_fluid_coupled_record;
 
+/* hs_fluid_correct_coupled up to the walls' keep-inside: the capped
+ * correction with the walls and the large particles as boundaries, and
+ * with `more_grad` times lambda_i added where `has_more` (a further
+ * boundary's share gradient: the rigid bodies', cl/fluid_bodies.h), kept
+ * outside the large particles. Sets record's cap, moved and disk_pushed,
+ * and wall_push to the walls' share of the correction only. */
+HS_FN hs_float2 hs_fluid_correct_coupled_outside(int i, HS_GLOBAL const hs_float2* position,
+                                                 HS_GLOBAL const float* lambda, HS_GLOBAL const int* cell_of,
+                                                 HS_GLOBAL const unsigned int* cell_start,
+                                                 HS_GLOBAL const unsigned int* cell_count,
+                                                 HS_GLOBAL const unsigned int* cell_particles,
+                                                 HS_GLOBAL const hs_wall* walls, HS_GLOBAL const float* table,
+                                                 hs_fluid_disks d, hs_fluid_params p, hs_float2 more_grad,
+                                                 int has_more, hs_fluid_coupled_record* record) {
+  hs_float2 dx = hs_fluid_pair_correction(i, position, lambda, cell_of, cell_start, cell_count, cell_particles, p);
+  hs_float2 grad_wall, grad_disks;
+  hs_fluid_wall_density(position[i], walls, table, p, &grad_wall);
+  hs_fluid_disks_density(position[i], cell_of[i], d, p, &grad_disks);
+  hs_float2 from_walls = grad_wall * lambda[i];
+  dx += from_walls;
+  dx += grad_disks * lambda[i];
+  if (has_more) dx += more_grad * lambda[i];
+  float cap = hs_fluid_cap_factor(dx, p);
+  hs_float2 moved = position[i] + dx * cap;
+  hs_float2 unused;
+  hs_float2 outside = hs_fluid_keep_outside_disks(moved, cell_of[i], d, p, -1, &unused);
+  record->cap = cap;
+  record->moved = moved;
+  record->disk_pushed = (outside.x != moved.x || outside.y != moved.y) ? 1 : 0;
+  record->wall_push = from_walls;
+  return outside;
+}
+
 /* PBF's position correction of particle i with the walls and the large
  * particles as boundaries, capped, then kept outside the large particles
  * and inside the walls (on the side of `start`): the corrected position. */
@@ -465,22 +498,11 @@ HS_FN hs_float2 hs_fluid_correct_coupled(int i, HS_GLOBAL const hs_float2* posit
                                          HS_GLOBAL const unsigned int* cell_particles, HS_GLOBAL const hs_wall* walls,
                                          HS_GLOBAL const float* table, hs_fluid_disks d, hs_fluid_params p,
                                          hs_fluid_coupled_record* record) {
-  hs_float2 dx = hs_fluid_pair_correction(i, position, lambda, cell_of, cell_start, cell_count, cell_particles, p);
-  hs_float2 grad_wall, grad_disks;
-  hs_fluid_wall_density(position[i], walls, table, p, &grad_wall);
-  hs_fluid_disks_density(position[i], cell_of[i], d, p, &grad_disks);
-  hs_float2 from_walls = grad_wall * lambda[i];
-  dx += from_walls;
-  dx += grad_disks * lambda[i];
-  float cap = hs_fluid_cap_factor(dx, p);
-  hs_float2 moved = position[i] + dx * cap;
-  hs_float2 unused;
-  hs_float2 outside = hs_fluid_keep_outside_disks(moved, cell_of[i], d, p, -1, &unused);
+  hs_float2 outside = hs_fluid_correct_coupled_outside(i, position, lambda, cell_of, cell_start, cell_count,
+                                                       cell_particles, walls, table, d, p,
+                                                       hs_make_float2(0.0f, 0.0f), 0, record);
   hs_float2 corrected = hs_fluid_keep_inside(outside, start, walls, p);
-  record->cap = cap;
-  record->moved = moved;
-  record->disk_pushed = (outside.x != moved.x || outside.y != moved.y) ? 1 : 0;
-  record->wall_push = from_walls + (corrected - outside);
+  record->wall_push = record->wall_push + (corrected - outside);
   return corrected;
 }
 

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "cl/fluid.h"
+#include "cl/fluid_bodies.h"
 #include "cl/grid.h"
 #include "cl/integrate.h"
 #include "host/errors.h"
@@ -265,10 +266,15 @@ unsigned int PbfSolver::step(const SmallState& current, std::span<const hs_wall>
 
 unsigned int PbfSolver::step(const SmallState& current, const LargeState& large, std::span<const hs_wall> walls,
                                const FluidDispatch& dispatch, SmallState& next, CellGrid& cells,
-                               StepProfile& profile, std::vector<hs_float2>& large_force) {
+                               StepProfile& profile, std::vector<hs_float2>& large_force,
+                               const BodyContacts& bodies) {
   const std::size_t n = current.position.size();
   const std::size_t large_count = large.position.size();
-  const bool coupled = large_count > 0;
+  // The rigid bodies' shapes (cl/fluid_bodies.h), boundaries beside the large particles.
+  const hs_body_shape* shapes = bodies.shapes.data();
+  const int shape_count = int(bodies.shapes.size());
+  const bool with_bodies = shape_count > 0;
+  const bool coupled = large_count > 0 || with_bodies;
   hs_fluid_params p = setup_.params;
   p.count = int(n);
   p.wall_count = int(walls.size());
@@ -320,10 +326,14 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
       PhaseTimer t(profile, Phase::fluid_density);
       dispatch.for_range(n, [&](std::size_t begin, std::size_t end) {
         for (std::size_t i = begin; i < end; ++i)
-          lambda_[i] = coupled ? hs_fluid_lambda_coupled(int(i), predicted_.data(), cell_of, cell_start, cell_count,
-                                                         cell_particles, walls.data(), table, disks, p, &density_[i])
-                               : hs_fluid_lambda(int(i), predicted_.data(), cell_of, cell_start, cell_count,
-                                                 cell_particles, walls.data(), table, p, &density_[i]);
+          lambda_[i] = with_bodies
+                           ? hs_fluid_lambda_bodies(int(i), predicted_.data(), cell_of, cell_start, cell_count,
+                                                    cell_particles, walls.data(), table, disks, shapes, shape_count,
+                                                    p, &density_[i])
+                       : coupled ? hs_fluid_lambda_coupled(int(i), predicted_.data(), cell_of, cell_start, cell_count,
+                                                           cell_particles, walls.data(), table, disks, p, &density_[i])
+                                 : hs_fluid_lambda(int(i), predicted_.data(), cell_of, cell_start, cell_count,
+                                                   cell_particles, walls.data(), table, p, &density_[i]);
       });
     }
     {
@@ -332,9 +342,16 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
         for (std::size_t i = begin; i < end; ++i) {
           if (coupled) {
             hs_fluid_coupled_record record;
-            corrected_[i] = hs_fluid_correct_coupled(int(i), predicted_.data(), current.position[i], lambda_.data(),
-                                                     cell_of, cell_start, cell_count, cell_particles, walls.data(),
-                                                     table, disks, p, &record);
+            // With bodies, their reactions go to bodies.sums (fixed point):
+            // per particle, whatever the slots and threads.
+            corrected_[i] =
+                with_bodies
+                    ? hs_fluid_correct_bodies(int(i), predicted_.data(), current.position[i], lambda_.data(), cell_of,
+                                              cell_start, cell_count, cell_particles, walls.data(), table, disks,
+                                              shapes, shape_count, p, bodies.params, bodies.sums, &record)
+                    : hs_fluid_correct_coupled(int(i), predicted_.data(), current.position[i], lambda_.data(),
+                                               cell_of, cell_start, cell_count, cell_particles, walls.data(), table,
+                                               disks, p, &record);
             cap_[i] = record.cap;
             moved_[i] = record.moved;
             disk_pushed_[i] = record.disk_pushed;
@@ -375,7 +392,12 @@ unsigned int PbfSolver::step(const SmallState& current, const LargeState& large,
       for (std::size_t i = begin; i < end; ++i) {
         hs_float2 v = hs_fluid_xsph(int(i), predicted_.data(), velocity_.data(), cell_of, cell_start, cell_count,
                                     cell_particles, walls.data(), table, p);
-        if (coupled) v += hs_fluid_disks_drag(predicted_[i], velocity_[i], cell_of[i], disks, p);
+        if (with_bodies)
+          v += hs_fluid_disks_drag(predicted_[i], velocity_[i], cell_of[i], disks, p) +
+               hs_fluid_shapes_drag(predicted_[i], velocity_[i], shapes, shape_count, table, disks.table, p,
+                                    bodies.params, bodies.sums);
+        else if (coupled)
+          v += hs_fluid_disks_drag(predicted_[i], velocity_[i], cell_of[i], disks, p);
         const hs_float2 x = predicted_[i];
         next.position[i] = x;
         next.velocity[i] = v;

@@ -112,9 +112,13 @@ class PbfSolver {
   // and viscosity, each large particle gathering over the fluid grid's
   // cells within its reach in cell order, ascending id within a cell: the
   // same bits at any thread count and slot order).
+  // With `bodies`, the rigid bodies' shapes are boundaries of the fluid
+  // too (docs/physics.md, "Coupling with rigid bodies"): their reactions
+  // are added to bodies.sums (fixed point: any thread count and slot order
+  // gives the same bits).
   unsigned int step(const SmallState& current, const LargeState& large, std::span<const hs_wall> walls,
                     const FluidDispatch& dispatch, SmallState& next, CellGrid& cells, StepProfile& profile,
-                    std::vector<hs_float2>& large_force);
+                    std::vector<hs_float2>& large_force, const BodyContacts& bodies = {});
 
   // The walls' push on the fluid in the last step: sum of m dx / dt^2 over
   // the walls' share of every correction (N, per unit depth), summed in the

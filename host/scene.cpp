@@ -242,13 +242,10 @@ class SceneReader {
         in_.fail(join(path, "solver"), fluid_solver_,
                  "must be \"pbf\" (position-based fluids) or \"sph\" (force-based SPH)");
     }
-    if (!scene_.bodies.empty()) {
-      if (f.solver == FluidSolver::sph)
-        in_.fail(join(path, "solver"), fluid_solver_,
-                 "the sph solver does not couple with rigid bodies; use \"pbf\" for coupling (and it cannot hold "
-                 "rigid bodies yet either: remove the bodies or the fluid)");
-      in_.fail(path, &v, "a fluid cannot hold rigid bodies yet (the fluid-body coupling is not built); "
-                         "remove the bodies or the fluid");
+    if (!scene_.bodies.empty() && f.solver == FluidSolver::sph) {
+      in_.fail(join(path, "solver"), fluid_solver_,
+               "the sph solver does not couple with rigid bodies (" + std::to_string(scene_.bodies.size()) +
+                   " in this scene); use \"pbf\" for coupling");
     }
     const bool sph = f.solver == FluidSolver::sph;
     auto only_for = [&](const char* key, bool allowed, const char* solver) {

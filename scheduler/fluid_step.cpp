@@ -4,9 +4,12 @@
 // keep their granular contacts with each other and the walls, and are
 // boundaries of the fluid, which pushes them back (docs/physics.md,
 // "Coupling with large particles"): their contacts run beside the fluid's
-// step, their integration after it, with the fluid's force added. With the
-// sph solver (host/fluid_sph.h) the small particles' step is SphSolver's,
-// over the same dispatch; it has no large particles (the scene refuses them).
+// step, their integration after it, with the fluid's force added. The rigid
+// bodies are boundaries of the fluid too ("Coupling with rigid bodies"):
+// the fluid's step adds their reactions before Box2D steps. With the sph
+// solver (host/fluid_sph.h) the small particles' step is SphSolver's, over
+// the same dispatch; it has no large particles or bodies (the scene refuses
+// them).
 #include <optional>
 
 #include "host/fluid_reference.h"
@@ -60,11 +63,13 @@ class FluidStepper final : public HostStepper {
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     const bool coupled = !large_.position.empty() && !small_.position.empty();
     auto small_side = [&] {
+      // The bodies' reactions go to context.bodies.sums beside the large
+      // particles' contacts with them: fixed-point sums, in any order.
       if (sph_)
         small_failure = sph_->step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
-      else if (coupled)
+      else if (coupled || !context.bodies.empty())
         small_failure = pbf_->step(small_, large_, context.walls, dispatch_, small_next_, cells_, profile_,
-                                   fluid_force_);
+                                   fluid_force_, context.bodies);
       else
         small_failure = pbf_->step(small_, context.walls, dispatch_, small_next_, cells_, profile_);
     };
