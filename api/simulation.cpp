@@ -33,14 +33,6 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     if (scene_.fluid->solver == FluidSolver::sph && !scene_.bodies.empty())  // a Scene built in code
       throw Error(scene_.source + ": small.fluid.solver \"sph\" does not couple with rigid bodies (" +
                   std::to_string(scene_.bodies.size()) + " in this scene); use \"pbf\" for coupling");
-    // The fluid's coupling with rigid bodies exists on the host only (its
-    // coupling with large particles runs in every mode).
-    if ((options_.mode == Mode::gpu || options_.mode == Mode::hetero) && !scene_.small.empty() &&
-        !scene_.bodies.empty())
-      throw Error(scene_.source + ": its small particles are a fluid coupled with " +
-                  std::to_string(scene_.bodies.size()) +
-                  " rigid bodies, a coupling that runs only in the cpu and reference modes so far (the device "
-                  "step has no fluid-body coupling yet); use --mode cpu or --mode reference");
     if (options_.mode == Mode::gpu || options_.mode == Mode::hetero) {
       const DeviceInfo device = select_device(options_.device);
       check_fluid_device_memory(scene_, physics_, device);

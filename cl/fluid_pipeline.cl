@@ -8,12 +8,17 @@
  * (host/fluid_reference.cpp), in its order. Coupled with large particles,
  * the _coupled passes take their place, and after each correction
  * fluid_large_reaction, after the finish fluid_large_drag gather the
- * reactions, one work-item per large particle. The sph solver's step
+ * reactions, one work-item per large particle. With rigid bodies the
+ * _bodies passes take the _coupled ones' place (cl/fluid_bodies.h): the
+ * same with the body shapes as boundaries, each work-item adding its
+ * particle's reactions to the bodies' fixed-point sums (no order enters
+ * them). The sph solver's step
  * (cl/fluid_sph.h) runs the same grid build over the current positions,
  * then sph_density and sph_force: SphSolver::step (host/fluid_sph.cpp). */
 #include "cl/platform.h"
 #include "cl/types.h"
 #include "cl/fluid.h"
+#include "cl/fluid_bodies.h"
 #include "cl/fluid_sph.h"
 #include "cl/integrate.h"
 
@@ -198,6 +203,74 @@ __kernel void fluid_finish_coupled(__global const float2* predicted, __global co
   hs_fluid_disks d = HS_DISKS;
   float2 v = hs_fluid_xsph(i, predicted, velocity, cell_of, cell_start, cell_count, cell_particles, walls, table, p);
   v += hs_fluid_disks_drag(predicted[i], velocity[i], cell_of[i], d, p);
+  finish_particle(i, predicted[i], v, position, ids, p.wall_gap * p.wall_gap, small, position_out, velocity_out,
+                  status, outside);
+}
+
+/* The rigid bodies' shapes as boundaries (cl/fluid_bodies.h): the shapes,
+ * their contact constants (shape_count among them) and the bodies'
+ * reaction sums (HS_BODY_SUM_WORDS words per body). */
+#define HS_BODY_ARGS \
+  __global const hs_body_shape *shapes, __constant hs_body_params *body_params, __global unsigned int *body_sums
+
+/* fluid_lambda_coupled with the body shapes. */
+__kernel void fluid_lambda_bodies(__global const float2* position, __global const int* cell_of,
+                                  __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                                  __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                                  __global const float* table, HS_DISK_ARGS, __global const hs_body_shape* shapes,
+                                  __constant hs_body_params* body_params, __constant hs_fluid_params* params,
+                                  __global float* lambda, __global float* relative_density) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  hs_fluid_disks d = HS_DISKS;
+  float density;
+  lambda[i] = hs_fluid_lambda_bodies(i, position, cell_of, cell_start, cell_count, cell_particles, walls, table, d,
+                                     shapes, body_params->shape_count, p, &density);
+  relative_density[i] = density;
+}
+
+/* fluid_correct_coupled with the body shapes; their reactions to body_sums. */
+__kernel void fluid_correct_bodies(__global const float2* position, __global const float2* start,
+                                   __global const float* lambda, __global const int* cell_of,
+                                   __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                                   __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                                   __global const float* table, HS_DISK_ARGS, HS_BODY_ARGS,
+                                   __constant hs_fluid_params* params, __global float2* corrected,
+                                   __global float* cap, __global float2* moved, __global int* disk_pushed) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  hs_fluid_disks d = HS_DISKS;
+  hs_body_params bp = *body_params;
+  hs_fluid_coupled_record record;
+  corrected[i] = hs_fluid_correct_bodies(i, position, start[i], lambda, cell_of, cell_start, cell_count,
+                                         cell_particles, walls, table, d, shapes, bp.shape_count, p, bp, body_sums,
+                                         &record);
+  cap[i] = record.cap;
+  moved[i] = record.moved;
+  disk_pushed[i] = record.disk_pushed;
+}
+
+/* fluid_finish_coupled with the bodies' drag; its reactions to body_sums. */
+__kernel void fluid_finish_bodies(__global const float2* predicted, __global const float2* velocity,
+                                  __global const float2* position, __global const int* ids,
+                                  __global const int* cell_of, __global const unsigned int* cell_start,
+                                  __global const unsigned int* cell_count,
+                                  __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                                  __global const float* table, HS_DISK_ARGS, HS_BODY_ARGS,
+                                  __constant hs_fluid_params* params, __constant hs_small_params* small,
+                                  __global float2* position_out, __global float2* velocity_out,
+                                  __global unsigned int* status, __global int* outside) {
+  int i = get_global_id(0);
+  hs_fluid_params p = *params;
+  if (i >= p.count) return;
+  hs_fluid_disks d = HS_DISKS;
+  hs_body_params bp = *body_params;
+  float2 v = hs_fluid_xsph(i, predicted, velocity, cell_of, cell_start, cell_count, cell_particles, walls, table, p);
+  float2 disk_drag = hs_fluid_disks_drag(predicted[i], velocity[i], cell_of[i], d, p);
+  v += disk_drag + hs_fluid_shapes_drag(predicted[i], velocity[i], shapes, bp.shape_count, table, d.table, p, bp,
+                                        body_sums);
   finish_particle(i, predicted[i], v, position, ids, p.wall_gap * p.wall_gap, small, position_out, velocity_out,
                   status, outside);
 }

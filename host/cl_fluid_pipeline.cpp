@@ -24,7 +24,7 @@ std::string mib(unsigned long long bytes) { return std::to_string((bytes + (1u <
 }  // namespace
 
 unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t particles, std::size_t large_count,
-                                        std::size_t walls) {
+                                        std::size_t walls, std::size_t bodies) {
   const hs_fluid_params& p = setup.params;
   const unsigned long long cells = std::size_t(p.grid.nx) * std::size_t(p.grid.ny);
   const unsigned long long per_particle = 7 * sizeof(hs_float2)    // position, velocity twice; predicted,
@@ -35,7 +35,7 @@ unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t par
   unsigned long long bytes = particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) +
                              setup.wall_table.size() * sizeof(float) + 256;
   if (setup.sph) bytes += particles * sizeof(float) + sizeof(hs_sph_params);  // near density, constants
-  if (large_count > 0 && particles > 0) {
+  if ((large_count > 0 || bodies > 0) && particles > 0) {
     const unsigned long long large_cells = std::size_t(p.large_grid.nx) * std::size_t(p.large_grid.ny);
     bytes += particles * (sizeof(hs_float2) + 2 * sizeof(cl_uint))  // moved, cap, pushed
              + large_count * (2 * sizeof(hs_float2) + sizeof(float) + sizeof(cl_uint))  // centre, velocity, radius, index
@@ -43,12 +43,15 @@ unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t par
              + std::size_t(p.iterations + 1) * large_count * sizeof(hs_float2)           // reactions
              + setup.disk_table.size() * sizeof(float);
   }
+  if (bodies > 0 && particles > 0)  // the shapes (the bodies' and the pointer's), their constants, the sums
+    bytes += (bodies + 1) * sizeof(hs_body_shape) + sizeof(hs_body_params) + bodies * HS_BODY_SUM_WORDS * sizeof(cl_uint);
   return bytes;
 }
 
 void check_fluid_device_memory(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device) {
   const FluidSetup setup = make_solver_setup(scene, physics);
-  const unsigned long long need = fluid_pipeline_bytes(setup, scene.small.size(), scene.large.size(), 16);
+  const unsigned long long need =
+      fluid_pipeline_bytes(setup, scene.small.size(), scene.large.size(), 16, scene.bodies.size());
   const unsigned long long cells = std::size_t(setup.params.grid.nx) * std::size_t(setup.params.grid.ny);
   const unsigned long long largest =
       std::max<unsigned long long>(sizeof(hs_float2) * scene.small.size(), sizeof(cl_uint) * cells);
@@ -63,7 +66,7 @@ void check_fluid_device_memory(const Scene& scene, const PhysicsParams& physics,
 
 ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, const hs_grid& small_grid,
                                  std::size_t particle_count, std::size_t wall_count, bool profiling,
-                                 MemoryMode memory, std::size_t large_count)
+                                 MemoryMode memory, std::size_t large_count, std::size_t body_count)
     : device_(device),
       memory_(memory),
       setup_(std::move(setup)),
@@ -77,6 +80,7 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       cells_(std::size_t(setup_.params.grid.nx) * std::size_t(setup_.params.grid.ny)),
       wall_capacity_(std::max<std::size_t>(wall_count, 1)),
       large_count_(particle_count > 0 ? large_count : 0),
+      body_count_(particle_count > 0 ? body_count : 0),
       group_(pick_group_size(device.device, 256)),
       scan_(context_, grid_program_, device.device, cells_),
       predict_(fluid_program_, "fluid_predict"),
@@ -93,6 +97,9 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
       reaction_kernel_(fluid_program_, "fluid_large_reaction"),
       drag_kernel_(fluid_program_, "fluid_large_drag"),
       finish_coupled_(fluid_program_, "fluid_finish_coupled"),
+      lambda_bodies_(fluid_program_, "fluid_lambda_bodies"),
+      correct_bodies_(fluid_program_, "fluid_correct_bodies"),
+      finish_bodies_(fluid_program_, "fluid_finish_bodies"),
       sph_density_(fluid_program_, "sph_density"),
       sph_force_(fluid_program_, "sph_force") {
   const std::size_t vec_bytes = std::max<std::size_t>(count_ * sizeof(hs_float2), 4);
@@ -137,16 +144,19 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
     sph_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_sph_params));
     log_.write("write_sph_params", sph_params_, true, 0, sizeof(hs_sph_params), &*setup_.sph);
   }
-  if (coupled()) {
+  if (any_coupling()) {
+    // With bodies and no large particles the large buffers are of one
+    // element (an empty buffer is not valid), and the large grid empty.
     const std::size_t large_cells =
         std::size_t(setup_.params.large_grid.nx) * std::size_t(setup_.params.large_grid.ny);
-    large_centre_ = make_state_buffer(large_count_ * sizeof(hs_float2));
-    large_velocity_ = make_state_buffer(large_count_ * sizeof(hs_float2));
-    large_radius_ = make_state_buffer(large_count_ * sizeof(float));
-    large_index_ = make_state_buffer(large_count_ * sizeof(cl_uint));
+    const std::size_t large_slots = std::max<std::size_t>(large_count_, 1);
+    large_centre_ = make_state_buffer(large_slots * sizeof(hs_float2));
+    large_velocity_ = make_state_buffer(large_slots * sizeof(hs_float2));
+    large_radius_ = make_state_buffer(large_slots * sizeof(float));
+    large_index_ = make_state_buffer(large_slots * sizeof(cl_uint));
     large_start_ = make_state_buffer(large_cells * sizeof(cl_uint));
     large_cell_count_ = make_state_buffer(large_cells * sizeof(cl_uint));
-    reaction_ = make_state_buffer(std::size_t(setup_.params.iterations + 1) * large_count_ * sizeof(hs_float2));
+    reaction_ = make_state_buffer(std::size_t(setup_.params.iterations + 1) * large_slots * sizeof(hs_float2));
     reaction_host_.resize(std::size_t(setup_.params.iterations + 1) * large_count_);
     cap_ = device_buffer(context_, word_bytes);
     moved_ = device_buffer(context_, vec_bytes);
@@ -154,6 +164,13 @@ ClFluidPipeline::ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, con
     disk_table_ = cl::Buffer(context_, CL_MEM_READ_ONLY, setup_.disk_table.size() * sizeof(float));
     log_.write("write_disk_table", disk_table_, true, 0, setup_.disk_table.size() * sizeof(float),
                setup_.disk_table.data());
+  }
+  if (with_bodies()) {
+    shape_capacity_ = body_count_ + 1;  // the bodies' and the pointer's
+    shapes_ = device_buffer(context_, shape_capacity_ * sizeof(hs_body_shape));
+    body_params_ = cl::Buffer(context_, CL_MEM_READ_ONLY, sizeof(hs_body_params));
+    body_sums_ = make_state_buffer(body_count_ * HS_BODY_SUM_WORDS * sizeof(cl_uint));
+    body_sums_host_.assign(body_count_ * HS_BODY_SUM_WORDS, 0u);
   }
 }
 
@@ -226,9 +243,10 @@ void ClFluidPipeline::download_next(SmallState& state) {
   commit();
 }
 
-void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls, const LargeState& large) {
+void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls, const LargeState& large,
+                                   const BodyContacts& bodies) {
   if (count_ == 0) return;
-  if (coupled()) {
+  if (any_coupling()) {
     if (large.position.size() != large_count_)
       throw std::logic_error("ClFluidPipeline: " + std::to_string(large.position.size()) +
                              " large particles, built for " + std::to_string(large_count_));
@@ -244,6 +262,20 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls, const LargeSt
     put("write_large_grid_counts", large_cell_count_, large_grid_host_.cell_count.data(),
         large_grid_host_.cell_count.size() * sizeof(cl_uint));
     put("write_large_grid_index", large_index_, large_grid_host_.cell_index.data(), large_count_ * sizeof(cl_uint));
+  }
+  if (with_bodies()) {
+    if (bodies.shapes.size() > shape_capacity_) {
+      shape_capacity_ = bodies.shapes.size();
+      shapes_ = device_buffer(context_, shape_capacity_ * sizeof(hs_body_shape));
+    }
+    shapes_host_.assign(bodies.shapes.begin(), bodies.shapes.end());  // read later by the non-blocking write
+    body_params_host_ = bodies.params;
+    body_params_host_.shape_count = int(shapes_host_.size());
+    if (!shapes_host_.empty())
+      log_.write("write_fluid_shapes", shapes_, false, 0, shapes_host_.size() * sizeof(hs_body_shape),
+                 shapes_host_.data());
+    log_.write("write_fluid_body_params", body_params_, false, 0, sizeof body_params_host_, &body_params_host_);
+    log_.fill("clear_fluid_body_sums", body_sums_, cl_uint(0), 0, body_sums_host_.size() * sizeof(cl_uint));
   }
   walls_host_.assign(walls.begin(), walls.end());  // non-blocking writes read the host memory later
   if (walls_host_.size() > wall_capacity_) {
@@ -282,6 +314,9 @@ void ClFluidPipeline::enqueue_step(std::span<const hs_wall> walls, const LargeSt
   if (coupled() && memory_ == MemoryMode::copy)
     log_.read("read_large_reactions", reaction_, false, 0, reaction_host_.size() * sizeof(hs_float2),
               reaction_host_.data(), SpanKind::copy);
+  if (with_bodies() && memory_ == MemoryMode::copy)
+    log_.read("read_fluid_body_sums", body_sums_, false, 0, body_sums_host_.size() * sizeof(cl_uint),
+              body_sums_host_.data(), SpanKind::copy);
   queue_.flush();
 }
 
@@ -314,7 +349,7 @@ void ClFluidPipeline::enqueue_pbf(const cl::Buffer& position, const cl::Buffer& 
   // The grid of the predicted positions.
   enqueue_grid(predicted_, global, local);
 
-  if (coupled()) {
+  if (any_coupling()) {
     enqueue_coupled_passes(position);
     return;
   }
@@ -345,28 +380,51 @@ void ClFluidPipeline::enqueue_coupled_passes(const cl::Buffer& position) {
   const cl::NDRange per_large(round_up(large_count_, group_));
   const int iterations = setup_.params.iterations;
   for (int k = 0; k < iterations; ++k) {
-    set_args(lambda_coupled_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_,
-             large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_,
-             disk_table_, fluid_params_, lambda_, density_);
-    run("fluid_lambda_coupled", lambda_coupled_, global, local);
-    set_args(correct_coupled_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_,
-             walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
-             large_index_, disk_table_, fluid_params_, corrected_, cap_, moved_, disk_pushed_);
-    run("fluid_correct_coupled", correct_coupled_, global, local);
-    set_args(reaction_kernel_, predicted_, lambda_, cap_, moved_, disk_pushed_, cell_of_, cell_start_, cell_count_,
+    if (with_bodies()) {
+      set_args(lambda_bodies_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_,
+               large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_,
+               disk_table_, shapes_, body_params_, fluid_params_, lambda_, density_);
+      run("fluid_lambda_bodies", lambda_bodies_, global, local);
+      set_args(correct_bodies_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_,
+               walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
+               large_index_, disk_table_, shapes_, body_params_, body_sums_, fluid_params_, corrected_, cap_, moved_,
+               disk_pushed_);
+      run("fluid_correct_bodies", correct_bodies_, global, local);
+    } else {
+      set_args(lambda_coupled_, predicted_, cell_of_, cell_start_, cell_count_, cell_particles_, walls_, table_,
+               large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_,
+               disk_table_, fluid_params_, lambda_, density_);
+      run("fluid_lambda_coupled", lambda_coupled_, global, local);
+      set_args(correct_coupled_, predicted_, position, lambda_, cell_of_, cell_start_, cell_count_, cell_particles_,
+               walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
+               large_index_, disk_table_, fluid_params_, corrected_, cap_, moved_, disk_pushed_);
+      run("fluid_correct_coupled", correct_coupled_, global, local);
+    }
+    if (large_count_ > 0) {
+      set_args(reaction_kernel_, predicted_, lambda_, cap_, moved_, disk_pushed_, cell_of_, cell_start_, cell_count_,
              cell_particles_, large_centre_, large_radius_, large_velocity_, large_start_, large_cell_count_,
              large_index_, disk_table_, fluid_params_, cl_int(std::size_t(k) * large_count_), reaction_);
-    run("fluid_large_reaction", reaction_kernel_, per_large, local);
+      run("fluid_large_reaction", reaction_kernel_, per_large, local);
+    }
     std::swap(predicted_, corrected_);
   }
   set_args(velocity_kernel_, predicted_, position, fluid_params_, step_velocity_);
   run("fluid_velocity", velocity_kernel_, global, local);
   const int next = 1 - current_;
-  set_args(finish_coupled_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
-           cell_particles_, walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_,
-           large_cell_count_, large_index_, disk_table_, fluid_params_, small_params_, position_[next],
-           velocity_[next], status_, outside_);
-  run("fluid_finish_coupled", finish_coupled_, global, local);
+  if (with_bodies()) {
+    set_args(finish_bodies_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
+             cell_particles_, walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_,
+             large_cell_count_, large_index_, disk_table_, shapes_, body_params_, body_sums_, fluid_params_,
+             small_params_, position_[next], velocity_[next], status_, outside_);
+    run("fluid_finish_bodies", finish_bodies_, global, local);
+  } else {
+    set_args(finish_coupled_, predicted_, step_velocity_, position, ids_, cell_of_, cell_start_, cell_count_,
+             cell_particles_, walls_, table_, large_centre_, large_radius_, large_velocity_, large_start_,
+             large_cell_count_, large_index_, disk_table_, fluid_params_, small_params_, position_[next],
+             velocity_[next], status_, outside_);
+    run("fluid_finish_coupled", finish_coupled_, global, local);
+  }
+  if (large_count_ == 0) return;
   set_args(drag_kernel_, predicted_, step_velocity_, cell_start_, cell_count_, cell_particles_, large_centre_,
            large_radius_, large_velocity_, large_start_, large_cell_count_, large_index_, disk_table_, fluid_params_,
            cl_int(std::size_t(iterations) * large_count_), reaction_);
@@ -391,6 +449,13 @@ unsigned int ClFluidPipeline::finish(int& outside_count, int& first_outside) {
     std::memcpy(reaction_host_.data(), mapped, bytes);
     log_.unmap("unmap_large_reactions", reaction_, mapped);
     queue_.finish();  // the unmap's event is complete before the log reads it
+  }
+  if (with_bodies() && memory_ == MemoryMode::shared) {
+    const std::size_t bytes = body_sums_host_.size() * sizeof(cl_uint);
+    void* mapped = log_.map("map_fluid_body_sums", body_sums_, CL_MAP_READ, bytes);
+    std::memcpy(body_sums_host_.data(), mapped, bytes);
+    log_.unmap("unmap_fluid_body_sums", body_sums_, mapped);
+    queue_.finish();
   }
   outside_count = outside_host_[0];
   first_outside = outside_host_[0] > 0 ? outside_host_[1] : -1;

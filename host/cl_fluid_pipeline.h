@@ -28,8 +28,9 @@ namespace hetsim {
 // Device bytes of the fluid pipeline (every buffer it makes), and the check
 // that they fit the device: a SceneError naming the scene's small particles
 // and what to do otherwise.
+// `bodies`: the rigid bodies coupled with the fluid.
 unsigned long long fluid_pipeline_bytes(const FluidSetup& setup, std::size_t particles, std::size_t large_count,
-                                        std::size_t walls);
+                                        std::size_t walls, std::size_t bodies = 0);
 void check_fluid_device_memory(const Scene& scene, const PhysicsParams& physics, const DeviceInfo& device);
 
 class ClFluidPipeline {
@@ -39,10 +40,12 @@ class ClFluidPipeline {
   // the domain are counted. shared memory: the state buffers are host
   // visible (CL_MEM_ALLOC_HOST_PTR), otherwise device only.
   // `large_count`: the large particles coupled with the fluid (0: none; with
-  // no fluid particles there is no coupling either).
+  // no fluid particles there is no coupling either). `body_count`: the
+  // rigid bodies coupled with the fluid (0: none), each with its shape; the
+  // demo's pointer may add one shape of no body.
   ClFluidPipeline(const DeviceInfo& device, FluidSetup setup, const hs_grid& small_grid, std::size_t particle_count,
                   std::size_t wall_count, bool profiling = false, MemoryMode memory = MemoryMode::copy,
-                  std::size_t large_count = 0);
+                  std::size_t large_count = 0, std::size_t body_count = 0);
 
   void upload(const SmallState& state);
   // Positions and velocities of the current state.
@@ -51,13 +54,21 @@ class ClFluidPipeline {
   void download_next(SmallState& state);
 
   // Enqueues one step (walls of this step; the large particles at its
-  // start when coupled, else ignored) and flushes; finish() waits.
-  void enqueue_step(std::span<const hs_wall> walls, const LargeState& large);
+  // start when coupled, else ignored; the bodies' shapes at its start when
+  // built with bodies, else ignored) and flushes; finish() waits.
+  void enqueue_step(std::span<const hs_wall> walls, const LargeState& large, const BodyContacts& bodies = {});
   void enqueue_step(std::span<const hs_wall> walls) { enqueue_step(walls, LargeState{}); }
   // Waits for the step; returns its failure (HS_NO_FAILURE when all is well)
   // and the particles outside the domain after it (count, lowest id or -1).
   unsigned int finish(int& outside_count, int& first_outside);
+  // Coupled with large particles (whose integration needs large_forces()).
   bool coupled() const { return large_count_ > 0; }
+  // Coupled with rigid bodies: the _bodies passes run (with the large
+  // particles too, if any), and body_sums() holds the fluid's reactions.
+  bool with_bodies() const { return body_count_ > 0; }
+  // After finish(), with bodies: the fluid's reaction sums on the bodies
+  // (HS_BODY_SUM_WORDS words per body, fixed point, see add_fixed_sums).
+  const std::vector<unsigned int>& body_sums() const { return body_sums_host_; }
   // After finish(), coupled: the fluid's force on each large particle
   // (fluid_large_forces over the device's reaction sums).
   void large_forces(std::vector<hs_float2>& force) const;
@@ -97,7 +108,9 @@ class ClFluidPipeline {
   cl::CommandQueue queue_;
   cl::Program grid_program_, fluid_program_;
   LaunchLog log_;
-  std::size_t count_, cells_, wall_capacity_, large_count_;
+  std::size_t count_, cells_, wall_capacity_, large_count_, body_count_, shape_capacity_ = 1;
+  // The coupled passes run (large particles or bodies).
+  bool any_coupling() const { return large_count_ > 0 || body_count_ > 0; }
   std::size_t group_;
   ClPrefixSum scan_;
   int current_ = 0;
@@ -118,6 +131,12 @@ class ClFluidPipeline {
   LargeState large_host_;
   LargeGrid large_grid_host_;
   std::vector<hs_float2> reaction_host_;
+  // The bodies: their shapes and contact constants at the step's start,
+  // and the fluid's reaction sums (host visible in the shared mode).
+  cl::Buffer shapes_, body_params_, body_sums_;
+  std::vector<hs_body_shape> shapes_host_;
+  hs_body_params body_params_host_{};
+  std::vector<unsigned int> body_sums_host_;
   // Host memory read by non-blocking writes: it must outlive the enqueue.
   hs_fluid_params params_host_{};
   hs_small_params grid_params_host_{}, small_params_host_{};
@@ -128,6 +147,7 @@ class ClFluidPipeline {
   // Made once; their arguments are set at every launch.
   cl::Kernel predict_, assign_, scatter_, sort_cells_, lambda_kernel_, correct_, velocity_kernel_, finish_, permute_;
   cl::Kernel lambda_coupled_, correct_coupled_, reaction_kernel_, drag_kernel_, finish_coupled_;
+  cl::Kernel lambda_bodies_, correct_bodies_, finish_bodies_;
   cl::Kernel sph_density_, sph_force_;
 };
 

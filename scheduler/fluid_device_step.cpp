@@ -10,11 +10,16 @@
 // particles' state at the step's start goes to the device with the step,
 // the device gathers the fluid's reaction on each, and the pool's
 // integration of the large particles waits for those sums (the step's one
-// synchronisation). The gpu mode runs the same step.
+// synchronisation). With rigid bodies the device's passes take their shapes
+// at the step's start too and add the fluid's reactions on them to
+// fixed-point sums, read back after the step and added to the step's body
+// sums (add_fixed_sums: any order gives the same bits) before Box2D steps,
+// which then waits for the device. The gpu mode runs the same step.
 // The sph solver's step (host/fluid_sph.h) runs the same way, its passes as
 // sph_density and sph_force; it has no large particles (the scene refuses
 // them).
 #include "host/cl_fluid_pipeline.h"
+#include "host/fixed_point.h"
 #include "host/fluid_reference.h"
 #include "host/fluid_sph.h"
 #include "host/reference.h"
@@ -37,7 +42,7 @@ class FluidDeviceStepper final : public HostStepper {
         sph_(scene.fluid->solver == FluidSolver::sph),
         reorder_(sort),
         fluid_(device, make_solver_setup(scene, physics), grid_, small_.id.size(), walls_at(scene, 0.0).size(), true,
-               memory, large_.position.size()),
+               memory, large_.position.size(), scene.fluid->solver == FluidSolver::pbf ? scene.bodies.size() : 0),
         large_step_(large_, 0, physics) {
     fluid_.upload(small_);
   }
@@ -46,6 +51,7 @@ class FluidDeviceStepper final : public HostStepper {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
     const bool coupled = fluid_.coupled();
+    const bool with_bodies = fluid_.with_bodies();
     if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
       // Between steps the pool sorts the device's positions; the device
       // permutes its state (no sum depends on the slots' order).
@@ -55,7 +61,7 @@ class FluidDeviceStepper final : public HostStepper {
       fluid_.apply_order(new_order_);
       apply_order<std::int32_t>(new_order_, small_.id, scratch_ids_);
     }
-    fluid_.enqueue_step(context.walls, large_);
+    fluid_.enqueue_step(context.walls, large_, context.bodies);
     unsigned int large_failure = HS_NO_FAILURE;
     if (!large_.position.empty()) {  // on the pool while the device runs the fluid
       PhaseTimer t(profile_, Phase::large_large);
@@ -65,26 +71,33 @@ class FluidDeviceStepper final : public HostStepper {
       PhaseTimer t(profile_, Phase::integrate_large);
       large_failure = large_step_.integrate(large_, large_next_);
     }
-    {
+    if (!with_bodies) {
       PhaseTimer t(profile_, Phase::bodies);
       context.advance_bodies();
     }
     int outside_count = 0, first_outside = -1;
     unsigned int small_failure = HS_NO_FAILURE;
-    if (coupled) {
-      // The large particles' integration needs the fluid's reaction: the
-      // pool waits for the device's whole fluid step here.
+    if (coupled || with_bodies) {
+      // The large particles' integration and Box2D's step need the fluid's
+      // reactions: the pool waits for the device's whole fluid step here.
       {
         PhaseTimer t(profile_, Phase::sync_integration, SpanKind::wait);
         small_failure = fluid_.finish(outside_count, first_outside);
       }
+      if (with_bodies) {
+        PhaseTimer t(profile_, Phase::bodies);
+        add_fixed_sums({context.bodies.sums, HS_BODY_SUM_WORDS * context.body_count}, fluid_.body_sums());
+        context.advance_bodies();
+      }
+    } else {
+      small_failure = fluid_.finish(outside_count, first_outside);
+    }
+    if (coupled) {
       PhaseTimer t(profile_, Phase::integrate_large);
       fluid_.large_forces(fluid_force_);
       large_force_ = large_step_.force();
       for (std::size_t k = 0; k < large_force_.size(); ++k) large_force_[k] += fluid_force_[k];
       large_failure = integrate_large(large_, large_force_, physics_, large_next_);
-    } else {
-      small_failure = fluid_.finish(outside_count, first_outside);
     }
     add_device_timings(fluid_.launch_log().collect(), profile_);
     if (small_failure != HS_NO_FAILURE || large_failure != HS_NO_FAILURE) {

@@ -1,6 +1,7 @@
 // The fluid coupled with rigid bodies (docs/physics.md, "Coupling with rigid
 // bodies"): a body's share of the kernel, buoyancy, the momentum the two
-// sides exchange, the modes' bits, the refusal of the device modes; and the
+// sides exchange, the modes' bits (the device modes' too, and their
+// kernels against the host's functions); and the
 // soak of the fluid wave machine (scaled to fit CI).
 #include <gtest/gtest.h>
 
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <fstream>
 #include <numbers>
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -18,10 +20,15 @@
 #include <nlohmann/json.hpp>
 
 #include "cl/fluid_bodies.h"
+#include "host/cl_fluid_pipeline.h"
+#include "host/cl_runtime.h"
 #include "host/errors.h"
 #include "host/fixed_point.h"
 #include "host/fluid_reference.h"
 #include "host/physics.h"
+#include "host/reference.h"
+#include "host/rigid_bodies.h"
+#include "tests/test_cl_support.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
@@ -420,24 +427,264 @@ TEST(FluidBodies, TheSphSolverRefusesBodies) {
   }
 }
 
-// The device modes have no fluid-body coupling: they refuse such a scene,
-// naming it and the way out.
-TEST(FluidBodies, DeviceModesRefuseAFluidWithBodies) {
-  Scene scene = floating_box_scene(0.5f);
-  scene.source = "floating_box.json";
-  for (Mode mode : {Mode::gpu, Mode::hetero}) {
-    try {
-      Simulation sim(scene, {mode, ""});
-      FAIL() << mode_name(mode) << " ran a fluid with rigid bodies";
-    } catch (const Error& e) {
-      const std::string msg = e.what();
-      EXPECT_NE(msg.find("floating_box.json"), std::string::npos) << msg;
-      EXPECT_NE(msg.find("rigid bodies"), std::string::npos) << msg;
-      EXPECT_NE(msg.find("--mode cpu"), std::string::npos) << msg;
-    }
+// The bodies' state in every bit: centre, angle, velocities.
+std::string body_difference(const std::vector<BodyRecord>& a, const std::vector<BodyRecord>& b) {
+  if (a.size() != b.size()) return std::to_string(a.size()) + " bodies against " + std::to_string(b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    if (std::memcmp(&a[k].centre, &b[k].centre, sizeof a[k].centre) != 0) return "body " + std::to_string(k) + " centre";
+    if (std::memcmp(&a[k].angle, &b[k].angle, sizeof a[k].angle) != 0) return "body " + std::to_string(k) + " angle";
+    if (std::memcmp(&a[k].velocity, &b[k].velocity, sizeof a[k].velocity) != 0)
+      return "body " + std::to_string(k) + " velocity";
+    if (std::memcmp(&a[k].angular_velocity, &b[k].angular_velocity, sizeof a[k].angular_velocity) != 0)
+      return "body " + std::to_string(k) + " angular velocity";
+  }
+  return "";
+}
+
+// box_circle_disk_scene with three large particles, the circle thrown
+// down into the liquid beside the box from just above its surface.
+constexpr std::array<float, 2> kThrownCircleStart{0.03f, 0.097f};
+Scene box_circle_disks_scene() {
+  Scene scene = box_circle_disk_scene();
+  scene.bodies[1].position = kThrownCircleStart;
+  scene.bodies[1].velocity = {0.0f, -0.8f};
+  scene.large = {{0.16f, 0.12f, 0.0f, -0.3f, 0.012f},
+                 {0.185f, 0.10f, 0.0f, -0.2f, 0.01f},
+                 {0.175f, 0.16f, 0.1f, 0.0f, 0.01f}};
+  return scene;
+}
+
+// The device modes couple the fluid with the bodies (and the large
+// particles) too: gpu, hetero (shared, copy; 1 and 2 threads) and cpu (1
+// and 2 threads) give the reference's bits, particles by id and bodies.
+TEST(FluidBodiesDevice, EveryModeGivesTheReferenceBitsWithBodiesAndLargeParticles) {
+  const Scene scene = box_circle_disks_scene();
+  const int steps = 120;
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = test::run(reference, steps);
+  const std::vector<BodyRecord> expected_bodies = reference.bodies();
+  ASSERT_EQ(expected_bodies.size(), 2u);
+  EXPECT_LT(expected_bodies[1].centre[1], kThrownCircleStart[1] - 0.005f) << "the circle goes into the liquid";
+  auto check = [&](const SimulationOptions& options, const std::string& what) {
+    Simulation sim(scene, options);
+    EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "") << what;
+    EXPECT_EQ(body_difference(sim.bodies(), expected_bodies), "") << what;
+  };
+  check({Mode::gpu, ""}, "gpu");
+  for (int threads : {1, 2}) {
+    for (bool shared : {true, false})
+      check({Mode::hetero, "", threads, shared},
+            "hetero " + std::string(shared ? "shared" : "copy") + ", " + std::to_string(threads) + " threads");
+    check({Mode::cpu, "", threads}, "cpu, " + std::to_string(threads) + " threads");
   }
 }
 
+// Bodies and no large particles: the device's coupled passes run with an
+// empty set of large particles (their buffers of one unused element).
+TEST(FluidBodiesDevice, TheDeviceModesCoupleBodiesWithoutLargeParticles) {
+  Scene scene = box_circle_disks_scene();
+  scene.large.clear();
+  const int steps = 100;
+  Simulation reference(scene, {Mode::reference, ""});
+  const std::vector<ParticleRecord> expected = test::run(reference, steps);
+  const std::vector<BodyRecord> expected_bodies = reference.bodies();
+  for (Mode mode : {Mode::gpu, Mode::hetero}) {
+    Simulation sim(scene, {mode, "", 2});
+    EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "") << mode_name(mode);
+    EXPECT_EQ(body_difference(sim.bodies(), expected_bodies), "") << mode_name(mode);
+  }
+}
+
+// The hetero mode sorted in Z order (incrementally; shared, copy) gives
+// the unsorted bits by id, bodies included.
+TEST(FluidBodiesDevice, HeteroZOrderSortingGivesTheUnsortedBitsById) {
+  const Scene scene = box_circle_disks_scene();
+  const int steps = 100;
+  Simulation unsorted(scene, {Mode::hetero, "", 2, true, SortMode::off});
+  const std::vector<ParticleRecord> expected = test::run(unsorted, steps);
+  const std::vector<BodyRecord> expected_bodies = unsorted.bodies();
+  for (bool shared : {true, false}) {
+    Simulation sim(scene, {Mode::hetero, "", 2, shared, SortMode::incremental});
+    EXPECT_NE(sim.description().find("sort incremental"), std::string::npos) << sim.description();
+    EXPECT_EQ(test::first_difference(test::run(sim, steps), expected), "") << (shared ? "shared" : "copy");
+    EXPECT_EQ(body_difference(sim.bodies(), expected_bodies), "") << (shared ? "shared" : "copy");
+  }
+}
+
+// The device memory check counts the bodies' buffers (shapes, constants,
+// sums): a device a byte short of the pipeline with bodies refuses the
+// scene, naming it; the same fluid without bodies fits.
+TEST(FluidBodiesDevice, TheMemoryCheckCountsTheBodiesBuffers) {
+  Scene scene = floating_box_scene(0.5f);
+  scene.source = "floating_box.json";
+  const PhysicsParams physics = derive_physics(scene);
+  const FluidSetup setup = make_fluid_setup(scene, physics);
+  const unsigned long long with_bodies =
+      fluid_pipeline_bytes(setup, scene.small.size(), 0, 16, scene.bodies.size());
+  const unsigned long long alone = fluid_pipeline_bytes(setup, scene.small.size(), 0, 16);
+  EXPECT_GE(with_bodies, alone + 2 * sizeof(hs_body_shape) + HS_BODY_SUM_WORDS * sizeof(cl_uint) +
+                             scene.small.size() * (sizeof(hs_float2) + 8));
+  DeviceInfo device = select_device("");
+  device.global_memory = with_bodies - 1;
+  try {
+    check_fluid_device_memory(scene, physics, device);
+    FAIL() << "a device a byte short was accepted";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("floating_box.json"), std::string::npos) << e.what();
+  }
+  device.global_memory = with_bodies;
+  EXPECT_NO_THROW(check_fluid_device_memory(scene, physics, device));
+  scene.bodies.clear();
+  device.global_memory = alone;
+  EXPECT_NO_THROW(check_fluid_device_memory(scene, physics, device));
+}
+
+// The bodies' kernels (fluid_lambda_bodies, fluid_correct_bodies,
+// fluid_finish_bodies) against the host's calls of the same functions
+// (cl/fluid_bodies.h) on the box, the circle and the large particles with
+// particles set inside both bodies and random velocities: the same bits,
+// the bodies' reaction sums included.
+TEST(FluidBodiesDevice, TheBodiesKernelsMatchTheHostBitForBit) {
+  Scene scene = box_circle_disks_scene();
+  scene.bodies[1].position = {0.04f, 0.07f};  // in the liquid
+  scene.bodies[0].velocity = {0.1f, -0.05f};
+  scene.bodies[0].angular_velocity = 0.7f;
+  const PhysicsParams physics = derive_physics(scene);
+  RigidWorld rigid(scene, physics);
+  const std::vector<hs_body_shape> shapes = rigid.shapes();
+  hs_body_params bp = rigid.contact_params();
+  bp.shape_count = int(shapes.size());
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
+  SmallState state = initial_small_state(scene);
+  const LargeState large = initial_large_state(scene);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> speed(-0.3f, 0.3f);
+  for (hs_float2& v : state.velocity) v = {speed(rng), speed(rng)};
+  for (std::size_t k = 0; k < 30; ++k) {  // inside the box and the circle, so that they push
+    state.position[k * 7] = {0.08f + 0.0013f * float(k), 0.08f + 0.0007f * float(k)};
+    state.position[k * 7 + 3] = {0.03f + 0.0006f * float(k), 0.065f + 0.0004f * float(k)};
+  }
+  const FluidSetup setup = make_fluid_setup(scene, physics);
+  hs_fluid_params p = setup.params;
+  const std::size_t n = state.position.size(), body_count = scene.bodies.size();
+  p.count = int(n);
+  p.wall_count = int(walls.size());
+  p.large_count = int(large.position.size());
+  CellGrid cells;
+  build_grid_reference(p.grid, state.position, state.id, cells);
+  LargeGrid large_grid;
+  build_large_grid(p.large_grid, large.position, large_grid);
+  const hs_fluid_disks disks{large.position.data(),         large.radius.data(),          large.velocity.data(),
+                             large_grid.cell_start.data(), large_grid.cell_count.data(), large_grid.cell_index.data(),
+                             setup.disk_table.data()};
+  std::vector<hs_float2> start(n);
+  for (std::size_t i = 0; i < n; ++i) start[i] = state.position[i] - state.velocity[i] * p.dt;
+
+  const int shape_count = int(shapes.size());
+  const float* table = setup.wall_table.data();
+  std::vector<float> lambda(n), density(n), cap(n);
+  std::vector<hs_float2> corrected(n), moved(n), velocity(n);
+  std::vector<int> pushed(n);
+  std::vector<unsigned int> correct_sums(HS_BODY_SUM_WORDS * body_count, 0u), drag_sums = correct_sums;
+  for (std::size_t i = 0; i < n; ++i)
+    lambda[i] = hs_fluid_lambda_bodies(int(i), state.position.data(), cells.cell_of.data(), cells.cell_start.data(),
+                                       cells.cell_count.data(), cells.cell_particles.data(), walls.data(), table,
+                                       disks, shapes.data(), shape_count, p, &density[i]);
+  for (std::size_t i = 0; i < n; ++i) {
+    hs_fluid_coupled_record record;
+    corrected[i] = hs_fluid_correct_bodies(int(i), state.position.data(), start[i], lambda.data(),
+                                           cells.cell_of.data(), cells.cell_start.data(), cells.cell_count.data(),
+                                           cells.cell_particles.data(), walls.data(), table, disks, shapes.data(),
+                                           shape_count, p, bp, correct_sums.data(), &record);
+    cap[i] = record.cap;
+    moved[i] = record.moved;
+    pushed[i] = record.disk_pushed;
+    hs_float2 v = hs_fluid_xsph(int(i), state.position.data(), state.velocity.data(), cells.cell_of.data(),
+                                cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
+                                walls.data(), table, p);
+    v += hs_fluid_disks_drag(state.position[i], state.velocity[i], cells.cell_of[i], disks, p) +
+         hs_fluid_shapes_drag(state.position[i], state.velocity[i], shapes.data(), shape_count, table,
+                              disks.table, p, bp, drag_sums.data());
+    velocity[i] = v;
+  }
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < n; ++i) differ += corrected[i].x != moved[i].x || corrected[i].y != moved[i].y;
+  EXPECT_GT(differ, 40u) << "the bodies push";
+  const std::vector<unsigned int> zero(correct_sums.size(), 0u);
+  for (std::size_t b = 0; b < body_count; ++b) {
+    EXPECT_NE(fixed_value(&correct_sums[HS_BODY_SUM_WORDS * b + 2], bp.force_scale), 0.0) << "body " << b;
+    EXPECT_NE(fixed_value(&drag_sums[HS_BODY_SUM_WORDS * b], bp.force_scale), 0.0) << "body " << b;
+  }
+
+  const DeviceInfo device = select_device("");
+  cl::Context context(device.device);
+  cl::CommandQueue queue(context, device.device);
+  cl::Program program = build_program(context, device, "fluid_pipeline.cl");
+  using test::input_buffer;
+  const cl::Buffer position_in = input_buffer(context, state.position),
+                   velocity_in = input_buffer(context, state.velocity), start_in = input_buffer(context, start),
+                   ids = input_buffer(context, state.id), cell_of = input_buffer(context, cells.cell_of),
+                   cell_start = input_buffer(context, cells.cell_start),
+                   cell_count = input_buffer(context, cells.cell_count),
+                   cell_particles = input_buffer(context, cells.cell_particles),
+                   walls_in = input_buffer(context, walls), table_in = input_buffer(context, setup.wall_table),
+                   params = input_buffer(context, std::vector<hs_fluid_params>{p}),
+                   lambda_in = input_buffer(context, lambda), centre = input_buffer(context, large.position),
+                   radius = input_buffer(context, large.radius),
+                   large_velocity = input_buffer(context, large.velocity),
+                   large_start = input_buffer(context, large_grid.cell_start),
+                   large_count = input_buffer(context, large_grid.cell_count),
+                   large_index = input_buffer(context, large_grid.cell_index),
+                   disk_table = input_buffer(context, setup.disk_table), shapes_in = input_buffer(context, shapes),
+                   body_params = input_buffer(context, std::vector<hs_body_params>{bp});
+  hs_small_params small{};
+  small.grid = make_small_grid(scene);
+  small.count = int(n);
+  const cl::Buffer small_params = input_buffer(context, std::vector<hs_small_params>{small});
+  const std::size_t vec = n * sizeof(hs_float2), word = n * sizeof(float), sums = zero.size() * sizeof(cl_uint);
+  cl::Buffer lambda_out(context, CL_MEM_READ_WRITE, word), density_out(context, CL_MEM_READ_WRITE, word),
+      corrected_out(context, CL_MEM_READ_WRITE, vec), cap_out(context, CL_MEM_READ_WRITE, word),
+      moved_out(context, CL_MEM_READ_WRITE, vec), pushed_out(context, CL_MEM_READ_WRITE, word),
+      position_out(context, CL_MEM_READ_WRITE, vec), velocity_out(context, CL_MEM_READ_WRITE, vec),
+      correct_sums_out(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sums, const_cast<unsigned*>(zero.data())),
+      drag_sums_out(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sums, const_cast<unsigned*>(zero.data()));
+  const std::vector<cl_uint> status_init{HS_NO_FAILURE};
+  const std::vector<cl_int> outside_init{0, 0x7fffffff};
+  cl::Buffer status(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sizeof(cl_uint),
+                    const_cast<cl_uint*>(status_init.data()));
+  cl::Buffer outside(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 2 * sizeof(cl_int),
+                     const_cast<cl_int*>(outside_init.data()));
+  const cl::NDRange global((n + 63) / 64 * 64), local(64);
+  // Each kernel reads the host's inputs: each is checked on its own.
+  cl::Kernel lambda_kernel(program, "fluid_lambda_bodies");
+  test::set_args(lambda_kernel, position_in, cell_of, cell_start, cell_count, cell_particles, walls_in, table_in,
+                 centre, radius, large_velocity, large_start, large_count, large_index, disk_table, shapes_in,
+                 body_params, params, lambda_out, density_out);
+  queue.enqueueNDRangeKernel(lambda_kernel, cl::NullRange, global, local);
+  cl::Kernel correct(program, "fluid_correct_bodies");
+  test::set_args(correct, position_in, start_in, lambda_in, cell_of, cell_start, cell_count, cell_particles, walls_in,
+                 table_in, centre, radius, large_velocity, large_start, large_count, large_index, disk_table,
+                 shapes_in, body_params, correct_sums_out, params, corrected_out, cap_out, moved_out, pushed_out);
+  queue.enqueueNDRangeKernel(correct, cl::NullRange, global, local);
+  cl::Kernel finish(program, "fluid_finish_bodies");
+  test::set_args(finish, position_in, velocity_in, start_in, ids, cell_of, cell_start, cell_count, cell_particles,
+                 walls_in, table_in, centre, radius, large_velocity, large_start, large_count, large_index,
+                 disk_table, shapes_in, body_params, drag_sums_out, params, small_params, position_out, velocity_out,
+                 status, outside);
+  queue.enqueueNDRangeKernel(finish, cl::NullRange, global, local);
+  using test::read_back;
+  using test::same_bits;
+  EXPECT_TRUE(same_bits(read_back<float>(queue, lambda_out, n), lambda));
+  EXPECT_TRUE(same_bits(read_back<float>(queue, density_out, n), density));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, corrected_out, n), corrected));
+  EXPECT_TRUE(same_bits(read_back<float>(queue, cap_out, n), cap));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, moved_out, n), moved));
+  EXPECT_TRUE(same_bits(read_back<int>(queue, pushed_out, n), pushed));
+  EXPECT_TRUE(same_bits(read_back<unsigned int>(queue, correct_sums_out, zero.size()), correct_sums));
+  EXPECT_TRUE(same_bits(read_back<unsigned int>(queue, drag_sums_out, zero.size()), drag_sums));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, position_out, n), state.position));
+  EXPECT_TRUE(same_bits(read_back<hs_float2>(queue, velocity_out, n), velocity));
+}
 
 // The fluid wave machine's step rule (docs/scenes.md, the scene): dt = 0.2
 // spacings at 10 m/s, so that a particle may move at 25 m/s (its radius a

@@ -20,6 +20,7 @@
 #include "host/fluid_sph.h"
 #include "host/physics.h"
 #include "host/reference.h"
+#include "tests/test_cl_support.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
@@ -233,30 +234,10 @@ TEST(FluidDevice, HeteroZOrderSortingWithTheSphSolverGivesTheUnsortedBitsById) {
   expect_hetero_sorting_matches(scene, 30);
 }
 
-template <class... Args>
-void set_args(cl::Kernel& kernel, const Args&... args) {
-  cl_uint index = 0;
-  (kernel.setArg(index++, args), ...);
-}
-
-template <class T>
-cl::Buffer input_buffer(const cl::Context& context, const std::vector<T>& data) {
-  std::vector<T> padded = data;  // OpenCL refuses empty buffers
-  if (padded.empty()) padded.resize(1);
-  return cl::Buffer(context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, padded.size() * sizeof(T), padded.data());
-}
-
-template <class T>
-std::vector<T> read_back(const cl::CommandQueue& queue, const cl::Buffer& buffer, std::size_t count) {
-  std::vector<T> out(count);
-  cl::copy(queue, buffer, out.begin(), out.end());
-  return out;
-}
-
-template <class T>
-bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
-}
+using test::input_buffer;
+using test::read_back;
+using test::same_bits;
+using test::set_args;
 
 // Each coupled kernel against the host's call of the same function
 // (cl/fluid.h), on the tank of fluid_large.json after 30 host steps around
