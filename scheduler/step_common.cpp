@@ -30,6 +30,9 @@ constexpr std::pair<std::string_view, Phase> kCommandPhases[] = {
     {"fluid_finish", Phase::fluid_viscosity},
     {"fluid_lambda_coupled", Phase::fluid_density},   {"fluid_correct_coupled", Phase::fluid_correction},
     {"fluid_finish_coupled", Phase::fluid_viscosity},
+    // With rigid bodies (their reactions added in the same passes).
+    {"fluid_lambda_bodies", Phase::fluid_density},    {"fluid_correct_bodies", Phase::fluid_correction},
+    {"fluid_finish_bodies", Phase::fluid_viscosity},
     // The coupling's reaction gathers, one work-item per large particle.
     {"fluid_large_reaction", Phase::large_small},     {"fluid_large_drag", Phase::large_small},
     // The sph solver's passes.

@@ -30,7 +30,8 @@ const std::map<std::string, std::set<std::string>> kKernelsByFile = {
     {"fluid_pipeline.cl",
      {"fluid_lambda", "fluid_correct", "fluid_xsph", "fluid_predict", "fluid_velocity", "fluid_finish",
       "fluid_lambda_coupled", "fluid_correct_coupled", "fluid_large_reaction", "fluid_large_drag",
-      "fluid_finish_coupled", "sph_density", "sph_force"}},
+      "fluid_finish_coupled", "fluid_lambda_bodies", "fluid_correct_bodies", "fluid_finish_bodies", "sph_density",
+      "sph_force"}},
 };
 
 TEST(Kernels, EveryKernelBuildsAndIsNamed) {
