@@ -28,6 +28,7 @@
 #include "host/physics.h"
 #include "host/reference.h"
 #include "host/rigid_bodies.h"
+#include "tests/fluid_kernel_inputs.h"
 #include "tests/test_cl_support.h"
 #include "tests/test_support.h"
 
@@ -564,21 +565,13 @@ TEST(FluidBodiesDevice, TheBodiesKernelsMatchTheHostBitForBit) {
     state.position[k * 7] = {0.08f + 0.0013f * float(k), 0.08f + 0.0007f * float(k)};
     state.position[k * 7 + 3] = {0.03f + 0.0006f * float(k), 0.065f + 0.0004f * float(k)};
   }
-  const FluidSetup setup = make_fluid_setup(scene, physics);
-  hs_fluid_params p = setup.params;
+  const test::CoupledPassInputs in(scene, physics, state, large, walls);
+  const FluidSetup& setup = in.setup;
+  const hs_fluid_params& p = in.p;
+  const CellGrid& cells = in.cells;
+  const hs_fluid_disks& disks = in.disks;
+  const std::vector<hs_float2>& start = in.start;
   const std::size_t n = state.position.size(), body_count = scene.bodies.size();
-  p.count = int(n);
-  p.wall_count = int(walls.size());
-  p.large_count = int(large.position.size());
-  CellGrid cells;
-  build_grid_reference(p.grid, state.position, state.id, cells);
-  LargeGrid large_grid;
-  build_large_grid(p.large_grid, large.position, large_grid);
-  const hs_fluid_disks disks{large.position.data(),         large.radius.data(),          large.velocity.data(),
-                             large_grid.cell_start.data(), large_grid.cell_count.data(), large_grid.cell_index.data(),
-                             setup.disk_table.data()};
-  std::vector<hs_float2> start(n);
-  for (std::size_t i = 0; i < n; ++i) start[i] = state.position[i] - state.velocity[i] * p.dt;
 
   const int shape_count = int(shapes.size());
   const float* table = setup.wall_table.data();
@@ -621,26 +614,9 @@ TEST(FluidBodiesDevice, TheBodiesKernelsMatchTheHostBitForBit) {
   cl::CommandQueue queue(context, device.device);
   cl::Program program = build_program(context, device, "fluid_pipeline.cl");
   using test::input_buffer;
-  const cl::Buffer position_in = input_buffer(context, state.position),
-                   velocity_in = input_buffer(context, state.velocity), start_in = input_buffer(context, start),
-                   ids = input_buffer(context, state.id), cell_of = input_buffer(context, cells.cell_of),
-                   cell_start = input_buffer(context, cells.cell_start),
-                   cell_count = input_buffer(context, cells.cell_count),
-                   cell_particles = input_buffer(context, cells.cell_particles),
-                   walls_in = input_buffer(context, walls), table_in = input_buffer(context, setup.wall_table),
-                   params = input_buffer(context, std::vector<hs_fluid_params>{p}),
-                   lambda_in = input_buffer(context, lambda), centre = input_buffer(context, large.position),
-                   radius = input_buffer(context, large.radius),
-                   large_velocity = input_buffer(context, large.velocity),
-                   large_start = input_buffer(context, large_grid.cell_start),
-                   large_count = input_buffer(context, large_grid.cell_count),
-                   large_index = input_buffer(context, large_grid.cell_index),
-                   disk_table = input_buffer(context, setup.disk_table), shapes_in = input_buffer(context, shapes),
+  const test::CoupledPassBuffers b(context, scene, in, state, large, walls);
+  const cl::Buffer lambda_in = input_buffer(context, lambda), shapes_in = input_buffer(context, shapes),
                    body_params = input_buffer(context, std::vector<hs_body_params>{bp});
-  hs_small_params small{};
-  small.grid = make_small_grid(scene);
-  small.count = int(n);
-  const cl::Buffer small_params = input_buffer(context, std::vector<hs_small_params>{small});
   const std::size_t vec = n * sizeof(hs_float2), word = n * sizeof(float), sums = zero.size() * sizeof(cl_uint);
   cl::Buffer lambda_out(context, CL_MEM_READ_WRITE, word), density_out(context, CL_MEM_READ_WRITE, word),
       corrected_out(context, CL_MEM_READ_WRITE, vec), cap_out(context, CL_MEM_READ_WRITE, word),
@@ -648,29 +624,24 @@ TEST(FluidBodiesDevice, TheBodiesKernelsMatchTheHostBitForBit) {
       position_out(context, CL_MEM_READ_WRITE, vec), velocity_out(context, CL_MEM_READ_WRITE, vec),
       correct_sums_out(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sums, const_cast<unsigned*>(zero.data())),
       drag_sums_out(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sums, const_cast<unsigned*>(zero.data()));
-  const std::vector<cl_uint> status_init{HS_NO_FAILURE};
-  const std::vector<cl_int> outside_init{0, 0x7fffffff};
-  cl::Buffer status(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sizeof(cl_uint),
-                    const_cast<cl_uint*>(status_init.data()));
-  cl::Buffer outside(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 2 * sizeof(cl_int),
-                     const_cast<cl_int*>(outside_init.data()));
   const cl::NDRange global((n + 63) / 64 * 64), local(64);
   // Each kernel reads the host's inputs: each is checked on its own.
   cl::Kernel lambda_kernel(program, "fluid_lambda_bodies");
-  test::set_args(lambda_kernel, position_in, cell_of, cell_start, cell_count, cell_particles, walls_in, table_in,
-                 centre, radius, large_velocity, large_start, large_count, large_index, disk_table, shapes_in,
-                 body_params, params, lambda_out, density_out);
+  test::set_args(lambda_kernel, b.position, b.cell_of, b.cell_start, b.cell_count, b.cell_particles, b.walls,
+                 b.table, b.centre, b.radius, b.large_velocity, b.large_start, b.large_count, b.large_index,
+                 b.disk_table, shapes_in, body_params, b.params, lambda_out, density_out);
   queue.enqueueNDRangeKernel(lambda_kernel, cl::NullRange, global, local);
   cl::Kernel correct(program, "fluid_correct_bodies");
-  test::set_args(correct, position_in, start_in, lambda_in, cell_of, cell_start, cell_count, cell_particles, walls_in,
-                 table_in, centre, radius, large_velocity, large_start, large_count, large_index, disk_table,
-                 shapes_in, body_params, correct_sums_out, params, corrected_out, cap_out, moved_out, pushed_out);
+  test::set_args(correct, b.position, b.start, lambda_in, b.cell_of, b.cell_start, b.cell_count, b.cell_particles,
+                 b.walls, b.table, b.centre, b.radius, b.large_velocity, b.large_start, b.large_count, b.large_index,
+                 b.disk_table, shapes_in, body_params, correct_sums_out, b.params, corrected_out, cap_out, moved_out,
+                 pushed_out);
   queue.enqueueNDRangeKernel(correct, cl::NullRange, global, local);
   cl::Kernel finish(program, "fluid_finish_bodies");
-  test::set_args(finish, position_in, velocity_in, start_in, ids, cell_of, cell_start, cell_count, cell_particles,
-                 walls_in, table_in, centre, radius, large_velocity, large_start, large_count, large_index,
-                 disk_table, shapes_in, body_params, drag_sums_out, params, small_params, position_out, velocity_out,
-                 status, outside);
+  test::set_args(finish, b.position, b.velocity, b.start, b.ids, b.cell_of, b.cell_start, b.cell_count,
+                 b.cell_particles, b.walls, b.table, b.centre, b.radius, b.large_velocity, b.large_start,
+                 b.large_count, b.large_index, b.disk_table, shapes_in, body_params, drag_sums_out, b.params,
+                 b.small_params, position_out, velocity_out, b.status, b.outside);
   queue.enqueueNDRangeKernel(finish, cl::NullRange, global, local);
   using test::read_back;
   using test::same_bits;

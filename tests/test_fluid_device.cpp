@@ -20,6 +20,7 @@
 #include "host/fluid_sph.h"
 #include "host/physics.h"
 #include "host/reference.h"
+#include "tests/fluid_kernel_inputs.h"
 #include "tests/test_cl_support.h"
 #include "tests/test_support.h"
 
@@ -267,22 +268,14 @@ TEST(FluidDevice, CoupledKernelsMatchTheHostBitForBit) {
   for (std::size_t l = 0; l < 40; ++l)
     state.position[l * 50] = large.position[l] + hs_float2{large.radius[l] - 0.5f * scene.small_radius, 0.0f};
 
-  const FluidSetup setup = make_fluid_setup(scene, physics);
-  hs_fluid_params p = setup.params;
+  test::CoupledPassInputs in(scene, physics, state, large, walls);
+  const FluidSetup& setup = in.setup;
+  const hs_fluid_params& p = in.p;
+  const CellGrid& cells = in.cells;
+  const hs_fluid_disks& disks = in.disks;
+  const std::vector<hs_float2>& start = in.start;
   const std::size_t n = state.position.size(), lc = large.position.size();
-  p.count = int(n);
-  p.wall_count = int(walls.size());
-  p.large_count = int(lc);
-  CellGrid cells;
-  build_grid_reference(p.grid, state.position, state.id, cells);
-  LargeGrid large_grid;
-  build_large_grid(p.large_grid, large.position, large_grid);
-  const hs_fluid_disks disks{large.position.data(),         large.radius.data(),          large.velocity.data(),
-                             large_grid.cell_start.data(), large_grid.cell_count.data(), large_grid.cell_index.data(),
-                             setup.disk_table.data()};
-  std::vector<hs_float2> start(n);
-  for (std::size_t i = 0; i < n; ++i) start[i] = state.position[i] - state.velocity[i] * p.dt;
-  start[7].x += 3.0f * scene.small_radius;  // a step too long: the finish reports it
+  in.start[7].x += 3.0f * scene.small_radius;  // a step too long: the finish reports it
 
   std::vector<float> lambda(n), density(n), cap(n);
   std::vector<hs_float2> corrected(n), moved(n), velocity(n), reaction(2 * lc);
@@ -327,65 +320,44 @@ TEST(FluidDevice, CoupledKernelsMatchTheHostBitForBit) {
   cl::Context context(device.device);
   cl::CommandQueue queue(context, device.device);
   cl::Program program = build_program(context, device, "fluid_pipeline.cl");
-  const cl::Buffer position_in = input_buffer(context, state.position),
-                   velocity_in = input_buffer(context, state.velocity), start_in = input_buffer(context, start),
-                   ids = input_buffer(context, state.id), cell_of = input_buffer(context, cells.cell_of),
-                   cell_start = input_buffer(context, cells.cell_start),
-                   cell_count = input_buffer(context, cells.cell_count),
-                   cell_particles = input_buffer(context, cells.cell_particles),
-                   walls_in = input_buffer(context, walls), table = input_buffer(context, setup.wall_table),
-                   params = input_buffer(context, std::vector<hs_fluid_params>{p}),
-                   lambda_in = input_buffer(context, lambda), cap_in = input_buffer(context, cap),
-                   moved_in = input_buffer(context, moved), pushed_in = input_buffer(context, pushed),
-                   centre = input_buffer(context, large.position), radius = input_buffer(context, large.radius),
-                   large_velocity = input_buffer(context, large.velocity),
-                   large_start = input_buffer(context, large_grid.cell_start),
-                   large_count = input_buffer(context, large_grid.cell_count),
-                   large_index = input_buffer(context, large_grid.cell_index),
-                   disk_table = input_buffer(context, setup.disk_table);
-  hs_small_params small{};
-  small.grid = make_small_grid(scene);
-  small.count = int(n);
-  const cl::Buffer small_params = input_buffer(context, std::vector<hs_small_params>{small});
+  const test::CoupledPassBuffers b(context, scene, in, state, large, walls);
+  const cl::Buffer lambda_in = input_buffer(context, lambda), cap_in = input_buffer(context, cap),
+                   moved_in = input_buffer(context, moved), pushed_in = input_buffer(context, pushed);
   const std::size_t vec = n * sizeof(hs_float2), word = n * sizeof(float);
   cl::Buffer lambda_out(context, CL_MEM_READ_WRITE, word), density_out(context, CL_MEM_READ_WRITE, word),
       corrected_out(context, CL_MEM_READ_WRITE, vec), cap_out(context, CL_MEM_READ_WRITE, word),
       moved_out(context, CL_MEM_READ_WRITE, vec), pushed_out(context, CL_MEM_READ_WRITE, word),
       reaction_out(context, CL_MEM_READ_WRITE, 2 * lc * sizeof(hs_float2)),
       position_out(context, CL_MEM_READ_WRITE, vec), velocity_out(context, CL_MEM_READ_WRITE, vec);
-  const std::vector<cl_uint> status_init{HS_NO_FAILURE};
-  const std::vector<cl_int> outside_init{0, 0x7fffffff};
-  cl::Buffer status(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, sizeof(cl_uint),
-                    const_cast<cl_uint*>(status_init.data()));
-  cl::Buffer outside(context, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR, 2 * sizeof(cl_int),
-                     const_cast<cl_int*>(outside_init.data()));
   const cl::NDRange global((n + 63) / 64 * 64), per_large((lc + 63) / 64 * 64), local(64);
   auto run = [&](cl::Kernel& kernel, const cl::NDRange& range) {
     queue.enqueueNDRangeKernel(kernel, cl::NullRange, range, local);
   };
   // Each kernel reads the host's inputs: each is checked on its own.
   cl::Kernel lambda_kernel(program, "fluid_lambda_coupled");
-  set_args(lambda_kernel, position_in, cell_of, cell_start, cell_count, cell_particles, walls_in, table, centre, radius,
-           large_velocity, large_start, large_count, large_index, disk_table, params, lambda_out, density_out);
+  set_args(lambda_kernel, b.position, b.cell_of, b.cell_start, b.cell_count, b.cell_particles, b.walls, b.table,
+           b.centre, b.radius, b.large_velocity, b.large_start, b.large_count, b.large_index, b.disk_table, b.params,
+           lambda_out, density_out);
   run(lambda_kernel, global);
   cl::Kernel correct(program, "fluid_correct_coupled");
-  set_args(correct, position_in, start_in, lambda_in, cell_of, cell_start, cell_count, cell_particles, walls_in, table,
-           centre, radius, large_velocity, large_start, large_count, large_index, disk_table, params, corrected_out,
-           cap_out, moved_out, pushed_out);
+  set_args(correct, b.position, b.start, lambda_in, b.cell_of, b.cell_start, b.cell_count, b.cell_particles, b.walls,
+           b.table, b.centre, b.radius, b.large_velocity, b.large_start, b.large_count, b.large_index, b.disk_table,
+           b.params, corrected_out, cap_out, moved_out, pushed_out);
   run(correct, global);
   cl::Kernel gather(program, "fluid_large_reaction");
-  set_args(gather, position_in, lambda_in, cap_in, moved_in, pushed_in, cell_of, cell_start, cell_count,
-           cell_particles, centre, radius, large_velocity, large_start, large_count, large_index, disk_table, params,
-           cl_int(0), reaction_out);
+  set_args(gather, b.position, lambda_in, cap_in, moved_in, pushed_in, b.cell_of, b.cell_start, b.cell_count,
+           b.cell_particles, b.centre, b.radius, b.large_velocity, b.large_start, b.large_count, b.large_index,
+           b.disk_table, b.params, cl_int(0), reaction_out);
   run(gather, per_large);
   cl::Kernel drag(program, "fluid_large_drag");
-  set_args(drag, position_in, velocity_in, cell_start, cell_count, cell_particles, centre, radius, large_velocity,
-           large_start, large_count, large_index, disk_table, params, cl_int(lc), reaction_out);
+  set_args(drag, b.position, b.velocity, b.cell_start, b.cell_count, b.cell_particles, b.centre, b.radius,
+           b.large_velocity, b.large_start, b.large_count, b.large_index, b.disk_table, b.params, cl_int(lc),
+           reaction_out);
   run(drag, per_large);
   cl::Kernel finish(program, "fluid_finish_coupled");
-  set_args(finish, position_in, velocity_in, start_in, ids, cell_of, cell_start, cell_count, cell_particles, walls_in,
-           table, centre, radius, large_velocity, large_start, large_count, large_index, disk_table, params,
-           small_params, position_out, velocity_out, status, outside);
+  set_args(finish, b.position, b.velocity, b.start, b.ids, b.cell_of, b.cell_start, b.cell_count, b.cell_particles,
+           b.walls, b.table, b.centre, b.radius, b.large_velocity, b.large_start, b.large_count, b.large_index,
+           b.disk_table, b.params, b.small_params, position_out, velocity_out, b.status, b.outside);
   run(finish, global);
   EXPECT_TRUE(same_bits(read_back<float>(queue, lambda_out, n), lambda));
   EXPECT_TRUE(same_bits(read_back<float>(queue, density_out, n), density));
@@ -403,7 +375,7 @@ TEST(FluidDevice, CoupledKernelsMatchTheHostBitForBit) {
       failure = std::min(failure, hs_failure(unsigned(state.id[i]), HS_STEP_TOO_FAST));
   }
   EXPECT_EQ(failure, hs_failure(unsigned(state.id[7]), HS_STEP_TOO_FAST));
-  EXPECT_EQ(read_back<cl_uint>(queue, status, 1)[0], failure);
+  EXPECT_EQ(read_back<cl_uint>(queue, b.status, 1)[0], failure);
 }
 
 // A too-fast particle stops the device run with its id, keeping the state
