@@ -1,4 +1,5 @@
-/* Hetsim shared headers, all of them: compiled both as C++ (the host
+/* Hetsim's shared headers (this umbrella includes all but the fluid's
+ * solver-specific two, fluid_sph.h and fluid_bodies.h): compiled both as C++ (the host
  * reference, the CPU paths) and as OpenCL C (the files in cl/, where they are
  * inlined at build time), so the structs and the contact math exist once and
  * every kernel calls the very same functions as its host reference. Each
@@ -11,7 +12,9 @@
  *   grid.h       the uniform grid's cells
  *   gather.h     the small particles' per-particle gather
  *   integrate.h  symplectic Euler and the step's failure report
- *   fluid.h      the fluid material: position-based fluids' passes */
+ *   fluid.h      the fluid material: position-based fluids' passes
+ *   (fluid_sph.h  the force-based sph solver's passes;
+ *    fluid_bodies.h  the fluid's coupling with the rigid bodies) */
 #ifndef HETSIM_SHARED_H
 #define HETSIM_SHARED_H
 

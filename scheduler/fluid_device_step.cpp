@@ -5,7 +5,7 @@
 // enqueued at once and flushed; in the hetero mode the oneTBB pool then runs
 // the large particles' granular contacts (with each other, the walls and the
 // bodies) and their integration while the device runs the fluid, and the
-// step ends when both are done (docs/execution.md, "The fluid"). With large
+// step ends when both are done (docs/execution.md, "The fluid step"). With large
 // particles the fluid is coupled with them on the device: the large
 // particles' state at the step's start goes to the device with the step,
 // the device gathers the fluid's reaction on each, and the pool's
@@ -16,8 +16,8 @@
 // sums (add_fixed_sums: any order gives the same bits) before Box2D steps,
 // which then waits for the device. The gpu mode runs the same step.
 // The sph solver's step (host/fluid_sph.h) runs the same way, its passes as
-// sph_density and sph_force; it has no large particles (the scene refuses
-// them).
+// sph_density and sph_force; it has no large particles or bodies (the
+// scene refuses them).
 #include "host/cl_fluid_pipeline.h"
 #include "host/fixed_point.h"
 #include "host/fluid_reference.h"
