@@ -10,7 +10,7 @@ backend with OMP_NUM_THREADS; Hetsim: the cpu mode's pool). The two run in
 turn, --repeats times, and each reports its median.
 
 usage: bench/fluid_peer.py [--hetsim build/hetsim] [--threads 2] [--repeats 3]
-                           [--spacing 0.03125] [--markdown FILE] [--no-peer]
+                           [--spacing 0.03125] [--iterations 4] [--markdown FILE] [--no-peer]
 
 PySPH comes from PyPI (`pip install --pre pysph`, 1.0b2 here); without it
 the peer's rows say so and Hetsim's are still measured. Front: the
@@ -40,8 +40,9 @@ def martin_moyce():
     return [tuple(map(float, r)) for r in csv.reader(rows) if float(r[0]) <= 2.6]
 
 
-def hetsim_scene(spacing):
-    """scenes/dam_break.json at PySPH's scale: the same fluid parameters."""
+def hetsim_scene(spacing, iterations):
+    """scenes/dam_break.json at PySPH's scale: the same fluid parameters,
+    with `iterations` solver iterations a step."""
     return {
         "domain": {"min": [-0.1, -0.1], "max": [TANK + 0.1, TANK + 0.1]},
         "gravity": [0, -G],
@@ -50,17 +51,17 @@ def hetsim_scene(spacing):
         "small": {
             "radius": spacing / 2,
             "density": 1000,
-            "fluid": {"solver": "pbf", "viscosity": 0.1},
+            "fluid": {"solver": "pbf", "viscosity": 0.1, "iterations": iterations},
             "fills": [{"rect": [0, 0, A + 0.01 * spacing, 2 * A + 0.01 * spacing], "spacing": spacing}],
         },
     }
 
 
-def run_hetsim(hetsim, spacing, threads, times, tmp):
+def run_hetsim(hetsim, spacing, iterations, threads, times, tmp):
     """Front at each time (one run per time, as scripts/dam_break_front.py),
     the density at the last, and the wall time of the run to the last."""
     scene = Path(tmp) / "dam_break_pysph_scale.json"
-    scene.write_text(json.dumps(hetsim_scene(spacing)))
+    scene.write_text(json.dumps(hetsim_scene(spacing, iterations)))
     report, state = Path(tmp) / "r.json", Path(tmp) / "s.csv"
     base = [hetsim, "run", str(scene), "--mode", "cpu", "--threads", str(threads), "--quiet"]
     subprocess.run(base + ["--steps", "1", "--report", str(report)], check=True)
@@ -135,12 +136,15 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--spacing", type=float, default=0.03125, help="particle spacing, m (PySPH's --dx)")
+    ap.add_argument("--iterations", type=int, default=4, help="Hetsim's pbf iterations a step (the default is 4)")
     ap.add_argument("--markdown", help="also write the table to FILE")
     ap.add_argument("--no-peer", action="store_true")
     o = ap.parse_args()
     for name, value in (("--threads", o.threads), ("--repeats", o.repeats)):
         if value < 1:
             sys.exit(f"fluid_peer.py: {name} must be at least 1, got {value}")
+    if not 1 <= o.iterations <= 100:
+        sys.exit(f"fluid_peer.py: --iterations must be in [1, 100], got {o.iterations}")
     if not (o.spacing > 0.005 and o.spacing < 0.2):
         sys.exit(f"fluid_peer.py: --spacing must be in (0.005, 0.2) m, got {o.spacing}")
     data = martin_moyce()
@@ -154,14 +158,14 @@ def main():
             run_pysph(o.python, o.spacing, o.threads, times, tmp, warm=True)
         runs = {"hetsim": [], "pysph": []}
         for k in range(o.repeats):
-            runs["hetsim"].append(run_hetsim(o.hetsim, o.spacing, o.threads, times, tmp))
+            runs["hetsim"].append(run_hetsim(o.hetsim, o.spacing, o.iterations, o.threads, times, tmp))
             if peer:
                 runs["pysph"].append(run_pysph(o.python, o.spacing, o.threads, times, tmp, warm=False))
             print(f"round {k + 1}/{o.repeats}: hetsim {runs['hetsim'][-1]['wall_s_per_sim_s']:.2f} s/sim s" +
                   (f", pysph {runs['pysph'][-1]['wall_s_per_sim_s']:.2f} s/sim s" if peer else ""), flush=True)
     lines = [f"Dam break at PySPH's scale (a = {A} m, 2a high, {TANK} m tank), spacing {o.spacing} m, "
              f"{o.threads} threads, median of {o.repeats} rounds (`bench/fluid_peer.py`).", "",
-             "| | Hetsim (PBF, cpu mode) | PySPH 1.0b2 (WCSPH, OpenMP) |", "|---|---:|---:|"]
+             f"| | Hetsim (PBF, {o.iterations} iterations, cpu mode) | PySPH 1.0b2 (WCSPH, OpenMP) |", "|---|---:|---:|"]
 
     def med(name, key):
         return statistics.median(r[key] for r in runs[name]) if runs[name] else float("nan")
