@@ -74,9 +74,9 @@ def run_hetsim(hetsim, spacing, iterations, threads, times, tmp):
         fronts.append((max(xs) + spacing / 2) / A)
     r = json.loads(report.read_text())
     density = r["fluid"]["relative_density"]
-    return {"count": r["small_count"], "dt": dt, "steps": r["steps"], "fronts": fronts,
+    return {"count": r["small_count"], "steps": r["steps"], "fronts": fronts,
             "compression": density["mean_compression"], "max_density": density["max"],
-            "wall_s_per_sim_s": r["wall_s_per_simulated_s"], "t_end": r["time"]}
+            "wall_s_per_sim_s": r["wall_s_per_simulated_s"]}
 
 
 PYSPH_DRIVER = r'''
@@ -98,14 +98,14 @@ app = Peer()
 start = time.perf_counter()
 app.run(sys.argv[3:] + ["--tf", str(times[-1]), "--pfreq", str(10**9)])
 wall = time.perf_counter() - start
-fronts, rho = [], None
+# The front at each measured time (None where no output fell on it).
+fronts, rho = [None] * len(times), None
 for sd, fluid in iter_output(app.output_files, "fluid"):
     t = sd["t"]
     for k, target in enumerate(times):
-        if abs(t - target) < 1e-6 * max(1.0, target) or (k == len(times) - 1 and t >= target):
-            fronts.append((k, t, float(fluid.get("x").max())))
+        if fronts[k] is None and (abs(t - target) < 1e-6 * max(1.0, target) or (k == len(times) - 1 and t >= target)):
+            fronts[k] = float(fluid.get("x").max())
     rho = fluid.get("rho")
-fronts = [f for k in range(len(times)) for f in fronts if f[0] == k][:len(times)]
 json.dump({"count": int(len(rho)), "fronts": fronts, "rho": [float(v) for v in rho], "wall": wall,
            "steps": int(app.solver.count), "t_end": float(app.solver.t)}, open(out, "w"))
 '''
@@ -124,9 +124,9 @@ def run_pysph(python, spacing, threads, times, tmp, warm):
     r = json.loads(out.read_text())
     rho = r["rho"]
     compression = [max(v / 1000.0 - 1.0, 0.0) for v in rho]
-    return {"count": r["count"], "steps": r["steps"], "fronts": [(x + spacing / 2) / A for _, _, x in r["fronts"]],
+    return {"count": r["count"], "steps": r["steps"], "fronts": [None if x is None else (x + spacing / 2) / A for x in r["fronts"]],
             "compression": sum(compression) / len(compression), "max_density": max(rho) / 1000.0,
-            "wall_s_per_sim_s": r["wall"] / r["t_end"], "t_end": r["t_end"]}
+            "wall_s_per_sim_s": r["wall"] / r["t_end"]}
 
 
 def main():
@@ -168,10 +168,10 @@ def main():
              f"| | Hetsim (PBF, {o.iterations} iterations, cpu mode) | PySPH 1.0b2 (WCSPH, OpenMP) |", "|---|---:|---:|"]
 
     def med(name, key):
-        return statistics.median(r[key] for r in runs[name]) if runs[name] else float("nan")
+        return statistics.median(r[key] for r in runs[name])
 
     def cell(name, fmt, key):
-        return fmt.format(med(name, key)) if runs[name] else "not installed"
+        return fmt.format(med(name, key)) if runs[name] else "-"
 
     lines.append(f"| fluid particles | {runs['hetsim'][0]['count']:,} | " +
                  (f"{runs['pysph'][0]['count']:,}" if peer else "-") + " |")
@@ -180,8 +180,9 @@ def main():
     for j, (T, Z) in enumerate(data):
         row = f"| front Z at T = {T} (Martin & Moyce: {Z}) |"
         for name in ("hetsim", "pysph"):
-            if runs[name] and len(runs[name][0]["fronts"]) > j:
-                z = statistics.median(r["fronts"][j] for r in runs[name])
+            zs = [r["fronts"][j] for r in runs[name] if len(r["fronts"]) > j and r["fronts"][j] is not None]
+            if zs:
+                z = statistics.median(zs)
                 row += f" {z:.3f} ({(z - Z) / Z * 100:+.1f} %) |"
             else:
                 row += " - |"

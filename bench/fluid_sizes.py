@@ -9,7 +9,7 @@ usage: bench/fluid_sizes.py [--bench build/bench_modes] [--sizes 10000,50000,100
                             [--modes cpu,reference] [--steps N] [--repeats N] [--csv FILE]
 
 Large sizes take few steps (a 1M step is about a second here), so --steps is
-scaled down with N: steps = max(3, --steps * 50,000 / N)."""
+scaled with N: steps = max(3, --steps * 50,000 / N)."""
 import argparse
 import csv
 import json
@@ -20,16 +20,19 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-BASE_COUNT, BASE_SPACING = 50000, 0.007
+BASE_COUNT = 50000  # the --steps scaling's reference size
 
 
 def scaled(scene, count):
+    """The scene's first small fill at `count` particles, its spacing and dt
+    scaled from the scene's own."""
     s = json.loads(json.dumps(scene))
-    spacing = BASE_SPACING * math.sqrt(BASE_COUNT / count)
+    base = scene["small"]["fills"][0]
+    spacing = base["spacing"] * math.sqrt(base["count"] / count)
     s["small"]["radius"] = spacing / 2
     fill = s["small"]["fills"][0]
     fill["count"], fill["spacing"] = count, spacing
-    s["dt"] = scene["dt"] * spacing / BASE_SPACING
+    s["dt"] = scene["dt"] * spacing / base["spacing"]
     return s
 
 

@@ -87,6 +87,12 @@ HS_FN hs_float2 hs_wall_closest_point(hs_wall w, hs_float2 p) {
   return hs_make_float2(w.ax + t * ex, w.ay + t * ey);
 }
 
+/* The velocity of wall w's group at point q on it: v + omega x (q - pivot). */
+HS_FN hs_float2 hs_wall_velocity(hs_wall w, hs_float2 q) {
+  hs_float2 arm = q - hs_make_float2(w.pivot_x, w.pivot_y);
+  return hs_make_float2(w.vx - w.angular_velocity * arm.y, w.vy + w.angular_velocity * arm.x);
+}
+
 /* Force on a disk (position p, velocity v, radius r) from one wall. Most
  * disks are far from most walls: the distance to the wall's line, which is
  * no more than the distance to the segment, rules them out first. */
@@ -95,10 +101,7 @@ HS_FN hs_float2 hs_wall_force(hs_wall w, hs_float2 p, hs_float2 v, float radius,
   float cross = (w.bx - w.ax) * (p.y - w.ay) - (w.by - w.ay) * (p.x - w.ax);
   if (cross * cross * w.inv_length2 >= radius * radius) return hs_make_float2(0.0f, 0.0f);
   hs_float2 q = hs_wall_closest_point(w, p);
-  hs_float2 arm = q - hs_make_float2(w.pivot_x, w.pivot_y);
-  hs_float2 wall_velocity =
-      hs_make_float2(w.vx - w.angular_velocity * arm.y, w.vy + w.angular_velocity * arm.x);
-  return hs_contact_force(q - p, wall_velocity - v, radius, stiffness, damping, friction, inv_dt);
+  return hs_contact_force(q - p, hs_wall_velocity(w, q) - v, radius, stiffness, damping, friction, inv_dt);
 }
 
 #endif /* HS_CL_CONTACT_H */

@@ -194,10 +194,12 @@ HS_FN float hs_fluid_disks_density(hs_float2 x, int cell, hs_fluid_disks d, hs_f
     for (unsigned int s = begin[k]; s < end[k]; ++s) {
       int l = (int)d.cell_index[s];
       hs_float2 gk;
-      float sk = hs_fluid_disk_share(x, d.centre[l], d.radius[l], d.table, p, &gk);
+      hs_float2 c = d.centre[l];
+      float radius = d.radius[l];
+      float sk = hs_fluid_disk_share(x, c, radius, d.table, p, &gk);
       /* Beyond R + h the share is 0: the span test only where it counts. */
       if (sk == 0.0f && gk.x == 0.0f && gk.y == 0.0f) continue;
-      if (!hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p)) continue;
+      if (!hs_fluid_in_gather(cell, c, radius, p)) continue;
       share += sk;
       g += gk;
     }
@@ -310,9 +312,7 @@ HS_FN hs_float2 hs_fluid_correction(int i, HS_GLOBAL const hs_float2* position, 
   hs_float2 from_walls = grad_wall * lambda[i];
   *wall_part = from_walls;
   dx += from_walls;
-  float len2 = dx.x * dx.x + dx.y * dx.y;
-  if (len2 > p.max_correction * p.max_correction) dx = dx * (p.max_correction / hs_sqrt(len2));
-  return dx;
+  return dx * hs_fluid_cap_factor(dx, p);
 }
 
 /* Keeps a centre at least p.wall_gap outside the large particles that meet
@@ -355,8 +355,10 @@ HS_FN hs_float2 hs_fluid_disks_drag(hs_float2 x, hs_float2 vi, int cell, hs_flui
     for (unsigned int s = begin[k]; s < end[k]; ++s) {
       int l = (int)d.cell_index[s];
       hs_float2 g;
-      float share = hs_fluid_disk_share(x, d.centre[l], d.radius[l], d.table, p, &g);
-      if (share > 0.0f && hs_fluid_in_gather(cell, d.centre[l], d.radius[l], p))
+      hs_float2 c = d.centre[l];
+      float radius = d.radius[l];
+      float share = hs_fluid_disk_share(x, c, radius, d.table, p, &g);
+      if (share > 0.0f && hs_fluid_in_gather(cell, c, radius, p))
         dv += (d.velocity[l] - vi) * (p.viscosity * share);
     }
   }
@@ -424,10 +426,7 @@ HS_FN hs_float2 hs_fluid_xsph(int i, HS_GLOBAL const hs_float2* position, HS_GLO
       if (s2 >= p.h * p.h) continue;
       float slope;
       float share = hs_fluid_wall_share(hs_sqrt(s2), table, p, &slope);
-      hs_float2 arm = q - hs_make_float2(walls[w].pivot_x, walls[w].pivot_y);
-      hs_float2 wall_velocity = hs_make_float2(walls[w].vx - walls[w].angular_velocity * arm.y,
-                                               walls[w].vy + walls[w].angular_velocity * arm.x);
-      dv += (wall_velocity - vi) * (p.viscosity * share);
+      dv += (hs_wall_velocity(walls[w], q) - vi) * (p.viscosity * share);
     }
   }
   return vi + dv;
@@ -558,6 +557,7 @@ HS_FN hs_float2 hs_fluid_large_drag(int l, HS_GLOBAL const hs_float2* position, 
   if (!(p.viscosity > 0.0f)) return sum;
   hs_float2 c = d.centre[l];
   float radius = d.radius[l];
+  hs_float2 vl = d.velocity[l];
   int large_cell = hs_fluid_large_cell(p.large_grid, c);
   int x0, x1, y0, y1;
   hs_fluid_gather_span(c, radius, p, &x0, &x1, &y0, &y1);
@@ -571,7 +571,7 @@ HS_FN hs_float2 hs_fluid_large_drag(int l, HS_GLOBAL const hs_float2* position, 
       float share = hs_fluid_disk_share(position[i], c, radius, d.table, p, &g);
       if (share > 0.0f &&
           hs_fluid_large_near(p.large_grid, large_cell, hs_fluid_large_cell(p.large_grid, position[i])))
-        sum += (d.velocity[l] - velocity[i]) * (p.viscosity * share);
+        sum += (vl - velocity[i]) * (p.viscosity * share);
     }
   }
   return sum;

@@ -37,8 +37,9 @@ FluidSetup make_sph_setup(const Scene& scene, const PhysicsParams& physics) {
   const SphConstants c = sph_constants(scene);
   const double h = c.h;
   const double mass = fluid_particle_mass(scene);
+  const double lattice = fluid_lattice_sum(scene.fluid->smoothing);
   hs_sph_params s{};
-  s.rest_density = float(double(scene.fluid->rest_density) * fluid_lattice_sum(scene.fluid->smoothing));
+  s.rest_density = float(double(scene.fluid->rest_density) * lattice);
   s.stiffness = float(c.stiffness);
   s.near_stiffness = float(c.near_stiffness);
   s.grad2_scale = float(mass * 12.0 / (std::numbers::pi * h * h * h));
@@ -49,7 +50,6 @@ FluidSetup make_sph_setup(const Scene& scene, const PhysicsParams& physics) {
   // buffer (hs_sph_near_table), scaled alike: boundary fluid of mass m per
   // spacing^2 adds rho0 A3(q) = rho0' (A3 / lattice sum).
   const int size = setup.params.table_size;
-  const double lattice = fluid_lattice_sum(scene.fluid->smoothing);
   for (int k = 0; k <= size; ++k) {
     const double q = double(k) / size;
     setup.wall_table.push_back(float(fluid_half_plane_share(q, 3) / lattice));

@@ -6,8 +6,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <numeric>
 #include <numbers>
 #include <random>
 #include <string>
@@ -258,14 +256,7 @@ TEST(Fluid, ParametersAreDerivedFromTheScene) {
 // radius 0.025 m, ρ_s/ρ0 = `ratio` (areal densities), its centre starting at
 // the free surface; the liquid that the disk covers is left out.
 Scene floating_disk_scene(float ratio) {
-  Scene s = test::empty_scene();
-  s.domain_min = {-0.02f, -0.02f};
-  s.domain_max = {0.22f, 0.22f};
-  s.small_radius = 0.002f;
-  s.fluid = FluidMaterial{};
-  s.fluid->rest_density = 1000.0f;
-  s.gravity = {0.0f, -9.81f};
-  test::add_box(s, 0.0f, 0.0f, 0.2f, 0.2f);
+  Scene s = test::small_fluid_tank();
   const float radius = 0.025f, centre_y = 0.08f;
   add_block(s, 0.0f, 0.0f, 50, 20);
   std::erase_if(s.small, [&](const SmallParticle& p) {

@@ -13,7 +13,6 @@
 #include <fstream>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -46,19 +45,6 @@ RigidBody box_body(float w, float h, float x, float y, float density) {
   return b;
 }
 
-// A liquid of radius-2 mm particles (h = 8 mm) in a 0.2 m tank, for its tables.
-Scene small_tank() {
-  Scene s = test::empty_scene();
-  s.domain_min = {-0.02f, -0.02f};
-  s.domain_max = {0.22f, 0.22f};
-  s.small_radius = 0.002f;
-  s.fluid = FluidMaterial{};
-  s.fluid->rest_density = 1000.0f;
-  s.gravity = {0.0f, -9.81f};
-  test::add_box(s, 0.0f, 0.0f, 0.2f, 0.2f);
-  return s;
-}
-
 // The scale of a share's gradient: |dA/dq| / h at a wall.
 float slope0_scale(const float* table, float h) { return table[1] / h; }
 
@@ -66,7 +52,7 @@ float slope0_scale(const float* table, float h) { return table[1] / h; }
 // is the share at the surface; the gradient points into the solid and is
 // the share's slope; a circle's share is the large particles' disk share.
 TEST(FluidBodies, ABodysShareIsTheBoundarysShareAtItsSurface) {
-  Scene scene = small_tank();
+  Scene scene = test::small_fluid_tank();
   scene.small = {{0.1f, 0.1f, 0.0f, 0.0f}};
   const FluidSetup setup = make_fluid_setup(scene, derive_physics(scene));
   const hs_fluid_params& p = setup.params;
@@ -143,7 +129,7 @@ TEST(FluidBodies, ABodysShareIsTheBoundarysShareAtItsSurface) {
 // Keep-outside puts a particle inside a box at wall_gap from its nearest
 // face, and the body receives minus m dx / dt^2 of the push, with its torque.
 TEST(FluidBodies, KeepOutsideProjectsOutOfABodyAndTheBodyTakesThePush) {
-  Scene scene = small_tank();
+  Scene scene = test::small_fluid_tank();
   scene.small = {{0.1f, 0.1f, 0.0f, 0.0f}};
   const FluidSetup setup = make_fluid_setup(scene, derive_physics(scene));
   hs_fluid_params p = setup.params;
@@ -169,7 +155,7 @@ TEST(FluidBodies, KeepOutsideProjectsOutOfABodyAndTheBodyTakesThePush) {
 // areal density ratio * rho0 whose bottom starts `ratio` of its height
 // (at most half) under the surface; the liquid it covers is left out.
 Scene floating_box_scene(float ratio) {
-  Scene s = small_tank();
+  Scene s = test::small_fluid_tank();
   const float d = 2.0f * s.small_radius, depth = 0.08f, w = 0.1f, h = 0.06f;
   const float y = depth - std::min(ratio, 0.5f) * h + h / 2;
   for (int j = 0; j < int(depth / d + 0.5f); ++j)

@@ -41,6 +41,18 @@ void add_box(Scene& scene, float x0, float y0, float x1, float y1) {
   scene.walls.push_back(box);
 }
 
+Scene small_fluid_tank() {
+  Scene s = empty_scene();
+  s.domain_min = {-0.02f, -0.02f};
+  s.domain_max = {0.22f, 0.22f};
+  s.small_radius = 0.002f;
+  s.fluid = FluidMaterial{};
+  s.fluid->rest_density = 1000.0f;
+  s.gravity = {0.0f, -9.81f};
+  add_box(s, 0.0f, 0.0f, 0.2f, 0.2f);
+  return s;
+}
+
 Scene random_scene(std::uint32_t seed, int small, int large, bool walls, float friction) {
   Scene s = empty_scene(0.4f, friction);
   s.gravity = {0.0f, -9.81f};

@@ -20,6 +20,9 @@ hs_body_shape unit_square();
 
 // Adds a closed static box of four walls.
 void add_box(Scene& scene, float x0, float y0, float x1, float y1);
+// An empty pbf liquid (rho0 1000, radius-2 mm particles, h = 8 mm) under
+// gravity in a 0.2 m box tank, its domain 2 cm wider each side.
+Scene small_fluid_tank();
 
 // A random scene: `small` disks of radius 0.01 and `large` disks of radius
 // 0.02..0.3 scattered (overlaps kept small) in a rocking box, with gravity.
