@@ -8,6 +8,7 @@ find_package(CLI11 CONFIG REQUIRED)       # the command line (header-only)
 # drawing, and the GIF writer.
 add_executable(wavemachine wavemachine.cpp wavemachine_controls.cpp wavemachine_renderer.cpp gif_writer.cpp)
 target_link_libraries(wavemachine PRIVATE hetsim_apps hetsim_options SDL2::SDL2 SDL2_image::SDL2_image SDL2_ttf::SDL2_ttf
+                                          nlohmann_json::nlohmann_json
                                           GIF::GIF CLI11::CLI11)
 target_compile_definitions(wavemachine PRIVATE HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(wavemachine PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

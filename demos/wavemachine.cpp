@@ -18,7 +18,10 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdint>
+#include <cmath>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <memory>
@@ -41,7 +44,12 @@ namespace {
 std::atomic<bool> g_interrupted{false};
 extern "C" void on_sigint(int) { g_interrupted = true; }
 
-constexpr int kGifDelayCs = 4;  // a GIF frame's time on screen, in hundredths of a second
+// A GIF frame's time on screen, in hundredths of a second: the frames'
+// simulated spacing, so the film plays in real time.
+constexpr int kGifDelayCs = int(kFilmFrameSeconds * 100.0 + 0.5);
+// A window frame's wall time: 30 frames/s at least; the simulation gets
+// what the drawing leaves, but never less than kMinStepBudget.
+constexpr double kFrameBudget = 1.0 / 32.0, kMinStepBudget = 0.004;
 
 // "WxH", each at least 64.
 std::optional<std::array<int, 2>> parse_size(const std::string& text) {
@@ -53,18 +61,48 @@ std::optional<std::array<int, 2>> parse_size(const std::string& text) {
 // The options into `o`. Returns the exit status when there is nothing to
 // run (--help, or a usage error).
 std::optional<int> parse_options(int argc, char** argv, Options& o) {
-  CLI::App app("The WaveMachine demo: a rocking tank of small (blue) and large (red, green) particles and Box2D\n"
-               "bodies, in a window, or headless as PNG frames and an animated GIF.",
+  CLI::App app("The WaveMachine demo: a rocking tank of liquid (or grains) with large particles (red, green) and\n"
+               "Box2D bodies, in a window, or headless as PNG frames and an animated GIF.",
                "wavemachine");
   cli::style(app);
-  app.footer("In a window: space pauses, S steps one frame, R resets, M switches the memory mode, E the execution\n"
-             "mode, Up/Down change the rocking amplitude, Left/Right its period, T toggles the mini-timeline, P\n"
-             "saves a screenshot, Esc quits. The left mouse button drags a large particle or stirs.");
-  app.add_option("--scene", o.scene, "a JSON scene (docs/scenes.md)")->type_name("FILE")->capture_default_str();
+  app.footer("In a window the simulation runs in real time where the machine allows; the panel's sliders and\n"
+             "switches change the liquid, gravity, the rocking, the particle count, the material and the modes.\n"
+             "Keys: space pauses, S steps one frame, R resets, M switches the memory mode, E the execution mode,\n"
+             "Up/Down change the rocking amplitude, Left/Right its period, W toggles the water rendering, T the\n"
+             "mini-timeline, P saves a screenshot, Esc quits. The left mouse button drags a large particle or stirs.");
+  app.add_option("--scene", o.scene, "a JSON scene (docs/scenes.md); default: the fluid wave machine")
+      ->type_name("FILE")
+      ->capture_default_str();
+  app.add_option("--count", o.count,
+                 "the liquid's particle count: rescales the scene's first small fill (its spacing, the small radius "
+                 "and a given dt; the same depth)")
+      ->type_name("N")
+      ->check(cli::whole_number(kMinDemoCount, kMaxDemoCount));
   app.add_flag("--headless", o.headless, "no window: PNG frames and DIR/wavemachine.gif (also without a display)");
-  cli::add_count(app, "--frames", o.frames, "headless: frames to write", 1);
+  const CLI::Validator seconds_check(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        return end != text.c_str() && *end == '\0' && v >= kFilmFrameSeconds && v <= 3600.0
+                   ? ""
+                   : "expects simulated seconds from 0.04 to 3600, got '" + text + "'";
+      },
+      "");
+  app.add_option("--seconds", o.seconds, "headless: simulated seconds to film, a frame every 0.04 s")
+      ->type_name("S")
+      ->check(seconds_check)
+      ->capture_default_str();
+  app.add_option("--frames", o.frames, "headless: frames to write instead (the first is the initial state)")
+      ->type_name("N")
+      ->check(cli::whole_number(1, 1000000));
   app.add_option("--out", o.out, "headless: the frames' folder")->type_name("DIR")->capture_default_str();
-  cli::add_count(app, "--steps-per-frame", o.steps_per_frame, "simulation steps between frames", 1)->type_name("K");
+  app.add_option("--stats", o.stats,
+                 "headless: a CSV line per frame: time, the tank's angle, the small particles' centre of mass")
+      ->type_name("FILE");
+  app.add_option("--steps-per-frame", o.steps_per_frame,
+                 "simulation steps between frames (default: 0.04 s simulated headless, real time in a window)")
+      ->type_name("K")
+      ->check(cli::whole_number(1, 1000000));
   cli::add_enum(app, "--mode", o.mode, "the execution mode, as in hetsim run");
   cli::add_enum(app, "--memory", o.memory, "the hetero mode's memory, as in hetsim run");
   const CLI::Validator size_check(
@@ -83,6 +121,18 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
       ->default_str(std::to_string(o.width) + "x" + std::to_string(o.height));
   app.add_flag("--bench", o.bench, "headless: print the drawing's cost against the step's");
   return cli::parse(app, argc, argv);
+}
+
+// How many frames, how many steps apart: --frames and --steps-per-frame
+// where given, else a frame every kFilmFrameSeconds over --seconds (and the
+// initial state).
+struct FilmPlan {
+  int frames, steps_per_frame;
+};
+FilmPlan film_plan(const Options& o, float dt) {
+  const int steps = o.steps_per_frame ? *o.steps_per_frame : std::max(1, int(std::lround(kFilmFrameSeconds / dt)));
+  const int frames = o.frames ? *o.frames : 1 + int(std::ceil(o.seconds / (double(steps) * double(dt)) - 1e-9));
+  return {frames, steps};
 }
 
 // PNG frames and the GIF to the options' folder.
@@ -111,17 +161,33 @@ int run_headless(Demo& demo) {
   TTF_Font* font = open_font();
   Renderer renderer(sdl_renderer, font, surface);
   const View view(demo.scene, o.width, o.height);
+  const FilmPlan plan = film_plan(o, demo.sim->physics().dt);
+  std::FILE* stats = nullptr;
+  if (!o.stats.empty() && !(stats = std::fopen(o.stats.c_str(), "w"))) {
+    std::fprintf(stderr, "wavemachine: cannot write --stats %s: %s\n", o.stats.c_str(), std::strerror(errno));
+    return 1;
+  }
+  if (stats) std::fprintf(stats, "frame,time_s,tank_angle_deg,small_centre_x,small_centre_y\n");
+  std::printf("wavemachine: filming %d frames, %d steps (%.3f s simulated) apart, to %s/\n", plan.frames,
+              plan.steps_per_frame, plan.steps_per_frame * double(demo.sim->physics().dt), o.out.c_str());
+  std::fflush(stdout);
   std::vector<double> draw_ms, particles_ms, read_ms;
   int written = 0;
   bool gif_failed = false;
-  for (int frame = 0; frame < o.frames && !g_interrupted; ++frame) {
-    if (frame > 0 && !demo.advance()) break;
+  const auto film_start = std::chrono::steady_clock::now();
+  for (int frame = 0; frame < plan.frames && !g_interrupted; ++frame) {
+    if (frame > 0 && !demo.advance(plan.steps_per_frame)) break;
     const auto t0 = std::chrono::steady_clock::now();
-    particles_ms.push_back(renderer.draw(
-        *demo.sim, view,
-        panel_lines(*demo.sim, 0.0, demo.recent_step_ms(), rocking_amplitude_deg(*demo.sim), rocking_period(*demo.sim))));
+    particles_ms.push_back(renderer.draw(*demo.sim, view,
+                                         panel_lines(*demo.sim, 0.0, demo.recent_step_ms(), 0.0,
+                                                     rocking_amplitude_deg(*demo.sim), rocking_period(*demo.sim))));
     draw_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     read_ms.push_back(renderer.last_read_ms());
+    if (stats) {
+      const std::array<double, 2> centre = small_centre(*demo.sim);
+      std::fprintf(stats, "%d,%.6f,%.4f,%.6f,%.6f\n", frame, demo.sim->time(), tank_angle_deg(*demo.sim), centre[0],
+                   centre[1]);
+    }
     char name[64];
     std::snprintf(name, sizeof name, "/frame_%05d.png", frame);
     if (IMG_SavePNG(surface, (o.out + name).c_str()) != 0) {
@@ -136,9 +202,21 @@ int run_headless(Demo& demo) {
       gif_failed = true;
       break;
     }
+    if ((frame + 1) % 10 == 0 && frame + 1 < plan.frames) {
+      const double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - film_start).count();
+      std::printf("wavemachine: frame %d of %d, t = %.2f s, %.0f s so far, about %.0f s to go\n", frame + 1,
+                  plan.frames, demo.sim->time(), spent, spent / double(frame + 1) * double(plan.frames - frame - 1));
+      std::fflush(stdout);
+    }
   }
-  std::printf("wavemachine: wrote %d frames to %s (%d steps a frame, t = %.3f s)\n", written, o.out.c_str(),
-              o.steps_per_frame, demo.sim->time());
+  bool stats_failed = false;
+  if (stats && (std::fflush(stats) != 0 || std::ferror(stats) || std::fclose(stats) != 0)) {
+    std::fprintf(stderr, "wavemachine: cannot write --stats %s: %s\n", o.stats.c_str(), std::strerror(errno));
+    stats_failed = true;
+  }
+  std::printf("wavemachine: wrote %d frames to %s (%d steps a frame, t = %.3f s, %.1f s of wall time)\n", written,
+              o.out.c_str(), plan.steps_per_frame, demo.sim->time(),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - film_start).count());
   if (o.bench) {
     std::printf("wavemachine: drawing %zu particles %.3f ms a frame (of which %.3f ms reading them back), the "
                 "whole frame with the panel %.3f ms, a simulation step %.3f ms (medians)\n",
@@ -157,7 +235,7 @@ int run_headless(Demo& demo) {
   if (font) TTF_CloseFont(font);
   SDL_DestroyRenderer(sdl_renderer);
   SDL_FreeSurface(surface);
-  return written > 0 && !gif_failed ? 0 : 1;
+  return written == plan.frames && !gif_failed && !stats_failed ? 0 : 1;
 }
 
 // Saves the frame the renderer has drawn (before it is presented: the back
@@ -187,7 +265,7 @@ int run_window(Demo& demo, SDL_Window* window) {
   int screenshots = 0;
   std::vector<Span> last_spans;
   auto last = std::chrono::steady_clock::now();
-  double fps = 0.0;
+  double fps = 0.0, other_s = 0.0;  // the last frame's wall time besides the simulation's
   while (!controls.quit() && !g_interrupted) {
     int w = 0, h = 0;
     SDL_GetRendererOutputSize(sdl_renderer, &w, &h);
@@ -199,12 +277,16 @@ int run_window(Demo& demo, SDL_Window* window) {
       controls.handle(e, view,
                       {window_w > 0 ? float(w) / float(window_w) : 1.0f, window_h > 0 ? float(h) / float(window_h) : 1.0f});
     }
-    const float amplitude = controls.advance_frame();
     const auto now = std::chrono::steady_clock::now();
-    const double dt = std::chrono::duration<double>(now - last).count();
+    const double elapsed = std::chrono::duration<double>(now - last).count();
     last = now;
-    fps = 0.9 * fps + 0.1 * (dt > 0 ? 1.0 / dt : 0.0);
-    renderer.draw(*demo.sim, view, panel_lines(*demo.sim, fps, demo.recent_step_ms(), amplitude, controls.period()));
+    fps = 0.9 * fps + 0.1 * (elapsed > 0 ? 1.0 / elapsed : 0.0);
+    // The simulation gets what the frame budget leaves after the drawing.
+    const float amplitude = controls.advance_frame(elapsed, std::max(kMinStepBudget, kFrameBudget - other_s));
+    const auto drawn = std::chrono::steady_clock::now();
+    renderer.draw(*demo.sim, view,
+                  panel_lines(*demo.sim, fps, demo.recent_step_ms(), controls.realtime_ratio(), amplitude,
+                              controls.period()));
     if (controls.timeline()) {
       std::vector<Span> spans = Trace::instance().collect();
       if (!spans.empty()) {  // keep the last step's (kept while paused)
@@ -216,6 +298,7 @@ int run_window(Demo& demo, SDL_Window* window) {
     }
     if (controls.take_screenshot()) save_screenshot(sdl_renderer, w, h, ++screenshots);
     SDL_RenderPresent(sdl_renderer);
+    other_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - drawn).count();
   }
   if (font) TTF_CloseFont(font);
   SDL_DestroyRenderer(sdl_renderer);
@@ -229,7 +312,7 @@ int main(int argc, char** argv) {
   if (const std::optional<int> status = parse_options(argc, argv, demo.options)) return *status;
   std::signal(SIGINT, on_sigint);
   try {
-    demo.scene = load_scene(demo.options.scene);
+    demo.scene = load_demo_scene(demo.options.scene, demo.options.count);
     demo.start(demo.scene);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "wavemachine: error: %s\n", e.what());

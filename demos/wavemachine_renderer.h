@@ -68,7 +68,9 @@ class Renderer {
 // DejaVu Sans at 14 px, or null (said on stderr): the panel then has no text.
 TTF_Font* open_font();
 
-// The panel: modes, counts, ms per phase of the last step, frame rate.
-std::vector<std::string> panel_lines(Simulation& sim, double fps, double step_ms, float amplitude_deg, float period);
+// The panel: modes, counts, ms per phase of the last step, frame rate, the
+// simulated seconds per wall second.
+std::vector<std::string> panel_lines(Simulation& sim, double fps, double step_ms, double realtime_ratio,
+                                     float amplitude_deg, float period);
 
 }  // namespace hetsim::demo

@@ -421,7 +421,7 @@ Scene parse_scene(const std::string& json_text, const std::string& source_name) 
   return SceneReader(source_name).read(root);
 }
 
-Scene load_scene(const std::string& path) {
+std::string read_scene_file(const std::string& path) {
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (!file) throw SceneError(path, "", "", std::string("cannot open the scene file: ") + std::strerror(errno));
   std::string text;
@@ -431,7 +431,9 @@ Scene load_scene(const std::string& path) {
   int read_error = std::ferror(file) ? errno : 0;
   std::fclose(file);
   if (read_error) throw SceneError(path, "", "", std::string("cannot read the scene file: ") + std::strerror(read_error));
-  return parse_scene(text, path);
+  return text;
 }
+
+Scene load_scene(const std::string& path) { return parse_scene(read_scene_file(path), path); }
 
 }  // namespace hetsim

@@ -110,6 +110,8 @@ struct Scene {
 // Reads and validates a scene. Throws SceneError naming the file, the field
 // and the value for any bad input; nothing is returned half-built.
 Scene load_scene(const std::string& path);
+// The file's text. Throws SceneError naming the file when it cannot be read.
+std::string read_scene_file(const std::string& path);
 Scene parse_scene(const std::string& json_text, const std::string& source_name);
 
 }  // namespace hetsim

@@ -1,11 +1,17 @@
 // The wave machine demo, headless: it renders frames that are not blank, and
-// in which the particles moved, and an animated GIF of them.
+// in which the particles moved, and an animated GIF of them; and over one
+// rocking period of the default fluid scene the liquid sloshes with the tank.
 #include <SDL.h>
 #include <SDL_image.h>
 #include <gif_lib.h>
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <cstring>
 #include <vector>
 #include <filesystem>
@@ -108,6 +114,118 @@ TEST(WavemachineDemo, NoDisplayFallsBackToHeadlessAndSaysSo) {
   const std::size_t n = std::fread(buffer, 1, sizeof buffer - 1, f);
   std::fclose(f);
   EXPECT_NE(std::string(buffer, n).find("no display"), std::string::npos) << buffer;
+}
+
+// The liquid's cross-section at rest in the tank tilted by `angle` (rad):
+// the tank [-3, 3] x [-1.5, 1.5] (scenes/wavemachine_live.json), rotated
+// about the origin, cut by the level surface that leaves `area` below it.
+// Returns the centroid in the tank's frame: the quasi-static (level
+// surface) response a slow rocking would give.
+std::array<double, 2> level_liquid_centroid(double angle, double area) {
+  using P = std::array<double, 2>;
+  const double c = std::cos(angle), s = std::sin(angle);
+  const P tank[4] = {{-3, -1.5}, {3, -1.5}, {3, 1.5}, {-3, 1.5}};
+  auto below = [&](double level, double* out_area) {  // world y < level, clipped (Sutherland-Hodgman), in the tank frame
+    std::vector<P> poly;
+    for (int k = 0; k < 4; ++k) {
+      const P a = tank[k], b = tank[(k + 1) % 4];
+      const double ya = a[0] * s + a[1] * c - level, yb = b[0] * s + b[1] * c - level;  // world y - level
+      if (ya < 0) poly.push_back(a);
+      if ((ya < 0) != (yb < 0)) {
+        const double t = ya / (ya - yb);
+        poly.push_back({a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])});
+      }
+    }
+    double twice = 0, cx = 0, cy = 0;
+    for (std::size_t k = 0; k < poly.size(); ++k) {
+      const P a = poly[k], b = poly[(k + 1) % poly.size()];
+      const double cross = a[0] * b[1] - b[0] * a[1];
+      twice += cross;
+      cx += (a[0] + b[0]) * cross;
+      cy += (a[1] + b[1]) * cross;
+    }
+    *out_area = 0.5 * twice;
+    return twice != 0 ? P{cx / (3 * twice), cy / (3 * twice)} : P{0, 0};
+  };
+  double lo = -3.5, hi = 3.5, a = 0;
+  P centroid{0, 0};
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    centroid = below(mid, &a);
+    (a < area ? lo : hi) = mid;
+  }
+  return centroid;
+}
+
+TEST(WavemachineDemo, TheLiquidSloshesWithTheTankOverOnePeriod) {
+  // The default scene (the fluid wave machine: liquid, 64 large particles,
+  // five bodies; +-15 deg every 4 s) at 2,000 liquid particles, headless over
+  // one rocking period, frames and a stats line per frame written.
+  const std::string dir = ::testing::TempDir() + "hetsim_demo_waves", stats = dir + "/stats.csv";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string command = std::string(HETSIM_WAVEMACHINE) + " --headless --mode cpu --count 2000 --seconds 4 " +
+                              "--size 320x180 --out " + dir + " --stats " + stats + " > " + dir + ".log 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command << " (see " << dir << ".log)";
+  // 0.04 s apart over 4 s, and the initial state.
+  EXPECT_TRUE(std::filesystem::exists(dir + "/frame_00100.png"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/wavemachine.gif"));
+
+  // The centre of mass in the tank's frame, x_t(t), fitted over the period
+  // by c + a sin(wt) + b cos(wt) (least squares).
+  std::ifstream in(stats);
+  std::string line;
+  std::getline(in, line);  // header
+  const double omega = 2.0 * M_PI / 4.0;
+  double m[3][3] = {}, v[3] = {};
+  int rows = 0;
+  double last_time = 0.0;
+  while (std::getline(in, line)) {
+    double frame, t, angle_deg, x, y;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &frame, &t, &angle_deg, &x, &y), 5) << line;
+    EXPECT_NEAR(angle_deg, 15.0 * std::sin(omega * t), 1e-2) << "the tank's angle at t = " << t;
+    last_time = t;
+    if (t > 4.0) continue;  // the fit covers one period
+    const double a = angle_deg * M_PI / 180.0, xt = x * std::cos(a) + y * std::sin(a);
+    const double f[3] = {1.0, std::sin(omega * t), std::cos(omega * t)};
+    for (int i = 0; i < 3; ++i) {
+      v[i] += f[i] * xt;
+      for (int j = 0; j < 3; ++j) m[i][j] += f[i] * f[j];
+    }
+    ++rows;
+  }
+  EXPECT_GE(last_time, 4.0) << "the film covers less than one period";
+  ASSERT_GE(rows, 100);
+  for (int i = 0; i < 3; ++i)  // Gaussian elimination, 3x3
+    for (int j = i + 1; j < 3; ++j) {
+      const double r = m[j][i] / m[i][i];
+      for (int k = 0; k < 3; ++k) m[j][k] -= r * m[i][k];
+      v[j] -= r * v[i];
+    }
+  double coef[3];
+  for (int i = 2; i >= 0; --i) {
+    coef[i] = v[i];
+    for (int k = i + 1; k < 3; ++k) coef[i] -= m[i][k] * coef[k];
+    coef[i] /= m[i][i];
+  }
+  // The quasi-static response to +15 deg (the right end up) puts the liquid
+  // at the left: x_t = -X sin(wt), X from the level surface (a wedge of
+  // 2,000 x spacing^2 = 2.45 m^2). Written as -R sin(wt - lag): a frozen bed
+  // has R = 0; a liquid forced at 4 s, above its first sloshing mode (about
+  // 5.5 s at this depth), lags, and starting from rest it has had one
+  // period to build up.
+  const double spacing = 0.02858 * std::sqrt(3000.0 / 2000.0);
+  const double quasi_static = -level_liquid_centroid(15.0 * M_PI / 180.0, 2000.0 * spacing * spacing)[0];
+  const double amplitude = std::hypot(coef[1], coef[2]);
+  const double lag_deg = std::atan2(coef[2], -coef[1]) * 180.0 / M_PI;
+  std::printf("the liquid's centre in the tank's frame: amplitude %.3f m (quasi-static %.3f m), lag %.1f deg\n",
+              amplitude, quasi_static, lag_deg);
+  EXPECT_GT(quasi_static, 1.0);  // the wedge's centroid: about 1.57 m from the middle
+  // At least a quarter of the quasi-static swing; the liquid goes to the low
+  // end after the tilt, never ahead of it nor against it.
+  EXPECT_GT(amplitude, 0.25 * quasi_static) << "the liquid does not slosh";
+  EXPECT_GT(lag_deg, 0.0);
+  EXPECT_LT(lag_deg, 150.0);
 }
 
 }  // namespace
