@@ -34,6 +34,7 @@
 #include "demos/gif_writer.h"
 #include "demos/wavemachine_controls.h"
 #include "demos/wavemachine_renderer.h"
+#include "host/cl_runtime.h"
 #include "host/trace.h"
 
 using namespace hetsim;
@@ -103,7 +104,8 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
                  "simulation steps between frames (default: 0.04 s simulated headless, real time in a window)")
       ->type_name("K")
       ->check(cli::whole_number(1, 1000000));
-  cli::add_enum(app, "--mode", o.mode, "the execution mode, as in hetsim run");
+  CLI::Option* mode = cli::add_enum(app, "--mode", o.mode,
+                                    "the execution mode, as in hetsim run (default: hetero on a GPU, else cpu)");
   cli::add_enum(app, "--memory", o.memory, "the hetero mode's memory, as in hetsim run");
   const CLI::Validator size_check(
       [](std::string& text) -> std::string {
@@ -120,7 +122,27 @@ std::optional<int> parse_options(int argc, char** argv, Options& o) {
       ->check(size_check)
       ->default_str(std::to_string(o.width) + "x" + std::to_string(o.height));
   app.add_flag("--bench", o.bench, "headless: print the drawing's cost against the step's");
-  return cli::parse(app, argc, argv);
+  const std::optional<int> status = cli::parse(app, argc, argv);
+  o.mode_given = mode->count() > 0;
+  return status;
+}
+
+// Without --mode: hetero where the OpenCL device is a GPU; on a CPU device
+// (PoCL) the device and the pool share the same cores and the cpu mode is
+// the faster (docs/performance.md), and without any device it is the one
+// that runs.
+void choose_mode(Options& o) {
+  if (o.mode_given) return;
+  std::string why;
+  try {
+    const DeviceInfo device = select_device("");
+    o.mode = device.type == "gpu" ? Mode::hetero : Mode::cpu;
+    why = "the OpenCL device, " + device.name + ", is a " + device.type;
+  } catch (const std::exception& e) {
+    o.mode = Mode::cpu;
+    why = "no OpenCL device";
+  }
+  std::printf("wavemachine: mode %s (%s; --mode chooses)\n", name_of(o.mode), why.c_str());
 }
 
 // How many frames, how many steps apart: --frames and --steps-per-frame
@@ -312,6 +334,7 @@ int main(int argc, char** argv) {
   if (const std::optional<int> status = parse_options(argc, argv, demo.options)) return *status;
   std::signal(SIGINT, on_sigint);
   try {
+    choose_mode(demo.options);
     demo.scene = load_demo_scene(demo.options.scene, demo.options.count);
     demo.start(demo.scene);
   } catch (const std::exception& e) {

@@ -28,6 +28,7 @@ struct Options {
   std::string out = "wavemachine-frames";
   std::string stats;  // headless: a CSV line per frame (time, tank angle, the small particles' centre)
   Mode mode = Mode::hetero;
+  bool mode_given = false;  // --mode was given (else main chooses by the device)
   MemoryMode memory = MemoryMode::shared;
   int width = 1280, height = 720;
   bool bench = false;
