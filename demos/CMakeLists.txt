@@ -4,6 +4,10 @@ find_package(SDL2_ttf REQUIRED)
 find_package(GIF REQUIRED)                # the headless run's animated GIF
 find_package(CLI11 CONFIG REQUIRED)       # the command line (header-only)
 
+# The panel's changes to a scene, apart from ImGui (the demo's tests call them).
+add_library(wavemachine_scene_edits STATIC wavemachine_scene_edits.cpp)
+target_link_libraries(wavemachine_scene_edits PUBLIC hetsim_apps PRIVATE hetsim_options)
+
 # The app (main, headless and window loops), its state and controls, its
 # drawing, and the GIF writer.
 add_executable(wavemachine wavemachine.cpp wavemachine_controls.cpp wavemachine_renderer.cpp gif_writer.cpp)
