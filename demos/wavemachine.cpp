@@ -33,6 +33,7 @@
 #include "apps/output.h"
 #include "demos/gif_writer.h"
 #include "demos/wavemachine_controls.h"
+#include "demos/wavemachine_panel.h"
 #include "demos/wavemachine_renderer.h"
 #include "host/trace.h"
 
@@ -262,6 +263,12 @@ int run_window(Demo& demo, SDL_Window* window) {
   TTF_Font* font = open_font();
   Renderer renderer(sdl_renderer, font);
   Controls controls(demo);
+  std::unique_ptr<Panel> panel;  // without it, the text panel
+  try {
+    panel = std::make_unique<Panel>(window, sdl_renderer);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "wavemachine: %s: the text panel instead\n", e.what());
+  }
   int screenshots = 0;
   std::vector<Span> last_spans;
   auto last = std::chrono::steady_clock::now();
@@ -271,6 +278,7 @@ int run_window(Demo& demo, SDL_Window* window) {
     SDL_GetRendererOutputSize(sdl_renderer, &w, &h);
     const View view(demo.scene, w, h);
     for (SDL_Event e; SDL_PollEvent(&e);) {
+      if (panel && panel->handle(e)) continue;  // the panel's: over it or typing into it
       // The window's points may not be the renderer's pixels (high DPI).
       int window_w = 0, window_h = 0;
       SDL_GetWindowSize(window, &window_w, &window_h);
@@ -284,9 +292,11 @@ int run_window(Demo& demo, SDL_Window* window) {
     // The simulation gets what the frame budget leaves after the drawing.
     const float amplitude = controls.advance_frame(elapsed, std::max(kMinStepBudget, kFrameBudget - other_s));
     const auto drawn = std::chrono::steady_clock::now();
+    // The ImGui panel shows the figures of the text panel (kept for headless frames).
     renderer.draw(*demo.sim, view,
-                  panel_lines(*demo.sim, fps, demo.recent_step_ms(), controls.realtime_ratio(), amplitude,
-                              controls.period()));
+                  panel ? std::vector<std::string>{}
+                        : panel_lines(*demo.sim, fps, demo.recent_step_ms(), controls.realtime_ratio(), amplitude,
+                                      controls.period()));
     if (controls.timeline()) {
       std::vector<Span> spans = Trace::instance().collect();
       if (!spans.empty()) {  // keep the last step's (kept while paused)
@@ -296,10 +306,12 @@ int run_window(Demo& demo, SDL_Window* window) {
       }
       renderer.draw_timeline(last_spans, Trace::instance().tracks(), demo.last_step_start_ns, demo.last_step_end_ns, view);
     }
+    if (panel) panel->draw(demo, controls, fps);
     if (controls.take_screenshot()) save_screenshot(sdl_renderer, w, h, ++screenshots);
     SDL_RenderPresent(sdl_renderer);
     other_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - drawn).count();
   }
+  panel.reset();  // before its renderer
   if (font) TTF_CloseFont(font);
   SDL_DestroyRenderer(sdl_renderer);
   return 0;

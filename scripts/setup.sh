@@ -7,7 +7,7 @@ packages=(
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   libtbb-dev nlohmann-json3-dev libgtest-dev libbox2d-dev
   fonts-dejavu-core
-  libsdl2-dev libsdl2-image-dev libsdl2-ttf-dev
+  libsdl2-dev libsdl2-image-dev libsdl2-ttf-dev libimgui-dev
   libcli11-dev librsvg2-dev libcairo2-dev libgif-dev
 )
 missing=()
