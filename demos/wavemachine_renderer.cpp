@@ -43,15 +43,6 @@ void add_phase_lines(const StepProfile& profile, std::vector<std::string>& lines
 
 }  // namespace
 
-View::View(const Scene& scene, int w, int h) : width(float(w)), height(float(h)) {
-  const float dw = scene.domain_max[0] - scene.domain_min[0], dh = scene.domain_max[1] - scene.domain_min[1];
-  // The tank's reach, not the whole square domain: the domain's width
-  // against the window's width, its middle third in height.
-  scale = std::min(float(w) / dw, float(h) / (dh * 0.62f));
-  cx = 0.5f * (scene.domain_min[0] + scene.domain_max[0]);
-  cy = 0.5f * (scene.domain_min[1] + scene.domain_max[1]);
-}
-
 Renderer::~Renderer() {
   if (texture_) SDL_DestroyTexture(texture_);
 }

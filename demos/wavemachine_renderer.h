@@ -11,20 +11,11 @@
 #include <string>
 #include <vector>
 
+#include "demos/view.h"
 #include "hetsim/simulation.h"
 #include "host/trace.h"
 
 namespace hetsim::demo {
-
-// World-to-pixel mapping: the scene's domain fitted into the picture.
-struct View {
-  float scale, cx, cy, width, height;
-  View(const Scene& scene, int w, int h);
-  float x(float wx) const { return 0.5f * width + (wx - cx) * scale; }
-  float y(float wy) const { return 0.5f * height - (wy - cy) * scale; }
-  float wx(float px) const { return (px - 0.5f * width) / scale + cx; }
-  float wy(float py) const { return (0.5f * height - py) / scale + cy; }
-};
 
 // The mouse's stirring disk, in metres.
 constexpr float kStirRadius = 0.06f;
