@@ -73,6 +73,11 @@ if(TARGET wavemachine)
     HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HETSIM_WAVEMACHINE="$<TARGET_FILE:wavemachine>")
   add_dependencies(demo_tests wavemachine)
   hetsim_discover(demo_tests demo "*" "demo;device" 300)
+
+  # The demo's water layer on its own: pixels from particles, no SDL.
+  add_executable(water_tests test_water.cpp)
+  target_link_libraries(water_tests PRIVATE hetsim_water hetsim_options GTest::gtest_main)
+  hetsim_discover(water_tests water "*" unit 60)
 endif()
 
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${HETSIM_LABEL_SCRIPT})
