@@ -12,13 +12,14 @@ namespace {
 
 constexpr std::size_t kRowGrain = 16;  // rows a task: tens of tasks at 720 rows, each long enough to pay
 constexpr int kBandRows = 16;           // the splat's rows a task
-// A splat under 2.5 cells across its radius aliases: a lattice of
-// particles a non-whole number of cells apart beats into stripes some 10%
-// deep, which the blur cannot take out without blurring the surface too.
+// A splat reaching fewer cells aliases: a lattice of particles a non-whole
+// number of cells apart beats into stripes (measured: 10% deep at a reach
+// of 1.2 cells, 1% at 2, none at 2.5), which the blur cannot take out
+// without blurring the surface too.
 constexpr float kMinReachCells = 2.5f;
 
-// Beer-Lambert by table: exp() per channel per pixel would cost more than
-// the rest of the shading. Steps of 1/64 layer are finer than a colour step.
+// Beer-Lambert by table, no exp() per pixel. Steps of 1/64 layer are finer
+// than a colour step.
 constexpr float kTableStepsPerLayer = 64.0f;
 constexpr float kTableLayers = 16.0f;  // thicker than this shades as this
 
@@ -280,7 +281,7 @@ void WaterLayer::shade(PixelBuffer target) {
         const float inside = excess / std::max(std::sqrt(slope2), 1e-4f);
         const float coverage = std::clamp(inside + 0.5f, 0.0f, 1.0f);
         if (coverage <= 0.0f) continue;
-        const float line = std::clamp(s.surface_width + 0.5f - inside, 0.0f, 1.0f);
+        const float line = s.surface_width > 0.0f ? std::clamp(s.surface_width + 0.5f - inside, 0.0f, 1.0f) : 0.0f;
         row[x] = shade_pixel(pixel, tint_[step], line, coverage);
       }
     }

@@ -29,7 +29,7 @@ struct WaterStyle {
   std::array<float, 3> deep_colour{10.0f, 45.0f, 95.0f};  // what the light scattered inside tends to
   float scattering = 0.12f;                     // per layer, towards deep_colour
   std::array<float, 3> surface_colour{175.0f, 230.0f, 255.0f};
-  float surface_width = 2.0f;                   // px
+  float surface_width = 2.0f;                   // px; 0: no line
   float splat_radii = 2.0f;                     // the splat's reach, in particle radii (at least 2.5 px)
   float blur_spacings = 0.8f;                   // the Gaussian's sigma, in particle spacings (at least 1 px)
 };

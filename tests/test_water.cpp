@@ -4,6 +4,7 @@
 // several pixels, a coarser field).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdint>
 #include <cmath>
 #include <cstdio>
@@ -49,9 +50,9 @@ struct Picture {
   std::uint32_t at(int x, int y) const { return pixels[std::size_t(y) * kWidth + std::size_t(x)]; }
 };
 
-Picture draw(const std::vector<ParticleRecord>& particles, float scale) {
+Picture draw(const std::vector<ParticleRecord>& particles, float scale, WaterStyle style = {}) {
   Picture picture;
-  WaterLayer water;
+  WaterLayer water(style);
   water.draw(particles, pixel_view(scale), picture.buffer());
   return picture;
 }
@@ -88,19 +89,26 @@ TEST_P(WaterAtScale, ABlockIsWaterInsideBackgroundOutsideAndLinedBrightAtItsEdge
   for (int y = 0; y < kHeight; ++y) EXPECT_EQ(picture.at(40 - reach, y), kBackground) << "left of the block, y " << y;
 
   // The top surface: each column down from the background meets, within a
-  // few pixels of the block's edge, a line brighter than the interior, then
-  // the interior.
+  // few pixels of the block's edge, a line brighter than the interior, and
+  // than the same edge drawn without a line (whose anti-aliasing and thin
+  // water are lighter too), then the interior.
+  WaterStyle unlined;
+  unlined.surface_width = 0.0f;
+  const Picture plain = draw(particles, kScale, unlined);
+  // The first pixel that is not background (the anti-aliased edge, nearly
+  // background), and the brightest of the two below it.
+  const auto top_edge = [](const Picture& p, int x) {
+    int first = 30;
+    while (first < 70 && p.at(x, first) == kBackground) ++first;
+    return std::array<int, 2>{first, std::max(rgb(p.at(x, first + 1)).sum(), rgb(p.at(x, first + 2)).sum())};
+  };
   const int depth = int(3.0f * std::max(1.0f, 1.6f * radius_px)) + 4;  // past the blur's reach
   for (int x = 60; x < 140; ++x) {
-    int first = -1, brightest = 0;
-    for (int y = 30; y < 70; ++y) {
-      if (picture.at(x, y) == kBackground) continue;
-      if (first < 0) first = y;
-      if (y - first < 3) brightest = std::max(brightest, rgb(picture.at(x, y)).sum());
-    }
+    const auto [first, brightest] = top_edge(picture, x);
     ASSERT_GE(first, 50 - 4) << "column " << x;
     ASSERT_LE(first, 50 + 4) << "column " << x;
     EXPECT_GT(brightest, inside.sum() + 90) << "no bright surface line in column " << x;
+    EXPECT_GT(brightest, top_edge(plain, x)[1] + 40) << "the line does not brighten the edge in column " << x;
     EXPECT_LE(std::abs(rgb(picture.at(x, first + depth)).sum() - inside.sum()), kGrain) << "column " << x;
   }
 }
