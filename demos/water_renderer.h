@@ -24,7 +24,7 @@ struct PixelBuffer {
 // The look. Thickness is in rest layers: a block of liquid at the fluid's
 // spacing (two particle radii) is 1 deep everywhere inside.
 struct WaterStyle {
-  float threshold = 0.4f;                       // thickness at the surface
+  float threshold = 0.5f;                       // thickness at the surface: half a layer, where a block's mass ends
   std::array<float, 3> absorption{1.3f, 0.55f, 0.16f};  // Beer-Lambert sigma per layer, R G B: red goes first
   std::array<float, 3> deep_colour{10.0f, 45.0f, 95.0f};  // what the light scattered inside tends to
   float scattering = 0.12f;                     // per layer, towards deep_colour

@@ -4,7 +4,6 @@
 // several pixels, a coarser field).
 #include <gtest/gtest.h>
 
-#include <array>
 #include <cstdint>
 #include <cmath>
 #include <cstdio>
@@ -90,25 +89,25 @@ TEST_P(WaterAtScale, ABlockIsWaterInsideBackgroundOutsideAndLinedBrightAtItsEdge
 
   // The top surface: each column down from the background meets, within a
   // few pixels of the block's edge, a line brighter than the interior, and
-  // than the same edge drawn without a line (whose anti-aliasing and thin
-  // water are lighter too), then the interior.
+  // brighter than the same edge drawn without a line (whose anti-aliasing
+  // and thin water are light too), then the interior.
   WaterStyle unlined;
   unlined.surface_width = 0.0f;
   const Picture plain = draw(particles, kScale, unlined);
-  // The first pixel that is not background (the anti-aliased edge, nearly
-  // background), and the brightest of the two below it.
-  const auto top_edge = [](const Picture& p, int x) {
-    int first = 30;
-    while (first < 70 && p.at(x, first) == kBackground) ++first;
-    return std::array<int, 2>{first, std::max(rgb(p.at(x, first + 1)).sum(), rgb(p.at(x, first + 2)).sum())};
-  };
   const int depth = int(3.0f * std::max(1.0f, 1.6f * radius_px)) + 4;  // past the blur's reach
   for (int x = 60; x < 140; ++x) {
-    const auto [first, brightest] = top_edge(picture, x);
+    int first = 30;
+    while (first < 70 && picture.at(x, first) == kBackground) ++first;
     ASSERT_GE(first, 50 - 4) << "column " << x;
     ASSERT_LE(first, 50 + 4) << "column " << x;
+    int brightest = 0, lined_sum = 0, plain_sum = 0;
+    for (int y = first; y < first + 3; ++y) {
+      brightest = std::max(brightest, rgb(picture.at(x, y)).sum());
+      lined_sum += rgb(picture.at(x, y)).sum();
+      plain_sum += rgb(plain.at(x, y)).sum();
+    }
     EXPECT_GT(brightest, inside.sum() + 90) << "no bright surface line in column " << x;
-    EXPECT_GT(brightest, top_edge(plain, x)[1] + 40) << "the line does not brighten the edge in column " << x;
+    EXPECT_GT(lined_sum, plain_sum + 100) << "the line does not brighten the edge in column " << x;
     EXPECT_LE(std::abs(rgb(picture.at(x, first + depth)).sum() - inside.sum()), kGrain) << "column " << x;
   }
 }
