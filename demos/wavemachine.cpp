@@ -111,7 +111,7 @@ int run_headless(Demo& demo) {
   TTF_Font* font = open_font();
   Renderer renderer(sdl_renderer, font, surface);
   const View view(demo.scene, o.width, o.height);
-  std::vector<double> draw_ms, particles_ms, read_ms;
+  std::vector<double> draw_ms, particles_ms, read_ms, water_ms;
   int written = 0;
   bool gif_failed = false;
   for (int frame = 0; frame < o.frames && !g_interrupted; ++frame) {
@@ -122,6 +122,7 @@ int run_headless(Demo& demo) {
         panel_lines(*demo.sim, 0.0, demo.recent_step_ms(), rocking_amplitude_deg(*demo.sim), rocking_period(*demo.sim))));
     draw_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     read_ms.push_back(renderer.last_read_ms());
+    water_ms.push_back(renderer.last_water_ms());
     char name[64];
     std::snprintf(name, sizeof name, "/frame_%05d.png", frame);
     if (IMG_SavePNG(surface, (o.out + name).c_str()) != 0) {
@@ -140,10 +141,10 @@ int run_headless(Demo& demo) {
   std::printf("wavemachine: wrote %d frames to %s (%d steps a frame, t = %.3f s)\n", written, o.out.c_str(),
               o.steps_per_frame, demo.sim->time());
   if (o.bench) {
-    std::printf("wavemachine: drawing %zu particles %.3f ms a frame (of which %.3f ms reading them back), the "
-                "whole frame with the panel %.3f ms, a simulation step %.3f ms (medians)\n",
+    std::printf("wavemachine: drawing %zu particles %.3f ms a frame (of which %.3f ms reading them back, %.3f ms "
+                "the water layer), the whole frame with the panel %.3f ms, a simulation step %.3f ms (medians)\n",
                 demo.sim->particles().size(), percentiles(particles_ms).median, percentiles(read_ms).median,
-                percentiles(draw_ms).median, percentiles(demo.step_ms).median);
+                percentiles(water_ms).median, percentiles(draw_ms).median, percentiles(demo.step_ms).median);
   }
   if (!gif_failed) {
     try {

@@ -72,7 +72,15 @@ double Renderer::draw(Simulation& sim, const View& view, const std::vector<std::
   const auto read_start = std::chrono::steady_clock::now();
   const std::vector<ParticleRecord>& particles = sim.particles();  // from the device where they live there
   last_read_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - read_start).count();
+  const bool as_water = water_ && sim.scene().fluid.has_value();
+  last_water_ms_ = 0.0;
+  if (as_water) {
+    const auto water_start = std::chrono::steady_clock::now();
+    water_layer_.draw(particles, view, PixelBuffer{pixels, pitch, w, h});
+    last_water_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - water_start).count();
+  }
   for (const ParticleRecord& p : particles) {
+    if (as_water && p.group == Group::small) continue;
     const std::uint32_t colour = p.group == Group::small ? 0xffdc6428u : (p.id % 2 ? 0xff2d32d7u : 0xff46a028u);
     disk(pixels, pitch, view.x(p.x), view.y(p.y), std::max(1.0f, p.radius * view.scale), colour, w, h);
   }

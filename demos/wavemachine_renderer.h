@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "demos/view.h"
+#include "demos/water_renderer.h"
 #include "hetsim/simulation.h"
 #include "host/trace.h"
 
@@ -21,8 +22,9 @@ namespace hetsim::demo {
 constexpr float kStirRadius = 0.06f;
 
 // Draws the particles into a pixel buffer (a splat per disk: 50,000 small
-// particles a frame cost far less than a step), then the walls and the
-// panel with SDL on top.
+// particles a frame cost far less than a step), a liquid's small particles
+// as water (water_renderer.h) with the large ones over it, then the walls,
+// the bodies and the panel with SDL on top.
 class Renderer {
  public:
   // target: headless, the surface the software renderer draws on; the
@@ -34,10 +36,17 @@ class Renderer {
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  // Returns the ms spent on the particles (splat, upload, copy).
+  // Returns the ms spent on the particles (splat, water, upload, copy).
   double draw(Simulation& sim, const View& view, const std::vector<std::string>& panel);
   // The ms of draw()'s reading the particles back.
   double last_read_ms() const { return last_read_ms_; }
+  // The ms of draw()'s water layer (0 when the small particles were disks).
+  double last_water_ms() const { return last_water_ms_; }
+
+  // Whether a fluid scene's small particles are drawn as water (the
+  // default) or as disks. Grains are always disks.
+  void set_water(bool on) { water_ = on; }
+  bool water() const { return water_; }
 
   // The last step's spans, a row per thread, over the step's wall time.
   void draw_timeline(const std::vector<Span>& spans, const std::vector<std::string>& tracks, std::int64_t t0,
@@ -53,7 +62,9 @@ class Renderer {
   SDL_Surface* target_;
   SDL_Texture* texture_ = nullptr;
   int texture_w_ = 0, texture_h_ = 0;
-  double last_read_ms_ = 0.0;
+  double last_read_ms_ = 0.0, last_water_ms_ = 0.0;
+  bool water_ = true;
+  WaterLayer water_layer_;
 };
 
 // DejaVu Sans at 14 px, or null (said on stderr): the panel then has no text.
