@@ -81,6 +81,7 @@ void WaterLayer::splat(const std::vector<ParticleRecord>& particles, const View&
   field_w_ = (x1 - x0_ + cell_ - 1) / cell_;
   field_h_ = (y1 - y0_ + cell_ - 1) / cell_;
   field_.assign(std::size_t(field_w_) * std::size_t(field_h_), 0.0f);
+  blurred_spans_.assign(std::size_t(field_h_), {0, field_w_});  // whole rows until blur() narrows them
 
   // In cells, cell centres at integers; the rows each centre reaches.
   const float reach = reach_px / float(cell_), inv_reach2 = 1.0f / (reach * reach);
@@ -88,9 +89,14 @@ void WaterLayer::splat(const std::vector<ParticleRecord>& particles, const View&
     c[0] = (c[0] - float(x0_)) / float(cell_) - 0.5f;
     c[1] = (c[1] - float(y0_)) / float(cell_) - 0.5f;
   }
-  // A footprint: the cell centres within the reach, one to two reaches across.
-  const auto first_cell = [&](float u) { return int(std::ceil(u - reach)); };
-  const auto last_cell = [&](float u) { return int(std::floor(u + reach)); };
+  // A footprint: the cell centres within the reach. Centres lie within a
+  // reach of the field, so u - reach + kShift > 0 and int() is floor();
+  // std::floor and std::ceil are library calls on baseline x86-64, a tenth
+  // of the splat's time. Where rounding moves a bound by one, the cell
+  // there is a reach away and weighs 0.
+  constexpr float kShift = 4.0f * kMinReachCells;
+  const auto first_cell = [&](float u) { return int(u - reach + kShift) - int(kShift) + 1; };
+  const auto last_cell = [&](float u) { return int(u + reach + kShift) - int(kShift); };
 
   // Bands of rows, each with the centres that reach it, in the particles'
   // order: the bands fill in parallel, and every cell still sums its
@@ -158,16 +164,33 @@ void WaterLayer::blur() {
   for (int k = -reach; k <= reach; ++k)
     weights[std::size_t(k + reach)] = float(std::exp(-0.5 * double(k * k) / double(sigma_cells_ * sigma_cells_)) / sum);
   const int w = field_w_, h = field_h_;
+  // Each row's cells that hold liquid, [first, last + 1), and what the
+  // passes spread them to: the passes skip the box's empty parts (a tilted
+  // tank's liquid is a slanted band across its box). Outside the spans every
+  // sum would be zero, inside they take the same taps in the same order: the
+  // result is the whole-box blur's, bit for bit.
+  spans_.resize(std::size_t(h));
+  parallel::for_range(0, std::size_t(h), kRowGrain, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t j = begin; j < end; ++j) {
+      const float* row = field_.data() + j * std::size_t(w);
+      int first = 0, last = w - 1;
+      while (first < w && row[first] == 0.0f) ++first;
+      while (last >= first && row[last] == 0.0f) --last;
+      spans_[j] = first < w ? std::array<int, 2>{std::max(0, first - reach), std::min(w, last + 1 + reach)}
+                            : std::array<int, 2>{0, 0};
+    }
+  }, "water blur (spans)");
   scratch_.assign(field_.size(), 0.0f);
   // Each output row from its own inputs, the taps in one order: the result
   // does not depend on the threads. Outside the field counts as empty.
   parallel::for_range(0, std::size_t(h), kRowGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t j = begin; j < end; ++j) {
+      const auto [a, b] = spans_[j];
       const float* in = field_.data() + j * std::size_t(w);
       float* out = scratch_.data() + j * std::size_t(w);
       for (int k = -reach; k <= reach; ++k) {
         const float wk = weights[std::size_t(k + reach)];
-        for (int i = std::max(0, -k); i < std::min(w, w - k); ++i) out[i] += wk * in[i + k];
+        for (int i = std::max(a, -k); i < std::min(b, w - k); ++i) out[i] += wk * in[i + k];
       }
     }
   }, "water blur (rows)");
@@ -175,12 +198,19 @@ void WaterLayer::blur() {
     for (std::size_t j = begin; j < end; ++j) {
       float* out = field_.data() + j * std::size_t(w);
       std::fill(out, out + w, 0.0f);
+      int a = w, b = 0;  // the spans of the rows this one gathers
+      for (int row = std::max(0, int(j) - reach); row <= std::min(h - 1, int(j) + reach); ++row) {
+        if (spans_[std::size_t(row)][0] >= spans_[std::size_t(row)][1]) continue;
+        a = std::min(a, spans_[std::size_t(row)][0]);
+        b = std::max(b, spans_[std::size_t(row)][1]);
+      }
+      blurred_spans_[j] = {a, b};  // none: from w to 0
       for (int k = -reach; k <= reach; ++k) {
         const int row = int(j) + k;
         if (row < 0 || row >= h) continue;
         const float wk = weights[std::size_t(k + reach)];
         const float* in = scratch_.data() + std::size_t(row) * std::size_t(w);
-        for (int i = 0; i < w; ++i) out[i] += wk * in[i];
+        for (int i = a; i < b; ++i) out[i] += wk * in[i];
       }
     }
   }, "water blur (columns)");
@@ -254,11 +284,18 @@ void WaterLayer::shade(PixelBuffer target) {
       const int y = int(yy);
       const float *above = row_of(y - 1), *here = row_of(y), *below = row_of(y + 1);
       std::uint32_t* row = target.pixels + std::size_t(y0_ + y) * std::size_t(target.pitch) + std::size_t(x0_);
+      // Only where the blurred field holds liquid (the pixel's two field
+      // rows, a column either side for the interpolation).
+      const int j = std::clamp(int(std::floor((float(y) + 0.5f) / float(cell_) - 0.5f)), 0, field_h_ - 1);
+      const auto& top = blurred_spans_[std::size_t(j)];
+      const auto& bottom = blurred_spans_[std::size_t(std::min(j + 1, field_h_ - 1))];
+      const int from = std::max(0, (std::min(top[0], bottom[0]) - 1) * cell_);
+      const int to = std::min(pw, (std::max(top[1], bottom[1]) + 1) * cell_);
       // Inside, neighbours mostly share the background and the tint's step:
       // the last one's colour is reused.
       std::uint32_t last_background = 0, last_out = 0;
       std::size_t last_step = tint_.size();
-      for (int x = 0; x < pw; ++x) {
+      for (int x = from; x < to; ++x) {
         const float t = here[x];
         if (t < 0.1f * s.threshold) continue;  // far outside: not even the edge's anti-aliasing reaches here
         const float gx = 0.5f * (here[std::min(x + 1, pw - 1)] - here[std::max(x - 1, 0)]);

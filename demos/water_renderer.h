@@ -77,6 +77,9 @@ class WaterLayer {
   WaterStyle style_;
   std::vector<Tint> tint_;
   std::vector<float> field_, scratch_, pixel_field_;
+  // A row's cells [from, to) that hold liquid, spread by the blur's rows
+  // pass, and by both passes: the passes skip the rest.
+  std::vector<std::array<int, 2>> spans_, blurred_spans_;
   std::vector<std::array<float, 2>> centres_;  // the splat's, in pixels, then cells
   std::vector<std::uint32_t> band_start_, band_members_;  // the centres reaching each band of rows
   int field_w_ = 0, field_h_ = 0, x0_ = 0, y0_ = 0, cell_ = 1;
