@@ -74,9 +74,13 @@ void WaterLayer::splat(const std::vector<ParticleRecord>& particles, const View&
     max_y = std::max(max_y, py);
   }
   if (centres_.empty()) return;
-  x0_ = std::max(0, int(std::floor(min_x - margin)));
-  y0_ = std::max(0, int(std::floor(min_y - margin)));
-  const int x1 = std::min(width, int(std::ceil(max_x + margin))), y1 = std::min(height, int(std::ceil(max_y + margin)));
+  // The box reaches past the picture's edges by the margin: liquid the
+  // picture cuts off still reaches the blur, and stays even up to the edge.
+  const int past = int(std::ceil(margin));
+  x0_ = std::max(-past, int(std::floor(min_x - margin)));
+  y0_ = std::max(-past, int(std::floor(min_y - margin)));
+  const int x1 = std::min(width + past, int(std::ceil(max_x + margin)));
+  const int y1 = std::min(height + past, int(std::ceil(max_y + margin)));
   if (x1 <= x0_ || y1 <= y0_) return;
   field_w_ = (x1 - x0_ + cell_ - 1) / cell_;
   field_h_ = (y1 - y0_ + cell_ - 1) / cell_;
@@ -140,8 +144,9 @@ void WaterLayer::splat(const std::vector<ParticleRecord>& particles, const View&
           const float d = float(j0 + c) - v, q = std::max(0.0f, 1.0f - d * d * inv_reach2);
           sum_y += ky[c] = q * q;
         }
-        // Normalised over the whole footprint, inside the picture or not: a
-        // particle at the picture's edge loses what falls off it.
+        // Normalised over the whole footprint, in the field or not: a
+        // particle at the field's edge (well off the picture) loses what
+        // falls off it.
         if (sum_x <= 0.0f || sum_y <= 0.0f) continue;  // a reach of 2.5 cells always covers centres
         const float scale = share / (sum_x * sum_y);
         const int a0 = std::max(0, -i0), a1 = std::min(ni, field_w_ - i0);
@@ -216,25 +221,26 @@ void WaterLayer::blur() {
   }, "water blur (columns)");
 }
 
-void WaterLayer::upsample(int pw, int ph) {
+void WaterLayer::upsample(int x0, int y0, int pw, int ph) {
   pixel_field_.resize(std::size_t(pw) * std::size_t(ph));
   // Each pixel column's two field columns and weight, once for all rows;
   // past the field's edge the edge repeats.
   std::vector<int> left(std::size_t(pw), 0), right(std::size_t(pw), 0);
   std::vector<float> weight(std::size_t(pw), 0.0f);
-  const auto split = [&](int pixel, int cells, int& lo, int& hi, float& f) {
+  const auto split = [&](int pixel, int cells, int& lo, int& hi, float& f) {  // pixel: from the field's corner
     const float u = (float(pixel) + 0.5f) / float(cell_) - 0.5f;
     const int i = int(std::floor(u));
     f = u - float(i);
     lo = std::clamp(i, 0, cells - 1);
     hi = std::clamp(i + 1, 0, cells - 1);
   };
-  for (int x = 0; x < pw; ++x) split(x, field_w_, left[std::size_t(x)], right[std::size_t(x)], weight[std::size_t(x)]);
+  for (int x = 0; x < pw; ++x)
+    split(x0 - x0_ + x, field_w_, left[std::size_t(x)], right[std::size_t(x)], weight[std::size_t(x)]);
   parallel::for_range(0, std::size_t(ph), kRowGrain, [&](std::size_t begin, std::size_t end) {
     for (std::size_t y = begin; y < end; ++y) {
       int j0 = 0, j1 = 0;
       float fy = 0.0f;
-      split(int(y), field_h_, j0, j1, fy);
+      split(y0 - y0_ + int(y), field_h_, j0, j1, fy);
       const float* top = field_.data() + std::size_t(j0) * std::size_t(field_w_);
       const float* bottom = field_.data() + std::size_t(j1) * std::size_t(field_w_);
       float* out = pixel_field_.data() + y * std::size_t(pw);
@@ -250,14 +256,17 @@ void WaterLayer::upsample(int pw, int ph) {
 
 void WaterLayer::shade(PixelBuffer target) {
   if (field_.empty()) return;
-  const int pw = std::min(target.width - x0_, field_w_ * cell_), ph = std::min(target.height - y0_, field_h_ * cell_);
+  // The pixels of the picture the field covers: [sx0, sx0 + pw) x [sy0, sy0 + ph).
+  const int sx0 = std::max(0, x0_), sy0 = std::max(0, y0_);
+  const int pw = std::min(target.width, x0_ + field_w_ * cell_) - sx0;
+  const int ph = std::min(target.height, y0_ + field_h_ * cell_) - sy0;
   if (pw <= 0 || ph <= 0) return;
-  // The thickness at each pixel's centre: the field itself, or bilinear
-  // from the coarser field.
-  const float* thickness = field_.data();
+  // The thickness at each of those pixels' centres: the field itself, or
+  // bilinear from the coarser field.
+  const float* thickness = field_.data() + std::size_t(sy0 - y0_) * std::size_t(field_w_) + std::size_t(sx0 - x0_);
   int stride = field_w_;
   if (cell_ > 1) {
-    upsample(pw, ph);
+    upsample(sx0, sy0, pw, ph);
     thickness = pixel_field_.data();
     stride = pw;
   }
@@ -277,20 +286,20 @@ void WaterLayer::shade(PixelBuffer target) {
       }
       return out;
     };
-    // Neighbours past the box repeat its edge: where the picture cuts the
-    // water off, no surface line runs along the picture's edge.
+    // Neighbours past the picture repeat its edge: where the picture cuts
+    // the water off, no surface line runs along the picture's edge.
     const auto row_of = [&](int y) { return thickness + std::size_t(std::clamp(y, 0, ph - 1)) * std::size_t(stride); };
     for (std::size_t yy = begin; yy < end; ++yy) {
       const int y = int(yy);
       const float *above = row_of(y - 1), *here = row_of(y), *below = row_of(y + 1);
-      std::uint32_t* row = target.pixels + std::size_t(y0_ + y) * std::size_t(target.pitch) + std::size_t(x0_);
+      std::uint32_t* row = target.pixels + std::size_t(sy0 + y) * std::size_t(target.pitch) + std::size_t(sx0);
       // Only where the blurred field holds liquid (the pixel's two field
       // rows, a column either side for the interpolation).
-      const int j = std::clamp(int(std::floor((float(y) + 0.5f) / float(cell_) - 0.5f)), 0, field_h_ - 1);
+      const int j = std::clamp(int(std::floor((float(sy0 - y0_ + y) + 0.5f) / float(cell_) - 0.5f)), 0, field_h_ - 1);
       const auto& top = blurred_spans_[std::size_t(j)];
       const auto& bottom = blurred_spans_[std::size_t(std::min(j + 1, field_h_ - 1))];
-      const int from = std::max(0, (std::min(top[0], bottom[0]) - 1) * cell_);
-      const int to = std::min(pw, (std::max(top[1], bottom[1]) + 1) * cell_);
+      const int from = std::max(0, (std::min(top[0], bottom[0]) - 1) * cell_ + x0_ - sx0);
+      const int to = std::min(pw, (std::max(top[1], bottom[1]) + 1) * cell_ + x0_ - sx0);
       // Inside, neighbours mostly share the background and the tint's step:
       // the last one's colour is reused.
       std::uint32_t last_background = 0, last_out = 0;

@@ -54,8 +54,8 @@ class WaterLayer {
   void shade(PixelBuffer target);
 
   // The field: field_width() x field_height() cells of cell_pixels() square
-  // pixels, its corner at pixel (field_x0(), field_y0()); empty where no
-  // small particle is in view.
+  // pixels, its corner at pixel (field_x0(), field_y0()), reaching past the
+  // picture where the liquid does; empty where no small particle is in view.
   const std::vector<float>& thickness() const { return field_; }
   int field_width() const { return field_w_; }
   int field_height() const { return field_h_; }
@@ -66,8 +66,8 @@ class WaterLayer {
   double total() const;
 
  private:
-  // The field, bilinear, at the centres of the first pw x ph pixels of its box.
-  void upsample(int pw, int ph);
+  // The field, bilinear, at the centres of the pixels [x0, x0 + pw) x [y0, y0 + ph).
+  void upsample(int x0, int y0, int pw, int ph);
 
   // The tint by thickness, tabled (water_renderer.cpp).
   struct Tint {

@@ -112,6 +112,19 @@ TEST_P(WaterAtScale, ABlockIsWaterInsideBackgroundOutsideAndLinedBrightAtItsEdge
   }
 }
 
+TEST_P(WaterAtScale, WaterThePictureCutsOffStaysEvenToTheEdge) {
+  const float radius_px = GetParam();
+  std::vector<ParticleRecord> particles;
+  add_block(particles, kScale, radius_px, -60.0f, 50.0f, 100.0f, 130.0f, 0.1f);  // past the left edge
+  const Picture picture = draw(particles, kScale);
+  const Rgb inside = rgb(picture.at(60, 100));
+  EXPECT_LT(inside.r + 60, inside.b);
+  // No fading towards the edge and no surface line along it.
+  for (int y = 70; y < 110; ++y)
+    for (int x = 0; x < 3; ++x)
+      EXPECT_LE(std::abs(rgb(picture.at(x, y)).sum() - inside.sum()), kGrain) << "at " << x << "," << y;
+}
+
 TEST_P(WaterAtScale, ThickerWaterIsDarkerAndMoreTinted) {
   const float radius_px = GetParam();
   std::vector<ParticleRecord> particles;
