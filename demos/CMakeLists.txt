@@ -20,6 +20,11 @@ add_library(imgui_sdl STATIC ${IMGUI_IMPL_SDL} ${IMGUI_IMPL_SDLRENDERER})
 target_include_directories(imgui_sdl SYSTEM PUBLIC ${IMGUI_BACKEND_HEADERS})
 target_link_libraries(imgui_sdl PUBLIC PkgConfig::IMGUI SDL2::SDL2)
 
+# The water layer: no SDL, so its tests need none (its rows on the
+# scheduler's parallel::for_range).
+add_library(hetsim_water STATIC water_renderer.cpp)
+target_link_libraries(hetsim_water PUBLIC hetsim hetsim_scheduler PRIVATE hetsim_options)
+
 # The panel's changes to a scene, apart from ImGui (the demo's tests call them).
 add_library(wavemachine_scene_edits STATIC wavemachine_scene_edits.cpp)
 target_link_libraries(wavemachine_scene_edits PUBLIC hetsim_apps PRIVATE hetsim_options)
@@ -28,7 +33,7 @@ target_link_libraries(wavemachine_scene_edits PUBLIC hetsim_apps PRIVATE hetsim_
 # drawing, its panel, and the GIF writer.
 add_executable(wavemachine wavemachine.cpp wavemachine_controls.cpp wavemachine_renderer.cpp wavemachine_panel.cpp
                            gif_writer.cpp)
-target_link_libraries(wavemachine PRIVATE hetsim_apps hetsim_options wavemachine_scene_edits imgui_sdl
+target_link_libraries(wavemachine PRIVATE hetsim_apps hetsim_water hetsim_options wavemachine_scene_edits imgui_sdl
                                           SDL2::SDL2 SDL2_image::SDL2_image SDL2_ttf::SDL2_ttf
                                           nlohmann_json::nlohmann_json
                                           GIF::GIF CLI11::CLI11)

@@ -194,7 +194,7 @@ int run_headless(Demo& demo) {
   std::printf("wavemachine: filming %d frames, %d steps (%.3f s simulated) apart, to %s/\n", plan.frames,
               plan.steps_per_frame, plan.steps_per_frame * double(demo.sim->physics().dt), o.out.c_str());
   std::fflush(stdout);
-  std::vector<double> draw_ms, particles_ms, read_ms;
+  std::vector<double> draw_ms, particles_ms, read_ms, water_ms;
   int written = 0;
   bool gif_failed = false;
   const auto film_start = std::chrono::steady_clock::now();
@@ -206,6 +206,7 @@ int run_headless(Demo& demo) {
                                                      rocking_amplitude_deg(*demo.sim), rocking_period(*demo.sim))));
     draw_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     read_ms.push_back(renderer.last_read_ms());
+    water_ms.push_back(renderer.last_water_ms());
     if (stats) {
       const std::array<double, 2> centre = small_centre(*demo.sim);
       std::fprintf(stats, "%d,%.6f,%.4f,%.6f,%.6f\n", frame, demo.sim->time(), tank_angle_deg(*demo.sim), centre[0],
@@ -241,10 +242,10 @@ int run_headless(Demo& demo) {
               o.out.c_str(), plan.steps_per_frame, demo.sim->time(),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - film_start).count());
   if (o.bench) {
-    std::printf("wavemachine: drawing %zu particles %.3f ms a frame (of which %.3f ms reading them back), the "
-                "whole frame with the panel %.3f ms, a simulation step %.3f ms (medians)\n",
+    std::printf("wavemachine: drawing %zu particles %.3f ms a frame (of which %.3f ms reading them back, %.3f ms "
+                "the water layer), the whole frame with the panel %.3f ms, a simulation step %.3f ms (medians)\n",
                 demo.sim->particles().size(), percentiles(particles_ms).median, percentiles(read_ms).median,
-                percentiles(draw_ms).median, percentiles(demo.step_ms).median);
+                percentiles(water_ms).median, percentiles(draw_ms).median, percentiles(demo.step_ms).median);
   }
   if (!gif_failed) {
     try {
@@ -314,6 +315,7 @@ int run_window(Demo& demo, SDL_Window* window) {
     // The simulation gets what the frame budget leaves after the drawing.
     const float amplitude = controls.advance_frame(elapsed, std::max(kMinStepBudget, kFrameBudget - other_s));
     const auto drawn = std::chrono::steady_clock::now();
+    renderer.set_water(controls.water());
     // The ImGui panel shows the figures of the text panel (kept for headless frames).
     renderer.draw(*demo.sim, view,
                   panel ? std::vector<std::string>{}
