@@ -201,9 +201,14 @@ int run_headless(Demo& demo) {
   for (int frame = 0; frame < plan.frames && !g_interrupted; ++frame) {
     if (frame > 0 && !demo.advance(plan.steps_per_frame)) break;
     const auto t0 = std::chrono::steady_clock::now();
-    particles_ms.push_back(renderer.draw(*demo.sim, view,
-                                         panel_lines(*demo.sim, 0.0, demo.recent_step_ms(), 0.0,
-                                                     rocking_amplitude_deg(*demo.sim), rocking_period(*demo.sim))));
+    // The film's own rates so far: frames and simulated seconds per wall second.
+    const double spent = std::chrono::duration<double>(t0 - film_start).count();
+    particles_ms.push_back(renderer.draw(
+        *demo.sim, view,
+        panel_lines(*demo.sim, o.bench ? PanelDetail::full : PanelDetail::film, spent > 0 ? frame / spent : 0.0,
+                    demo.recent_step_ms(),
+                    spent > 0 ? demo.sim->time() / spent : 0.0, rocking_amplitude_deg(*demo.sim),
+                    rocking_period(*demo.sim))));
     draw_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     read_ms.push_back(renderer.last_read_ms());
     water_ms.push_back(renderer.last_water_ms());
@@ -227,9 +232,9 @@ int run_headless(Demo& demo) {
       break;
     }
     if ((frame + 1) % 10 == 0 && frame + 1 < plan.frames) {
-      const double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - film_start).count();
+      const double so_far = std::chrono::duration<double>(std::chrono::steady_clock::now() - film_start).count();
       std::printf("wavemachine: frame %d of %d, t = %.2f s, %.0f s so far, about %.0f s to go\n", frame + 1,
-                  plan.frames, demo.sim->time(), spent, spent / double(frame + 1) * double(plan.frames - frame - 1));
+                  plan.frames, demo.sim->time(), so_far, so_far / double(frame + 1) * double(plan.frames - frame - 1));
       std::fflush(stdout);
     }
   }
@@ -319,7 +324,7 @@ int run_window(Demo& demo, SDL_Window* window) {
     // The ImGui panel shows the figures of the text panel (kept for headless frames).
     renderer.draw(*demo.sim, view,
                   panel ? std::vector<std::string>{}
-                        : panel_lines(*demo.sim, fps, demo.recent_step_ms(), controls.realtime_ratio(), amplitude,
+                        : panel_lines(*demo.sim, PanelDetail::full, fps, demo.recent_step_ms(), controls.realtime_ratio(), amplitude,
                                       controls.period()));
     if (controls.timeline()) {
       std::vector<Span> spans = Trace::instance().collect();

@@ -64,8 +64,10 @@ bool Demo::advance_for(double simulated_s, double budget_s) {
   const double until = sim->time() + simulated_s;
   do {
     if (!advance(1)) return false;
-  } while (sim->time() < until &&
-           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() < budget_s);
+    // No step that the budget would not hold, judged by the last one's time.
+  } while (sim->time() < until && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() +
+                                          step_ms.back() * 1e-3 <=
+                                      budget_s);
   return true;
 }
 

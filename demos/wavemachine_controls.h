@@ -62,9 +62,10 @@ struct Demo {
   void start(const Scene& from);
   // Steps `steps` steps; false after a blow-up (reported, the last good state stays).
   bool advance(int steps);
-  // Steps until the simulated time has advanced `simulated_s` or `budget_s`
-  // of wall time is spent, whichever first (at least one step). Returns
-  // false after a blow-up.
+  // Steps until the simulated time has advanced `simulated_s`, or until the
+  // next step (expected to take as long as the last) would overrun
+  // `budget_s` of wall time; at least one step. Returns false after a
+  // blow-up.
   bool advance_for(double simulated_s, double budget_s);
   // The median of the last 200 steps' ms.
   double recent_step_ms() const;

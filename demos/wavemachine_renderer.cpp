@@ -202,16 +202,24 @@ TTF_Font* open_font() {
 }
 
 // The panel: modes, counts, ms per phase of the last step, frame rate.
-std::vector<std::string> panel_lines(Simulation& sim, double fps, double step_ms, double realtime_ratio,
-                                     float amplitude_deg, float period) {
+std::vector<std::string> panel_lines(Simulation& sim, PanelDetail detail, double fps, double step_ms,
+                                     double realtime_ratio, float amplitude_deg, float period) {
   char line[256];
   std::vector<std::string> lines;
   std::snprintf(line, sizeof line, "%s", sim.description().c_str());
   lines.push_back(line);
+  const char* small = sim.scene().fluid ? "liquid" : "small";
+  if (detail == PanelDetail::film) {
+    std::snprintf(line, sizeof line, "%zu %s + %zu large, %zu bodies   t = %.2f s   rocking %.1f deg every %.1f s",
+                  sim.scene().small.size(), small, sim.scene().large.size(), sim.scene().bodies.size(), sim.time(),
+                  amplitude_deg, period);
+    lines.push_back(line);
+    return lines;
+  }
   std::snprintf(line, sizeof line,
                 "%zu %s + %zu large particles, %zu bodies   t = %.3f s   step %.2f ms   %.1f frames/s   %.3f x real time",
-                sim.scene().small.size(), sim.scene().fluid ? "liquid" : "small", sim.scene().large.size(),
-                sim.scene().bodies.size(), sim.time(), step_ms, fps, realtime_ratio);
+                sim.scene().small.size(), small, sim.scene().large.size(), sim.scene().bodies.size(), sim.time(),
+                step_ms, fps, realtime_ratio);
   lines.push_back(line);
   std::snprintf(line, sizeof line, "rocking %.1f deg, period %.1f s   [space] pause [S] step [R] reset [M] memory [E] mode "
                 "[arrows] rocking [W] water [T] timeline [P] screenshot; mouse: drag a large particle or stir", amplitude_deg, period);

@@ -70,9 +70,12 @@ class Renderer {
 // DejaVu Sans at 14 px, or null (said on stderr): the panel then has no text.
 TTF_Font* open_font();
 
-// The panel: modes, counts, ms per phase of the last step, frame rate, the
-// simulated seconds per wall second.
-std::vector<std::string> panel_lines(Simulation& sim, double fps, double step_ms, double realtime_ratio,
-                                     float amplitude_deg, float period);
+// The text panel. full: the modes, counts, ms per phase of the last step,
+// frame rate, the simulated seconds per wall second and the keys (headless
+// frames with --bench, and a window without ImGui); film: the mode, the
+// counts, the time and the rocking (headless frames).
+enum class PanelDetail { film, full };
+std::vector<std::string> panel_lines(Simulation& sim, PanelDetail detail, double fps, double step_ms,
+                                     double realtime_ratio, float amplitude_deg, float period);
 
 }  // namespace hetsim::demo
