@@ -10,8 +10,10 @@ find_package(CLI11 CONFIG REQUIRED)       # the command line (header-only)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IMGUI IMPORTED_TARGET imgui)
 find_path(IMGUI_BACKEND_HEADERS imgui_impl_sdlrenderer.h PATHS ${IMGUI_INCLUDE_DIRS} PATH_SUFFIXES backends NO_CACHE)
-find_file(IMGUI_IMPL_SDL imgui_impl_sdl.cpp PATHS /usr/share/doc/libimgui-dev/examples/backends NO_CACHE)
-find_file(IMGUI_IMPL_SDLRENDERER imgui_impl_sdlrenderer.cpp PATHS /usr/share/doc/libimgui-dev/examples/backends NO_CACHE)
+find_file(IMGUI_IMPL_SDL imgui_impl_sdl.cpp PATHS /usr/share/doc/libimgui-dev/examples/backends
+          /usr/local/share/imgui-backends NO_CACHE)
+find_file(IMGUI_IMPL_SDLRENDERER imgui_impl_sdlrenderer.cpp PATHS /usr/share/doc/libimgui-dev/examples/backends
+          /usr/local/share/imgui-backends NO_CACHE)
 if(NOT IMGUI_FOUND OR NOT IMGUI_BACKEND_HEADERS OR NOT IMGUI_IMPL_SDL OR NOT IMGUI_IMPL_SDLRENDERER)
   message(FATAL_ERROR "The wave machine's panel needs Dear ImGui with its SDL2 backends: apt-get install libimgui-dev "
                       "(scripts/setup.sh), or configure with -DHETSIM_BUILD_DEMOS=OFF")

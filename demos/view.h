@@ -13,11 +13,12 @@ namespace hetsim::demo {
 struct View {
   float scale, cx, cy, width, height;
   // The scene's domain fitted into a w x h picture: the domain's width
-  // against the picture's width, its middle third (the tank's reach, not the
-  // whole square domain) in height.
+  // against the picture's width, two thirds of its height (the tank's reach,
+  // not the whole square domain: the wave machines' tank tilted 15 degrees
+  // spans 4.45 of the domain's 7 m) in height.
   View(const Scene& scene, int w, int h)
       : scale(std::min(float(w) / (scene.domain_max[0] - scene.domain_min[0]),
-                       float(h) / ((scene.domain_max[1] - scene.domain_min[1]) * 0.62f))),
+                       float(h) / ((scene.domain_max[1] - scene.domain_min[1]) * 0.66f))),
         cx(0.5f * (scene.domain_min[0] + scene.domain_max[0])),
         cy(0.5f * (scene.domain_min[1] + scene.domain_max[1])),
         width(float(w)),

@@ -168,6 +168,16 @@ int run_headless(Demo& demo) {
     return 1;
   }
   const Options& o = demo.options;
+  // --stats first: a path that cannot be written leaves no GIF behind.
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> stats(nullptr, std::fclose);
+  if (!o.stats.empty()) {
+    stats.reset(std::fopen(o.stats.c_str(), "w"));
+    if (!stats) {
+      std::fprintf(stderr, "wavemachine: cannot write --stats %s: %s\n", o.stats.c_str(), std::strerror(errno));
+      return 1;
+    }
+    std::fprintf(stats.get(), "frame,time_s,tank_angle_deg,small_centre_x,small_centre_y\n");
+  }
   std::unique_ptr<GifWriter> gif;
   try {
     gif = std::make_unique<GifWriter>(o.out + "/wavemachine.gif", o.width, o.height, kGifDelayCs);
@@ -175,22 +185,20 @@ int run_headless(Demo& demo) {
     std::fprintf(stderr, "wavemachine: %s\n", e.what());
     return 1;
   }
-  SDL_Surface* surface = SDL_CreateRGBSurfaceWithFormat(0, o.width, o.height, 32, SDL_PIXELFORMAT_RGBA32);
-  SDL_Renderer* sdl_renderer = surface ? SDL_CreateSoftwareRenderer(surface) : nullptr;
+  std::unique_ptr<SDL_Surface, void (*)(SDL_Surface*)> surface(
+      SDL_CreateRGBSurfaceWithFormat(0, o.width, o.height, 32, SDL_PIXELFORMAT_RGBA32), SDL_FreeSurface);
+  std::unique_ptr<SDL_Renderer, void (*)(SDL_Renderer*)> sdl_renderer(
+      surface ? SDL_CreateSoftwareRenderer(surface.get()) : nullptr, SDL_DestroyRenderer);
   if (!sdl_renderer) {
     std::fprintf(stderr, "wavemachine: cannot create a software renderer: %s\n", SDL_GetError());
     return 1;
   }
-  TTF_Font* font = open_font();
-  Renderer renderer(sdl_renderer, font, surface);
+  std::unique_ptr<TTF_Font, void (*)(TTF_Font*)> font(open_font(), [](TTF_Font* f) {
+    if (f) TTF_CloseFont(f);
+  });
+  Renderer renderer(sdl_renderer.get(), font.get(), surface.get());
   const View view(demo.scene, o.width, o.height);
   const FilmPlan plan = film_plan(o, demo.sim->physics().dt);
-  std::FILE* stats = nullptr;
-  if (!o.stats.empty() && !(stats = std::fopen(o.stats.c_str(), "w"))) {
-    std::fprintf(stderr, "wavemachine: cannot write --stats %s: %s\n", o.stats.c_str(), std::strerror(errno));
-    return 1;
-  }
-  if (stats) std::fprintf(stats, "frame,time_s,tank_angle_deg,small_centre_x,small_centre_y\n");
   std::printf("wavemachine: filming %d frames, %d steps (%.3f s simulated) apart, to %s/\n", plan.frames,
               plan.steps_per_frame, plan.steps_per_frame * double(demo.sim->physics().dt), o.out.c_str());
   std::fflush(stdout);
@@ -214,12 +222,12 @@ int run_headless(Demo& demo) {
     water_ms.push_back(renderer.last_water_ms());
     if (stats) {
       const std::array<double, 2> centre = small_centre(*demo.sim);
-      std::fprintf(stats, "%d,%.6f,%.4f,%.6f,%.6f\n", frame, demo.sim->time(), tank_angle_deg(*demo.sim), centre[0],
+      std::fprintf(stats.get(), "%d,%.6f,%.4f,%.6f,%.6f\n", frame, demo.sim->time(), tank_angle_deg(*demo.sim), centre[0],
                    centre[1]);
     }
     char name[64];
     std::snprintf(name, sizeof name, "/frame_%05d.png", frame);
-    if (IMG_SavePNG(surface, (o.out + name).c_str()) != 0) {
+    if (IMG_SavePNG(surface.get(), (o.out + name).c_str()) != 0) {
       std::fprintf(stderr, "wavemachine: cannot write %s%s: %s\n", o.out.c_str(), name, IMG_GetError());
       break;
     }
@@ -239,9 +247,15 @@ int run_headless(Demo& demo) {
     }
   }
   bool stats_failed = false;
-  if (stats && (std::fflush(stats) != 0 || std::ferror(stats) || std::fclose(stats) != 0)) {
-    std::fprintf(stderr, "wavemachine: cannot write --stats %s: %s\n", o.stats.c_str(), std::strerror(errno));
-    stats_failed = true;
+  if (stats) {  // the flush, the stream's error and the close, each checked
+    const bool flushed = std::fflush(stats.get()) == 0 && !std::ferror(stats.get());
+    const int flush_errno = errno;
+    const bool closed = std::fclose(stats.release()) == 0;
+    if (!flushed || !closed) {
+      std::fprintf(stderr, "wavemachine: cannot write --stats %s: %s\n", o.stats.c_str(),
+                   std::strerror(flushed ? errno : flush_errno));
+      stats_failed = true;
+    }
   }
   std::printf("wavemachine: wrote %d frames to %s (%d steps a frame, t = %.3f s, %.1f s of wall time)\n", written,
               o.out.c_str(), plan.steps_per_frame, demo.sim->time(),
@@ -261,9 +275,6 @@ int run_headless(Demo& demo) {
       gif_failed = true;
     }
   }
-  if (font) TTF_CloseFont(font);
-  SDL_DestroyRenderer(sdl_renderer);
-  SDL_FreeSurface(surface);
   return written == plan.frames && !gif_failed && !stats_failed ? 0 : 1;
 }
 
@@ -337,8 +348,9 @@ int run_window(Demo& demo, SDL_Window* window) {
     }
     if (panel) panel->draw(demo, controls, fps);
     if (controls.take_screenshot()) save_screenshot(sdl_renderer, w, h, ++screenshots);
-    SDL_RenderPresent(sdl_renderer);
+    // The drawing's time, not the wait for the display's refresh in the present.
     other_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - drawn).count();
+    SDL_RenderPresent(sdl_renderer);
   }
   panel.reset();  // before its renderer
   if (font) TTF_CloseFont(font);

@@ -59,15 +59,17 @@ bool Demo::advance(int steps) {
   return true;
 }
 
-bool Demo::advance_for(double simulated_s, double budget_s) {
+bool Demo::advance_for(double& owed_s, double budget_s) {
   const auto start = std::chrono::steady_clock::now();
-  const double until = sim->time() + simulated_s;
-  do {
+  const double dt = double(sim->physics().dt);
+  for (int taken = 0; owed_s >= dt; ++taken) {
+    // No step that the budget would not hold, judged by the last one's time
+    // (but one a call, or a slow step would never come).
+    const double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (taken > 0 && spent + step_ms.back() * 1e-3 > budget_s) break;
     if (!advance(1)) return false;
-    // No step that the budget would not hold, judged by the last one's time.
-  } while (sim->time() < until && std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() +
-                                          step_ms.back() * 1e-3 <=
-                                      budget_s);
+    owed_s -= dt;
+  }
   return true;
 }
 
@@ -175,10 +177,17 @@ void Controls::handle(const SDL_Event& e, const View& view, std::array<float, 2>
 }
 
 void Controls::reset() {
-  demo_.start(demo_.scene);
-  demo_.message.clear();
+  try {
+    demo_.start(demo_.scene);
+    demo_.message.clear();
+  } catch (const std::exception& e) {  // the running simulation stays
+    demo_.message = std::string("reset: ") + e.what();
+    std::fprintf(stderr, "wavemachine: %s\n", demo_.message.c_str());
+    return;
+  }
   dragged_ = -1;
   stirring_ = false;
+  owed_ = 0.0;
   target_amplitude_ = rocking_amplitude_deg(*demo_.sim);
   period_ = rocking_period(*demo_.sim);
 }
@@ -199,10 +208,10 @@ void Controls::set_memory(MemoryMode memory) {
 
 void Controls::set_timeline(bool on) {
   // The queue times its commands only when tracing is on as it is made: restart.
-  timeline_ = on;
-  Trace::instance().set_enabled(timeline_);
+  Trace::instance().set_enabled(on);
   Trace::instance().collect();
-  demo_.restart_with("timeline", [](Scene&) {});
+  if (demo_.restart_with("timeline", [](Scene&) {})) timeline_ = on;
+  else Trace::instance().set_enabled(timeline_);
 }
 
 void Controls::set_period(float period) {
@@ -241,11 +250,23 @@ float Controls::advance_frame(double wall_elapsed_s, double budget_s) {
     set_rocking(*demo_.sim, amplitude + std::clamp(target_amplitude_ - amplitude, -0.02f, 0.02f), period_);
   const double before = demo_.sim->time();
   bool ok = true;
-  if (single_) ok = demo_.options.steps_per_frame ? demo_.advance(*demo_.options.steps_per_frame)
-                                                  : demo_.advance_for(kFilmFrameSeconds, 1e9);
-  else if (!paused_)
-    ok = demo_.options.steps_per_frame ? demo_.advance(*demo_.options.steps_per_frame)
-                                       : demo_.advance_for(std::min(wall_elapsed_s, kMaxFrameLag), budget_s);
+  const std::optional<int> fixed = demo_.options.steps_per_frame;
+  if (single_) {
+    double frame = kFilmFrameSeconds;
+    ok = fixed ? demo_.advance(*fixed) : demo_.advance_for(frame, 1e9);
+  } else if (!paused_) {
+    if (fixed) {
+      ok = demo_.advance(*fixed);
+    } else {
+      // The wall time since the last frame is owed; what is left under a
+      // step carries over, what the budget could not take is dropped (a
+      // slow machine runs slower than real time, it does not catch up).
+      owed_ += std::min(wall_elapsed_s, kMaxFrameLag);
+      ok = demo_.advance_for(owed_, budget_s);
+      if (owed_ >= double(demo_.sim->physics().dt)) owed_ = 0.0;
+    }
+  }
+  if (paused_ || !ok) owed_ = 0.0;
   if (!ok) paused_ = true;
   single_ = false;
   // The ratio over a window of about a second, restarted when it is full.

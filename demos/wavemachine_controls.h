@@ -38,7 +38,11 @@ struct Options {
 // the GIF, so the film plays in real time.
 inline constexpr double kFilmFrameSeconds = 0.04;
 // The range of --count and of the panel's particle count.
-inline constexpr int kMinDemoCount = 500, kMaxDemoCount = 1000000;
+// At 1,000 the liquid's radius is 25 mm, below the live scene's large
+// particles (40 to 70 mm); at 500 (35 mm) a large one was squeezed out
+// within 0.16 s: a boundary disk must stay larger than the liquid's
+// particles.
+inline constexpr int kMinDemoCount = 1000, kMaxDemoCount = 1000000;
 // In a window, a frame advances the simulation by the wall time since the
 // last one, but by no more than this (a stall is not caught up).
 inline constexpr double kMaxFrameLag = 0.1;
@@ -62,11 +66,10 @@ struct Demo {
   void start(const Scene& from);
   // Steps `steps` steps; false after a blow-up (reported, the last good state stays).
   bool advance(int steps);
-  // Steps until the simulated time has advanced `simulated_s`, or until the
-  // next step (expected to take as long as the last) would overrun
-  // `budget_s` of wall time; at least one step. Returns false after a
-  // blow-up.
-  bool advance_for(double simulated_s, double budget_s);
+  // Steps while `owed_s` holds a whole step and the next step (expected to
+  // take as long as the last) fits in `budget_s` of wall time, at least one
+  // step; each step's dt comes off owed_s. Returns false after a blow-up.
+  bool advance_for(double& owed_s, double budget_s);
   // The median of the last 200 steps' ms.
   double recent_step_ms() const;
 
@@ -141,6 +144,7 @@ class Controls {
   bool stirring_ = false;
   float target_amplitude_, period_;
   double ratio_ = 0.0, window_wall_ = 0.0, window_simulated_ = 0.0;  // the ratio's running window
+  double owed_ = 0.0;  // simulated seconds the wall clock is ahead by, under a step
 };
 
 }  // namespace hetsim::demo

@@ -21,3 +21,19 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 echo "setup: all ${#packages[@]} packages present"
+
+# Dear ImGui's SDL2 backends ship as sources under /usr/share/doc, which
+# slim images leave out (a dpkg path-exclude): then take them from the
+# package itself into /usr/local/share/imgui-backends, where the build looks
+# too.
+backends=/usr/share/doc/libimgui-dev/examples/backends
+local_backends=/usr/local/share/imgui-backends
+if [ ! -f "$backends/imgui_impl_sdl.cpp" ] && [ ! -f "$local_backends/imgui_impl_sdl.cpp" ]; then
+  echo "setup: $backends is missing (documentation excluded?): extracting the backends from libimgui-dev"
+  work=$(mktemp -d)
+  chmod 755 "$work"  # apt downloads as _apt where it can
+  (cd "$work" && apt-get download -qq libimgui-dev && dpkg-deb -x libimgui-dev_*.deb extracted)
+  mkdir -p "$local_backends"
+  cp "$work/extracted$backends"/imgui_impl_sdl.cpp "$work/extracted$backends"/imgui_impl_sdlrenderer.cpp "$local_backends/"
+  rm -rf "$work"
+fi

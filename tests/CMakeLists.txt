@@ -67,10 +67,10 @@ if(TARGET wavemachine)
   find_package(SDL2_image REQUIRED)
   find_package(GIF REQUIRED)
   # The demo, headless (its own executable: it needs SDL2_image and giflib to read frames).
-  # The panel's scene changes (test_demo_panel.cpp exp_panel_tmp.cpp) in-process.
+  # The panel's scene changes (test_demo_panel.cpp) in-process.
   add_executable(demo_tests test_demo.cpp test_demo_panel.cpp)
   target_link_libraries(demo_tests PRIVATE wavemachine_scene_edits SDL2::SDL2 SDL2_image::SDL2_image GIF::GIF
-                                           GTest::gtest_main)
+                                           nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(demo_tests PRIVATE
     HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HETSIM_WAVEMACHINE="$<TARGET_FILE:wavemachine>")
   add_dependencies(demo_tests wavemachine)

@@ -5,11 +5,13 @@
 #include <SDL_image.h>
 #include <gif_lib.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <sys/wait.h>
 #include <fstream>
 #include <sstream>
 #include <cstring>
@@ -157,6 +159,18 @@ std::array<double, 2> level_liquid_centroid(double angle, double area) {
   return centroid;
 }
 
+TEST(WavemachineDemo, TheSmallestCountRunsAndOneBelowIsRefused) {
+  // --count's minimum keeps the liquid's particles smaller than the large
+  // ones (at 500 a large one was squeezed out within 0.16 s).
+  const std::string dir = ::testing::TempDir() + "hetsim_demo_min_count";
+  std::filesystem::remove_all(dir);
+  const std::string base = std::string(HETSIM_WAVEMACHINE) + " --headless --mode cpu --seconds 0.5 --size 160x90 --out " + dir;
+  EXPECT_EQ(std::system((base + " --count 1000 > /dev/null 2>&1").c_str()), 0) << base << " --count 1000";
+  EXPECT_TRUE(std::filesystem::exists(dir + "/frame_00012.png"));
+  const int refused = std::system((base + " --count 999 > /dev/null 2>&1").c_str());
+  EXPECT_TRUE(WIFEXITED(refused) && WEXITSTATUS(refused) == 2) << "a count below the minimum is a usage error";
+}
+
 TEST(WavemachineDemo, TheLiquidSloshesWithTheTankOverOnePeriod) {
   // The default scene (the fluid wave machine: liquid, 64 large particles,
   // five bodies; +-15 deg every 4 s) at 2,000 liquid particles, headless over
@@ -214,17 +228,23 @@ TEST(WavemachineDemo, TheLiquidSloshesWithTheTankOverOnePeriod) {
   // has R = 0; a liquid forced at 4 s, above its first sloshing mode (about
   // 5.5 s at this depth), lags, and starting from rest it has had one
   // period to build up.
-  const double spacing = 0.02858 * std::sqrt(3000.0 / 2000.0);
+  // The fill's spacing at 2,000 particles, as --count rescales it.
+  std::ifstream scene_file(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine_live.json");
+  const nlohmann::json scene = nlohmann::json::parse(scene_file);
+  const nlohmann::json& fill = scene["small"]["fills"][0];
+  const double spacing = fill["spacing"].get<double>() * std::sqrt(fill["count"].get<double>() / 2000.0);
   const double quasi_static = -level_liquid_centroid(15.0 * M_PI / 180.0, 2000.0 * spacing * spacing)[0];
   const double amplitude = std::hypot(coef[1], coef[2]);
   const double lag_deg = std::atan2(coef[2], -coef[1]) * 180.0 / M_PI;
   std::printf("the liquid's centre in the tank's frame: amplitude %.3f m (quasi-static %.3f m), lag %.1f deg\n",
               amplitude, quasi_static, lag_deg);
   EXPECT_GT(quasi_static, 1.0);  // the wedge's centroid: about 1.57 m from the middle
-  // At least a quarter of the quasi-static swing; the liquid goes to the low
-  // end after the tilt, never ahead of it nor against it.
+  // At least a quarter of the quasi-static swing. The liquid goes to the low
+  // end after the tilt: a lag of a quarter period (the response of a mode
+  // forced at its resonance) within 60 degrees either way; a liquid that
+  // led the tank, or ran against it, would fail.
   EXPECT_GT(amplitude, 0.25 * quasi_static) << "the liquid does not slosh";
-  EXPECT_GT(lag_deg, 0.0);
+  EXPECT_GT(lag_deg, 30.0);
   EXPECT_LT(lag_deg, 150.0);
 }
 
