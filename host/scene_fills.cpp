@@ -115,16 +115,21 @@ std::uint64_t lattice_count(double lo, double hi, double s, double r, std::uint6
 
 class FillExpander {
  public:
-  FillExpander(Scene& scene, const Reader& in) : scene_(scene), in_(in) {}
+  FillExpander(Scene& scene, const Reader& in) : scene_(scene), in_(in) {
+    for (const RigidBody& b : scene_.bodies) body_turns_.push_back({std::cos(double(b.angle)), std::sin(double(b.angle))});
+  }
 
   DiskGrid expand_large(const std::vector<LargeFill>& fills) {
     double max_radius = 0;
     std::size_t expected = scene_.large.size();
     for (const LargeParticle& p : scene_.large) max_radius = std::max(max_radius, double(p.radius));
+    std::uint64_t filled = 0;
     for (const LargeFill& f : fills) {
       max_radius = std::max(max_radius, f.rmax);
       expected += f.count;
+      filled += f.count;
     }
+    large_tries_ = kLargeTriesFixed + kLargeTriesPerParticle * filled;
     DiskGrid grid(scene_.domain_min, scene_.domain_max, max_radius, expected);
     for (const LargeParticle& p : scene_.large) grid.insert(p);
     scene_.large.reserve(expected);
@@ -134,13 +139,23 @@ class FillExpander {
 
   // Random sequential placement: the radius is drawn once per particle (so the
   // radii stay uniform however crowded the rect), the center up to
-  // kLargeAttempts times until it overlaps no disk placed so far.
+  // kLargeAttempts times until it overlaps no disk placed so far. All large
+  // fills of a scene share large_tries_, so a fill that jams only after many
+  // particles each took thousands of tries fails in time proportional to
+  // its count (minutes before).
   void expand_large_fill(const LargeFill& f, std::size_t index, DiskGrid& grid) {
     std::mt19937_64 rng = fill_rng(f.seed, FillKind::large, index);
     for (std::uint64_t placed = 0; placed < f.count; ++placed) {
       float r = static_cast<float>(f.rmin + uniform01(rng) * (f.rmax - f.rmin));
       bool done = false;
       for (int attempt = 0; attempt < kLargeAttempts && !done; ++attempt) {
+        if (large_tries_ == 0)
+          in_.fail(join(f.path, "count"), &(*f.spec)["count"],
+                   "placed only " + fmt_count(placed) + " of " + fmt_count(f.count) +
+                       "; the rect is too crowded (the large fills used up their " + fmt_count(kLargeTriesFixed) + " + " +
+                       std::to_string(kLargeTriesPerParticle) +
+                       " per particle random tries; enlarge the rect or lower the count)");
+        --large_tries_;
         float x = static_cast<float>(f.rect.x0 + r + uniform01(rng) * (f.rect.width() - 2.0 * r));
         float y = static_cast<float>(f.rect.y0 + r + uniform01(rng) * (f.rect.height() - 2.0 * r));
         if (grid.overlaps(x, y, r) || overlaps_body(x, y, r)) continue;
@@ -192,14 +207,25 @@ class FillExpander {
       return std::clamp(c + (2 * uniform01(rng) - 1) * shift, lo + r, hi - r);
     };
 
-    std::uint64_t taken = 0;
+    // The walk takes at most kMaxSmall points and skips at most
+    // kMaxSkippedLatticePoints.
+    std::uint64_t taken = 0, skipped = 0;
     for (std::uint64_t j = 0; j < ny && taken < wanted; ++j) {
       for (std::uint64_t i = 0; i < nx && taken < wanted; ++i) {
+        if (skipped == kMaxSkippedLatticePoints)
+          in_.fail(f.count ? count_path : rect_path, f.count ? count_json : rect_json,
+                   "the rect holds only " + fmt_count(taken) + " particles at spacing " + fmt(s) + " before " +
+                       fmt_count(kMaxSkippedLatticePoints) +
+                       " of its lattice points are found covered by large particles or bodies (a fill skips at "
+                       "most that many); shrink the rect to where the particles should go");
         double cx = f.rect.x0 + s / 2 + static_cast<double>(i) * s;
         double cy = f.rect.y0 + s / 2 + static_cast<double>(j) * s;
         float x = static_cast<float>(jittered(cx, f.rect.x0, f.rect.x1));
         float y = static_cast<float>(jittered(cy, f.rect.y0, f.rect.y1));
-        if (grid.overlaps(x, y, r) || overlaps_body(x, y, r)) continue;
+        if (grid.overlaps(x, y, r) || overlaps_body(x, y, r)) {
+          ++skipped;
+          continue;
+        }
         scene_.small.push_back({x, y, f.velocity[0], f.velocity[1]});
         ++taken;
       }
@@ -216,8 +242,9 @@ class FillExpander {
  private:
   // Whether a disk overlaps a body (particle fills leave bodies free).
   bool overlaps_body(double x, double y, double r) const {
-    for (const RigidBody& b : scene_.bodies) {
-      const double c = std::cos(double(b.angle)), sn = std::sin(double(b.angle));
+    for (std::size_t k = 0; k < scene_.bodies.size(); ++k) {
+      const RigidBody& b = scene_.bodies[k];
+      const double c = body_turns_[k][0], sn = body_turns_[k][1];
       // The disk's centre in the body's frame.
       const double dx = x - b.position[0], dy = y - b.position[1];
       const double lx = c * dx + sn * dy, ly = -sn * dx + c * dy;
@@ -243,6 +270,8 @@ class FillExpander {
 
   Scene& scene_;
   const Reader& in_;
+  std::vector<std::array<double, 2>> body_turns_;  // each body's cos and sin, once per scene
+  std::uint64_t large_tries_ = 0;  // left for every large fill of the scene
 };
 
 }  // namespace

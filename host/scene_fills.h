@@ -23,6 +23,16 @@ namespace hetsim::scene_detail {
 
 constexpr std::uint64_t kMaxSmall = 100'000'000;
 constexpr std::uint64_t kMaxLarge = 10'000'000;
+// Random placement tries shared by all large fills of a scene (docs/scenes.md,
+// "Large fills"): a fixed part, ample for a crowded fill of a few thousand
+// (scenes/fluid_large.json, 47% covered, takes 27,175 tries for 300 disks),
+// and a part per particle, so the work is bounded by the count whether or
+// not a fill jams.
+constexpr std::uint64_t kLargeTriesFixed = 1'000'000;
+constexpr std::uint64_t kLargeTriesPerParticle = 10;
+// Lattice points a small fill may skip (covered by large particles or
+// bodies); with the particle limit, this bounds a fill's walk.
+constexpr std::uint64_t kMaxSkippedLatticePoints = 10'000'000;
 
 struct Rect {
   double x0, y0, x1, y1;

@@ -16,6 +16,39 @@ namespace {
 
 constexpr std::size_t kMaxValueText = 60;
 
+// Appends v's compact JSON text to out, stopping once out holds more than
+// `budget` characters. Every level writes a bracket before it descends, so
+// the recursion is at most budget + 1 deep however deep v is (nlohmann's
+// dump recurses once per level and overflows the stack on deep input).
+void append_json(const json& v, std::string& out, std::size_t budget) {
+  if (out.size() > budget) return;
+  if (v.is_array()) {
+    out += '[';
+    bool first = true;
+    for (const json& element : v) {
+      if (out.size() > budget) return;
+      if (!first) out += ',';
+      first = false;
+      append_json(element, out, budget);
+    }
+    out += ']';
+  } else if (v.is_object()) {
+    out += '{';
+    bool first = true;
+    for (const auto& item : v.items()) {
+      if (out.size() > budget) return;
+      if (!first) out += ',';
+      first = false;
+      out += json(item.key()).dump(-1, ' ', false, json::error_handler_t::replace);
+      out += ':';
+      append_json(item.value(), out, budget);
+    }
+    out += '}';
+  } else {
+    out += v.dump(-1, ' ', false, json::error_handler_t::replace);  // a scalar: no recursion
+  }
+}
+
 }  // namespace
 
 std::string fmt(double x) {
@@ -40,7 +73,8 @@ std::string fmt_point(std::array<float, 2> p) {
 }
 
 std::string value_text(const json& v) {
-  std::string s = v.dump(-1, ' ', false, json::error_handler_t::replace);
+  std::string s;
+  append_json(v, s, kMaxValueText);
   if (s.size() <= kMaxValueText) return s;
   std::size_t n = kMaxValueText - 3;
   while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;
@@ -56,7 +90,10 @@ void Reader::fail(const std::string& path, const json* value, const std::string&
 
 const json& Reader::object(const json& v, const std::string& path, std::initializer_list<const char*> allowed) const {
   if (!v.is_object()) fail(path, &v, "must be an object");
-  for (const auto& [key, child] : v.items()) {
+  // Not a structured binding: clang before 16 cannot capture one in a lambda.
+  for (const auto& item : v.items()) {
+    const std::string& key = item.key();
+    const json& child = item.value();
     bool known = std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; });
     if (!known) {
       std::string list;
@@ -97,7 +134,18 @@ json parse_json(const std::string& text, const std::string& source) {
     std::set<std::string> keys;   // objects: members seen so far
   };
   std::vector<Open> open;
+  auto path_of_open = [&] {
+    std::string path;
+    for (const Open& o : open) path = o.is_array ? at(path, o.index) : join(path, o.key);
+    return path;
+  };
   auto enter = [&](bool is_array) {
+    // Refused before the tree gets deeper: copying, comparing or printing a
+    // json recurses once per level.
+    if (open.size() >= kMaxJsonDepth)
+      throw SceneError(source, path_of_open(), "",
+                       "nested more than " + std::to_string(kMaxJsonDepth) +
+                           " arrays or objects deep (a scene needs at most 5)");
     open.emplace_back();
     open.back().is_array = is_array;
   };
@@ -118,9 +166,7 @@ json parse_json(const std::string& text, const std::string& source) {
         Open& top = open.back();
         top.key = parsed.get<std::string>();
         if (!top.keys.insert(top.key).second) {
-          std::string path;
-          for (const Open& o : open) path = o.is_array ? at(path, o.index) : join(path, o.key);
-          throw SceneError(source, path, "", "given twice in one object (each field may appear only once)");
+          throw SceneError(source, path_of_open(), "", "given twice in one object (each field may appear only once)");
         }
         break;
       }

@@ -104,9 +104,14 @@ class Reader {
   std::string source_;
 };
 
+// Deepest nesting of arrays and objects a scene file may have (docs/scenes.md,
+// "Errors"); a scene needs 5 (small.fills[i].rect).
+constexpr std::size_t kMaxJsonDepth = 64;
+
 // nlohmann keeps the last of two equal keys without a word; a scene with a
-// field given twice is almost always a mistake, so this rejects it. Any
-// parse error is a SceneError naming `source`.
+// field given twice is almost always a mistake, so this rejects it, and
+// nesting deeper than kMaxJsonDepth. Any parse error is a SceneError naming
+// `source`.
 json parse_json(const std::string& text, const std::string& source);
 
 }  // namespace hetsim::scene_detail

@@ -17,6 +17,7 @@
 
 #include "host/errors.h"
 #include "host/scene.h"
+#include "host/scene_json.h"
 
 #ifndef HETSIM_SOURCE_DIR
 #error "HETSIM_SOURCE_DIR must name the repository root"
@@ -410,6 +411,104 @@ TEST(BadSceneText, MessagesSayWhatIsAllowed) {
   EXPECT_NE(blocked.find("holds only"), std::string::npos) << blocked;
   EXPECT_NE(blocked.find("after leaving room for large particles"), std::string::npos) << blocked;
   EXPECT_NE(message(R"({"small": {"particles": []}})").find("the scene has no particles"), std::string::npos);
+}
+
+// Issue 15, D1: nlohmann parses deep nesting without recursion, but printing
+// the value for the message recursed once per level (a crash at ~2,700
+// levels under ASan, exit 139 at 100,000 in a release build).
+TEST(BadSceneText, DeepNestingIsRefusedBeforeAnythingRecurses) {
+  auto nested = [](const std::string& open_prefix, int levels, const std::string& close_suffix) {
+    return open_prefix + std::string(std::size_t(levels), '[') + std::string(std::size_t(levels), ']') + close_suffix;
+  };
+  try {
+    parse_scene(nested("", 100000, ""), kSource);
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.file(), kSource);
+    EXPECT_NE(std::string(e.what()).find("nested more than 64 arrays or objects deep"), std::string::npos) << e.what();
+  }
+  // The root is level 1: 63 more levels parse (and fail as a bad gravity,
+  // the value cut short), 64 more are refused, naming where.
+  try {
+    parse_scene(nested(R"({"gravity": )", 63, std::string(",") + (kBase + 1)), kSource);
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "gravity");
+    EXPECT_EQ(e.value(), std::string(57, '[') + "...");
+  }
+  try {
+    parse_scene(nested(R"({"gravity": )", 64, std::string(",") + (kBase + 1)), kSource);
+    FAIL();
+  } catch (const SceneError& e) {
+    std::string path = "gravity";
+    for (int i = 0; i < 63; ++i) path += "[0]";
+    EXPECT_EQ(e.field(), path);
+    EXPECT_NE(std::string(e.what()).find("nested more than 64"), std::string::npos) << e.what();
+  }
+}
+
+// The message's value text is bounded in depth and length for any json,
+// however it was built (a tree built in code skips the parser's limit).
+TEST(BadSceneText, ValueTextOfADeepTreeIsShortAndMatchesDump) {
+  json deep = json::array();
+  json* inner = &deep;
+  for (int i = 0; i < 100000; ++i) inner = &inner->emplace_back(json::array());
+  EXPECT_EQ(scene_detail::value_text(deep), std::string(57, '[') + "...");
+  const json shallow = json::parse(R"({"a": [1, 2.5, "x\u00e9"], "b": {"c": null, "d": true}})");
+  EXPECT_EQ(scene_detail::value_text(shallow), shallow.dump());
+  const json wide = json::parse(R"([{"key": [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22]}])");
+  EXPECT_EQ(scene_detail::value_text(wide), wide.dump().substr(0, 57) + "...");
+}
+
+// Issue 15, D3: a small fill with a count walked every lattice point of its
+// rect (here 2.5e9) when large particles or bodies covered them; it now
+// stops after skipping 10,000,000.
+TEST(BadSceneText, CoveredLatticeIsWalkedOnlyToTheBound) {
+  const char* covers[] = {
+      R"("large": {"density": 1, "particles": [[50, 50, 0, 0, 90]]})",
+      R"("bodies": [{"shape": "box", "size": [100, 100], "position": [50, 50], "density": 1}])",
+  };
+  for (const char* cover : covers) {
+    SCOPED_TRACE(cover);
+    const std::string text = std::string(R"({"domain": {"min": [0, 0], "max": [100, 100]},
+      "material": {"stiffness": 1e5, "restitution": 0.5},
+      "small": {"radius": 0.001, "density": 1000, "fills": [{"rect": [0, 0, 100, 100], "count": 1}]}, )") +
+                             cover + "}";
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      parse_scene(text, kSource);
+      ADD_FAILURE() << "a covered fill was accepted";
+    } catch (const SceneError& e) {
+      EXPECT_EQ(e.field(), "small.fills[0].count");
+      EXPECT_EQ(e.value(), "1");
+      EXPECT_NE(std::string(e.what()).find("the rect holds only 0 particles at spacing 0.002 before 10,000,000 of its"),
+                std::string::npos)
+          << e.what();
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::cout << "[          ] covered fill refused in " << s << " s\n";
+  }
+}
+
+// Issue 15, D4: a large fill under the area bound that jams failed only
+// after ~160,000 particles had taken ever more tries each (minutes at the
+// count limit); the fills now share 1,000,000 + 10 per particle tries.
+TEST(BadSceneText, JammingLargeFillFailsWithinTheTryBudget) {
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    parse_scene(R"({"domain": {"min": [0, 0], "max": [100, 100]},
+      "material": {"stiffness": 1, "restitution": 0.5},
+      "large": {"density": 1, "fills": [{"rect": [0, 0, 100, 100], "count": 300000, "radius": 0.1}]}})",
+                kSource);
+    FAIL() << "a jamming fill was placed";
+  } catch (const SceneError& e) {
+    EXPECT_EQ(e.field(), "large.fills[0].count");
+    EXPECT_EQ(e.value(), "300000");
+    EXPECT_NE(std::string(e.what()).find("used up their 1,000,000 + 10 per particle random tries"), std::string::npos)
+        << e.what();
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "[          ] jamming fill refused in " << s << " s\n";
 }
 
 TEST(LoadScene, MissingFileIsNamed) {
