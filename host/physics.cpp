@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 
 #include "cl/contact.h"
 #include "host/errors.h"
@@ -56,11 +58,15 @@ double discrete_restitution(double zeta, double omega_dt) {
   // Unit mass and stiffness; the gap closes at unit speed. Integrated exactly
   // as the simulator does: symplectic Euler, dashpot speed capped at
   // overlap / dt.
+  if (!(omega_dt >= kMinIntegratedOmegaDt) || !std::isfinite(omega_dt))
+    throw std::invalid_argument("discrete_restitution: omega_dt " + std::to_string(omega_dt) + " outside [" +
+                                std::to_string(kMinIntegratedOmegaDt) + ", inf)");
   const double h = omega_dt, c = 2.0 * zeta;
   double gap = 0.37 * h, v = -1.0;
   bool touched = false;
   // An undamped contact lasts pi / omega; one still unfinished after 50 times
-  // that is overdamped and counts as no rebound.
+  // that is overdamped and counts as no rebound. At most about 157,000 steps
+  // (h >= kMinIntegratedOmegaDt).
   const long long steps = (long long)(50.0 * kPi / h) + 100;
   for (long long i = 0; i < steps; ++i) {
     const double overlap = -gap;
@@ -81,6 +87,17 @@ double discrete_restitution(double zeta, double omega_dt) {
 double calibrated_damping_ratio(double restitution, double omega_dt) {
   if (restitution >= 1.0) return 0.0;
   if (restitution <= 0.0) return 1.0;
+  if (!(omega_dt >= kMinIntegratedOmegaDt)) {
+    // The integration would take ~pi / omega_dt steps per try. Below the
+    // floor the discrete error is first order, zeta' = zeta (1 + K omega_dt)
+    // (K moves by under 2% from omega_dt = 1e-3 to 1e-4, for e from 0.01 to
+    // 0.99), so K is taken at the floor: zeta' is off by about 1e-5
+    // relative at most, and tends to the analytic zeta as omega_dt -> 0
+    // (with no division by omega_dt).
+    const double zeta = damping_ratio_for_restitution(restitution);
+    const double at_floor = calibrated_damping_ratio(restitution, kMinIntegratedOmegaDt);
+    return zeta + (at_floor - zeta) * (std::max(omega_dt, 0.0) / kMinIntegratedOmegaDt);
+  }
   double lo = 0.0, hi = 4.0;  // discrete restitution falls as zeta grows
   for (int i = 0; i < 60; ++i) {
     const double mid = 0.5 * (lo + hi);

@@ -47,7 +47,12 @@ double damping_ratio_for_restitution(double restitution);
 
 // Restitution of a discrete head-on collision (unit mass and stiffness,
 // symplectic Euler with the capped dashpot) at omega * dt, and the damping
-// ratio that makes it equal to `restitution`.
+// ratio that makes it equal to `restitution`. The collision is integrated
+// step by step, ~pi / omega_dt steps, only down to kMinIntegratedOmegaDt
+// (discrete_restitution throws std::invalid_argument below it); the
+// calibration below it uses its first-order form, so both take bounded time
+// for any omega * dt.
+inline constexpr double kMinIntegratedOmegaDt = 1e-3;
 double discrete_restitution(double damping_ratio, double omega_dt);
 double calibrated_damping_ratio(double restitution, double omega_dt);
 

@@ -37,7 +37,10 @@ class SceneReader {
     in_.object(root, "", {"domain", "gravity", "dt", "material", "walls", "bodies", "small", "large"});
     read_domain(in_.require(root, "", "domain"));
     scene_.gravity = in_.optional_point(root, "", "gravity");
-    if (const json* dt = Reader::find(root, "dt")) scene_.dt = in_.number(*dt, "dt", kPositive);
+    // The contact model divides by dt in float.
+    constexpr Rule kTimeStep{[](double x) { return x > 0 && std::isfinite(1.0f / float(x)); },
+                             "must be >= 2.94e-39 s (1 / dt must fit in a 32-bit float)"};
+    if (const json* dt = Reader::find(root, "dt")) scene_.dt = in_.number(*dt, "dt", kTimeStep);
     read_material(in_.require(root, "", "material"));
     if (const json* walls = Reader::find(root, "walls")) read_walls(*walls);
     if (const json* bodies = Reader::find(root, "bodies")) read_bodies(*bodies);

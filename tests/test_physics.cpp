@@ -3,9 +3,14 @@
 // step's limits. Each runs in both modes.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 #include "host/errors.h"
+#include "host/physics.h"
+#include "host/scene.h"
 #include "tests/test_support.h"
 
 namespace hetsim {
@@ -156,6 +161,68 @@ TEST(Physics, RockingWallsFollowTheirMotion) {
   EXPECT_NEAR(at_rest[0].angular_velocity, M_PI / 12 * 2 * M_PI / 4, 1e-6);
   EXPECT_NEAR(std::atan2(quarter[0].by - quarter[0].ay, quarter[0].bx - quarter[0].ax), M_PI / 12, 1e-6);
   EXPECT_NEAR(quarter[0].angular_velocity, 0.0, 1e-6);
+}
+
+// Issue 15, D2: the restitution calibration integrated a collision of about
+// pi / (omega dt) steps, 60 times over, and cast 50 pi / (omega dt) to long
+// long (undefined behaviour once it overflows, for dt <= 1e-20).
+TEST(Physics, CalibrationBelowTheIntegratedFloorIsFirstOrderAndMeetsItAtTheFloor) {
+  const double floor = kMinIntegratedOmegaDt;
+  for (double e : {0.01, 0.1, 0.5, 0.9, 0.99}) {
+    SCOPED_TRACE(e);
+    const double zeta = damping_ratio_for_restitution(e);
+    const double at_floor = calibrated_damping_ratio(e, floor);
+    // Continuous across the floor, and the analytic ratio as omega dt -> 0.
+    EXPECT_NEAR(calibrated_damping_ratio(e, floor * (1 - 1e-9)), at_floor, 1e-12);
+    EXPECT_NEAR(calibrated_damping_ratio(e, floor / 2), zeta + (at_floor - zeta) / 2, 1e-15);
+    EXPECT_EQ(calibrated_damping_ratio(e, 1e-300), zeta + (at_floor - zeta) * 1e-297);
+    EXPECT_EQ(calibrated_damping_ratio(e, 0.0), zeta);
+    // First order above the floor too: what the form predicts at 2x the
+    // floor matches the integrated calibration to 1e-5 relative.
+    EXPECT_NEAR(zeta + (at_floor - zeta) * 2, calibrated_damping_ratio(e, 2 * floor), 1e-5 * zeta);
+  }
+  EXPECT_THROW(discrete_restitution(0.5, floor / 2), std::invalid_argument);
+  EXPECT_THROW(discrete_restitution(0.5, std::numeric_limits<double>::infinity()), std::invalid_argument);
+}
+
+TEST(Physics, TinyTimeStepsDeriveInBoundedTime) {
+  // Two small disks (the calibrated pair); omega dt reaches ~1e-42.
+  for (float dt : {1e-9f, 1e-20f, 1e-30f, 3e-39f}) {
+    SCOPED_TRACE(dt);
+    Scene s = test::empty_scene(0.5f);
+    s.small = {{0.0f, 0.0f, 0.0f, 0.0f}, {0.5f, 0.0f, 0.0f, 0.0f}};
+    s.dt = dt;
+    const auto start = std::chrono::steady_clock::now();
+    const PhysicsParams p = derive_physics(s);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    EXPECT_LT(ms, 2000.0);
+    EXPECT_EQ(p.dt, dt);
+    EXPECT_TRUE(std::isfinite(p.inv_dt));
+    EXPECT_TRUE(std::isfinite(p.damping_offset));
+    // The offset is first order in omega dt: negligible at these steps.
+    EXPECT_LT(std::fabs(p.damping_offset), 1e-3f * p.two_zeta_sqrt_k);
+  }
+}
+
+TEST(Physics, SceneTimeStepFloorIsNamed) {
+  auto scene = [](const char* dt) {
+    return std::string(R"({"domain": {"min": [0, 0], "max": [1, 1]}, "dt": )") + dt +
+           R"(, "material": {"stiffness": 1e5, "restitution": 0.5},
+               "small": {"radius": 0.01, "density": 1000, "particles": [[0.5, 0.5, 0, 0]]}})";
+  };
+  EXPECT_EQ(parse_scene(scene("1e-9"), "case.json").dt, 1e-9f);
+  EXPECT_EQ(parse_scene(scene("2.94e-39"), "case.json").dt, 2.94e-39f);
+  for (const char* dt : {"2.9e-39", "1.4e-45", "0", "-1e-9"}) {
+    SCOPED_TRACE(dt);
+    try {
+      parse_scene(scene(dt), "case.json");
+      ADD_FAILURE() << "dt " << dt << " was accepted";
+    } catch (const SceneError& e) {
+      EXPECT_EQ(e.field(), "dt");
+      EXPECT_FALSE(e.value().empty());
+      EXPECT_NE(std::string(e.what()).find("1 / dt must fit in a 32-bit float"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
