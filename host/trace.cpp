@@ -23,13 +23,15 @@ int Trace::add_track(const std::string& name) {
 }
 
 Trace::ThreadBuffer& Trace::this_thread_buffer() {
-  // Threads outlive no Trace (it is a function-static), so the buffer is
-  // owned here and only registered.
+  // The Trace owns every buffer (a thread's spans outlive the thread until
+  // collect()); the thread keeps only a pointer. The Trace is a
+  // function-static, destroyed after the threads that record into it.
   thread_local ThreadBuffer* buffer = nullptr;
   if (!buffer) {
     std::lock_guard<std::mutex> lock(mutex_);
-    buffer = new ThreadBuffer{add_track("pool worker " + std::to_string(++workers_)), {}};
-    buffers_.push_back(buffer);
+    buffers_.push_back(std::make_unique<ThreadBuffer>(
+        ThreadBuffer{add_track("pool worker " + std::to_string(++workers_)), {}}));
+    buffer = buffers_.back().get();
   }
   return *buffer;
 }
@@ -59,7 +61,7 @@ void Trace::record_device(const Span& span) {
 std::vector<Span> Trace::collect() {
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<Span> all;
-  for (ThreadBuffer* b : buffers_) {
+  for (const std::unique_ptr<ThreadBuffer>& b : buffers_) {
     all.insert(all.end(), b->spans.begin(), b->spans.end());
     b->spans.clear();
   }

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -62,7 +63,7 @@ class Trace {
   std::atomic<bool> enabled_{false};
   mutable std::mutex mutex_;  // guards the registry, not the per-thread spans
   std::vector<std::string> track_names_;
-  std::vector<ThreadBuffer*> buffers_;
+  std::vector<std::unique_ptr<ThreadBuffer>> buffers_;
   std::vector<Span> device_spans_;
   int device_track_ = -1;
   int workers_ = 0;
