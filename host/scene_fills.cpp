@@ -44,6 +44,13 @@ class DiskGrid {
   }
 
   bool overlaps(double x, double y, double r) const {
+    return any_overlapping(x, y, r, [](std::size_t) { return true; });
+  }
+
+  // Whether hit(k) holds for a disk k (in insertion order) that overlaps
+  // the query disk.
+  template <class Hit>
+  bool any_overlapping(double x, double y, double r, Hit&& hit) const {
     if (disks_.empty()) return false;
     long reach = static_cast<long>(std::ceil((r + max_radius_) / cell_));
     long cx = axis_cell(x, 0, nx_), cy = axis_cell(y, 1, ny_);
@@ -51,7 +58,7 @@ class DiskGrid {
       for (long i = std::max(0L, cx - reach); i <= std::min(nx_ - 1, cx + reach); ++i) {
         for (std::int32_t k = head_[static_cast<std::size_t>(j * nx_ + i)]; k >= 0; k = next_[k]) {
           const Disk& d = disks_[static_cast<std::size_t>(k)];
-          if (disks_overlap(x, y, r, d.x, d.y, d.r)) return true;
+          if (disks_overlap(x, y, r, d.x, d.y, d.r) && hit(static_cast<std::size_t>(k))) return true;
         }
       }
     }
@@ -115,8 +122,12 @@ std::uint64_t lattice_count(double lo, double hi, double s, double r, std::uint6
 
 class FillExpander {
  public:
-  FillExpander(Scene& scene, const Reader& in) : scene_(scene), in_(in) {
-    for (const RigidBody& b : scene_.bodies) body_turns_.push_back({std::cos(double(b.angle)), std::sin(double(b.angle))});
+  FillExpander(Scene& scene, const Reader& in)
+      : scene_(scene), in_(in), body_grid_(scene.domain_min, scene.domain_max, bounding_radius(scene.bodies), scene.bodies.size()) {
+    for (const RigidBody& b : scene_.bodies) {
+      body_turns_.push_back({std::cos(double(b.angle)), std::sin(double(b.angle))});
+      body_grid_.insert({b.position[0], b.position[1], 0.0f, 0.0f, bounding_radius(b)});
+    }
   }
 
   DiskGrid expand_large(const std::vector<LargeFill>& fills) {
@@ -240,37 +251,52 @@ class FillExpander {
   }
 
  private:
-  // Whether a disk overlaps a body (particle fills leave bodies free).
+  // A disk around the body's position holding all of it, padded so float
+  // rounding never makes it smaller: only bodies whose disk the query
+  // overlaps are tested exactly.
+  static float bounding_radius(const RigidBody& b) {
+    double reach = b.radius;
+    for (const auto& v : b.vertices) reach = std::max(reach, std::hypot(double(v[0]), double(v[1])));
+    return static_cast<float>(reach * (1 + 1e-5) + 1e-6);
+  }
+  static double bounding_radius(const std::vector<RigidBody>& bodies) {
+    double largest = 0;
+    for (const RigidBody& b : bodies) largest = std::max(largest, double(bounding_radius(b)));
+    return largest;
+  }
+
+  // Whether a disk overlaps a body (particle fills leave bodies free). The
+  // grid of bounding disks keeps the work per disk independent of how many
+  // bodies are far away.
   bool overlaps_body(double x, double y, double r) const {
-    for (std::size_t k = 0; k < scene_.bodies.size(); ++k) {
-      const RigidBody& b = scene_.bodies[k];
-      const double c = body_turns_[k][0], sn = body_turns_[k][1];
-      // The disk's centre in the body's frame.
-      const double dx = x - b.position[0], dy = y - b.position[1];
-      const double lx = c * dx + sn * dy, ly = -sn * dx + c * dy;
-      if (b.shape == BodyShape::circle) {
-        if (std::hypot(lx, ly) < r + b.radius) return true;
-        continue;
-      }
-      bool inside = true;
-      double nearest = std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < b.vertices.size(); ++i) {
-        const auto& p = b.vertices[i];
-        const auto& q = b.vertices[(i + 1) % b.vertices.size()];
-        const double ex = double(q[0]) - p[0], ey = double(q[1]) - p[1];
-        const double px = lx - p[0], py = ly - p[1];
-        if (ex * py - ey * px < 0) inside = false;  // right of a CCW edge
-        const double t = std::clamp((px * ex + py * ey) / (ex * ex + ey * ey), 0.0, 1.0);
-        nearest = std::min(nearest, std::hypot(px - t * ex, py - t * ey));
-      }
-      if (inside || nearest < r) return true;
+    return body_grid_.any_overlapping(x, y, r, [&](std::size_t k) { return overlaps_body(k, x, y, r); });
+  }
+
+  bool overlaps_body(std::size_t k, double x, double y, double r) const {
+    const RigidBody& b = scene_.bodies[k];
+    const double c = body_turns_[k][0], sn = body_turns_[k][1];
+    // The disk's centre in the body's frame.
+    const double dx = x - b.position[0], dy = y - b.position[1];
+    const double lx = c * dx + sn * dy, ly = -sn * dx + c * dy;
+    if (b.shape == BodyShape::circle) return std::hypot(lx, ly) < r + b.radius;
+    bool inside = true;
+    double nearest = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < b.vertices.size(); ++i) {
+      const auto& p = b.vertices[i];
+      const auto& q = b.vertices[(i + 1) % b.vertices.size()];
+      const double ex = double(q[0]) - p[0], ey = double(q[1]) - p[1];
+      const double px = lx - p[0], py = ly - p[1];
+      if (ex * py - ey * px < 0) inside = false;  // right of a CCW edge
+      const double t = std::clamp((px * ex + py * ey) / (ex * ex + ey * ey), 0.0, 1.0);
+      nearest = std::min(nearest, std::hypot(px - t * ex, py - t * ey));
     }
-    return false;
+    return inside || nearest < r;
   }
 
   Scene& scene_;
   const Reader& in_;
   std::vector<std::array<double, 2>> body_turns_;  // each body's cos and sin, once per scene
+  DiskGrid body_grid_;                               // the bodies' bounding disks
   std::uint64_t large_tries_ = 0;  // left for every large fill of the scene
 };
 

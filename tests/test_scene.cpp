@@ -511,6 +511,33 @@ TEST(BadSceneText, JammingLargeFillFailsWithinTheTryBudget) {
   std::cout << "[          ] jamming fill refused in " << s << " s\n";
 }
 
+// Issue 15 (a sibling of D3): every lattice point or try tested every body;
+// bodies are now found through a grid of their bounding disks. 2,000 small
+// boxes and a 250,000-point fill around them.
+TEST(GoodScene, FillsAroundManyBodiesStayFast) {
+  json scene = json::parse(R"({"domain": {"min": [0, 0], "max": [10, 10]},
+    "material": {"stiffness": 1e5, "restitution": 0.5},
+    "small": {"radius": 0.01, "density": 1000, "fills": [{"rect": [0, 0, 10, 10]}]}})");
+  json bodies = json::array();
+  for (int i = 0; i < 2000; ++i)
+    bodies.push_back({{"shape", i % 2 ? "box" : "circle"}, {i % 2 ? "size" : "radius", i % 2 ? json{0.05, 0.05} : json(0.03)},
+                      {"position", {0.1 + 0.2 * (i % 50), 0.1 + 0.2 * (i / 50)}}, {"angle_deg", 30}, {"density", 1}});
+  scene["bodies"] = bodies;
+  const auto start = std::chrono::steady_clock::now();
+  const Scene s = parse_scene(scene.dump(), kSource);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "[          ] 250,000 lattice points around 2,000 bodies in " << ms << " ms\n";
+  EXPECT_LT(ms, 5000.0);  // 2,000 bodies tested at every point: ~5e8 tests
+  // None overlaps a body's bounding disk by more than the body allows: the
+  // circles exactly, the boxes (half-diagonal 0.0354) by their inner disk.
+  ASSERT_GT(s.small.size(), 100000u);
+  for (const SmallParticle& p : s.small)
+    for (const RigidBody& b : s.bodies) {
+      const double d = std::hypot(double(p.x) - b.position[0], double(p.y) - b.position[1]);
+      ASSERT_GE(d, s.small_radius + (b.shape == BodyShape::circle ? b.radius : 0.025f) - 1e-6);
+    }
+}
+
 TEST(LoadScene, MissingFileIsNamed) {
   const std::string path = "/nonexistent/dir/no_such_scene.json";
   try {
