@@ -11,7 +11,7 @@ add_custom_command(
   VERBATIM)
 
 add_library(hetsim_host STATIC
-  scene.cpp scene_json.cpp scene_fills.cpp physics.cpp reference.cpp fluid_reference.cpp fluid_sph.cpp rigid_bodies.cpp fixed_point.cpp step_types.cpp trace.cpp
+  bounded_file.cpp scene.cpp scene_json.cpp scene_fills.cpp physics.cpp reference.cpp fluid_reference.cpp fluid_sph.cpp rigid_bodies.cpp fixed_point.cpp step_types.cpp trace.cpp
   cl_runtime.cpp cl_prefix_sum.cpp cl_small_pipeline.cpp cl_large_pipeline.cpp cl_fluid_pipeline.cpp
   ${HETSIM_EMBEDDED_CPP})
 target_link_libraries(hetsim_host PUBLIC hetsim_cl OpenCL::OpenCL Threads::Threads

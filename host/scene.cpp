@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "host/bounded_file.h"
 #include "host/errors.h"
 #include "host/scene_fills.h"
 #include "host/scene_json.h"
@@ -422,16 +423,11 @@ Scene parse_scene(const std::string& json_text, const std::string& source_name) 
 }
 
 std::string read_scene_file(const std::string& path) {
-  std::FILE* file = std::fopen(path.c_str(), "rb");
-  if (!file) throw SceneError(path, "", "", std::string("cannot open the scene file: ") + std::strerror(errno));
-  std::string text;
-  char buf[1 << 16];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, file)) > 0) text.append(buf, n);
-  int read_error = std::ferror(file) ? errno : 0;
-  std::fclose(file);
-  if (read_error) throw SceneError(path, "", "", std::string("cannot read the scene file: ") + std::strerror(read_error));
-  return text;
+  try {
+    return read_bounded_file(path, kMaxSceneFileBytes, "the scene file");
+  } catch (const FileReadError& e) {
+    throw SceneError(path, "", "", e.what());
+  }
 }
 
 Scene load_scene(const std::string& path) { return parse_scene(read_scene_file(path), path); }
