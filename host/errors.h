@@ -3,10 +3,23 @@
 // and the offending value.
 #pragma once
 
+#include <cstddef>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace hetsim {
+
+// Text a user gave (a value, a key, a field path, an option's argument), cut
+// for a one-line message: at most kMaxQuotedText bytes, "..." where cut,
+// never inside a UTF-8 sequence. One huge key or value cannot flood the line.
+inline constexpr std::size_t kMaxQuotedText = 60;
+inline std::string cut_for_message(std::string_view text) {
+  if (text.size() <= kMaxQuotedText) return std::string(text);
+  std::size_t n = kMaxQuotedText - 3;
+  while (n > 0 && (static_cast<unsigned char>(text[n]) & 0xC0) == 0x80) --n;
+  return std::string(text.substr(0, n)) + "...";
+}
 
 class Error : public std::runtime_error {
  public:
@@ -16,8 +29,8 @@ class Error : public std::runtime_error {
 class SceneError : public Error {
  public:
   SceneError(std::string file, std::string field, std::string value, const std::string& reason)
-      : Error(file + (field.empty() ? "" : ": field '" + field + "'") + (value.empty() ? "" : " = " + value) +
-              ": " + reason),
+      : Error(file + (field.empty() ? "" : ": field '" + cut_for_message(field) + "'") +
+              (value.empty() ? "" : " = " + cut_for_message(value)) + ": " + reason),
         file_(std::move(file)),
         field_(std::move(field)),
         value_(std::move(value)) {}

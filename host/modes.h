@@ -75,7 +75,7 @@ template <class E>
 E parse_enum(std::string_view text) {
   for (const auto& [v, name] : EnumNames<E>::table)
     if (text == name) return v;
-  throw Error("unknown " + std::string(EnumNames<E>::what) + " '" + std::string(text) + "' (expected " +
+  throw Error("unknown " + std::string(EnumNames<E>::what) + " '" + cut_for_message(text) + "' (expected " +
               choices_of<E>() + ")");
 }
 
