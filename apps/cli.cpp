@@ -5,9 +5,11 @@
 // Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,6 +17,7 @@
 #include "apps/cli_options.h"
 #include "apps/output.h"
 #include "apps/profile.h"
+#include "apps/timeline.h"
 #include "hetsim/simulation.h"
 #include "host/cl_runtime.h"
 #include "host/errors.h"
@@ -24,6 +27,12 @@ namespace {
 using namespace hetsim;
 
 constexpr int kBlowUpStatus = 3;
+// The most worker threads --threads and --pocl-threads take: more than any
+// machine this runs on has cores (oneTBB never runs more workers than there
+// are), few enough that PoCL can start them (it aborts at 100,000).
+constexpr int kMaxThreads = 4096;
+// The most steps `hetsim profile` traces: its spans are kept in memory.
+constexpr int kMaxProfileSteps = 10000;
 
 struct RunOptions {
   std::string scene;
@@ -54,11 +63,11 @@ void add_run_options(CLI::App& run, RunOptions& o, MemoryMode& memory, std::opti
                 "(hetero and cpu modes)\n"
                 "incremental  a block transition sort\n"
                 "full         std::sort");
-  cli::add_count(run, "--threads", o.sim.threads, "oneTBB worker threads; 0: all cores", 0)->default_str("0");
+  cli::add_count(run, "--threads", o.sim.threads, "oneTBB worker threads; 0: all cores", 0, kMaxThreads)->default_str("0");
   run.add_option_function<int>("--pocl-threads", [&pocl_threads](int n) { pocl_threads = n; },
                                "PoCL's worker threads (sets POCL_MAX_PTHREAD_COUNT)")
       ->type_name("N")
-      ->check(cli::whole_number(0, std::numeric_limits<int>::max()));
+      ->check(cli::whole_number(0, kMaxThreads));
   run.add_option("--device", o.sim.device,
                  "the OpenCL device: an index (hetsim devices), a type (gpu, cpu,\n"
                  "accelerator) or part of a name; default $HETSIM_DEVICE, else the\n"
@@ -89,10 +98,12 @@ std::optional<ProfileRun> profile_run(const std::string& label) {
 
 void add_profile_options(CLI::App& profile, ProfileOptions& o, std::vector<std::string>& runs) {
   profile.add_option("SCENE", o.scene_path, "a JSON scene (docs/scenes.md)")->required()->type_name("FILE");
-  cli::add_count(profile, "--steps", o.steps, "traced steps", 1);
+  cli::add_count(profile, "--steps", o.steps, "traced steps", 1, kMaxProfileSteps);
   const CLI::Validator known_run(
       [](std::string& label) -> std::string {
-        return profile_run(label) ? "" : "unknown run '" + label + "' (expected shared, copy, sorted, gpu, cpu or reference)";
+        return profile_run(label) ? ""
+                                  : "unknown run '" + cut_for_message(label) +
+                                        "' (expected shared, copy, sorted, gpu, cpu or reference)";
       },
       "");
   profile.add_option("--runs", runs,
@@ -107,23 +118,26 @@ void add_profile_options(CLI::App& profile, ProfileOptions& o, std::vector<std::
       ->default_str("shared,copy");
   profile.add_option("--window-ms", o.window_ms, "the timeline's width in ms; 0: two median steps")
       ->type_name("W")
-      ->check(cli::number_at_least(0.0))
+      ->check(cli::number_in(0.0, kMaxWindowMs))
       ->capture_default_str();
   profile.add_option("--out", o.out_dir, "the output folder")->type_name("DIR")->capture_default_str();
 }
 
+// Drawn at most every 100 ms, so its median (over a fixed-size histogram)
+// costs nothing per step.
 class ProgressBar {
  public:
   ProgressBar(long long total, bool enabled) : total_(total), enabled_(enabled && isatty(STDERR_FILENO)) {}
-  void update(long long done, double ms_per_step) {
+  void update(long long done, const DurationHistogram& step_ms) {
     if (!enabled_ || total_ == 0) return;
     const auto now = std::chrono::steady_clock::now();
     if (done != total_ && now - last_ < std::chrono::milliseconds(100)) return;
     last_ = now;
+    const double ms_per_step = step_ms.quantile(0.5);
     const int width = 30;
     const int filled = int(double(done) / double(total_) * width);
     std::fprintf(stderr, "\r[%.*s%*s] %3d%%  step %lld/%lld  %.2f ms/step", filled,
-                 "##############################", width - filled, "", int(100 * done / total_), done,
+                 "##############################", width - filled, "", int(100.0 * double(done) / double(total_)), done,
                  total_, ms_per_step);
     if (done == total_) std::fputc('\n', stderr);
   }
@@ -146,6 +160,12 @@ void warn_outside(long long step, const OutsideReport& o, const Scene& scene) {
 }
 
 int run(const RunOptions& o) {
+  // Before the scene loads and the first step: an output that cannot be
+  // written is refused now, not after the run. Until committed, each is a
+  // temporary file that an error removes.
+  std::optional<OutputFile> out, report;
+  if (o.out) out.emplace(*o.out);
+  if (o.report) report.emplace(*o.report);
   Simulation sim(load_scene(o.scene), o.sim);
   if (!o.quiet) {
     std::fprintf(stderr, "hetsim: %s: %zu small + %zu large particles, dt %.4g s, %lld steps, %s\n",
@@ -154,7 +174,6 @@ int run(const RunOptions& o) {
   }
   RunSummary summary;
   summary.scene_path = o.scene;
-  summary.step_ms.reserve(std::size_t(o.steps));
   ProgressBar bar(o.steps, !o.quiet);
   int exit_code = 0;
   for (long long s = 0; s < o.steps; ++s) {
@@ -169,8 +188,7 @@ int run(const RunOptions& o) {
       exit_code = kBlowUpStatus;
       break;
     }
-    summary.step_ms.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    summary.step_ms.add(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     summary.steps = sim.steps_taken();
     summary.add_phases(sim.last_profile());
     const OutsideReport outside = sim.outside();
@@ -180,16 +198,39 @@ int run(const RunOptions& o) {
     }
     summary.outside_max.small_count = std::max(summary.outside_max.small_count, outside.small_count);
     summary.outside_max.large_count = std::max(summary.outside_max.large_count, outside.large_count);
-    bar.update(s + 1, percentiles(summary.step_ms).median);
+    bar.update(s + 1, summary.step_ms);
   }
-  if (o.out) write_particles_csv(*o.out, sim);
-  if (o.report) write_report_json(*o.report, sim, summary);
+  if (out) {
+    write_particles_csv(*out, sim);
+    out->commit();
+  }
+  if (report) {
+    write_report_json(*report, sim, summary);
+    report->commit();
+  }
   if (!o.quiet) {
-    const Percentiles ms = percentiles(summary.step_ms);
+    const Percentiles ms = summary.step_ms.percentiles();
     std::fprintf(stderr, "hetsim: %lld steps, step ms median %.3f (p10 %.3f, p90 %.3f), kinetic energy %.6g J\n",
                  summary.steps, ms.median, ms.p10, ms.p90, sim.kinetic_energy());
   }
   return exit_code;
+}
+
+// Two outputs of one run naming the same file, or an output naming the
+// scene: a usage error ("" when none).
+std::string output_clash(const RunOptions& o) {
+  const auto same = [](const std::string& a, const std::string& b) {
+    std::error_code ec;
+    if (std::filesystem::equivalent(a, b, ec)) return true;  // both exist
+    const std::filesystem::path ca = std::filesystem::weakly_canonical(a, ec), cb = std::filesystem::weakly_canonical(b, ec);
+    return !ec && ca == cb;
+  };
+  if (o.out && o.report && same(*o.out, *o.report))
+    return "--out and --report name the same file '" + *o.out + "'";
+  for (const auto& [flag, path] : {std::pair{"--out", &o.out}, std::pair{"--report", &o.report}})
+    if (*path && same(**path, o.scene))
+      return std::string(flag) + ": names the scene file '" + o.scene + "', which it would overwrite";
+  return "";
 }
 
 int profile(ProfileOptions o, const std::vector<std::string>& runs) {
@@ -249,6 +290,14 @@ int main(int argc, char** argv) {
   else if (command != "-h" && command != "--help" && app.get_subcommands(named).empty())
     return cli::usage_error(app, "unknown command '" + command + "' (expected run, profile or devices)");
   if (const std::optional<int> status = cli::parse(app, int(args.size()), args.data())) return *status;
+  if (run_command->parsed()) {
+    if (const std::string clash = output_clash(run_options); !clash.empty()) return cli::usage_error(app, clash);
+  }
+  if (profile_command->parsed()) {
+    for (std::size_t i = 0; i < runs.size(); ++i)
+      if (std::find(runs.begin(), runs.begin() + std::ptrdiff_t(i), runs[i]) != runs.begin() + std::ptrdiff_t(i))
+        return cli::usage_error(app, "--runs: '" + runs[i] + "' is given twice");
+  }
   try {
     if (run_command->parsed()) {
       run_options.sim.shared_memory = memory == MemoryMode::shared;

@@ -9,10 +9,12 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <limits>
 #include <optional>
 #include <string>
 
+#include "host/errors.h"
 #include "host/modes.h"
 
 namespace hetsim::cli {
@@ -44,7 +46,8 @@ inline void style(CLI::App& app) {
 }
 
 // A whole number in [min, max], checked on the text: "--steps: expects a
-// whole number >= 0, got 'abc'" (the maximum is named only when exceeded).
+// whole number >= 0, got 'abc'" (the maximum is named only when exceeded;
+// the text is cut as in every message, host/errors.h).
 inline CLI::Validator whole_number(long long min, long long max = std::numeric_limits<long long>::max()) {
   return CLI::Validator(
       [min, max](std::string& text) -> std::string {
@@ -56,31 +59,34 @@ inline CLI::Validator whole_number(long long min, long long max = std::numeric_l
         const bool too_large = whole && (error == std::errc::result_out_of_range || value > max) && text[0] != '-';
         return "expects a whole number " +
                (too_large ? "from " + std::to_string(min) + " to " + std::to_string(max) : ">= " + std::to_string(min)) +
-               ", got '" + text + "'";
+               ", got '" + cut_for_message(text) + "'";
       },
       "");
 }
 
-// A number >= min, checked on the text.
-inline CLI::Validator number_at_least(double min) {
+// A finite number in [min, max], checked on the text (from_chars would
+// take "inf" and "nan").
+inline CLI::Validator number_in(double min, double max) {
   return CLI::Validator(
-      [min](std::string& text) -> std::string {
+      [min, max](std::string& text) -> std::string {
         double value = 0.0;
         const char* end = text.data() + text.size();
         const auto [stop, error] = std::from_chars(text.data(), end, value);
-        if (error == std::errc() && stop == end && value >= min) return "";
-        return "expects a number >= " + CLI::detail::to_string(min) + ", got '" + text + "'";
+        if (error == std::errc() && stop == end && std::isfinite(value) && value >= min && value <= max) return "";
+        return "expects a number from " + CLI::detail::to_string(min) + " to " + CLI::detail::to_string(max) +
+               ", got '" + cut_for_message(text) + "'";
       },
       "");
 }
 
-// An integer option of at least `min` (and at most what T holds), its
+// An integer option in [min, max] (by default at most what T holds), its
 // current value shown as the default.
 template <class T>
-CLI::Option* add_count(CLI::App& app, const std::string& name, T& value, const std::string& help, T min) {
+CLI::Option* add_count(CLI::App& app, const std::string& name, T& value, const std::string& help, T min,
+                       T max = std::numeric_limits<T>::max()) {
   return app.add_option(name, value, help)
       ->type_name("N")
-      ->check(whole_number(min, std::numeric_limits<T>::max()))
+      ->check(whole_number(min, max))
       ->capture_default_str();
 }
 

@@ -3,21 +3,47 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
-
-#include "host/errors.h"
 
 namespace hetsim {
 namespace {
 
-std::ofstream open_output(const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw Error("cannot write '" + path + "': check that the directory exists and is writable");
-  return out;
-}
+// DurationHistogram's bins: [kLowestMs * kBinRatio^(i-1), kLowestMs *
+// kBinRatio^i) is bin i; bin 0 holds what is below kLowestMs (0 included),
+// the last one what is above kHighestMs.
+constexpr double kLowestMs = 1e-4, kHighestMs = 1e6, kBinRatio = 1.01;
+const double kLogBinRatio = std::log(kBinRatio);
+const std::size_t kBinCount = 2 + std::size_t(std::ceil(std::log(kHighestMs / kLowestMs) / kLogBinRatio));
 
 }  // namespace
+
+DurationHistogram::DurationHistogram() : bins_(kBinCount, 0) {}
+
+void DurationHistogram::add(double ms) {
+  min_ = count_ == 0 ? ms : std::min(min_, ms);
+  max_ = count_ == 0 ? ms : std::max(max_, ms);
+  ++count_;
+  sum_ += ms;
+  std::size_t bin = 0;
+  if (ms >= kLowestMs) {  // false for NaN too
+    const double index = std::floor(std::log(ms / kLowestMs) / kLogBinRatio);
+    bin = 1 + std::size_t(std::min(index, double(kBinCount - 2)));
+  }
+  ++bins_[bin];
+}
+
+double DurationHistogram::quantile(double q) const {
+  if (count_ == 0) return 0.0;
+  const auto rank = std::uint64_t(std::clamp(q, 0.0, 1.0) * double(count_ - 1));
+  if (rank == 0) return min_;
+  if (rank == count_ - 1) return max_;
+  std::uint64_t seen = 0;
+  std::size_t bin = 0;
+  while (seen + bins_[bin] <= rank) seen += bins_[bin++];
+  if (bin == 0) return min_;
+  if (bin == kBinCount - 1) return max_;
+  return std::clamp(kLowestMs * std::exp((double(bin) - 0.5) * kLogBinRatio), min_, max_);
+}
 
 Percentiles percentiles(std::vector<double> samples) {
   Percentiles p;
@@ -35,24 +61,22 @@ Percentiles percentiles(std::vector<double> samples) {
   return p;
 }
 
-void write_particles_csv(const std::string& path, Simulation& sim) {
-  std::ofstream out = open_output(path);
-  out << "group,id,x,y,vx,vy,radius\n";
+void write_particles_csv(OutputFile& out, Simulation& sim) {
+  out.write("group,id,x,y,vx,vy,radius\n");
   char line[256];
   for (const ParticleRecord& p : sim.particles()) {
     std::snprintf(line, sizeof line, "%s,%d,%.9g,%.9g,%.9g,%.9g,%.9g\n", group_name(p.group), p.id,
                   double(p.x), double(p.y), double(p.vx), double(p.vy), double(p.radius));
-    out << line;
+    out.write(line);
   }
-  if (!out) throw Error("writing '" + path + "' failed (disk full?)");
 }
 
 void RunSummary::add_phases(const StepProfile& profile) {
-  for (std::size_t k = 0; k < kPhaseCount; ++k) phase_ms[k].push_back(profile.ms[k]);
+  for (std::size_t k = 0; k < kPhaseCount; ++k) phase_ms[k].add(profile.ms[k]);
 }
 
-void write_report_json(const std::string& path, Simulation& sim, const RunSummary& summary) {
-  const Percentiles ms = percentiles(summary.step_ms);
+void write_report_json(OutputFile& out, Simulation& sim, const RunSummary& summary) {
+  const Percentiles ms = summary.step_ms.percentiles();
   const std::array<double, 2> momentum = sim.momentum();
   nlohmann::ordered_json report = {
       {"scene", summary.scene_path},
@@ -74,8 +98,7 @@ void write_report_json(const std::string& path, Simulation& sim, const RunSummar
         {"max_large", summary.outside_max.large_count}}},
   };
   // What a user waits for: wall seconds of stepping per simulated second.
-  double stepping_ms = 0.0;
-  for (double t : summary.step_ms) stepping_ms += t;
+  const double stepping_ms = summary.step_ms.sum();
   if (summary.steps > 0)
     report["wall_s_per_simulated_s"] = stepping_ms * 1e-3 / (double(summary.steps) * double(sim.physics().dt));
   const std::vector<float> density = sim.fluid_relative_density();
@@ -101,11 +124,9 @@ void write_report_json(const std::string& path, Simulation& sim, const RunSummar
   // median over the steps.
   nlohmann::ordered_json phases = nlohmann::ordered_json::object();
   for (const auto& [phase, name] : EnumNames<Phase>::table)
-    phases[name] = percentiles(summary.phase_ms[std::size_t(phase)]).median;
+    phases[name] = summary.phase_ms[std::size_t(phase)].quantile(0.5);
   report["phase_ms"] = phases;
-  std::ofstream out = open_output(path);
-  out << report.dump(2) << "\n";
-  if (!out) throw Error("writing '" + path + "' failed (disk full?)");
+  out.write(report.dump(2) + "\n");
 }
 
 }  // namespace hetsim

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
+#include <map>
 
 #include "apps/chrome_trace.h"
 #include "apps/output.h"
@@ -13,15 +13,6 @@
 #include "host/errors.h"
 
 namespace hetsim {
-namespace {
-
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  if (!out) throw Error("cannot write '" + path + "': check that the directory is writable");
-  out << text;
-}
-
-}  // namespace
 
 TracedRun trace_run(const Scene& scene, const ProfileRun& run, int warmup, int steps) {
   Trace& trace = Trace::instance();
@@ -76,15 +67,20 @@ std::vector<std::string> run_profile(const ProfileOptions& options) {
   std::error_code ec;
   std::filesystem::create_directories(options.out_dir, ec);
   if (ec) throw Error("cannot create the output folder '" + options.out_dir + "': " + ec.message());
+  // Every output opened before the first step (a folder that cannot take
+  // them is refused now), each a temporary file until all are committed at
+  // the end: a failed run leaves none of them.
+  std::map<std::string, OutputFile> outputs;
+  std::vector<std::string> names;
+  for (const ProfileRun& run : options.runs) names.push_back("trace_" + run.label + ".json");
+  for (const char* name : {"timeline.svg", "timeline.png", "summary.json", "summary.md"}) names.push_back(name);
+  for (const std::string& name : names)
+    if (!outputs.try_emplace(name, options.out_dir + "/" + name).second)
+      throw Error("two runs write '" + name + "': each run is given once");
+  auto write = [&](const std::string& name, const std::string& text) { outputs.at(name).write(text); };
   const Scene scene = load_scene(options.scene_path);
   std::vector<TracedRun> runs;
   std::vector<ProfileSummary> summaries;
-  std::vector<std::string> written;
-  auto write = [&](const std::string& name, const std::string& text) {
-    const std::string path = options.out_dir + "/" + name;
-    write_file(path, text);
-    written.push_back(path);
-  };
   for (const ProfileRun& run : options.runs) {
     runs.push_back(trace_run(scene, run, options.warmup, options.steps));
     summaries.push_back(summarize(runs.back()));
@@ -92,11 +88,14 @@ std::vector<std::string> run_profile(const ProfileOptions& options) {
   }
   const std::string svg = timeline_svg(runs, summaries, options.window_ms);
   write("timeline.svg", svg);
-  const std::string png_path = options.out_dir + "/timeline.png";
-  svg_to_png(svg, png_path);
-  written.push_back(png_path);
+  write_svg_as_png(svg, outputs.at("timeline.png"));
   write("summary.json", summary_json(runs, summaries));
   write("summary.md", summary_markdown({options.scene_path, options.steps, options.warmup}, runs, summaries));
+  std::vector<std::string> written;
+  for (const std::string& name : names) {
+    outputs.at(name).commit();
+    written.push_back(outputs.at(name).path());
+  }
   return written;
 }
 

@@ -30,10 +30,28 @@ std::string take_message(GError* error) {
   return message;
 }
 
+// cairo's PNG writer's sink: into the OutputFile, a failed write kept for
+// the caller (cairo only learns that one failed).
+struct PngSink {
+  OutputFile* out;
+  std::string error;
+};
+
+cairo_status_t write_png_bytes(void* closure, const unsigned char* data, unsigned int length) {
+  PngSink& sink = *static_cast<PngSink*>(closure);
+  try {
+    sink.out->write(std::string_view(reinterpret_cast<const char*>(data), length));
+    return CAIRO_STATUS_SUCCESS;
+  } catch (const Error& e) {
+    sink.error = e.what();
+    return CAIRO_STATUS_WRITE_ERROR;
+  }
+}
+
 }  // namespace
 
-void svg_to_png(const std::string& svg, const std::string& png_path) {
-  const std::string cannot = "cannot write '" + png_path + "': ";
+void write_svg_as_png(const std::string& svg, OutputFile& out) {
+  const std::string cannot = "cannot write '" + out.path() + "': ";
   GError* error = nullptr;
   const std::unique_ptr<RsvgHandle, GObjectUnref> handle(
       rsvg_handle_new_from_data(reinterpret_cast<const guint8*>(svg.data()), svg.size(), &error));
@@ -52,9 +70,16 @@ void svg_to_png(const std::string& svg, const std::string& png_path) {
     if (!rsvg_handle_render_document(handle.get(), cr.get(), &viewport, &error))
       throw Error(cannot + "librsvg cannot draw the SVG: " + take_message(error));
   }
-  if (const cairo_status_t status = cairo_surface_write_to_png(surface.get(), png_path.c_str());
+  PngSink sink{&out, ""};
+  if (const cairo_status_t status = cairo_surface_write_to_png_stream(surface.get(), write_png_bytes, &sink);
       status != CAIRO_STATUS_SUCCESS)
-    throw Error(cannot + cairo_status_to_string(status) + "; check that the directory exists and is writable");
+    throw Error(sink.error.empty() ? cannot + cairo_status_to_string(status) : sink.error);
+}
+
+void svg_to_png(const std::string& svg, const std::string& png_path) {
+  OutputFile out(png_path);
+  write_svg_as_png(svg, out);
+  out.commit();
 }
 
 }  // namespace hetsim

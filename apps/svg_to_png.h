@@ -5,10 +5,15 @@
 
 #include <string>
 
+#include "apps/output_file.h"
+
 namespace hetsim {
 
-// Throws Error naming png_path if the SVG does not parse or has no size in
-// pixels, or if the file cannot be written.
+// Throws Error naming out's path if the SVG does not parse or has no size in
+// pixels, or if a write fails. Writes to `out`, does not commit it.
+void write_svg_as_png(const std::string& svg, OutputFile& out);
+
+// The same, to a new file written whole or not at all (apps/output_file.h).
 void svg_to_png(const std::string& svg, const std::string& png_path);
 
 }  // namespace hetsim

@@ -1,6 +1,7 @@
 #include "apps/timeline.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <sstream>
 
@@ -22,9 +23,14 @@ std::string escape_xml(const std::string& s) {
 
 std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<ProfileSummary>& summaries,
                          double window_ms) {
-  if (window_ms <= 0.0) {  // fitted: two of the slowest mode's median steps
+  if (!(window_ms > 0.0)) {  // fitted: two of the slowest mode's median steps
+    window_ms = 0.0;
     for (const ProfileSummary& s : summaries) window_ms = std::max(window_ms, 2.0 * s.step_ms);
   }
+  // A width the drawing can hold: positive (steps too short to time), and
+  // finite and bounded (the caller's bound is the user's; this keeps the
+  // nanosecond window in range).
+  window_ms = std::clamp(window_ms, kMinWindowMs, kMaxWindowMs);
   const double width = 1100, left = 170, right = 20, row_h = 18, gap = 34;
   const double scale = (width - left - right) / window_ms;
   std::ostringstream body;
@@ -84,8 +90,14 @@ std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<P
   // Time axis.
   body << "<line x1='" << left << "' y1='" << y - gap + 6 << "' x2='" << width - right << "' y2='" << y - gap + 6
        << "' stroke='#000'/>\n";
-  const double tick = window_ms > 20 ? 5.0 : window_ms > 5 ? 1.0 : 0.5;
-  for (double t = 0; t <= window_ms + 1e-9; t += tick) {
+  // Ticks 1, 2 or 5 times a power of ten ms apart, at most 10 over the
+  // window (5 ms over 33 ms), whatever its width.
+  double tick = std::pow(10.0, std::floor(std::log10(window_ms / 10.0)));
+  for (double factor : {2.0, 5.0, 10.0})
+    if (window_ms / tick > 10.0) tick = std::pow(10.0, std::floor(std::log10(window_ms / 10.0))) * factor;
+  const int tick_count = int(window_ms / tick + 1e-9);
+  for (int i = 0; i <= tick_count; ++i) {
+    const double t = i * tick;
     const double x = left + t * scale;
     body << "<line x1='" << x << "' y1='" << y - gap + 6 << "' x2='" << x << "' y2='" << y - gap + 10 << "' stroke='#000'/>\n";
     body << "<text x='" << x - 8 << "' y='" << y - gap + 22 << "' font-size='10'>" << t << " ms</text>\n";

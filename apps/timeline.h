@@ -11,7 +11,12 @@
 
 namespace hetsim {
 
-// window_ms <= 0: two of the slowest run's median steps.
+// The window's width in ms: what `hetsim profile --window-ms` takes at most,
+// and the narrowest drawn (a fitted window of steps too short to time).
+inline constexpr double kMaxWindowMs = 10000.0, kMinWindowMs = 0.001;
+
+// window_ms <= 0: two of the slowest run's median steps. Clamped to
+// [kMinWindowMs, kMaxWindowMs]; at most 11 ticks on the axis.
 std::string timeline_svg(const std::vector<TracedRun>& runs, const std::vector<ProfileSummary>& summaries,
                          double window_ms);
 

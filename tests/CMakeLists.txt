@@ -24,7 +24,7 @@ set(HETSIM_TEST_ENV "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
 # of its kind (seconds, several times what it takes here).
 set(HETSIM_UNIT_SUITES BadSceneText GoodScene LoadScene RepoScenes Table/BadScene Physics BlockTransitionSort
     Broadphase ControlThread CpuGather CpuIntegration Merge Morton RadixSort SmallReorder Fluid FluidKernels
-    FluidDeterminism FluidCoupling FluidSph FluidBodies)
+    FluidDeterminism FluidCoupling FluidSph FluidBodies DurationHistogram OutputFile)
 set(HETSIM_CLI_SUITES Cli RunErrors Modes/RunErrors)
 set(HETSIM_SLOW_TESTS Bodies.ALightBodyFloatsAndAHeavyOneSinks Bodies.ThePointerStirsAndADraggedParticleFollowsInEveryMode
     Determinism.SameHashAcrossThreadCountsRunsAndModes FluidValidation.HydrostaticColumnHoldsRestDensityAndItsWeight
