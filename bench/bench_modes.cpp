@@ -15,10 +15,12 @@
 // hetero-copy, gpu, cpu, reference), for scenes too large for them all.
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
+#include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "apps/output_file.h"
 #include "bench/bench_common.h"
 #include "host/physics.h"
 
@@ -57,12 +59,13 @@ int main(int argc, char** argv) {
   if (scenes.empty())
     scenes = {std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json",
               std::string(HETSIM_SOURCE_DIR) + "/scenes/large_heavy.json"};
-  std::ofstream out;
-  if (!csv.empty()) {
-    out.open(csv);
-    out << "scene,mode,median_ms,p10_ms,p90_ms,ratio_to_reference,wall_s_per_simulated_s\n";
-  }
+  // The CSV: opened before the first run, written whole at the end
+  // (apps/output_file.h).
+  std::optional<OutputFile> csv_file;
+  std::ostringstream out;
+  out << "scene,mode,median_ms,p10_ms,p90_ms,ratio_to_reference,wall_s_per_simulated_s\n";
   try {
+    if (!csv.empty()) csv_file.emplace(csv);
     for (const std::string& path : scenes) {
       const Scene scene = load_scene(path);
       // What a user waits for: wall seconds per simulated second, at the
@@ -111,10 +114,14 @@ int main(int argc, char** argv) {
         if (refused.back().empty()) std::snprintf(to_reference, sizeof to_reference, "%.2f", reference_ms / r.ms.median);
         std::printf("%-14s %10.3f %8.3f %8.3f %14s %16s %12.2f\n", kModes[k].label, r.ms.median, r.ms.p10, r.ms.p90,
                     to_reference, to_shared, wall_per_simulated);
-        if (out) out << path << "," << kModes[k].label << "," << r.ms.median << "," << r.ms.p10 << "," << r.ms.p90 << ","
-                     << (refused.back().empty() ? std::to_string(reference_ms / r.ms.median) : "") << ","
-                     << wall_per_simulated << "\n";
+        out << path << "," << kModes[k].label << "," << r.ms.median << "," << r.ms.p10 << "," << r.ms.p90 << ","
+            << (refused.back().empty() ? std::to_string(reference_ms / r.ms.median) : "") << "," << wall_per_simulated
+            << "\n";
       }
+    }
+    if (csv_file) {
+      csv_file->write(out.str());
+      csv_file->commit();
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_modes: error: %s\n", e.what());

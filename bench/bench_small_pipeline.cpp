@@ -5,7 +5,8 @@
 //
 //   bench_small_pipeline [--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]
 #include <cstdio>
-#include <fstream>
+#include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "host/cl_small_pipeline.h"
 #include "bench/bench_common.h"
 #include "apps/output.h"
+#include "apps/output_file.h"
 #include "host/physics.h"
 #include "host/reference.h"
 #include "hetsim/simulation.h"
@@ -74,6 +76,9 @@ int main(int argc, char** argv) {
       .text("--csv", csv, "also write the results as CSV", "FILE")
       .parse(argc, argv);
   try {
+    // Opened before the first run, written whole at the end.
+    std::optional<OutputFile> csv_file;
+    if (!csv.empty()) csv_file.emplace(csv);
     Scene scene = load_scene(scene_path);
     scene.large.clear();  // the small-particle pipeline alone
     std::printf("scene %s: %zu small particles, %d timed steps after %d warm-up steps\n", scene_path.c_str(),
@@ -86,11 +91,13 @@ int main(int argc, char** argv) {
                   m.particle_steps_per_s);
     std::printf("ratio reference / gpu (median ms): %.2f\n", ref.ms.median / gpu.ms.median);
     print_kernel_breakdown(scene, device, warmup, steps);
-    if (!csv.empty()) {
-      std::ofstream out(csv);
+    if (csv_file) {
+      std::ostringstream out;
       out << "mode,median_ms,p10_ms,p90_ms,particle_steps_per_s\n";
       for (const bench::Measurement& m : {gpu, ref})
         out << m.name << "," << m.ms.median << "," << m.ms.p10 << "," << m.ms.p90 << "," << m.particle_steps_per_s << "\n";
+      csv_file->write(out.str());
+      csv_file->commit();
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_small_pipeline: error: %s\n", e.what());

@@ -15,7 +15,6 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
@@ -24,6 +23,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/output_file.h"
 #include "apps/svg_to_png.h"
 #include "bench/bench_common.h"
 #include "bench/box2d_peer.h"
@@ -70,7 +70,8 @@ std::string label(long long n) {
 
 // ms per step (left) and particle-steps per second (right) against N, log-log,
 // one line per configuration of the wave machine sweep.
-void write_plot(const std::vector<Row>& rows, const std::string& dir) {
+// Into the two files, not committed.
+void write_plot(const std::vector<Row>& rows, OutputFile& svg_file, OutputFile& png_file) {
   std::map<std::string, std::vector<const Row*>> series;
   for (const Row& r : rows)
     if (r.scene.rfind("wavemachine-", 0) == 0)
@@ -136,10 +137,8 @@ void write_plot(const std::vector<Row>& rows, const std::string& dir) {
     svg << "</g>\n";
   }
   svg << "</svg>\n";
-  const std::string svg_path = dir + "/plot.svg", png_path = dir + "/plot.png";
-  if (!(std::ofstream(svg_path) << svg.str())) throw Error("cannot write '" + svg_path + "'");
-  svg_to_png(svg.str(), png_path);
-  std::printf("bench_suite: wrote %s\n", png_path.c_str());
+  svg_file.write(svg.str());
+  write_svg_as_png(svg.str(), png_file);
 }
 
 }  // namespace
@@ -183,6 +182,17 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(out_dir, ec);
   if (ec) {
     std::fprintf(stderr, "bench_suite: cannot create '%s': %s\n", out_dir.c_str(), ec.message().c_str());
+    return 1;
+  }
+  // Every output opened before the first run (apps/output_file.h): a folder
+  // that cannot take them fails now, not after an hour; each appears only
+  // once written whole.
+  std::map<std::string, OutputFile> outputs;
+  try {
+    for (const char* name : {"results.csv", "results.json", "results.md", "plot.svg", "plot.png"})
+      outputs.try_emplace(name, out_dir + "/" + name);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "bench_suite: error: %s\n", e.what());
     return 1;
   }
   const auto suite_start = std::chrono::steady_clock::now();
@@ -247,7 +257,7 @@ int main(int argc, char** argv) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - suite_start).count();
 
   // CSV, JSON and Markdown.
-  std::ofstream csv(out_dir + "/results.csv");
+  std::ostringstream csv;
   csv << "scene,small,large,mode,threads,median_ms,p10_ms,p90_ms,particle_steps_per_s,ns_per_particle_step\n";
   for (const Row& r : rows)
     csv << r.scene << "," << r.small << "," << r.large << "," << r.mode << "," << (r.threads ? std::to_string(r.threads) : "all")
@@ -275,8 +285,7 @@ int main(int argc, char** argv) {
                          {"box2d_dt", p.box2d.dt}, {"hetsim_best_mode", p.hetsim_best_mode},
                          {"hetsim_best_ms", p.hetsim_best_ms}, {"hetsim_dt", p.hetsim_dt},
                          {"box2d_over_hetsim_per_step", p.box2d.ms.median / p.hetsim_best_ms}});
-  std::ofstream(out_dir + "/results.json") << j.dump(2) << "\n";
-  std::ofstream md(out_dir + "/results.md");
+  std::ostringstream md;
   md << "# Benchmark suite\n\n" << date << ", " << cores << " cores, OpenCL device " << device_name << "; " << steps
      << " timed steps after " << warmup << " warm-up steps, median of " << repeats << " rounds"
      << (quick ? " (`--quick`)" : "") << "; the whole run took " << int(seconds + 0.5) << " s.\n\n";
@@ -309,9 +318,13 @@ int main(int argc, char** argv) {
       md << line;
     }
   }
-  std::printf("\nbench_suite: wrote %s/results.{csv,json,md} in %.0f s\n", out_dir.c_str(), seconds);
   try {
-    write_plot(rows, out_dir);
+    outputs.at("results.csv").write(csv.str());
+    outputs.at("results.json").write(j.dump(2) + "\n");
+    outputs.at("results.md").write(md.str());
+    write_plot(rows, outputs.at("plot.svg"), outputs.at("plot.png"));
+    for (auto& [name, out] : outputs) out.commit();
+    std::printf("\nbench_suite: wrote %s/results.{csv,json,md} and plot.{svg,png} in %.0f s\n", out_dir.c_str(), seconds);
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_suite: error: %s\n", e.what());
     return 1;
