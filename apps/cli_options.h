@@ -12,6 +12,7 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <sstream>
 #include <string>
 
 #include "host/errors.h"
@@ -145,6 +146,15 @@ inline std::optional<int> parse(CLI::App& app, int argc, const char* const* argv
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
+  } catch (const CLI::ExtrasError& e) {
+    // CLI11's message ("...not expected: ARG ARG") quotes every extra
+    // argument whole; each is cut here.
+    const std::string text = e.what();
+    const std::size_t colon = std::min(text.find(": "), text.size());
+    std::string message = text.substr(0, colon + 1);
+    std::istringstream args(text.substr(colon + 1));
+    for (std::string arg; args >> arg;) message += " " + cut_for_message(arg);
+    return usage_error(app, message);
   } catch (const CLI::ParseError& e) {
     return usage_error(app, e.what());
   }

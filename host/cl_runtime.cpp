@@ -263,7 +263,7 @@ DeviceInfo select_device(const std::string& selector_in) {
   for (const DeviceInfo& d : devices)
     if (lower(d.name).find(wanted) != std::string::npos || lower(d.platform).find(wanted) != std::string::npos)
       return d;
-  throw DeviceError("no OpenCL device matches '" + selector +
+  throw DeviceError("no OpenCL device matches '" + cut_for_message(selector) +
                     "' (give an index, a type gpu/cpu/accelerator, or part of a name); devices:" +
                     device_list_text(devices));
 }

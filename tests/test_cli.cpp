@@ -235,12 +235,17 @@ TEST(Cli, BadValuesAreNamedWithTheirOption) {
 TEST(Cli, AHugeFlagValueGivesAShortLine) {
   const std::string huge(100000, 'q');
   for (const std::string& arguments : {"run x.json --mode " + huge, "run x.json --steps " + huge,
-                                       "profile x.json --runs " + huge, "profile x.json --window-ms " + huge}) {
+                                       "profile x.json --runs " + huge, "profile x.json --window-ms " + huge,
+                                       "run x.json extra " + huge}) {
     const Result r = run_cli(arguments);
     EXPECT_EQ(r.status, 2) << r.output.substr(0, 300);
     EXPECT_LT(longest_line(r.output), 300u) << r.output.substr(0, 300);
     EXPECT_NE(r.output.find("qqq..."), std::string::npos) << r.output.substr(0, 300);
   }
+  // A device matched by name, likewise (exit 1: no such device).
+  const Result device = run_cli("run " + scene("head_on.json") + " --steps 1 --device " + huge);
+  EXPECT_EQ(device.status, 1) << device.output.substr(0, 300);
+  EXPECT_LT(longest_line(device.output), 300u) << device.output.substr(0, 300);
 }
 
 // A scene file is a regular file of at most 64 MiB: a device, a FIFO with
