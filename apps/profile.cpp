@@ -63,10 +63,10 @@ TracedRun trace_run(const Scene& scene, const ProfileRun& run, int warmup, int s
   return result;
 }
 
-std::vector<std::string> run_profile(const ProfileOptions& options) {
-  std::error_code ec;
-  std::filesystem::create_directories(options.out_dir, ec);
-  if (ec) throw Error("cannot create the output folder '" + options.out_dir + "': " + ec.message());
+namespace {
+
+// run_profile, once the folder exists.
+std::vector<std::string> profile_into_folder(const ProfileOptions& options) {
   // Every output opened before the first step (a folder that cannot take
   // them is refused now), each a temporary file until all are committed at
   // the end: a failed run leaves none of them.
@@ -97,6 +97,22 @@ std::vector<std::string> run_profile(const ProfileOptions& options) {
     written.push_back(outputs.at(name).path());
   }
   return written;
+}
+
+}  // namespace
+
+std::vector<std::string> run_profile(const ProfileOptions& options) {
+  std::error_code ec;
+  const bool created = std::filesystem::create_directories(options.out_dir, ec);
+  if (ec) throw Error("cannot create the output folder '" + options.out_dir + "': " + ec.message());
+  try {
+    return profile_into_folder(options);
+  } catch (...) {
+    // A folder this run made goes with it (its temporary files are gone by
+    // now, so it is empty; remove() takes only an empty one).
+    if (created) std::filesystem::remove(options.out_dir, ec);
+    throw;
+  }
 }
 
 }  // namespace hetsim

@@ -369,6 +369,12 @@ TEST(Cli, AFailedRunLeavesNoOutputBehind) {
   std::getline(in, line);
   EXPECT_EQ(line, "old");
   EXPECT_EQ(temporaries_beside(csv), 0);
+  // A profile that fails leaves no file, and no folder it made.
+  const std::string folder = temp_path("failed_profile");
+  std::filesystem::remove_all(folder);
+  const Result profile = run_cli("profile " + bad + " --steps 1 --out " + folder);
+  EXPECT_EQ(profile.status, 1) << profile.output;
+  EXPECT_FALSE(exists(folder));
   // A device is written in place, never renamed over.
   EXPECT_EQ(run_cli("run " + scene("head_on.json") + " --mode reference --steps 2 --quiet --out /dev/null").status, 0);
   struct stat info{};
