@@ -35,19 +35,25 @@ mode_t new_file_mode() {
 
 OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
   if (path_.empty()) throw Error(cannot_write(path_, "the name is empty"));
-  struct stat target{};
+  struct stat link{}, target{};
+  const bool named = lstat(path_.c_str(), &link) == 0;
   const bool exists = stat(path_.c_str(), &target) == 0;
   if (exists && S_ISDIR(target.st_mode)) throw Error(cannot_write(path_, "it is a directory"));
   int fd = -1;
-  if (exists && !S_ISREG(target.st_mode)) {
-    // A device or a FIFO: in place. O_NONBLOCK so a FIFO without a reader
-    // fails at once (ENXIO) instead of blocking; then blocking writes.
-    fd = open(path_.c_str(), O_WRONLY | O_NONBLOCK | O_CLOEXEC);
+  if (named && !S_ISREG(link.st_mode)) {
+    // A device, a FIFO or a symbolic link (/dev/stdout is one, into
+    // /proc/self/fd): in place, through the link, as a rename would replace
+    // the node or the link itself. O_NONBLOCK so a FIFO without a reader
+    // fails at once (ENXIO) instead of blocking; then blocking writes. A
+    // regular file behind a link is emptied at the first write, not now.
+    fd = open(path_.c_str(), O_WRONLY | O_CREAT | O_NONBLOCK | O_CLOEXEC, 0666);
     if (fd < 0) {
       const int error = errno;
       throw Error(cannot_write(path_, error == ENXIO ? "a FIFO that no process reads" : std::strerror(error)));
     }
     fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+    struct stat opened{};
+    truncate_at_first_write_ = fstat(fd, &opened) == 0 && S_ISREG(opened.st_mode);
   } else {
     std::string temp = path_ + ".tmpXXXXXX";
     fd = mkstemp(temp.data());
@@ -69,7 +75,10 @@ OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
 }
 
 OutputFile::OutputFile(OutputFile&& other) noexcept
-    : path_(std::move(other.path_)), temp_path_(std::move(other.temp_path_)), file_(std::exchange(other.file_, nullptr)) {
+    : path_(std::move(other.path_)),
+      temp_path_(std::move(other.temp_path_)),
+      file_(std::exchange(other.file_, nullptr)),
+      truncate_at_first_write_(other.truncate_at_first_write_) {
   other.temp_path_.clear();
 }
 
@@ -80,6 +89,7 @@ OutputFile::~OutputFile() {
 
 void OutputFile::write(std::string_view text) {
   if (!file_) throw Error("writing '" + path_ + "' after it was committed");
+  if (std::exchange(truncate_at_first_write_, false) && ftruncate(fileno(file_), 0) != 0) fail(errno);
   if (std::fwrite(text.data(), 1, text.size(), file_) != text.size()) fail(errno);
 }
 

@@ -5,9 +5,11 @@
 // is removed and the target is left as it was.
 //
 // Opening checks the path at once, so a command can refuse an output it
-// could not write before it starts working. A target that exists and is not
-// a regular file (/dev/null, /dev/stdout, /dev/full, a FIFO with a reader)
-// is written in place, as a rename would replace the device itself.
+// could not write before it starts working. A target that is not a regular
+// file (/dev/null, /dev/full, a FIFO with a reader) or is a symbolic link
+// (/dev/stdout, a link to a file) is written in place, through the link: a
+// rename would replace the device or the link itself. Such a file is not
+// written whole-or-nothing.
 #pragma once
 
 #include <cstdio>
@@ -40,6 +42,7 @@ class OutputFile {
   std::string path_;
   std::string temp_path_;  // empty: written in place
   std::FILE* file_ = nullptr;
+  bool truncate_at_first_write_ = false;  // a regular file written in place
 };
 
 }  // namespace hetsim

@@ -468,6 +468,39 @@ TEST(OutputFile, TheTargetAppearsOnlyOnCommit) {
   EXPECT_EQ(info.st_mode & 0777, 0666 & ~mask);
 }
 
+// A link is written through, and stays a link: /dev/stdout is one, into
+// /proc/self/fd (renamed over, it became a regular file in /dev).
+TEST(OutputFile, ALinkIsWrittenThroughAndStaysALink) {
+  const std::string real = temp_path("link_target.txt"), link = temp_path("link.txt");
+  std::filesystem::remove(link);
+  std::ofstream(real) << "old and longer\n";
+  std::filesystem::create_symlink(real, link);
+  {
+    hetsim::OutputFile out(link);
+    std::ifstream before(real);
+    std::string line;
+    std::getline(before, line);
+    EXPECT_EQ(line, "old and longer") << "emptied before the first write";
+    out.write("new\n");
+    out.commit();
+  }
+  EXPECT_TRUE(std::filesystem::is_symlink(link));
+  std::ifstream in(real);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), "new\n");
+  EXPECT_EQ(temporaries_beside(link), 0);
+  // A link like /dev/stdout's, into this process's descriptors.
+  const std::string fd_link = temp_path("stdout_link");
+  std::filesystem::remove(fd_link);
+  std::filesystem::create_symlink("/proc/self/fd/1", fd_link);
+  const Result r = run_cli("run " + scene("head_on.json") + " --mode reference --steps 2 --quiet --report " + fd_link);
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("\"steps\": 2"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::filesystem::is_symlink(fd_link));
+  std::filesystem::remove(fd_link);
+}
+
 TEST(OutputFile, AFifoWithoutAReaderIsRefusedAtOnce) {
   const std::string fifo = temp_path("output_fifo");
   std::filesystem::remove(fifo);
