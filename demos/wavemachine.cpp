@@ -51,7 +51,7 @@ extern "C" void on_sigint(int) { g_interrupted = true; }
 constexpr int kGifDelayCs = int(kFilmFrameSeconds * 100.0 + 0.5);
 // A window frame's wall time: 30 frames/s at least; the simulation gets
 // what the drawing leaves, but never less than kMinStepBudget.
-constexpr double kFrameBudget = 1.0 / 32.0, kMinStepBudget = 0.004;
+constexpr double kFrameBudget = 1.0 / 40.0, kMinStepBudget = 0.004;
 
 // "WxH", each at least 64.
 std::optional<std::array<int, 2>> parse_size(const std::string& text) {
