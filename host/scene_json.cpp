@@ -14,8 +14,6 @@
 namespace hetsim::scene_detail {
 namespace {
 
-constexpr std::size_t kMaxValueText = 60;
-
 // Appends v's compact JSON text to out, stopping once out holds more than
 // `budget` characters. Every level writes a bracket before it descends, so
 // the recursion is at most budget + 1 deep however deep v is (nlohmann's
@@ -74,11 +72,8 @@ std::string fmt_point(std::array<float, 2> p) {
 
 std::string value_text(const json& v) {
   std::string s;
-  append_json(v, s, kMaxValueText);
-  if (s.size() <= kMaxValueText) return s;
-  std::size_t n = kMaxValueText - 3;
-  while (n > 0 && (static_cast<unsigned char>(s[n]) & 0xC0) == 0x80) --n;
-  return s.substr(0, n) + "...";
+  append_json(v, s, kMaxQuotedText);
+  return cut_for_message(s);
 }
 
 std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
