@@ -73,9 +73,7 @@ bool Demo::advance_for(double& owed_s, double budget_s) {
   return true;
 }
 
-bool Demo::restart_with(const std::string& what, const std::function<void(Scene&)>& changed) {
-  Scene next = sim->scene_now();
-  changed(next);
+bool Demo::start_or_refuse(const std::string& what, const Scene& next) {
   try {
     start(next);
     message.clear();
@@ -87,19 +85,26 @@ bool Demo::restart_with(const std::string& what, const std::function<void(Scene&
   }
 }
 
+bool Demo::restart_with(const std::string& what, const std::function<void(Scene&)>& changed) {
+  Scene next = sim->scene_now();
+  changed(next);
+  return start_or_refuse(what, next);
+}
+
 bool Demo::reset_count(int count) {
+  const std::string what = "particle count " + std::to_string(count);
+  Scene fresh;
   try {
-    Scene fresh = load_demo_scene(options.scene, count);
-    start(fresh);
-    scene = std::move(fresh);
-    options.count = count;
-    message.clear();
-    return true;
+    fresh = load_demo_scene(options.scene, count);
   } catch (const std::exception& e) {
-    message = "particle count " + std::to_string(count) + ": " + e.what();
+    message = what + ": " + e.what();
     std::fprintf(stderr, "wavemachine: %s\n", message.c_str());
     return false;
   }
+  if (!start_or_refuse(what, fresh)) return false;
+  scene = std::move(fresh);
+  options.count = count;
+  return true;
 }
 
 double Demo::recent_step_ms() const {
@@ -177,14 +182,7 @@ void Controls::handle(const SDL_Event& e, const View& view, std::array<float, 2>
 }
 
 void Controls::reset() {
-  try {
-    demo_.start(demo_.scene);
-    demo_.message.clear();
-  } catch (const std::exception& e) {  // the running simulation stays
-    demo_.message = std::string("reset: ") + e.what();
-    std::fprintf(stderr, "wavemachine: %s\n", demo_.message.c_str());
-    return;
-  }
+  if (!demo_.start_or_refuse("reset", demo_.scene)) return;  // the running simulation stays
   dragged_ = -1;
   stirring_ = false;
   owed_ = 0.0;

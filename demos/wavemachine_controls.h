@@ -73,6 +73,9 @@ struct Demo {
   // The median of the last 200 steps' ms.
   double recent_step_ms() const;
 
+  // Starts from `next`; where the scene refuses it, keeps the running
+  // simulation and sets `message` ("what: why").
+  bool start_or_refuse(const std::string& what, const Scene& next);
   // Restarts from the current state with `changed` applied to a copy of it
   // (gravity, the fluid's parameters, the material); `what` names the change
   // in the message when the scene refuses it (the simulation then stays).
