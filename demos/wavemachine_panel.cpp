@@ -11,6 +11,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "demos/wavemachine_renderer.h"
 #include "demos/wavemachine_scene_edits.h"
 #include "host/fluid_sph.h"
 #include "host/step_profile.h"
@@ -56,7 +57,7 @@ Panel::Panel(SDL_Window* window, SDL_Renderer* renderer) {
   io.IniFilename = nullptr;  // no imgui.ini in the working directory
   ImGui::StyleColorsDark();
   // The renderer's font, a little larger than ImGui's own 13 px bitmap one.
-  for (const char* path : {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"})
+  for (const char* path : kDejaVuSansPaths)
     if (std::filesystem::exists(path) && io.Fonts->AddFontFromFileTTF(path, 14.0f)) break;
   const bool platform = ImGui_ImplSDL2_InitForSDLRenderer(window);
   if (!platform || !ImGui_ImplSDLRenderer_Init(renderer)) {

@@ -195,7 +195,7 @@ int Renderer::text(const std::string& s, int x, int y) {
 }
 
 TTF_Font* open_font() {
-  for (const char* path : {"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf", "/usr/share/fonts/TTF/DejaVuSans.ttf"})
+  for (const char* path : kDejaVuSansPaths)
     if (TTF_Font* f = TTF_OpenFont(path, 14)) return f;
   std::fprintf(stderr, "wavemachine: no DejaVu font (apt-get install fonts-dejavu-core): the panel has no text\n");
   return nullptr;

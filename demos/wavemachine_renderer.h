@@ -67,6 +67,10 @@ class Renderer {
   WaterLayer water_layer_;
 };
 
+// Where DejaVu Sans may be (Debian's fonts-dejavu-core first), for the text
+// panel and the ImGui one.
+inline constexpr std::array<const char*, 2> kDejaVuSansPaths{"/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+                                                             "/usr/share/fonts/TTF/DejaVuSans.ttf"};
 // DejaVu Sans at 14 px, or null (said on stderr): the panel then has no text.
 TTF_Font* open_font();
 
