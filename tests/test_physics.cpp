@@ -44,7 +44,9 @@ class Restitution : public ::testing::TestWithParam<std::tuple<Mode, float>> {};
 // Head-on collisions: small-small, small-large and large-large at a mass
 // ratio of 2,500 (radius ratio 50), and a disk against a wall.
 TEST_P(Restitution, HeadOnCollisionsReboundWithTheMaterialsRestitution) {
-  const auto [mode, e] = GetParam();
+  // Not a structured binding: clang before 16 cannot capture one in the lambda.
+  const Mode mode = std::get<0>(GetParam());
+  const float e = std::get<1>(GetParam());
   const float r = 0.004f;
   auto within_2_percent = [&](double measured, const char* what) {
     EXPECT_NEAR(measured, e, 0.02 * e) << what << " at e = " << e << " in " << mode_name(mode);
