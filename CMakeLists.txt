@@ -16,6 +16,8 @@ option(HETSIM_BUILD_DEMOS "Build the WaveMachine demo (needs SDL2, SDL2_image, S
 option(HETSIM_BUILD_BENCH "Build the benchmarks" ${HETSIM_IS_TOP_LEVEL})
 # The race-check build runs the CPU phases on std::thread, which
 # ThreadSanitizer sees (scheduler/parallel.h).
+# The libFuzzer target (tests/fuzz/): clang only, in the sanitize preset.
+option(HETSIM_BUILD_FUZZ "Build the scene-loader fuzz target (needs clang's libFuzzer)" OFF)
 option(HETSIM_PARALLEL_STD_THREADS "Run CPU phases on std::thread instead of oneTBB" OFF)
 
 find_package(OpenCL REQUIRED)
