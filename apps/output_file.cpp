@@ -14,12 +14,12 @@ namespace hetsim {
 namespace {
 
 std::string cannot_write(const std::string& path, const std::string& reason) {
-  return "cannot write '" + path + "': " + reason;
+  return "cannot write '" + cut_for_message(path, kMaxQuotedPath) + "': " + reason;
 }
 
 std::string folder_of(const std::string& path) {
   const std::size_t slash = path.rfind('/');
-  return slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  return cut_for_message(slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash), kMaxQuotedPath);
 }
 
 // The mode a new file gets from open(2): 0666 less the umask (mkstemp's
@@ -88,7 +88,7 @@ OutputFile::~OutputFile() {
 }
 
 void OutputFile::write(std::string_view text) {
-  if (!file_) throw Error("writing '" + path_ + "' after it was committed");
+  if (!file_) throw Error("writing '" + cut_for_message(path_, kMaxQuotedPath) + "' after it was committed");
   if (std::exchange(truncate_at_first_write_, false) && ftruncate(fileno(file_), 0) != 0) fail(errno);
   if (std::fwrite(text.data(), 1, text.size(), file_) != text.size()) fail(errno);
 }
@@ -97,11 +97,11 @@ void OutputFile::fail(int error) {
   if (file_) std::fclose(std::exchange(file_, nullptr));
   if (!temp_path_.empty()) unlink(temp_path_.c_str());
   temp_path_.clear();
-  throw Error("writing '" + path_ + "' failed: " + std::strerror(error != 0 ? error : EIO));
+  throw Error("writing '" + cut_for_message(path_, kMaxQuotedPath) + "' failed: " + std::strerror(error != 0 ? error : EIO));
 }
 
 void OutputFile::commit() {
-  if (!file_) throw Error("writing '" + path_ + "' after it was committed");
+  if (!file_) throw Error("writing '" + cut_for_message(path_, kMaxQuotedPath) + "' after it was committed");
   if (std::ferror(file_) || std::fflush(file_) != 0) fail(errno);
   if (std::fclose(std::exchange(file_, nullptr)) != 0) fail(errno);
   if (temp_path_.empty()) return;

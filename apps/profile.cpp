@@ -104,7 +104,7 @@ std::vector<std::string> profile_into_folder(const ProfileOptions& options) {
 std::vector<std::string> run_profile(const ProfileOptions& options) {
   std::error_code ec;
   const bool created = std::filesystem::create_directories(options.out_dir, ec);
-  if (ec) throw Error("cannot create the output folder '" + options.out_dir + "': " + ec.message());
+  if (ec) throw Error("--out: cannot create the output folder '" + cut_for_message(options.out_dir, kMaxQuotedPath) + "': " + ec.message());
   try {
     return profile_into_folder(options);
   } catch (...) {

@@ -168,14 +168,21 @@ json parse_json(const std::string& text, const std::string& source) {
     }
     return true;
   };
-  try {
-    return json::parse(text, reject_duplicates);
-  } catch (const json::exception& e) {
-    // Drop nlohmann's "[json.exception.parse_error.101] " tag; keep the position.
+  const auto without_tag = [](const json::exception& e) {
+    // Drop nlohmann's "[json.exception.parse_error.101] " tag.
     std::string what = e.what();
     if (auto close = what.find("] "); what.starts_with("[json.exception.") && close != std::string::npos)
       what.erase(0, close + 2);
-    throw SceneError(source, "", "", "invalid JSON: " + what);
+    return what;
+  };
+  try {
+    return json::parse(text, reject_duplicates);
+  } catch (const json::out_of_range& e) {
+    // A number past a double (1e999): the parser stops on it, so the path
+    // being read is its field's. Its message names the number, not where.
+    throw SceneError(source, path_of_open(), "", "invalid JSON: " + without_tag(e) + " (past a 64-bit float)");
+  } catch (const json::exception& e) {
+    throw SceneError(source, "", "", "invalid JSON: " + without_tag(e));  // the message gives the line and column
   }
 }
 

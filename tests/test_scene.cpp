@@ -331,7 +331,6 @@ TEST(BadSceneText, ParseErrorsNameTheFile) {
   const BadText cases[] = {
       {"nan_literal", R"({"domain": {"min": [NaN, 0], "max": [1, 1]}})", "line 1, column"},
       {"trailing_comma", "{\n  \"dt\": 0.1,\n}", "line 3, column"},
-      {"overflowing_number", R"({"dt": 1e400})", "1e400"},
       {"empty_text", "", "invalid JSON"},
   };
   for (const BadText& c : cases) {
@@ -347,6 +346,31 @@ TEST(BadSceneText, ParseErrorsNameTheFile) {
       EXPECT_NE(msg.find("invalid JSON"), std::string::npos) << msg;
       EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
     }
+  }
+}
+
+// A number past a double stops the parser on it: its field is named.
+TEST(BadSceneText, AnOverflowingNumberNamesItsField) {
+  for (const auto& [text, field] : {std::pair{R"({"dt": 1e400})", "dt"},
+                                    {R"({"small": {"particles": [[0.5, -1e999, 0, 0]]}})", "small.particles[0][1]"}}) {
+    try {
+      parse_scene(text, kSource);
+      ADD_FAILURE() << text;
+    } catch (const SceneError& e) {
+      EXPECT_EQ(e.field(), field) << e.what();
+      EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// A key holding control characters is escaped in the message, so it stays one line.
+TEST(BadSceneText, AKeyWithANewlineGivesOneLine) {
+  try {
+    parse_scene("{\"a\\nb\\u0001\": 1}", kSource);
+    FAIL();
+  } catch (const SceneError& e) {
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'a\\nb\\x01'"), std::string::npos) << e.what();
   }
 }
 
