@@ -47,7 +47,7 @@ std::string svm_name(const cl::Device& d) {
 std::string device_list_text(const std::vector<DeviceInfo>& devices) {
   std::string s;
   for (const DeviceInfo& d : devices)
-    s += "\n  " + std::to_string(d.index) + ": " + d.name + " (" + d.type + ", " + d.platform + ")";
+    s += (s.empty() ? " " : "; ") + std::to_string(d.index) + ": " + d.name + " (" + d.type + ", " + d.platform + ")";
   return s;
 }
 
@@ -242,8 +242,12 @@ std::vector<DeviceInfo> list_devices() {
 DeviceInfo select_device(const std::string& selector_in) {
   std::vector<DeviceInfo> devices = list_devices();
   std::string selector = selector_in;
+  std::string named_by = "--device";  // what the messages say gave the selector
   if (selector.empty()) {
-    if (const char* env = std::getenv("HETSIM_DEVICE")) selector = env;
+    if (const char* env = std::getenv("HETSIM_DEVICE")) {
+      selector = env;
+      named_by = "HETSIM_DEVICE";
+    }
   }
   if (selector.empty()) {
     for (const char* type : {"gpu", "cpu"})
@@ -253,9 +257,11 @@ DeviceInfo select_device(const std::string& selector_in) {
   }
   const bool numeric = std::all_of(selector.begin(), selector.end(), [](unsigned char c) { return std::isdigit(c); });
   if (numeric) {
-    const std::size_t index = std::stoul(selector);
-    if (index < devices.size()) return devices[index];
-    throw DeviceError("device index " + selector + " does not exist; devices:" + device_list_text(devices));
+    // Compared as text first: stoul throws on an index past 64 bits.
+    const std::string digits = selector.substr(std::min(selector.find_first_not_of('0'), selector.size() - 1));
+    if (digits.size() < 10 && std::stoul(digits) < devices.size()) return devices[std::stoul(digits)];
+    throw DeviceError(named_by + ": device index " + cut_for_message(selector) + " does not exist; devices:" +
+                      device_list_text(devices));
   }
   const std::string wanted = lower(selector);
   for (const DeviceInfo& d : devices)
@@ -263,7 +269,7 @@ DeviceInfo select_device(const std::string& selector_in) {
   for (const DeviceInfo& d : devices)
     if (lower(d.name).find(wanted) != std::string::npos || lower(d.platform).find(wanted) != std::string::npos)
       return d;
-  throw DeviceError("no OpenCL device matches '" + cut_for_message(selector) +
+  throw DeviceError(named_by + ": no OpenCL device matches '" + cut_for_message(selector) +
                     "' (give an index, a type gpu/cpu/accelerator, or part of a name); devices:" +
                     device_list_text(devices));
 }
