@@ -19,6 +19,7 @@
 #include <vector>
 #else
 #include <tbb/blocked_range.h>
+#include <tbb/info.h>
 #include <tbb/task_arena.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
@@ -129,8 +130,11 @@ T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& 
 // Simulation's work enters it through execute().
 class WorkerPool {
  public:
+  // oneTBB runs at most default_concurrency() threads whatever an arena
+  // asks, and an arena asking for more prints a warning on stderr; so a
+  // larger `threads` asks for that many.
   explicit WorkerPool(int threads)
-      : arena_(threads > 0 ? threads : int(tbb::task_arena::automatic)) {}
+      : arena_(threads > 0 ? std::min(threads, tbb::info::default_concurrency()) : int(tbb::task_arena::automatic)) {}
   template <class F>
   void execute(F&& work) {
     arena_.execute(std::forward<F>(work));
