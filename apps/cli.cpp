@@ -159,13 +159,23 @@ void warn_outside(long long step, const OutsideReport& o, const Scene& scene) {
                scene.source.c_str());
 }
 
+// Runs `write` on an output; an error it throws names `flag` too.
+template <class Write>
+void for_flag(const char* flag, Write&& write) {
+  try {
+    write();
+  } catch (const Error& e) {
+    throw Error(std::string(flag) + ": " + e.what());
+  }
+}
+
 int run(const RunOptions& o) {
   // Before the scene loads and the first step: an output that cannot be
   // written is refused now, not after the run. Until committed, each is a
   // temporary file that an error removes.
   std::optional<OutputFile> out, report;
-  if (o.out) out.emplace(*o.out);
-  if (o.report) report.emplace(*o.report);
+  if (o.out) for_flag("--out", [&] { out.emplace(*o.out); });
+  if (o.report) for_flag("--report", [&] { report.emplace(*o.report); });
   Simulation sim(load_scene(o.scene), o.sim);
   if (!o.quiet) {
     std::fprintf(stderr, "hetsim: %s: %zu small + %zu large particles, dt %.4g s, %lld steps, %s\n",
@@ -200,14 +210,14 @@ int run(const RunOptions& o) {
     summary.outside_max.large_count = std::max(summary.outside_max.large_count, outside.large_count);
     bar.update(s + 1, summary.step_ms);
   }
-  if (out) {
-    write_particles_csv(*out, sim);
-    out->commit();
-  }
-  if (report) {
-    write_report_json(*report, sim, summary);
-    report->commit();
-  }
+  if (out) for_flag("--out", [&] {
+      write_particles_csv(*out, sim);
+      out->commit();
+    });
+  if (report) for_flag("--report", [&] {
+      write_report_json(*report, sim, summary);
+      report->commit();
+    });
   if (!o.quiet) {
     const Percentiles ms = summary.step_ms.percentiles();
     std::fprintf(stderr, "hetsim: %lld steps, step ms median %.3f (p10 %.3f, p90 %.3f), kinetic energy %.6g J\n",
@@ -226,10 +236,10 @@ std::string output_clash(const RunOptions& o) {
     return !ec && ca == cb;
   };
   if (o.out && o.report && same(*o.out, *o.report))
-    return "--out and --report name the same file '" + *o.out + "'";
+    return "--out and --report name the same file '" + cut_for_message(*o.out, kMaxQuotedPath) + "'";
   for (const auto& [flag, path] : {std::pair{"--out", &o.out}, std::pair{"--report", &o.report}})
     if (*path && same(**path, o.scene))
-      return std::string(flag) + ": names the scene file '" + o.scene + "', which it would overwrite";
+      return std::string(flag) + ": names the scene file '" + cut_for_message(o.scene, kMaxQuotedPath) + "', which it would overwrite";
   return "";
 }
 
@@ -279,16 +289,13 @@ int main(int argc, char** argv) {
   CLI::App* devices_command = app.add_subcommand("devices", "list OpenCL platforms and devices");
   devices_command->footer(exit_status);
 
-  if (argc < 2) {  // no command: the help, as a usage error
-    std::fputs(app.help().c_str(), stderr);
-    return cli::kUsageStatus;
-  }
+  if (argc < 2) return cli::usage_error(app, "no command given (expected run, profile or devices)");
   std::vector<const char*> args(argv, argv + argc);
   const std::string command = args[1];
   const auto named = [&command](const CLI::App* sub) { return sub->get_name() == command; };
   if (command == "help") args[1] = "--help";
   else if (command != "-h" && command != "--help" && app.get_subcommands(named).empty())
-    return cli::usage_error(app, "unknown command '" + command + "' (expected run, profile or devices)");
+    return cli::usage_error(app, "unknown command '" + cut_for_message(command) + "' (expected run, profile or devices)");
   if (const std::optional<int> status = cli::parse(app, int(args.size()), args.data())) return *status;
   if (run_command->parsed()) {
     if (const std::string clash = output_clash(run_options); !clash.empty()) return cli::usage_error(app, clash);

@@ -130,9 +130,10 @@ inline std::string command_path(const CLI::App& app) {
   return path;
 }
 
-// "hetsim: MESSAGE" and where the help is, on stderr; returns kUsageStatus.
+// "hetsim: MESSAGE (run 'hetsim run --help' for the options)", one line on
+// stderr like every error; returns kUsageStatus.
 inline int usage_error(const CLI::App& app, const std::string& message) {
-  std::fprintf(stderr, "%s: %s\nRun '%s --help' for the options.\n", app.get_name().c_str(), message.c_str(),
+  std::fprintf(stderr, "%s: %s (run '%s --help' for the options)\n", app.get_name().c_str(), message.c_str(),
                command_path(app).c_str());
   return kUsageStatus;
 }

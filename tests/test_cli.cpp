@@ -248,6 +248,46 @@ TEST(Cli, AHugeFlagValueGivesAShortLine) {
   EXPECT_LT(longest_line(device.output), 300u) << device.output.substr(0, 300);
 }
 
+// Every error is one line: usage errors put the pointer to the help on it,
+// a device error lists the devices on it, and a key, value or path with a
+// newline or of 100,000 bytes is escaped and cut (tests/bad_inputs has the
+// rest of the corpus).
+TEST(Cli, EveryErrorIsOneShortLineNamingTheFlag) {
+  const std::string huge(100000, 'p');
+  const struct {
+    std::string arguments;
+    int status;
+    std::string expect;
+  } cases[] = {
+      {"", 2, "no command given"},
+      {"run x.json --steps abc", 2, "--steps: expects a whole number >= 0, got 'abc' (run 'hetsim run --help'"},
+      {"frobnicate", 2, "unknown command 'frobnicate'"},
+      {huge, 2, "unknown command 'ppp"},
+      {"run x.json --mode 'a\nb'", 2, "'a\\nb'"},
+      {"run " + scene("head_on.json") + " --steps 1 --device 99999999999999999999", 1, "--device: device index 9999"},
+      {"run " + scene("head_on.json") + " --steps 1 --device 999", 1, "--device: device index 999 does not exist; devices: 0: "},
+      {"run " + scene("head_on.json") + " --steps 1 --device no-such-chip", 1, "--device: no OpenCL device matches 'no-such-chip'"},
+      {"run " + ::testing::TempDir() + huge + ".json", 1, "ppp...: cannot open the scene file: File name too long"},
+      {"run " + scene("head_on.json") + " --out /nonexistent/x.csv", 1, "--out: cannot write '/nonexistent/x.csv'"},
+      {"run " + scene("head_on.json") + " --report " + ::testing::TempDir() + huge, 1, "--report: cannot write '"},
+  };
+  for (const auto& c : cases) {
+    const Result r = run_cli(c.arguments);
+    EXPECT_EQ(r.status, c.status) << c.arguments.substr(0, 200) << "\n" << r.output.substr(0, 400);
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output.substr(0, 400);
+    EXPECT_LT(r.output.size(), 400u) << r.output.substr(0, 400);
+    EXPECT_NE(r.output.find(c.expect), std::string::npos) << r.output.substr(0, 400);
+  }
+}
+
+// More threads than cores: oneTBB runs on all of them, and prints nothing
+// (an arena asking for more printed a "TBB Warning" on every run).
+TEST(Cli, MoreThreadsThanCoresPrintNothing) {
+  const Result r = run_cli("run " + scene("head_on.json") + " --mode cpu --steps 2 --quiet --threads 4096");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output, "");
+}
+
 // A scene file is a regular file of at most 64 MiB: a device, a FIFO with
 // no writer and a directory are refused at once, without reading them.
 TEST(Cli, ASceneThatIsNotARegularFileIsRefusedAtOnce) {
