@@ -62,6 +62,14 @@ set_tests_properties(cli.no_opencl_platform PROPERTIES
   ENVIRONMENT "OCL_ICD_VENDORS=${PROJECT_BINARY_DIR}/no-icd-here;${HETSIM_TEST_ENV}"
   PASS_REGULAR_EXPRESSION "no OpenCL platform found.*pocl-opencl-icd" LABELS cli TIMEOUT 60)
 
+# The bad-input corpus (tests/bad_inputs, docs/reliability.md): every case's
+# exit status, one-line message and left outputs, under a time and memory
+# bound. Python's standard library only.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME cli.bad_inputs
+         COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/bad_inputs/run_corpus.py --cli $<TARGET_FILE:hetsim_cli>)
+set_tests_properties(cli.bad_inputs PROPERTIES ENVIRONMENT "${HETSIM_TEST_ENV}" LABELS "cli;device" TIMEOUT 300)
+
 if(TARGET wavemachine)
   find_package(SDL2 REQUIRED)
   find_package(SDL2_image REQUIRED)
@@ -85,7 +93,6 @@ endif()
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${HETSIM_LABEL_SCRIPT})
 
 # The floors: no file includes one from a floor above it (scripts/check_layers.py).
-find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME layers COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check_layers.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(layers PROPERTIES LABELS unit TIMEOUT 60)
 
