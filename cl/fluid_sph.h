@@ -30,6 +30,13 @@ HS_FN float hs_sph_density(int i, HS_GLOBAL const hs_float2* position, HS_GLOBAL
                            HS_GLOBAL const float* table, hs_fluid_params p, hs_sph_params s, float* near) {
   hs_float2 xi = position[i];
   float w2 = 0.0f, w3 = 0.0f;
+  /* A particle outside the domain is in no cell, so the gather below never
+   * meets it: its own term comes here. Without it its density was 0 and the
+   * pressure's 1 / rho^2 made it NaN the step after it left. */
+  if (cell_of[i] < 0) {
+    w2 = hs_fluid_w2(0.0f, p);
+    w3 = hs_fluid_w3(0.0f, p);
+  }
   unsigned int begin[3], end[3];
   hs_block_runs(cell_of[i], p.grid, cell_start, cell_count, begin, end);
   for (int k = 0; k < 3; ++k) {

@@ -99,6 +99,17 @@ TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithTheSphSolverInARockingTank) 
   expect_every_mode_matches(random_fluid_in_a_rocking_tank(FluidSolver::sph, 0.2f, 13), 80);
 }
 
+// sph particles thrown out of a rocking tank leave the domain, where each
+// keeps its own density term (FluidSph.ParticlesLeavingTheDomainFlyOn), in
+// every mode: tests/oclgrind/fluid_sph.json, the oclgrind check's scene.
+TEST(FluidDevice, EveryModeGivesTheReferenceBitsWithSphParticlesLeavingTheDomain) {
+  const Scene scene = load_scene(std::string(HETSIM_SOURCE_DIR) + "/tests/oclgrind/fluid_sph.json");
+  Simulation reference(scene, {Mode::reference, ""});
+  test::run(reference, 35);  // out of the grid's spare cell too, where they are counted
+  ASSERT_EQ(reference.outside().small_count, 3);
+  expect_every_mode_matches(scene, 35);
+}
+
 // The sph solver's passes fill the density and force phases in every mode,
 // from the host's timers or the device's events.
 TEST(FluidDevice, TheSphSolverFillsItsPhasesInEveryMode) {

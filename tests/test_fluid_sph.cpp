@@ -213,6 +213,33 @@ TEST(FluidSph, MomentumIsConservedWithoutWallsAndGravity) {
   EXPECT_LT(m.after[2], m.before[2]) << "the viscosity damps the relative motion";
 }
 
+// Particles that leave the domain leave the grid, where no neighbour is
+// met: each keeps its own term of the density, so with no walls or gravity
+// it flies on at its speed, finite. That term was missing: the density was
+// 0 and the step after leaving blew up with NaN.
+TEST(FluidSph, ParticlesLeavingTheDomainFlyOn) {
+  Scene scene = free_sph_blob();
+  scene.fluid->pressure_stiffness = 400.0f;  // nothing falls to derive it from
+  const float speed = 0.5f * scene.small_radius / derive_physics(scene).dt;  // half a radius a step
+  const int first = int(scene.small.size());
+  for (int k = 0; k < 3; ++k)  // 0.1 m apart, beyond h: alone
+    scene.small.push_back({scene.domain_max[0] - scene.small_radius, -0.5f + 0.1f * float(k), speed, 0.0f});
+  Simulation sim(scene, {Mode::reference, ""});
+  int steps = 0;
+  while (sim.outside().small_count < 3 && steps < 100) {
+    sim.step();
+    ++steps;
+  }
+  ASSERT_EQ(sim.outside().small_count, 3) << "after " << steps << " steps";
+  test::run(sim, 5);  // the steps after leaving
+  for (int k = 0; k < 3; ++k) {
+    const ParticleRecord r = sim.small_particle(first + k);
+    EXPECT_GT(r.x, scene.domain_max[0]);
+    EXPECT_EQ(r.vx, speed) << "particle " << first + k;
+    EXPECT_EQ(r.vy, 0.0f) << "particle " << first + k;
+  }
+}
+
 // The pool's passes give the reference's bits at 1, 2 and 4 threads.
 TEST(FluidSph, CpuMatchesTheReferenceBitForBitAtAnyThreadCount) {
   const Scene scene = load_scene(scene_path("dam_break_sph.json"));
