@@ -27,7 +27,9 @@ trap 'rm -rf "$work"' EXIT
 # that rock, rigid bodies and large particles (on the device in the gpu mode,
 # on the pool in the hetero mode), Z-order sorting (the device's permute),
 # both memory modes, and the fluid's pbf passes alone, coupled with large
-# particles and with bodies, and the sph solver's.
+# particles and with bodies, and the sph solver's (35 steps: its particles
+# move a tenth of their radius a step and are counted outside one cell past
+# the domain).
 runs=(
   "granular 10 leaves --mode gpu"
   "granular 10 leaves --mode hetero --memory shared"
