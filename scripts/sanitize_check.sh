@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # One clang build (the sanitize preset: AddressSanitizer, UndefinedBehavior-
 # Sanitizer with float-cast-overflow, every report fatal, and libFuzzer's
-# coverage) serves three checks:
-#   1. the unit and command-line tests (ctest -L 'unit|cli');
-#   2. the bad-input corpus against the sanitized CLI;
-#   3. the scene loader's fuzz target, for FUZZ_SECONDS (default 60) from the
+# coverage) serves two checks:
+#   1. the unit and command-line tests (ctest -L 'unit|cli'), the CLI's
+#      bad-input corpus among them (cli.bad_inputs, on the sanitized CLI, where
+#      any sanitizer report fails a case);
+#   2. the scene loader's fuzz target, for FUZZ_SECONDS (default 60) from the
 #      committed seeds (tests/fuzz/corpus/) and the shipped scenes.
-# LeakSanitizer suppresses only PoCL's and LLVM's own allocations
-# (tests/sanitize/lsan.supp). Any report fails the script.
+# LeakSanitizer suppresses only third-party process-lifetime caches: PoCL's,
+# LLVM's and fontconfig's (tests/sanitize/lsan.supp). Any report fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 fuzz_seconds=${FUZZ_SECONDS:-60}
@@ -25,17 +26,12 @@ export POCL_CACHE_DIR="$PWD/build-sanitize/pocl-cache"
 
 started=$SECONDS
 ctest --preset sanitize -j "$(nproc)"
-echo "sanitize check: unit and cli tests clean under ASan+UBSan in $((SECONDS - started)) s"
-
-if [ -f tests/bad_inputs/run_corpus.py ]; then
-  started=$SECONDS
-  python3 tests/bad_inputs/run_corpus.py --cli build-sanitize/hetsim
-  echo "sanitize check: the bad-input corpus clean under ASan+UBSan in $((SECONDS - started)) s"
-fi
+echo "sanitize check: the unit and cli tests and the bad-input corpus clean under ASan+UBSan in $((SECONDS - started)) s"
 
 # libFuzzer writes what it finds into the first directory: a scratch copy,
-# so the committed seeds stay as they are. A crash is kept in
-# build-sanitize/fuzz-artifacts/; commit it to tests/fuzz/regressions/.
+# so the committed seeds stay as they are. An input that breaks the loader
+# is kept in build-sanitize/fuzz-work/artifacts/: fix the defect and commit
+# the input to tests/fuzz/regressions/, which fuzz.replay runs in every build.
 started=$SECONDS
 work=build-sanitize/fuzz-work
 rm -rf "$work" && mkdir -p "$work/corpus" "$work/artifacts"
