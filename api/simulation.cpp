@@ -16,6 +16,10 @@ struct Simulation::Engine {
   explicit Engine(int threads) : pool(threads) {}
   parallel::WorkerPool pool;
   std::unique_ptr<Stepper> stepper;
+  // fluid_relative_density's solver, made at its first call: its setup
+  // (the boundary tables) costs more than the density itself.
+  std::unique_ptr<PbfSolver> pbf_density;
+  std::unique_ptr<SphSolver> sph_density;
 };
 
 Simulation::Simulation(Scene scene, SimulationOptions options)
@@ -154,8 +158,13 @@ std::vector<float> Simulation::fluid_relative_density() {
   std::vector<float> by_slot, by_id(small.position.size());
   // Each solver's own density and rest density: sph's rho_i / rho0' with
   // its near-density's table and wall gap, pbf's constraint density.
-  if (scene_.fluid->solver == FluidSolver::sph) SphSolver(scene_, physics_).relative_density(small, walls, by_slot);
-  else PbfSolver(scene_, physics_).relative_density(small, walls, by_slot);
+  if (scene_.fluid->solver == FluidSolver::sph) {
+    if (!engine_->sph_density) engine_->sph_density = std::make_unique<SphSolver>(scene_, physics_);
+    engine_->sph_density->relative_density(small, walls, by_slot);
+  } else {
+    if (!engine_->pbf_density) engine_->pbf_density = std::make_unique<PbfSolver>(scene_, physics_);
+    engine_->pbf_density->relative_density(small, walls, by_slot);
+  }
   for (std::size_t s = 0; s < by_slot.size(); ++s) by_id[std::size_t(small.id[s])] = by_slot[s];
   return by_id;
 }

@@ -18,6 +18,7 @@
 #include "apps/output.h"
 #include "apps/profile.h"
 #include "apps/timeline.h"
+#include "apps/vtk_output.h"
 #include "hetsim/simulation.h"
 #include "host/cl_runtime.h"
 #include "host/errors.h"
@@ -33,12 +34,16 @@ constexpr int kBlowUpStatus = 3;
 constexpr int kMaxThreads = 4096;
 // The most steps `hetsim profile` traces: its spans are kept in memory.
 constexpr int kMaxProfileSteps = 10000;
+// --vtk's period when --every is not given.
+constexpr long long kDefaultVtkEvery = 100;
 
 struct RunOptions {
   std::string scene;
   long long steps = 1000;
   SimulationOptions sim;  // hetero by default
   std::optional<std::string> out, report;
+  std::optional<std::string> vtk;   // the time series' folder
+  std::optional<long long> every;  // its period in steps (kDefaultVtkEvery)
   bool quiet = false;
 };
 
@@ -80,6 +85,15 @@ void add_run_options(CLI::App& run, RunOptions& o, MemoryMode& memory, std::opti
                                        "JSON: steps, dt, counts, step_ms, kinetic_energy, momentum,\n"
                                        "particles outside, status, phase_ms")
       ->type_name("FILE.json");
+  run.add_option_function<std::string>("--vtk", [&o](const std::string& dir) { o.vtk = dir; },
+                                       "a ParaView time series in DIR (made if missing): the particles,\n"
+                                       "bodies and walls as VTK PolyData (.vtp), at step 0, every K\n"
+                                       "steps and the last step, listed with their times in .pvd files")
+      ->type_name("DIR");
+  run.add_option_function<long long>("--every", [&o](long long k) { o.every = k; }, "--vtk's period in steps")
+      ->type_name("K")
+      ->check(cli::whole_number(1))
+      ->default_str(std::to_string(kDefaultVtkEvery));
   run.add_flag("--quiet", o.quiet, "no summary and no progress bar");
 }
 
@@ -176,7 +190,15 @@ int run(const RunOptions& o) {
   std::optional<OutputFile> out, report;
   if (o.out) for_flag("--out", [&] { out.emplace(*o.out); });
   if (o.report) for_flag("--report", [&] { report.emplace(*o.report); });
+  std::optional<VtkSeries> vtk;
+  if (o.vtk) for_flag("--vtk", [&] { vtk.emplace(*o.vtk); });
   Simulation sim(load_scene(o.scene), o.sim);
+  // The state now, unless it is the step written last.
+  const auto write_vtk = [&] {
+    if (vtk && vtk->last_step() != sim.steps_taken()) for_flag("--vtk", [&] { vtk->write_step(sim); });
+  };
+  const long long vtk_every = o.every.value_or(kDefaultVtkEvery);
+  write_vtk();
   if (!o.quiet) {
     std::fprintf(stderr, "hetsim: %s: %zu small + %zu large particles, dt %.4g s, %lld steps, %s\n",
                  o.scene.c_str(), sim.scene().small.size(), sim.scene().large.size(),
@@ -209,7 +231,9 @@ int run(const RunOptions& o) {
     summary.outside_max.small_count = std::max(summary.outside_max.small_count, outside.small_count);
     summary.outside_max.large_count = std::max(summary.outside_max.large_count, outside.large_count);
     bar.update(s + 1, summary.step_ms);
+    if (sim.steps_taken() % vtk_every == 0) write_vtk();
   }
+  write_vtk();  // the final (or last good) state, as --out
   if (out) for_flag("--out", [&] {
       write_particles_csv(*out, sim);
       out->commit();
@@ -222,6 +246,9 @@ int run(const RunOptions& o) {
     const Percentiles ms = summary.step_ms.percentiles();
     std::fprintf(stderr, "hetsim: %lld steps, step ms median %.3f (p10 %.3f, p90 %.3f), kinetic energy %.6g J\n",
                  summary.steps, ms.median, ms.p10, ms.p90, sim.kinetic_energy());
+    if (vtk)
+      std::fprintf(stderr, "hetsim: wrote %lld steps to %s, %.2f ms per step\n", vtk->steps_written(), o.vtk->c_str(),
+                   vtk->write_ms() / double(vtk->steps_written()));
   }
   return exit_code;
 }
@@ -299,6 +326,8 @@ int main(int argc, char** argv) {
   if (const std::optional<int> status = cli::parse(app, int(args.size()), args.data())) return *status;
   if (run_command->parsed()) {
     if (const std::string clash = output_clash(run_options); !clash.empty()) return cli::usage_error(app, clash);
+    if (run_options.every && !run_options.vtk)
+      return cli::usage_error(app, "--every: paces the --vtk time series, and --vtk is not given");
   }
   if (profile_command->parsed()) {
     for (std::size_t i = 0; i < runs.size(); ++i)
