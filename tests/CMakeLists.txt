@@ -77,6 +77,19 @@ add_test(NAME cli.bad_inputs
          COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/bad_inputs/run_corpus.py --cli $<TARGET_FILE:hetsim_cli>)
 set_tests_properties(cli.bad_inputs PROPERTIES ENVIRONMENT "${HETSIM_TEST_ENV}" LABELS "cli;device" TIMEOUT 300)
 
+# --vtk's time series read back by VTK's own reader (tests/vtk/check_vtk.py).
+# Debian's python3-vtk9 is a module of the system's Python 3, which another
+# Python 3 found first (pyenv's, say) does not see; without it the test fails
+# and says what to install.
+find_program(HETSIM_VTK_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT HETSIM_VTK_PYTHON)
+  set(HETSIM_VTK_PYTHON ${Python3_EXECUTABLE})
+endif()
+add_test(NAME cli.vtk_series
+         COMMAND ${HETSIM_VTK_PYTHON} ${PROJECT_SOURCE_DIR}/tests/vtk/check_vtk.py --cli $<TARGET_FILE:hetsim_cli>
+                 --source-dir ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli.vtk_series PROPERTIES ENVIRONMENT "${HETSIM_TEST_ENV}" LABELS "cli;device" TIMEOUT 120)
+
 if(TARGET wavemachine)
   find_package(SDL2 REQUIRED)
   find_package(SDL2_image REQUIRED)
