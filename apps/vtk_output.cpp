@@ -56,6 +56,12 @@ class PolyDataText {
     text_ += ' ';
     text_.append(std::string_view(buffer, std::size_t(end - buffer)));
   }
+  // A 2D vector as VTK's three components, z = 0.
+  void planar(float x, float y) {
+    number(x);
+    number(y);
+    number(0.0f);
+  }
   void end_array() { text_ += "\n        </DataArray>\n"; }
   // connectivity 0..n-1 and the offsets of cells of `size` points each.
   void cells(const char* section, std::size_t cell_count, std::size_t size) {
@@ -101,11 +107,7 @@ std::string particles_text(Simulation& sim, long long step, const hs_sph_params*
   for (const ParticleRecord& p : particles) vtp.number(p.radius);
   vtp.end_array();
   vtp.begin_array("Float32", "velocity", 3);
-  for (const ParticleRecord& p : particles) {
-    vtp.number(p.vx);
-    vtp.number(p.vy);
-    vtp.number(0.0f);
-  }
+  for (const ParticleRecord& p : particles) vtp.planar(p.vx, p.vy);
   vtp.end_array();
   vtp.begin_array("UInt8", "group");
   for (const ParticleRecord& p : particles) vtp.number(p.group == Group::small ? 0 : 1);
@@ -137,11 +139,7 @@ std::string particles_text(Simulation& sim, long long step, const hs_sph_params*
   vtp.close("PointData");
   vtp.open("Points");
   vtp.begin_array("Float32", "Points", 3);
-  for (const ParticleRecord& p : particles) {
-    vtp.number(p.x);
-    vtp.number(p.y);
-    vtp.number(0.0f);
-  }
+  for (const ParticleRecord& p : particles) vtp.planar(p.x, p.y);
   vtp.end_array();
   vtp.close("Points");
   vtp.cells("Verts", particles.size(), 1);
@@ -178,31 +176,19 @@ std::string bodies_text(const Simulation& sim, long long step) {
   for (const BodyRecord& b : bodies) vtp.number(int(b.shape));
   vtp.end_array();
   vtp.begin_array("Float32", "velocity", 3);
-  for (const BodyRecord& b : bodies) {
-    vtp.number(b.velocity[0]);
-    vtp.number(b.velocity[1]);
-    vtp.number(0.0f);
-  }
+  for (const BodyRecord& b : bodies) vtp.planar(b.velocity[0], b.velocity[1]);
   vtp.end_array();
   vtp.begin_array("Float32", "angular_velocity");
   for (const BodyRecord& b : bodies) vtp.number(b.angular_velocity);
   vtp.end_array();
   vtp.begin_array("Float32", "centre", 3);
-  for (const BodyRecord& b : bodies) {
-    vtp.number(b.centre[0]);
-    vtp.number(b.centre[1]);
-    vtp.number(0.0f);
-  }
+  for (const BodyRecord& b : bodies) vtp.planar(b.centre[0], b.centre[1]);
   vtp.end_array();
   vtp.close("CellData");
   vtp.open("Points");
   vtp.begin_array("Float32", "Points", 3);
   for (const auto& outline : outlines)
-    for (const auto& [x, y] : outline) {
-      vtp.number(x);
-      vtp.number(y);
-      vtp.number(0.0f);
-    }
+    for (const auto& [x, y] : outline) vtp.planar(x, y);
   vtp.end_array();
   vtp.close("Points");
   vtp.cells("Polys", ends);
@@ -215,8 +201,10 @@ std::string walls_text(const Simulation& sim, long long step) {
   vtp.begin_piece(2 * walls.size(), "Lines", walls.size());
   vtp.open("Points");
   vtp.begin_array("Float32", "Points", 3);
-  for (const hs_wall& w : walls)
-    for (float v : {w.ax, w.ay, 0.0f, w.bx, w.by, 0.0f}) vtp.number(v);
+  for (const hs_wall& w : walls) {
+    vtp.planar(w.ax, w.ay);
+    vtp.planar(w.bx, w.by);
+  }
   vtp.end_array();
   vtp.close("Points");
   vtp.cells("Lines", walls.size(), 2);
