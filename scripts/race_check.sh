@@ -9,6 +9,6 @@ cmake --preset tsan >/dev/null
 cmake --build --preset tsan -j "$(nproc)"
 mkdir -p build-tsan/pocl-cache
 POCL_CACHE_DIR="$PWD/build-tsan/pocl-cache" TSAN_OPTIONS="halt_on_error=1 exitcode=66" \
-  ./build-tsan/tests/hetsim_tests \
+  ./build-tsan/tests/race_tests \
   --gtest_filter='Determinism.*:Merge.*:ControlThread.*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/hetero*:Modes/EveryMode.MatchesTheReferenceBitForBitOnRandomScenes/cpu*:Modes/WithSorting.*:Bodies.EveryModeMatchesTheReferenceBitForBit:FluidDeterminism.*:FluidCoupling.CpuMatchesTheReferenceBitForBitAtAnyThreadCount:FluidBodies.CpuMatchesTheReferenceBitForBitAtAnyThreadCount:FluidBodies.ZOrderSortingGivesTheUnsortedBitsById:Fluid.ZOrderSortingGivesTheUnsortedBitsById:FluidDevice.EveryModeGivesTheReferenceBitsWithThrownDisksInARockingTank'
 echo "race check: no data race reported"

@@ -1,10 +1,15 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_executable(hetsim_tests
-  test_support.cpp test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
-  test_cli.cpp test_modes.cpp test_zorder.cpp test_profile.cpp test_bodies.cpp test_fluid.cpp
-  test_fluid_device.cpp test_fluid_sph.cpp test_fluid_bodies.cpp)
+# The suites the race check runs (scripts/race_check.sh): the steppers, the
+# pool and the control thread in every mode. With HETSIM_PARALLEL_STD_THREADS
+# they also build alone as race_tests, without the CLI, so the
+# ThreadSanitizer build compiles half the suite.
+set(HETSIM_RACE_TEST_SOURCES test_support.cpp test_modes.cpp test_zorder.cpp test_bodies.cpp test_fluid.cpp
+    test_fluid_device.cpp test_fluid_bodies.cpp)
+add_executable(hetsim_tests ${HETSIM_RACE_TEST_SOURCES}
+  test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
+  test_cli.cpp test_profile.cpp test_fluid_sph.cpp)
 target_link_libraries(hetsim_tests PRIVATE hetsim_apps hetsim_scheduler hetsim_options nlohmann_json::nlohmann_json GTest::gtest_main)
 # cairo reads the profiler's PNG back.
 find_package(PkgConfig REQUIRED)
@@ -13,6 +18,12 @@ target_link_libraries(hetsim_tests PRIVATE PkgConfig::CAIRO)
 target_compile_definitions(hetsim_tests PRIVATE
   HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HETSIM_CLI="$<TARGET_FILE:hetsim_cli>")
 add_dependencies(hetsim_tests hetsim_cli)
+if(HETSIM_PARALLEL_STD_THREADS)
+  add_executable(race_tests ${HETSIM_RACE_TEST_SOURCES})
+  target_link_libraries(race_tests PRIVATE hetsim hetsim_scheduler hetsim_options nlohmann_json::nlohmann_json
+                                           GTest::gtest_main)
+  target_compile_definitions(race_tests PRIVATE HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
 
 # PoCL aborts when its cache directory cannot be created: give every test a
 # writable one inside the build tree.
