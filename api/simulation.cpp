@@ -1,7 +1,10 @@
 #include "hetsim/simulation.h"
 
+#include <algorithm>
+
 #include <cmath>
 
+#include "hetsim/checkpoint.h"
 #include "host/cl_runtime.h"
 #include "host/cl_fluid_pipeline.h"
 #include "host/cl_small_pipeline.h"
@@ -62,6 +65,7 @@ Simulation::Simulation(Scene scene, SimulationOptions options)
     }
   }
   if (!scene_.bodies.empty()) rigid_ = std::make_unique<RigidWorld>(scene_, physics_);
+  scene_identity_ = hetsim::scene_identity(scene_, physics_);
 }
 
 Simulation::~Simulation() = default;
@@ -259,6 +263,78 @@ Scene Simulation::scene_now() {
   }
   s.dt = physics_.dt;
   return s;
+}
+
+SimulationState Simulation::state() {
+  SimulationState s;
+  s.step = steps_;
+  s.time = time();
+  engine_->stepper->read_state(s.small, s.large);
+  s.large.radius.clear();
+  s.pending_order = engine_->stepper->pending_order();
+  for (const WallGroup& g : scene_.walls) s.wall_motions.push_back(g.motion);
+  s.rigid = rigid_ != nullptr;
+  if (rigid_) {
+    s.body_poses = rigid_->poses();
+    s.pointer_radius = rigid_->pointer_radius();
+    if (const auto target = rigid_->pointer_target()) s.pointer_target = *target;
+  }
+  s.dragged = dragged_;
+  s.drag_target = drag_target_;
+  return s;
+}
+
+void Simulation::restore(const SimulationState& state) {
+  const std::size_t small = scene_.small.size(), large = scene_.large.size();
+  const auto mismatch = [](const std::string& what, std::size_t got, std::size_t want) {
+    return Error("it holds " + std::to_string(got) + " " + what + ", the scene " + std::to_string(want));
+  };
+  if (state.small.position.size() != small || state.small.velocity.size() != small || state.small.id.size() != small)
+    throw mismatch("small particles", state.small.position.size(), small);
+  if (state.large.position.size() != large || state.large.velocity.size() != large)
+    throw mismatch("large particles", state.large.position.size(), large);
+  std::vector<char> seen(small, 0);
+  for (const std::int32_t id : state.small.id) {
+    if (id < 0 || std::size_t(id) >= small || seen[std::size_t(id)])
+      throw Error("its small particles' ids are not a permutation of 0.." + std::to_string(small) + " (id " +
+                  std::to_string(id) + ")");
+    seen[std::size_t(id)] = 1;
+  }
+  if (!state.pending_order.empty()) {
+    std::fill(seen.begin(), seen.end(), 0);
+    for (const std::uint32_t slot : state.pending_order) {
+      if (slot >= small || seen[slot] || state.pending_order.size() != small)
+        throw Error("its pending Z order is not a permutation of the " + std::to_string(small) + " slots");
+      seen[slot] = 1;
+    }
+  }
+  if (state.wall_motions.size() != scene_.walls.size())
+    throw mismatch("wall groups", state.wall_motions.size(), scene_.walls.size());
+  if (!scene_.bodies.empty() && !state.rigid) throw Error("it holds no rigid bodies, the scene has " +
+                                                          std::to_string(scene_.bodies.size()));
+  const std::size_t poses = state.rigid ? scene_.bodies.size() + scene_.walls.size() + (state.pointer_radius > 0.0f) : 0;
+  if (state.body_poses.size() != poses) throw mismatch("body poses", state.body_poses.size(), poses);
+  if (state.dragged < -1 || (state.dragged >= 0 && std::size_t(state.dragged) >= large))
+    throw Error("it drags large particle " + std::to_string(state.dragged) + ", the scene has " + std::to_string(large));
+  if (state.time != double(state.step) * double(physics_.dt))
+    throw Error("its time " + std::to_string(state.time) + " s is not step " + std::to_string(state.step) + " * dt");
+
+  steps_ = state.step;
+  for (std::size_t g = 0; g < scene_.walls.size(); ++g) scene_.walls[g].motion = state.wall_motions[g];
+  LargeState large_state = state.large;
+  large_state.radius = initial_large_state(scene_).radius;
+  engine_->stepper->load_state(state.small, std::move(large_state), state.pending_order);
+  if (state.rigid) {
+    if (!rigid_) rigid_ = std::make_unique<RigidWorld>(scene_, physics_, time());
+    if (state.pointer_radius > 0.0f) rigid_->set_pointer(state.pointer_target, state.pointer_radius);
+    else rigid_->set_pointer(std::nullopt, 1.0f);
+    rigid_->set_poses(state.body_poses);
+  } else {
+    rigid_.reset();
+  }
+  dragged_ = state.dragged;
+  drag_target_ = state.drag_target;
+  snapshot_step_ = -1;
 }
 
 OutsideReport Simulation::outside() const { return engine_->stepper->last_outside(); }

@@ -3,7 +3,7 @@
 # PNG through librsvg and cairo.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0 cairo)
-add_library(hetsim_apps STATIC output.cpp output_file.cpp profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp svg_to_png.cpp)
+add_library(hetsim_apps STATIC output.cpp output_file.cpp checkpoint_file.cpp stop_signal.cpp profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp svg_to_png.cpp)
 target_link_libraries(hetsim_apps PUBLIC hetsim PRIVATE hetsim_options nlohmann_json::nlohmann_json PkgConfig::RSVG)
 
 find_package(CLI11 CONFIG REQUIRED)  # the command lines (header-only)

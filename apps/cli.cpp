@@ -2,7 +2,8 @@
 //   hetsim run SCENE [options]      simulate, write the state and a report
 //   hetsim profile SCENE [options]  trace the step in several modes
 //   hetsim devices                  list the OpenCL devices
-// Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up.
+// Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up,
+// 4 interrupted (SIGINT or SIGTERM, apps/stop_signal.h).
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,10 +15,13 @@
 #include <string>
 #include <vector>
 
+#include "apps/checkpoint_file.h"
 #include "apps/cli_options.h"
 #include "apps/output.h"
 #include "apps/profile.h"
+#include "apps/stop_signal.h"
 #include "apps/timeline.h"
+#include "hetsim/checkpoint.h"
 #include "hetsim/simulation.h"
 #include "host/cl_runtime.h"
 #include "host/errors.h"
@@ -39,6 +43,8 @@ struct RunOptions {
   long long steps = 1000;
   SimulationOptions sim;  // hetero by default
   std::optional<std::string> out, report;
+  std::optional<std::string> checkpoint, resume;
+  long long checkpoint_every = 0;  // 0: only at the end
   bool quiet = false;
 };
 
@@ -80,6 +86,15 @@ void add_run_options(CLI::App& run, RunOptions& o, MemoryMode& memory, std::opti
                                        "JSON: steps, dt, counts, step_ms, kinetic_energy, momentum,\n"
                                        "particles outside, status, phase_ms")
       ->type_name("FILE.json");
+  run.add_option_function<std::string>("--checkpoint", [&o](const std::string& path) { o.checkpoint = path; },
+                                       "the whole state (docs/checkpoint.md), written atomically every\n"
+                                       "--checkpoint-every steps, at the end and on SIGINT/SIGTERM")
+      ->type_name("FILE");
+  cli::add_count(run, "--checkpoint-every", o.checkpoint_every, "steps between checkpoints; 0: only at the end", 0LL);
+  run.add_option_function<std::string>("--resume", [&o](const std::string& path) { o.resume = path; },
+                                       "continue from a checkpoint of this SCENE (any mode, sort or\n"
+                                       "threads) up to step --steps, counted from the run's start")
+      ->type_name("FILE");
   run.add_flag("--quiet", o.quiet, "no summary and no progress bar");
 }
 
@@ -176,17 +191,37 @@ int run(const RunOptions& o) {
   std::optional<OutputFile> out, report;
   if (o.out) for_flag("--out", [&] { out.emplace(*o.out); });
   if (o.report) for_flag("--report", [&] { report.emplace(*o.report); });
+  if (o.checkpoint) for_flag("--checkpoint", [&] { OutputFile{*o.checkpoint}; });  // writable? (dropped unwritten)
   Simulation sim(load_scene(o.scene), o.sim);
+  if (o.resume) {
+    for_flag("--resume", [&] { resume_from_checkpoint(sim, *o.resume); });
+    if (sim.steps_taken() > o.steps)
+      throw Error("--resume: " + cut_for_message(*o.resume, kMaxQuotedPath) + " is at step " +
+                  std::to_string(sim.steps_taken()) + ", past --steps " + std::to_string(o.steps) +
+                  " (--steps counts from the run's start)");
+  }
+  const auto write_checkpoint = [&] {
+    if (o.checkpoint) for_flag("--checkpoint", [&] { write_checkpoint_file(*o.checkpoint, sim); });
+  };
   if (!o.quiet) {
     std::fprintf(stderr, "hetsim: %s: %zu small + %zu large particles, dt %.4g s, %lld steps, %s\n",
                  o.scene.c_str(), sim.scene().small.size(), sim.scene().large.size(),
                  double(sim.physics().dt), o.steps, sim.description().c_str());
+    if (o.resume) std::fprintf(stderr, "hetsim: resumed from %s at step %lld\n", o.resume->c_str(), sim.steps_taken());
   }
   RunSummary summary;
   summary.scene_path = o.scene;
+  summary.steps = sim.steps_taken();
   ProgressBar bar(o.steps, !o.quiet);
   int exit_code = 0;
-  for (long long s = 0; s < o.steps; ++s) {
+  install_stop_handlers();
+  for (long long s = sim.steps_taken(); s < o.steps; ++s) {
+    if (stop_requested()) {  // checked before each step: the last one finished
+      std::fprintf(stderr, "\nhetsim: %s: stopping after step %lld\n", stop_signal_name(), sim.steps_taken());
+      summary.status = "interrupted";
+      exit_code = kInterruptedStatus;
+      break;
+    }
     const auto start = std::chrono::steady_clock::now();
     try {
       sim.step();
@@ -209,7 +244,14 @@ int run(const RunOptions& o) {
     summary.outside_max.small_count = std::max(summary.outside_max.small_count, outside.small_count);
     summary.outside_max.large_count = std::max(summary.outside_max.large_count, outside.large_count);
     bar.update(s + 1, summary.step_ms);
+    if (o.checkpoint_every > 0 && sim.steps_taken() % o.checkpoint_every == 0 && sim.steps_taken() < o.steps)
+      write_checkpoint();
   }
+  if (exit_code == 0 && stop_requested()) {  // during the last step
+    summary.status = "interrupted";
+    exit_code = kInterruptedStatus;
+  }
+  write_checkpoint();
   if (out) for_flag("--out", [&] {
       write_particles_csv(*out, sim);
       out->commit();
@@ -235,9 +277,15 @@ std::string output_clash(const RunOptions& o) {
     const std::filesystem::path ca = std::filesystem::weakly_canonical(a, ec), cb = std::filesystem::weakly_canonical(b, ec);
     return !ec && ca == cb;
   };
-  if (o.out && o.report && same(*o.out, *o.report))
-    return "--out and --report name the same file '" + cut_for_message(*o.out, kMaxQuotedPath) + "'";
-  for (const auto& [flag, path] : {std::pair{"--out", &o.out}, std::pair{"--report", &o.report}})
+  const std::pair<const char*, const std::optional<std::string>*> outputs[] = {
+      {"--out", &o.out}, {"--report", &o.report}, {"--checkpoint", &o.checkpoint}};
+  for (std::size_t i = 0; i < std::size(outputs); ++i)
+    for (std::size_t j = i + 1; j < std::size(outputs); ++j)
+      if (*outputs[i].second && *outputs[j].second && same(**outputs[i].second, **outputs[j].second))
+        return std::string(outputs[i].first) + " and " + outputs[j].first + " name the same file '" +
+               cut_for_message(**outputs[i].second, kMaxQuotedPath) + "'";
+  if (o.checkpoint_every > 0 && !o.checkpoint) return "--checkpoint-every needs --checkpoint FILE";
+  for (const auto& [flag, path] : outputs)
     if (*path && same(**path, o.scene))
       return std::string(flag) + ": names the scene file '" + cut_for_message(o.scene, kMaxQuotedPath) + "', which it would overwrite";
   return "";
@@ -267,7 +315,7 @@ int main(int argc, char** argv) {
   CLI::App app("hetsim: a heterogeneous CPU+GPU simulator of mixed-size 2D particles", "hetsim");
   cli::style(app);
   app.require_subcommand(1);
-  const std::string exit_status = "Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up.";
+  const std::string exit_status = "Exit status: 0 ok, 1 bad input or device error, 2 usage, 3 blow-up,\n4 interrupted (SIGINT or SIGTERM: the outputs written, then the exit).";
   app.footer(exit_status + "\n'hetsim COMMAND --help' lists a command's options.");
 
   CLI::App* run_command = app.add_subcommand("run", "simulate SCENE for N steps");

@@ -52,7 +52,7 @@ struct RunSummary {
   std::string scene_path;
   long long steps = 0;
   DurationHistogram step_ms;
-  std::string status = "ok";  // "ok" or "blow_up"
+  std::string status = "ok";  // "ok", "blow_up" or "interrupted" (SIGINT/SIGTERM)
   std::string error;          // the blow-up message
   long long outside_first_step = -1;
   OutsideReport outside_max;  // largest counts seen during the run

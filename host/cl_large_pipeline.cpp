@@ -52,12 +52,7 @@ ClLargePipeline::ClLargePipeline(const ClPipelineShare& small, const LargeState&
     position_[b] = device_buffer(context, count_ * sizeof(hs_float2));
     velocity_[b] = device_buffer(context, count_ * sizeof(hs_float2));
   }
-  if (count_ > 0) {
-    log.write("upload_large_positions", position_[0], true, 0, count_ * sizeof(hs_float2), initial.position.data(),
-              SpanKind::copy);
-    log.write("upload_large_velocities", velocity_[0], true, 0, count_ * sizeof(hs_float2), initial.velocity.data(),
-              SpanKind::copy);
-  }
+  upload(initial);
   radius_buffer_ = buffer_from(context, log, "upload_large_radii", initial.radius);
   inv_mass_ = buffer_from(context, log, "upload_large_inverse_masses", physics.large_inv_mass);
   damping_small_ = buffer_from(context, log, "upload_large_small_damping", physics.damping_large_small);
@@ -148,6 +143,14 @@ unsigned int ClLargePipeline::status() {
 
 void ClLargePipeline::set_velocity(std::size_t i, hs_float2 v) {
   shared_.log.write("write_large_velocity", velocity_[current_], true, i * sizeof(hs_float2), sizeof v, &v);
+}
+
+void ClLargePipeline::upload(const LargeState& state) {
+  if (count_ == 0) return;
+  shared_.log.write("upload_large_positions", position_[current_], true, 0, count_ * sizeof(hs_float2),
+                    state.position.data(), SpanKind::copy);
+  shared_.log.write("upload_large_velocities", velocity_[current_], true, 0, count_ * sizeof(hs_float2),
+                    state.velocity.data(), SpanKind::copy);
 }
 
 void ClLargePipeline::download(LargeState& state, bool with_velocity) {

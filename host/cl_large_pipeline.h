@@ -27,6 +27,9 @@ class ClLargePipeline {
   void commit() { current_ = 1 - current_; }
   // Positions and velocities (the domain check each step needs positions only).
   void download(LargeState& state, bool with_velocity = true);
+  // Replaces the current positions and velocities (a resumed checkpoint; the
+  // radii are the scene's).
+  void upload(const LargeState& state);
   void set_velocity(std::size_t i, hs_float2 v);  // between steps
 
  private:

@@ -299,27 +299,40 @@ void RigidWorld::advance(std::span<const unsigned int> sums, const std::vector<W
   world_->Step(dt, kVelocityIterations, kPositionIterations);
 }
 
-void RigidWorld::save() {
-  saved_.clear();
+std::vector<BodyPose> RigidWorld::poses() const {
+  std::vector<BodyPose> out;
   auto keep = [&](const b2Body* body) {
     const b2Vec2 p = body->GetPosition(), v = body->GetLinearVelocity();
-    saved_.push_back({p.x, p.y, body->GetAngle(), v.x, v.y, body->GetAngularVelocity()});
+    out.push_back({p.x, p.y, body->GetAngle(), v.x, v.y, body->GetAngularVelocity()});
   };
   for (const b2Body* body : free_) keep(body);
   for (const GroupBody& g : groups_) keep(g.body);
+  if (pointer_) keep(pointer_);
+  return out;
 }
 
-void RigidWorld::restore() {
+void RigidWorld::set_poses(std::span<const BodyPose> poses) {
   std::size_t k = 0;
   auto put = [&](b2Body* body) {
-    const Saved& s = saved_[k++];
+    if (k == poses.size()) return;
+    const BodyPose& s = poses[k++];
     body->SetTransform(b2Vec2(s.x, s.y), s.angle);
     body->SetLinearVelocity(b2Vec2(s.vx, s.vy));
     body->SetAngularVelocity(s.omega);
   };
-  if (saved_.empty()) return;
   for (b2Body* body : free_) put(body);
   for (GroupBody& g : groups_) put(g.body);
+  if (pointer_) put(pointer_);
+}
+
+float RigidWorld::pointer_radius() const {
+  return pointer_ ? pointer_->GetFixtureList()->GetShape()->m_radius : 0.0f;
+}
+
+void RigidWorld::save() { saved_ = poses(); }
+
+void RigidWorld::restore() {
+  if (!saved_.empty()) set_poses(saved_);
 }
 
 std::vector<BodyRecord> RigidWorld::records() const {

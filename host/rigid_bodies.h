@@ -42,6 +42,12 @@ struct BodyRecord {
 void body_cell_runs(const hs_grid& grid, std::span<const hs_body_shape> shapes, float small_radius,
                     std::vector<hs_cell_run>& runs);
 
+// A Box2D body's pose and velocity: what a checkpoint keeps of it (Box2D's
+// contact cache and joint impulses are not kept, see docs/reliability.md).
+struct BodyPose {
+  float x, y, angle, vx, vy, omega;
+};
+
 class RigidWorld {
  public:
   // At time t0 (the wall groups start where their motion has them then).
@@ -63,6 +69,14 @@ class RigidWorld {
   void advance(std::span<const unsigned int> sums, const std::vector<WallGroup>& groups, double t_next);
   void save();
   void restore();
+  // Every body's pose: the free bodies, then the wall groups, then the
+  // pointer when there is one. set_poses takes what poses() gave (the
+  // pointer set first).
+  std::vector<BodyPose> poses() const;
+  void set_poses(std::span<const BodyPose> poses);
+  // The pointer's radius (0 without one) and the target it follows.
+  float pointer_radius() const;
+  std::optional<std::array<float, 2>> pointer_target() const { return pointer_target_; }
 
   // A kinematic disk that follows `target` (at most kPointerSpeed, easing in
   // over kPointerLag), pushing particles and bodies: the demo's mouse. An
@@ -81,9 +95,6 @@ class RigidWorld {
     b2Body* body;
     b2RevoluteJoint* motor;  // rocking groups only
   };
-  struct Saved {
-    float x, y, angle, vx, vy, omega;
-  };
 
   PhysicsParams physics_;
   hs_body_params params_{};
@@ -95,7 +106,7 @@ class RigidWorld {
   std::vector<BodyShape> free_shapes_;
   std::vector<hs_body_shape> shapes_;
   std::vector<std::array<double, 3>> last_reaction_;
-  std::vector<Saved> saved_;
+  std::vector<BodyPose> saved_;
   b2Body* pointer_ = nullptr;
   std::optional<std::array<float, 2>> pointer_target_;
 };

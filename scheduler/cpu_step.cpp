@@ -79,6 +79,11 @@ class CpuStepper final : public HostStepper {
     cells_known_ = true;  // next_cells_ holds the cells of the state kept
   }
 
+  void load_state(SmallState small, LargeState large, std::span<const std::uint32_t> pending_order) override {
+    HostStepper::load_state(std::move(small), std::move(large), pending_order);
+    cells_known_ = false;
+  }
+
   std::string description() const override {
     return std::string("cpu (oneTBB pool, small and large, sort ") + sort_mode_name(reorder_.mode()) + ")";
   }

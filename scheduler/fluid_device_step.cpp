@@ -120,6 +120,10 @@ class FluidDeviceStepper final : public HostStepper {
     small.id = small_.id;
     large = large_;
   }
+  void load_state(SmallState small, LargeState large, std::span<const std::uint32_t> pending_order) override {
+    HostStepper::load_state(std::move(small), std::move(large), pending_order);
+    fluid_.upload(small_);
+  }
   std::string description() const override {
     return std::string(hetero_ ? "hetero (fluid: " : "gpu (fluid: ") +
            (sph_ ? "force-based SPH on " : "position-based fluids on ") + fluid_.device().name +

@@ -8,6 +8,7 @@
 #include "host/cl_small_pipeline.h"
 #include "scheduler/step_common.h"
 #include "scheduler/stepper.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 namespace {
@@ -82,6 +83,17 @@ class GpuStepper final : public Stepper {
     small_.download(small);
     small.id = ids_;
     large_.download(large);
+  }
+  void load_state(SmallState small, LargeState large, std::span<const std::uint32_t> pending_order) override {
+    if (!pending_order.empty()) {
+      SmallOrderScratch scratch;
+      apply_order(pending_order, small, scratch);
+    }
+    small_.upload(small);
+    ids_ = std::move(small.id);
+    large_.upload(large);
+    large_cache_ = {};
+    outside_ = {};
   }
   hs_float2 large_position(std::size_t i) override {
     if (large_cache_.position.empty()) large_.download(large_cache_, false);

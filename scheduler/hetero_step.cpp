@@ -125,6 +125,9 @@ class DeviceSide {
   void download(SmallState& small) {
     control_.post([&] { pipeline_->download(small); }).get();
   }
+  void upload(const SmallState& small) {
+    control_.post([&] { pipeline_->upload(small); }).get();
+  }
   // Of the last finished step: small particles outside the grid, and each
   // device command's time.
   const OutsideReport& outside() const { return outside_; }
@@ -196,6 +199,17 @@ class HeteroStepper final : public Stepper {
     device_.download(small);
     small.id = ids_;
     large = large_;
+  }
+  void load_state(SmallState small, LargeState large, std::span<const std::uint32_t> pending_order) override {
+    device_.upload(small);
+    ids_ = std::move(small.id);
+    large_ = std::move(large);
+    new_order_.assign(pending_order.begin(), pending_order.end());
+    order_pending_ = !pending_order.empty();
+    outside_ = {};
+  }
+  std::vector<std::uint32_t> pending_order() const override {
+    return order_pending_ ? new_order_ : std::vector<std::uint32_t>{};
   }
   hs_float2 large_position(std::size_t i) override { return large_.position[i]; }
   void set_large_velocity(std::size_t i, hs_float2 v) override { large_.velocity[i] = v; }

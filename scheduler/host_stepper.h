@@ -4,6 +4,7 @@
 
 #include "scheduler/step_common.h"
 #include "scheduler/stepper.h"
+#include "scheduler/zorder_sort.h"
 
 namespace hetsim {
 
@@ -20,6 +21,15 @@ class HostStepper : public Stepper {
   void read_state(SmallState& small, LargeState& large) override {
     small = small_;
     large = large_;
+  }
+  void load_state(SmallState small, LargeState large, std::span<const std::uint32_t> pending_order) override {
+    if (!pending_order.empty()) {
+      SmallOrderScratch scratch;
+      apply_order(pending_order, small, scratch);
+    }
+    small_ = std::move(small);
+    large_ = std::move(large);
+    outside_ = {};
   }
   hs_float2 large_position(std::size_t i) override { return large_.position[i]; }
   void set_large_velocity(std::size_t i, hs_float2 v) override { large_.velocity[i] = v; }

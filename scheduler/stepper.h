@@ -5,6 +5,7 @@
 #include <chrono>
 #include <functional>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,14 @@ class Stepper {
   virtual void step(const StepContext& context) = 0;
   // Copies the current state out (from the device where it lives there).
   virtual void read_state(SmallState& small, LargeState& large) = 0;
+  // Replaces the state between steps (a resumed checkpoint): the small
+  // particles in the slot order given, with their ids. `pending_order` is a
+  // Z order found but not yet applied (see pending_order()); a stepper that
+  // does not defer orders applies it to the state at once.
+  virtual void load_state(SmallState small, LargeState large, std::span<const std::uint32_t> pending_order) = 0;
+  // The order the hetero mode's sort found during the last step, applied at
+  // the next step's start (empty elsewhere): state that a checkpoint keeps.
+  virtual std::vector<std::uint32_t> pending_order() const { return {}; }
   // One large particle, between steps (the demo drags it).
   virtual hs_float2 large_position(std::size_t i) = 0;
   virtual void set_large_velocity(std::size_t i, hs_float2 v) = 0;

@@ -15,6 +15,7 @@
 #include "host/scene.h"
 #include "host/step_profile.h"
 #include "host/step_types.h"
+#include "hetsim/simulation_state.h"
 
 namespace hetsim {
 
@@ -101,6 +102,17 @@ class Simulation {
   // a constant velocity are not advanced: they restart from the scene.
   Scene scene_now();
 
+  // The whole state now, and back: a Simulation of the same scene (any
+  // mode, memory, sort or thread count) restored from it continues exactly
+  // as this one does, bit for bit, except for Box2D's contact cache
+  // (docs/reliability.md, "Checkpoint and resume"). restore() throws Error
+  // when the state does not fit the scene (its counts, its ids).
+  SimulationState state();
+  void restore(const SimulationState& state);
+  // A hash of the scene as loaded (not its file name) and its derived
+  // physics: a checkpoint names the scene it belongs to.
+  std::uint64_t scene_identity() const { return scene_identity_; }
+
   // Particles outside the domain during the last step.
   OutsideReport outside() const;
   const StepProfile& last_profile() const;
@@ -120,6 +132,7 @@ class Simulation {
   std::array<float, 2> drag_target_{};
   long long steps_ = 0;
   long long snapshot_step_ = -1;
+  std::uint64_t scene_identity_ = 0;
   std::vector<ParticleRecord> snapshot_;
 };
 
