@@ -4,7 +4,7 @@ include(GoogleTest)
 add_executable(hetsim_tests
   test_support.cpp test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
   test_cli.cpp test_modes.cpp test_zorder.cpp test_profile.cpp test_bodies.cpp test_fluid.cpp
-  test_fluid_device.cpp test_fluid_sph.cpp test_fluid_bodies.cpp)
+  test_fluid_device.cpp test_fluid_sph.cpp test_fluid_bodies.cpp test_checkpoint.cpp)
 target_link_libraries(hetsim_tests PRIVATE hetsim_apps hetsim_scheduler hetsim_options nlohmann_json::nlohmann_json GTest::gtest_main)
 # cairo reads the profiler's PNG back.
 find_package(PkgConfig REQUIRED)
@@ -24,8 +24,8 @@ set(HETSIM_TEST_ENV "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
 # of its kind (seconds, several times what it takes here).
 set(HETSIM_UNIT_SUITES BadSceneText GoodScene LoadScene RepoScenes Table/BadScene Physics BlockTransitionSort
     Broadphase ControlThread CpuGather CpuIntegration Merge Morton RadixSort SmallReorder Fluid FluidKernels
-    FluidDeterminism FluidCoupling FluidSph FluidBodies DurationHistogram OutputFile)
-set(HETSIM_CLI_SUITES Cli RunErrors Modes/RunErrors)
+    FluidDeterminism FluidCoupling FluidSph FluidBodies DurationHistogram OutputFile CheckpointFormat)
+set(HETSIM_CLI_SUITES Cli RunErrors Modes/RunErrors CheckpointCli)
 set(HETSIM_SLOW_TESTS Bodies.ALightBodyFloatsAndAHeavyOneSinks Bodies.ThePointerStirsAndADraggedParticleFollowsInEveryMode
     Determinism.SameHashAcrossThreadCountsRunsAndModes FluidValidation.HydrostaticColumnHoldsRestDensityAndItsWeight
     FluidValidation.DamBreakFrontFollowsMartinAndMoyce FluidValidation.NoParticleLeavesTheTank

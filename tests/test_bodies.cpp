@@ -148,26 +148,6 @@ TEST(Bodies, TheImpulseExchangedBetweenParticlesAndABodyBalances) {
   }
 }
 
-// A rocking tank with small and large particles and a box, a polygon and a
-// circle floating on them.
-Scene tank_with_bodies() {
-  return parse_scene(R"({
-    "domain": {"min": [-1.2, -1.2], "max": [1.2, 1.2]},
-    "gravity": [0, -9.81],
-    "material": {"stiffness": 2e4, "restitution": 0.4, "friction": 0.2},
-    "walls": [{"segments": [[-0.8, -0.4, 0.8, -0.4], [0.8, -0.4, 0.8, 0.4], [0.8, 0.4, -0.8, 0.4], [-0.8, 0.4, -0.8, -0.4]],
-               "motion": {"pivot": [0, 0], "rotation_amplitude_deg": 20, "period": 0.5}}],
-    "bodies": [
-      {"shape": "box", "size": [0.12, 0.06], "position": [-0.4, 0.0], "angle_deg": 10, "density": 300},
-      {"shape": "polygon", "vertices": [[0, 0.05], [-0.05, -0.03], [0.05, -0.03]], "position": [0.1, 0.0], "density": 500},
-      {"shape": "circle", "radius": 0.04, "position": [0.5, 0.0], "density": 2500}
-    ],
-    "small": {"radius": 0.006, "density": 1000,
-              "fills": [{"rect": [-0.79, -0.39, 0.79, -0.08], "spacing": 0.0125, "jitter": 0.3}]},
-    "large": {"density": 600, "fills": [{"rect": [-0.78, -0.38, 0.78, -0.1], "count": 30, "radius": [0.015, 0.04]}]}
-  })", "<tank>");
-}
-
 std::string first_body_difference(const std::vector<BodyRecord>& a, const std::vector<BodyRecord>& b) {
   if (a.size() != b.size()) return "body counts differ";
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -179,7 +159,7 @@ std::string first_body_difference(const std::vector<BodyRecord>& a, const std::v
 }
 
 TEST(Bodies, EveryModeMatchesTheReferenceBitForBit) {
-  const Scene scene = tank_with_bodies();
+  const Scene scene = test::tank_with_bodies();
   Simulation reference(scene, {Mode::reference, ""});
   std::vector<std::vector<ParticleRecord>> expected;
   std::vector<std::vector<BodyRecord>> expected_bodies;
@@ -208,7 +188,7 @@ TEST(Bodies, EveryModeMatchesTheReferenceBitForBit) {
 }
 
 TEST(Bodies, TheTankFollowsItsMotionOnTheMotorisedJoint) {
-  const Scene scene = tank_with_bodies();
+  const Scene scene = test::tank_with_bodies();
   Simulation sim(scene, {Mode::cpu, ""});
   for (int i = 0; i < 400; ++i) sim.step();
   // The walls where the Box2D body has them, against the prescribed motion.

@@ -53,6 +53,24 @@ Scene small_fluid_tank() {
   return s;
 }
 
+Scene tank_with_bodies() {
+  return parse_scene(R"({
+    "domain": {"min": [-1.2, -1.2], "max": [1.2, 1.2]},
+    "gravity": [0, -9.81],
+    "material": {"stiffness": 2e4, "restitution": 0.4, "friction": 0.2},
+    "walls": [{"segments": [[-0.8, -0.4, 0.8, -0.4], [0.8, -0.4, 0.8, 0.4], [0.8, 0.4, -0.8, 0.4], [-0.8, 0.4, -0.8, -0.4]],
+               "motion": {"pivot": [0, 0], "rotation_amplitude_deg": 20, "period": 0.5}}],
+    "bodies": [
+      {"shape": "box", "size": [0.12, 0.06], "position": [-0.4, 0.0], "angle_deg": 10, "density": 300},
+      {"shape": "polygon", "vertices": [[0, 0.05], [-0.05, -0.03], [0.05, -0.03]], "position": [0.1, 0.0], "density": 500},
+      {"shape": "circle", "radius": 0.04, "position": [0.5, 0.0], "density": 2500}
+    ],
+    "small": {"radius": 0.006, "density": 1000,
+              "fills": [{"rect": [-0.79, -0.39, 0.79, -0.08], "spacing": 0.0125, "jitter": 0.3}]},
+    "large": {"density": 600, "fills": [{"rect": [-0.78, -0.38, 0.78, -0.1], "count": 30, "radius": [0.015, 0.04]}]}
+  })", "<tank>");
+}
+
 Scene random_scene(std::uint32_t seed, int small, int large, bool walls, float friction) {
   Scene s = empty_scene(0.4f, friction);
   s.gravity = {0.0f, -9.81f};

@@ -28,6 +28,10 @@ Scene small_fluid_tank();
 // 0.02..0.3 scattered (overlaps kept small) in a rocking box, with gravity.
 Scene random_scene(std::uint32_t seed, int small, int large, bool walls = true, float friction = 0.2f);
 
+// A rocking tank with small and large particles and a box, a polygon and a
+// circle floating on them.
+Scene tank_with_bodies();
+
 // Runs `steps` steps; returns the particles.
 std::vector<ParticleRecord> run(Simulation& sim, int steps);
 
