@@ -8,14 +8,15 @@
 // a screenshot, the mouse drags a large particle or stirs; Esc quits).
 // Headless (no display, or --headless) it writes PNG frames to DIR and
 // DIR/wavemachine.gif, an animated GIF of them.
+// On SIGINT or SIGTERM either way it finishes the frame in progress, writes
+// what it was asked to (the frames, the GIF, --stats) and exits with status
+// 4 (apps/stop_signal.h), as hetsim run does.
 #include <SDL.h>
 #include <SDL_image.h>
 #include <SDL_ttf.h>
 
 #include <array>
-#include <atomic>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
 #include <cstdint>
 #include <cmath>
@@ -31,6 +32,7 @@
 
 #include "apps/cli_options.h"
 #include "apps/output.h"
+#include "apps/stop_signal.h"
 #include "demos/gif_writer.h"
 #include "demos/wavemachine_controls.h"
 #include "demos/wavemachine_panel.h"
@@ -43,8 +45,6 @@ using namespace hetsim::demo;
 
 namespace {
 
-std::atomic<bool> g_interrupted{false};
-extern "C" void on_sigint(int) { g_interrupted = true; }
 
 // A GIF frame's time on screen, in hundredths of a second: the frames'
 // simulated spacing, so the film plays in real time.
@@ -206,7 +206,7 @@ int run_headless(Demo& demo) {
   int written = 0;
   bool gif_failed = false;
   const auto film_start = std::chrono::steady_clock::now();
-  for (int frame = 0; frame < plan.frames && !g_interrupted; ++frame) {
+  for (int frame = 0; frame < plan.frames && !stop_requested(); ++frame) {
     if (frame > 0 && !demo.advance(plan.steps_per_frame)) break;
     const auto t0 = std::chrono::steady_clock::now();
     // The film's own rates so far: frames and simulated seconds per wall second.
@@ -275,7 +275,11 @@ int run_headless(Demo& demo) {
       gif_failed = true;
     }
   }
-  return written == plan.frames && !gif_failed && !stats_failed ? 0 : 1;
+  // Stopped by SIGINT/SIGTERM after a whole frame: the frames, the GIF and
+  // --stats so far are written, and the exit status says so.
+  if (gif_failed || stats_failed) return 1;
+  if (stop_requested()) return kInterruptedStatus;
+  return written == plan.frames ? 0 : 1;
 }
 
 // Saves the frame the renderer has drawn (before it is presented: the back
@@ -312,7 +316,7 @@ int run_window(Demo& demo, SDL_Window* window) {
   std::vector<Span> last_spans;
   auto last = std::chrono::steady_clock::now();
   double fps = 0.0, other_s = 0.0;  // the last frame's wall time besides the simulation's
-  while (!controls.quit() && !g_interrupted) {
+  while (!controls.quit() && !stop_requested()) {
     int w = 0, h = 0;
     SDL_GetRendererOutputSize(sdl_renderer, &w, &h);
     const View view(demo.scene, w, h);
@@ -355,7 +359,7 @@ int run_window(Demo& demo, SDL_Window* window) {
   panel.reset();  // before its renderer
   if (font) TTF_CloseFont(font);
   SDL_DestroyRenderer(sdl_renderer);
-  return 0;
+  return stop_requested() ? kInterruptedStatus : 0;
 }
 
 }  // namespace
@@ -363,7 +367,7 @@ int run_window(Demo& demo, SDL_Window* window) {
 int main(int argc, char** argv) {
   Demo demo;
   if (const std::optional<int> status = parse_options(argc, argv, demo.options)) return *status;
-  std::signal(SIGINT, on_sigint);
+  install_stop_handlers();  // SIGINT/SIGTERM: finish the frame, write, exit 4
   try {
     choose_mode(demo.options);
     demo.scene = load_demo_scene(demo.options.scene, demo.options.count);
