@@ -2,6 +2,7 @@
 
 #include <bit>
 #include <cstring>
+#include <fstream>
 #include <type_traits>
 
 #include "host/bounded_file.h"
@@ -208,7 +209,14 @@ std::string encode_checkpoint(const SimulationState& s, std::uint64_t identity) 
   return file.out + w.out;
 }
 
-SimulationState decode_checkpoint(std::string_view bytes, std::uint64_t identity, const std::string& source) {
+namespace {
+
+// The header's checks that need no payload: the magic, the version and the
+// scene. Returns the payload's size and checksum.
+struct Header {
+  std::uint64_t payload_bytes, checksum, written_for;
+};
+Header read_header(std::string_view bytes, std::uint64_t identity, const std::string& source) {
   if (bytes.size() < sizeof kMagic || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
     throw Error(source + ": not a hetsim checkpoint (it does not start with \"HSCHECKP\")");
   if (bytes.size() < kHeaderBytes)
@@ -217,12 +225,24 @@ SimulationState decode_checkpoint(std::string_view bytes, std::uint64_t identity
   Reader header(bytes.substr(sizeof kMagic, kHeaderBytes - sizeof kMagic), source);
   const auto version = header.value<std::uint32_t>();
   header.value<std::uint32_t>();
-  const auto written_for = header.value<std::uint64_t>();
-  const auto payload_bytes = header.value<std::uint64_t>();
-  const auto checksum = header.value<std::uint64_t>();
+  Header h;
+  h.written_for = header.value<std::uint64_t>();
+  h.payload_bytes = header.value<std::uint64_t>();
+  h.checksum = header.value<std::uint64_t>();
   if (version != kCheckpointVersion)
     throw Error(source + ": checkpoint format version " + std::to_string(version) + ", this hetsim reads version " +
                 std::to_string(kCheckpointVersion));
+  if (h.written_for != identity)
+    throw Error(source + ": checkpoint belongs to another scene (scene identity " + hex(h.written_for) +
+                ", this scene's is " + hex(identity) + ")");
+  return h;
+}
+
+}  // namespace
+
+SimulationState decode_checkpoint(std::string_view bytes, std::uint64_t identity, const std::string& source) {
+  const Header header = read_header(bytes, identity, source);
+  const std::uint64_t payload_bytes = header.payload_bytes, checksum = header.checksum;
   const std::string_view payload = bytes.substr(kHeaderBytes);
   if (payload.size() < payload_bytes)
     throw Error(source + ": checkpoint is truncated (" + std::to_string(bytes.size()) + " bytes, expected " +
@@ -235,9 +255,6 @@ SimulationState decode_checkpoint(std::string_view bytes, std::uint64_t identity
   if (sum.get() != checksum)
     throw Error(source + ": checkpoint is corrupted (payload checksum " + hex(sum.get()) + ", header says " +
                 hex(checksum) + ")");
-  if (written_for != identity)
-    throw Error(source + ": checkpoint belongs to another scene (scene identity " + hex(written_for) +
-                ", this scene's is " + hex(identity) + ")");
   Reader r(payload, source);
   SimulationState s;
   s.step = r.value<std::int64_t>();
@@ -277,6 +294,10 @@ void resume_from_checkpoint(Simulation& sim, const std::string& path) {
   try {
     bytes = read_bounded_file(path, most, "the checkpoint");
   } catch (const FileReadError& e) {
+    // Too large for this scene, perhaps another scene's: the header says.
+    std::ifstream in(path, std::ios::binary);
+    char header[kHeaderBytes];
+    if (in.read(header, sizeof header)) read_header({header, sizeof header}, sim.scene_identity(), source);
     throw Error(source + ": " + e.what());
   }
   const SimulationState state = decode_checkpoint(bytes, sim.scene_identity(), source);

@@ -260,22 +260,8 @@ TEST_F(CheckpointFormat, RefusesOneOfAnotherScene) {
 
 // --- the command line ---
 
-struct CliRun {
-  int status;
-  std::string output;
-};
-
-CliRun hetsim(const std::string& arguments) {
-  const std::string command = "timeout 120 " + std::string(HETSIM_CLI) + " " + arguments + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  CliRun r{-1, ""};
-  if (!pipe) return r;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test::run_cli;
+using CliRun = test::CliResult;
 
 std::string temp(const std::string& name) { return ::testing::TempDir() + "hetsim_ckcli_" + name; }
 std::string scene_file(const std::string& name) { return std::string(HETSIM_SOURCE_DIR) + "/scenes/" + name; }
@@ -286,24 +272,24 @@ std::string slurp(const std::string& path) {
 
 TEST(CheckpointCli, ResumeContinuesToTheSameCsvInAnotherModeAndThreads) {
   const std::string s = scene_file("large_heavy.json"), ck = temp("a.ck"), a = temp("a.csv"), b = temp("b.csv");
-  ASSERT_EQ(hetsim("run " + s + " --mode cpu --sort incremental --steps 80 --quiet --out " + a).status, 0);
-  const CliRun first = hetsim("run " + s + " --mode hetero --sort incremental --steps 40 --quiet --checkpoint " + ck +
+  ASSERT_EQ(run_cli("run " + s + " --mode cpu --sort incremental --steps 80 --quiet --out " + a).status, 0);
+  const CliRun first = run_cli("run " + s + " --mode hetero --sort incremental --steps 40 --quiet --checkpoint " + ck +
                            " --checkpoint-every 15");
   ASSERT_EQ(first.status, 0) << first.output;
-  const CliRun second = hetsim("run " + s + " --mode cpu --threads 1 --steps 80 --quiet --resume " + ck + " --out " + b);
+  const CliRun second = run_cli("run " + s + " --mode cpu --threads 1 --steps 80 --quiet --resume " + ck + " --out " + b);
   ASSERT_EQ(second.status, 0) << second.output;
   EXPECT_EQ(slurp(a), slurp(b));
 }
 
 TEST(CheckpointCli, RefusesDamagedCheckpointsAndAnotherSceneInOneLine) {
   const std::string s = scene_file("head_on.json"), ck = temp("b.ck");
-  ASSERT_EQ(hetsim("run " + s + " --mode reference --steps 10 --quiet --checkpoint " + ck).status, 0);
+  ASSERT_EQ(run_cli("run " + s + " --mode reference --steps 10 --quiet --checkpoint " + ck).status, 0);
   const std::string good = slurp(ck);
   const auto refused = [&](const std::string& bytes, const std::string& scene, const std::string& expected) {
     const std::string bad = temp("bad.ck"), csv = temp("bad.csv");
     std::ofstream(bad, std::ios::binary) << bytes;
     std::filesystem::remove(csv);
-    const CliRun r = hetsim("run " + scene + " --mode reference --steps 20 --quiet --resume " + bad + " --out " + csv);
+    const CliRun r = run_cli("run " + scene + " --mode reference --steps 20 --quiet --resume " + bad + " --out " + csv);
     EXPECT_EQ(r.status, 1) << r.output;
     EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
     EXPECT_NE(r.output.find(bad), std::string::npos) << r.output;
@@ -324,11 +310,11 @@ TEST(CheckpointCli, RefusesDamagedCheckpointsAndAnotherSceneInOneLine) {
   text.replace(at, 18, "\"restitution\": 0.7");
   std::ofstream(changed) << text;
   refused(good, changed, "belongs to another scene");
-  const CliRun past = hetsim("run " + s + " --steps 5 --quiet --resume " + ck);
+  const CliRun past = run_cli("run " + s + " --steps 5 --quiet --resume " + ck);
   EXPECT_EQ(past.status, 1);
   EXPECT_NE(past.output.find("past --steps 5"), std::string::npos) << past.output;
-  EXPECT_EQ(hetsim("run " + s + " --checkpoint-every 5").status, 2);
-  EXPECT_EQ(hetsim("run " + s + " --checkpoint " + ck + " --out " + ck).status, 2);
+  EXPECT_EQ(run_cli("run " + s + " --checkpoint-every 5").status, 2);
+  EXPECT_EQ(run_cli("run " + s + " --checkpoint " + ck + " --out " + ck).status, 2);
 }
 
 // SIGINT during a long run: the step finishes, --out, --report (status
@@ -361,11 +347,11 @@ TEST(CheckpointCli, SigintStopsCleanlyAndTheCheckpointResumes) {
   // The checkpoint holds the state at `steps`: resumed for 20 more, it
   // matches a straight run of steps + 20; and --out is the state at `steps`.
   const std::string straight = temp("sig_straight.csv"), at_stop = temp("sig_at_stop.csv"), resumed_csv = temp("sig_resumed.csv");
-  ASSERT_EQ(hetsim("run " + s + " --mode cpu --quiet --steps " + std::to_string(steps) + " --out " + at_stop).status, 0);
+  ASSERT_EQ(run_cli("run " + s + " --mode cpu --quiet --steps " + std::to_string(steps) + " --out " + at_stop).status, 0);
   EXPECT_EQ(slurp(at_stop), slurp(out));
-  ASSERT_EQ(hetsim("run " + s + " --mode cpu --quiet --steps " + std::to_string(steps + 20) + " --out " + straight).status, 0);
+  ASSERT_EQ(run_cli("run " + s + " --mode cpu --quiet --steps " + std::to_string(steps + 20) + " --out " + straight).status, 0);
   const CliRun resumed_run =
-      hetsim("run " + s + " --mode reference --quiet --steps " + std::to_string(steps + 20) + " --resume " + ck + " --out " + resumed_csv);
+      run_cli("run " + s + " --mode reference --quiet --steps " + std::to_string(steps + 20) + " --resume " + ck + " --out " + resumed_csv);
   ASSERT_EQ(resumed_run.status, 0) << resumed_run.output;
   EXPECT_EQ(slurp(resumed_csv), slurp(straight));
 }

@@ -20,27 +20,12 @@
 #include "apps/output.h"
 #include "apps/output_file.h"
 #include "host/errors.h"
+#include "tests/test_support.h"
 
 namespace {
 
-struct Result {
-  int status;
-  std::string output;
-};
-
-// Killed after 60 s (status 124): a case that must end quickly cannot hang
-// the suite.
-Result run_cli(const std::string& arguments) {
-  const std::string command = "timeout 60 " + std::string(HETSIM_CLI) + " " + arguments + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  Result r{-1, ""};
-  if (!pipe) return r;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using Result = hetsim::test::CliResult;
+using hetsim::test::run_cli;
 
 std::string temp_path(const std::string& name) { return ::testing::TempDir() + "hetsim_cli_" + name; }
 

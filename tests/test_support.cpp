@@ -1,5 +1,9 @@
 #include "tests/test_support.h"
 
+#include <sys/wait.h>
+
+#include <cstdio>
+
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -51,6 +55,18 @@ Scene small_fluid_tank() {
   s.gravity = {0.0f, -9.81f};
   add_box(s, 0.0f, 0.0f, 0.2f, 0.2f);
   return s;
+}
+
+CliResult run_cli(const std::string& arguments) {
+  const std::string command = "timeout 60 " + std::string(HETSIM_CLI) + " " + arguments + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  CliResult r{-1, ""};
+  if (!pipe) return r;
+  char buffer[4096];
+  while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
 }
 
 Scene tank_with_bodies() {

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "cl/types.h"
@@ -31,6 +32,15 @@ Scene random_scene(std::uint32_t seed, int small, int large, bool walls = true, 
 // A rocking tank with small and large particles and a box, a polygon and a
 // circle floating on them.
 Scene tank_with_bodies();
+
+// The hetsim CLI (HETSIM_CLI) with `arguments`, stdout and stderr together.
+// Killed after 60 s (status 124): a case that must end quickly cannot hang
+// the suite.
+struct CliResult {
+  int status;
+  std::string output;
+};
+CliResult run_cli(const std::string& arguments);
 
 // Runs `steps` steps; returns the particles.
 std::vector<ParticleRecord> run(Simulation& sim, int steps);
