@@ -1,10 +1,15 @@
-# What the applications share: run summaries and their writers, the profiler
-# (the command, its statistics, the Chrome trace, the timeline), and SVG to
-# PNG through librsvg and cairo.
+# The run outputs (the particle CSV, the JSON report) and their files: what
+# the CLI and the Python module share.
+add_library(hetsim_outputs STATIC output.cpp output_file.cpp)
+target_link_libraries(hetsim_outputs PUBLIC hetsim PRIVATE hetsim_options nlohmann_json::nlohmann_json)
+
+# What the applications share besides: the profiler (the command, its
+# statistics, the Chrome trace, the timeline), and SVG to PNG through
+# librsvg and cairo.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0 cairo)
-add_library(hetsim_apps STATIC output.cpp output_file.cpp profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp svg_to_png.cpp)
-target_link_libraries(hetsim_apps PUBLIC hetsim PRIVATE hetsim_options nlohmann_json::nlohmann_json PkgConfig::RSVG)
+add_library(hetsim_apps STATIC profile.cpp profile_summary.cpp chrome_trace.cpp timeline.cpp svg_to_png.cpp)
+target_link_libraries(hetsim_apps PUBLIC hetsim_outputs PRIVATE hetsim_options nlohmann_json::nlohmann_json PkgConfig::RSVG)
 
 find_package(CLI11 CONFIG REQUIRED)  # the command lines (header-only)
 add_executable(hetsim_cli cli.cpp)

@@ -75,6 +75,18 @@ void RunSummary::add_phases(const StepProfile& profile) {
   for (std::size_t k = 0; k < kPhaseCount; ++k) phase_ms[k].add(profile.ms[k]);
 }
 
+bool RunSummary::record_step(double ms, const Simulation& sim) {
+  step_ms.add(ms);
+  steps = sim.steps_taken();
+  add_phases(sim.last_profile());
+  const OutsideReport outside = sim.outside();
+  outside_max.small_count = std::max(outside_max.small_count, outside.small_count);
+  outside_max.large_count = std::max(outside_max.large_count, outside.large_count);
+  if ((outside.small_count == 0 && outside.large_count == 0) || outside_first_step >= 0) return false;
+  outside_first_step = sim.steps_taken() - 1;
+  return true;
+}
+
 void write_report_json(OutputFile& out, Simulation& sim, const RunSummary& summary) {
   const Percentiles ms = summary.step_ms.percentiles();
   const std::array<double, 2> momentum = sim.momentum();

@@ -49,6 +49,10 @@ struct RunSummary {
   // Wall-clock ms of each phase, per step (host/step_profile.h).
   std::array<DurationHistogram, kPhaseCount> phase_ms;
   void add_phases(const StepProfile& profile);
+  // A step that went well: its wall time, its phases and the particles
+  // outside the domain. True when this is the first step with any outside
+  // (the caller warns then).
+  bool record_step(double ms, const Simulation& sim);
   std::string scene_path;
   long long steps = 0;
   DurationHistogram step_ms;

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Checks the floors of the tree: cl/ under host/ under scheduler/ under the
 public API (include/hetsim/, api/) under the applications (apps/, demos/,
-bench/, tests/).
+bench/, tests/, python/).
 
 - A file includes only files of its own floor or below, each named with its
   folder ("host/scene.h", not "scene.h").
@@ -16,12 +16,12 @@ import sys
 
 ROOT = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else pathlib.Path(__file__).resolve().parent.parent)
 FLOOR_OF_FOLDER = {"cl": 0, "host": 1, "scheduler": 2, "include": 3, "api": 3,
-                   "apps": 4, "demos": 4, "bench": 4, "tests": 4}
+                   "apps": 4, "demos": 4, "bench": 4, "tests": 4, "python": 4}
 FLOOR_NAMES = ["cl", "host", "scheduler", "public API", "applications"]
 # Where an include path's first component lives.
 FLOOR_OF_INCLUDE = dict(FLOOR_OF_FOLDER, hetsim=3)
 FLOOR_OF_TARGET = {"hetsim_cl": 0, "hetsim_host": 1, "hetsim_scheduler": 2, "hetsim": 3, "hetsim::hetsim": 3,
-                   "hetsim_apps": 4}
+                   "hetsim_outputs": 4, "hetsim_apps": 4}
 INCLUDE = re.compile(r'^\s*#\s*include\s*"([^"]+)"')
 SYSTEM_INCLUDE = re.compile(r"^\s*#\s*include\s*<([^>]+)>")
 NOT_PUBLIC = (re.compile(r"^tbb/|^oneapi/"), re.compile(r"^CL/(opencl|cl2)\.hpp$"))

@@ -51,7 +51,10 @@ class Simulation {
   Mode mode() const { return options_.mode; }
   std::string description() const;
 
-  // Every particle, small then large, each group in id order.
+  // Every particle, small then large, each group in id order. Refreshed in
+  // place when read after a step: the particle count never changes, so the
+  // vector's storage stays put for the Simulation's life (the Python
+  // module's arrays are views of it).
   const std::vector<ParticleRecord>& particles();
   ParticleRecord small_particle(int id);
   ParticleRecord large_particle(int id);
