@@ -14,6 +14,7 @@ string(COMPARE EQUAL "${CMAKE_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}" HETSIM_IS_TOP
 option(HETSIM_BUILD_TESTS "Build the tests (needs GoogleTest)" ${HETSIM_IS_TOP_LEVEL})
 option(HETSIM_BUILD_DEMOS "Build the WaveMachine demo (needs SDL2, SDL2_image, SDL2_ttf)" ${HETSIM_IS_TOP_LEVEL})
 option(HETSIM_BUILD_BENCH "Build the benchmarks" ${HETSIM_IS_TOP_LEVEL})
+option(HETSIM_BUILD_PYTHON "Build the Python module hetsim (needs pybind11)" ${HETSIM_IS_TOP_LEVEL})
 # The race-check build runs the CPU phases on std::thread, which
 # ThreadSanitizer sees (scheduler/parallel.h).
 # The libFuzzer target (tests/fuzz/): clang only, in the sanitize preset.
@@ -25,6 +26,12 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(box2d 2.4 REQUIRED)  # the rigid bodies
+
+# The Python module is a shared library that takes in the static floors, so
+# they are compiled position-independent then.
+if(HETSIM_BUILD_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
 
 # Warnings on for our own code. -ffp-contract=off: the host reference and the
 # OpenCL kernels (which say FP_CONTRACT OFF) must round identically, so no
@@ -39,7 +46,10 @@ add_subdirectory(cl)         # hetsim_cl: headers shared by host code and kernel
 add_subdirectory(host)       # hetsim_host: scenes, physics, reference, OpenCL runtime and pipelines
 add_subdirectory(scheduler)  # hetsim_scheduler: steppers, control thread, pool, sorting
 add_subdirectory(api)        # hetsim (hetsim::hetsim): the Simulation facade, include/hetsim/
-add_subdirectory(apps)       # hetsim_apps and the hetsim CLI
+add_subdirectory(apps)       # hetsim_outputs, hetsim_apps and the hetsim CLI
+if(HETSIM_BUILD_PYTHON)
+  add_subdirectory(python)   # the Python module hetsim (README.md, "Python")
+endif()
 
 if(HETSIM_BUILD_BENCH)
   add_subdirectory(bench)

@@ -77,6 +77,15 @@ add_test(NAME cli.bad_inputs
          COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/bad_inputs/run_corpus.py --cli $<TARGET_FILE:hetsim_cli>)
 set_tests_properties(cli.bad_inputs PROPERTIES ENVIRONMENT "${HETSIM_TEST_ENV}" LABELS "cli;device" TIMEOUT 300)
 
+# The Python module (python/tests) under pytest, against the CLI, with the
+# interpreter it was built for.
+if(TARGET hetsim_python)
+  add_test(NAME python.module COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python.module PROPERTIES
+    ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:hetsim_python>;HETSIM_CLI=$<TARGET_FILE:hetsim_cli>;PYTHONDONTWRITEBYTECODE=1;${HETSIM_TEST_ENV}"
+    LABELS "cli;device" TIMEOUT 600)
+endif()
+
 if(TARGET wavemachine)
   find_package(SDL2 REQUIRED)
   find_package(SDL2_image REQUIRED)
