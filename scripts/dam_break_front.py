@@ -14,15 +14,21 @@ import sys
 import tempfile
 from pathlib import Path
 
-args = sys.argv[1:]
-svg_path = None
-if args[:1] == ["--svg"]:
-    svg_path, args = args[1], args[2:]
-hetsim = args[0] if len(args) > 0 else "build/hetsim"
-scene = args[1] if len(args) > 1 else "scenes/dam_break.json"
 a, g = 0.1, 9.81  # the column's width (m) in scenes/dam_break.json, and gravity
+ROOT = Path(__file__).resolve().parent.parent
+# (T, Z) measured: T = t sqrt(2 g / a), Z = front / a.
 data = [tuple(map(float, row)) for row in csv.reader(
-    line for line in open("tests/data/martin_moyce_1952.csv") if not line.startswith(("#", "T")))]
+    line for line in open(ROOT / "tests/data/martin_moyce_1952.csv") if not line.startswith(("#", "T")))]
+
+
+def front_z(small_particles):
+    """Z = (max x + r) / a of the small particles, given as (x, radius) pairs."""
+    return max(x + r for x, r in small_particles) / a
+
+
+def dimensionless_time(t):
+    """T = t sqrt(2 g / a)."""
+    return t * math.sqrt(2 * g / a)
 
 
 def draw(curve, path):
@@ -55,24 +61,35 @@ def draw(curve, path):
     Path(path).write_text("\n".join(out) + "\n")
 
 
-with tempfile.TemporaryDirectory() as tmp:
-    report, state = Path(tmp) / "r.json", Path(tmp) / "s.csv"
-    subprocess.run([hetsim, "run", scene, "--mode", "cpu", "--steps", "1", "--report", str(report), "--quiet"], check=True)
-    dt = json.loads(report.read_text())["dt"]
-
-    def front_at(T):
-        steps = round(T / math.sqrt(2 * g / a) / dt)
-        subprocess.run([hetsim, "run", scene, "--mode", "cpu", "--steps", str(steps), "--out", str(state), "--quiet"],
+def main(args):
+    svg_path = None
+    if args[:1] == ["--svg"]:
+        svg_path, args = args[1], args[2:]
+    hetsim = args[0] if len(args) > 0 else "build/hetsim"
+    scene = args[1] if len(args) > 1 else "scenes/dam_break.json"
+    with tempfile.TemporaryDirectory() as tmp:
+        report, state = Path(tmp) / "r.json", Path(tmp) / "s.csv"
+        subprocess.run([hetsim, "run", scene, "--mode", "cpu", "--steps", "1", "--report", str(report), "--quiet"],
                        check=True)
-        front = max(float(r["x"]) + float(r["radius"]) for r in csv.DictReader(state.open()) if r["group"] == "small")
-        return front / a, steps
+        dt = json.loads(report.read_text())["dt"]
 
-    print("| T | Z, Martin & Moyce | Z, Hetsim | difference | steps |")
-    print("|---:|---:|---:|---:|---:|")
-    for T, Z in data:
-        z, steps = front_at(T)
-        print(f"| {T} | {Z} | {z:.3f} | {(z - Z) / Z * 100:+.1f} % | {steps} |")
-    if svg_path:
-        curve = [(T, front_at(T)[0]) for T in [k / 10 for k in range(1, int(data[-1][0] * 10) + 2)]]
-        draw(curve, svg_path)
-        print(f"wrote {svg_path}")
+        def front_at(T):
+            steps = round(T / dimensionless_time(1.0) / dt)
+            subprocess.run([hetsim, "run", scene, "--mode", "cpu", "--steps", str(steps), "--out", str(state),
+                            "--quiet"], check=True)
+            rows = csv.DictReader(state.open())
+            return front_z((float(r["x"]), float(r["radius"])) for r in rows if r["group"] == "small"), steps
+
+        print("| T | Z, Martin & Moyce | Z, Hetsim | difference | steps |")
+        print("|---:|---:|---:|---:|---:|")
+        for T, Z in data:
+            z, steps = front_at(T)
+            print(f"| {T} | {Z} | {z:.3f} | {(z - Z) / Z * 100:+.1f} % | {steps} |")
+        if svg_path:
+            curve = [(T, front_at(T)[0]) for T in [k / 10 for k in range(1, int(data[-1][0] * 10) + 2)]]
+            draw(curve, svg_path)
+            print(f"wrote {svg_path}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
