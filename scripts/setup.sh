@@ -10,6 +10,7 @@ packages=(
   libsdl2-dev libsdl2-image-dev libsdl2-ttf-dev libimgui-dev
   libcli11-dev librsvg2-dev libcairo2-dev libgif-dev
   clang libclang-rt-14-dev llvm-14 oclgrind
+  python3-dev python3-pybind11 python3-numpy python3-pytest python3-matplotlib python3-venv
 )
 missing=()
 for p in "${packages[@]}"; do
