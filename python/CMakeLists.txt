@@ -24,4 +24,5 @@ find_package(pybind11 2.10 CONFIG REQUIRED)
 pybind11_add_module(hetsim_python MODULE hetsim_module.cpp)
 set_target_properties(hetsim_python PROPERTIES OUTPUT_NAME hetsim LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(hetsim_python PRIVATE hetsim_outputs hetsim_options)
-install(TARGETS hetsim_python LIBRARY DESTINATION . COMPONENT python)
+# Into the wheel's root, by pip only: a plain cmake --install leaves it out.
+install(TARGETS hetsim_python LIBRARY DESTINATION . COMPONENT python EXCLUDE_FROM_ALL)
