@@ -255,16 +255,8 @@ int run(const RunOptions& o) {
       exit_code = kBlowUpStatus;
       break;
     }
-    summary.step_ms.add(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
-    summary.steps = sim.steps_taken();
-    summary.add_phases(sim.last_profile());
-    const OutsideReport outside = sim.outside();
-    if ((outside.small_count > 0 || outside.large_count > 0) && summary.outside_first_step < 0) {
-      summary.outside_first_step = s;
-      warn_outside(s, outside, sim.scene());
-    }
-    summary.outside_max.small_count = std::max(summary.outside_max.small_count, outside.small_count);
-    summary.outside_max.large_count = std::max(summary.outside_max.large_count, outside.large_count);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (summary.record_step(ms, sim)) warn_outside(s, sim.outside(), sim.scene());
     bar.update(s + 1, summary.step_ms);
     if (sim.steps_taken() % vtk_every == 0) write_vtk();
     if (o.checkpoint_every > 0 && sim.steps_taken() % o.checkpoint_every == 0 && sim.steps_taken() < o.steps)

@@ -106,6 +106,15 @@ add_test(NAME cli.vtk_series
                  --source-dir ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli.vtk_series PROPERTIES ENVIRONMENT "${HETSIM_TEST_ENV}" LABELS "cli;device" TIMEOUT 120)
 
+# The Python module (python/tests) under pytest, against the CLI, with the
+# interpreter it was built for.
+if(TARGET hetsim_python)
+  add_test(NAME python.module COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python.module PROPERTIES
+    ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:hetsim_python>;HETSIM_CLI=$<TARGET_FILE:hetsim_cli>;PYTHONDONTWRITEBYTECODE=1;${HETSIM_TEST_ENV}"
+    LABELS "cli;device" TIMEOUT 600)
+endif()
+
 if(TARGET wavemachine)
   find_package(SDL2 REQUIRED)
   find_package(SDL2_image REQUIRED)
