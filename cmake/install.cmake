@@ -4,7 +4,7 @@
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-set(HETSIM_PUBLIC_HOST_HEADERS errors.h modes.h physics.h rigid_bodies.h scene.h step_profile.h step_types.h trace.h)
+set(HETSIM_PUBLIC_HOST_HEADERS errors.h modes.h physics.h rigid_bodies.h scene.h state.h step_profile.h step_types.h trace.h)
 list(TRANSFORM HETSIM_PUBLIC_HOST_HEADERS PREPEND ${PROJECT_SOURCE_DIR}/host/)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/hetsim DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES ${HETSIM_PUBLIC_HOST_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hetsim/host)
