@@ -16,27 +16,13 @@ static_assert(std::endian::native == std::endian::little, "the checkpoint format
 constexpr char kMagic[8] = {'H', 'S', 'C', 'H', 'E', 'C', 'K', 'P'};
 constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 8 + 8 + 8;
 
-class Fnv1a {
- public:
-  void bytes(const void* data, std::size_t n) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < n; ++i) hash_ = (hash_ ^ p[i]) * 0x100000001b3ull;
-  }
-  template <class T>
-  void value(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    bytes(&v, sizeof v);
-  }
-  template <class T>
-  void values(const std::vector<T>& v) {
-    value(std::uint64_t(v.size()));
-    if (!v.empty()) bytes(v.data(), v.size() * sizeof(T));
-  }
-  std::uint64_t get() const { return hash_; }
-
- private:
-  std::uint64_t hash_ = 0xcbf29ce484222325ull;
-};
+// FNV-1a, 64 bits: the scene's identity over its serialised fields, and the
+// payload's checksum.
+std::uint64_t fnv1a(std::string_view bytes) {
+  std::uint64_t hash = 0xcbf29ce484222325ull;
+  for (const unsigned char c : bytes) hash = (hash ^ c) * 0x100000001b3ull;
+  return hash;
+}
 
 class Writer {
  public:
@@ -94,7 +80,8 @@ class Reader {
   const std::string& source_;
 };
 
-void hash_motion(Fnv1a& h, const std::optional<WallMotion>& m) {
+// Field by field, so that no padding byte enters the identity.
+void hash_motion(Writer& h, const std::optional<WallMotion>& m) {
   h.value(std::uint8_t(m.has_value()));
   if (!m) return;
   h.value(m->pivot);
@@ -120,7 +107,7 @@ std::string hex(std::uint64_t v) {
 }  // namespace
 
 std::uint64_t scene_identity(const Scene& scene, const PhysicsParams& physics) {
-  Fnv1a h;
+  Writer h;
   h.value(scene.domain_min);
   h.value(scene.domain_max);
   h.value(scene.gravity);
@@ -176,7 +163,7 @@ std::uint64_t scene_identity(const Scene& scene, const PhysicsParams& physics) {
   h.values(physics.large_mass);
   h.values(physics.damping_large_small);
   h.values(physics.damping_large_wall);
-  return h.get();
+  return fnv1a(h.out);
 }
 
 std::string encode_checkpoint(const SimulationState& s, std::uint64_t identity) {
@@ -197,15 +184,13 @@ std::string encode_checkpoint(const SimulationState& s, std::uint64_t identity) 
   w.value(s.pointer_target);
   w.value(std::int32_t(s.dragged));
   w.value(s.drag_target);
-  Fnv1a checksum;
-  checksum.bytes(w.out.data(), w.out.size());
   Writer file;
   file.out.append(kMagic, sizeof kMagic);
   file.value(kCheckpointVersion);
   file.value(std::uint32_t(0));
   file.value(identity);
   file.value(std::uint64_t(w.out.size()));
-  file.value(checksum.get());
+  file.value(fnv1a(w.out));
   return file.out + w.out;
 }
 
@@ -250,10 +235,9 @@ SimulationState decode_checkpoint(std::string_view bytes, std::uint64_t identity
   if (payload.size() > payload_bytes)
     throw Error(source + ": checkpoint has " + std::to_string(payload.size() - payload_bytes) +
                 " bytes past its end (expected " + std::to_string(kHeaderBytes + payload_bytes) + ")");
-  Fnv1a sum;
-  sum.bytes(payload.data(), payload.size());
-  if (sum.get() != checksum)
-    throw Error(source + ": checkpoint is corrupted (payload checksum " + hex(sum.get()) + ", header says " +
+  const std::uint64_t sum = fnv1a(payload);
+  if (sum != checksum)
+    throw Error(source + ": checkpoint is corrupted (payload checksum " + hex(sum) + ", header says " +
                 hex(checksum) + ")");
   Reader r(payload, source);
   SimulationState s;
