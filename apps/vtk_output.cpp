@@ -119,22 +119,18 @@ std::string particles_text(Simulation& sim, long long step, const hs_sph_params*
     // A large particle is no fluid: NaN, which ParaView leaves uncoloured.
     const std::size_t large = particles.size() - relative.size();
     const FluidMaterial& fluid = *sim.scene().fluid;
-    vtp.begin_array("Float32", "relative_density");
-    for (float r : relative) vtp.number(r);
-    for (std::size_t i = 0; i < large; ++i) vtp.number(std::nanf(""));
-    vtp.end_array();
-    vtp.begin_array("Float32", "density");
-    for (float r : relative) vtp.number(r * fluid.rest_density);
-    for (std::size_t i = 0; i < large; ++i) vtp.number(std::nanf(""));
-    vtp.end_array();
-    if (sph) {
-      // The solver's equation of state on its own density rho0' r (the
-      // near pressure, a short-range anti-clumping term, is left out).
-      vtp.begin_array("Float32", "pressure");
-      for (float r : relative) vtp.number(hs_sph_pressure(r * sph->rest_density, *sph));
+    // One value per small particle from its relative density r.
+    const auto fluid_array = [&](const char* name, auto value_of) {
+      vtp.begin_array("Float32", name);
+      for (float r : relative) vtp.number(value_of(r));
       for (std::size_t i = 0; i < large; ++i) vtp.number(std::nanf(""));
       vtp.end_array();
-    }
+    };
+    fluid_array("relative_density", [](float r) { return r; });
+    fluid_array("density", [&](float r) { return r * fluid.rest_density; });
+    // The solver's equation of state on its own density rho0' r (the near
+    // pressure, a short-range anti-clumping term, is left out).
+    if (sph) fluid_array("pressure", [&](float r) { return hs_sph_pressure(r * sph->rest_density, *sph); });
   }
   vtp.close("PointData");
   vtp.open("Points");
