@@ -119,6 +119,7 @@ std::uint64_t scene_identity(const Scene& scene, const PhysicsParams& physics) {
     h.values(g.segments);
     hash_motion(h, g.motion);
   }
+  // scene.neighbour_skin is left out: it changes the cost, not the bits.
   h.value(scene.small_radius);
   h.value(scene.small_density);
   h.value(std::uint8_t(scene.fluid.has_value()));

@@ -381,5 +381,6 @@ void Simulation::restore(const SimulationState& state) {
 
 OutsideReport Simulation::outside() const { return engine_->stepper->last_outside(); }
 const StepProfile& Simulation::last_profile() const { return engine_->stepper->last_profile(); }
+long long Simulation::neighbour_list_builds() const { return engine_->stepper->neighbour_list_builds(); }
 
 }  // namespace hetsim

@@ -51,9 +51,12 @@ inline double ms_since(std::chrono::steady_clock::time_point start) {
 }
 
 // Median (and p10/p90) wall-clock ms per step over `steps` steps after
-// `warmup` steps; the final state is read back, so all work is done.
-inline Measurement measure(const Scene& scene, const SimulationOptions& options, int warmup, int steps) {
+// `warmup` steps, from the scene's start or from `start` (a state of the
+// same scene); the final state is read back, so all work is done.
+inline Measurement measure(const Scene& scene, const SimulationOptions& options, int warmup, int steps,
+                           const SimulationState* start = nullptr) {
   Simulation sim(scene, options);
+  if (start) sim.restore(*start);
   for (int i = 0; i < warmup; ++i) sim.step();
   std::vector<double> ms;
   for (int i = 0; i < steps; ++i) {

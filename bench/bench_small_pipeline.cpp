@@ -4,13 +4,13 @@
 // steps), particle-steps per second and the ratio.
 //
 //   bench_small_pipeline [--scene FILE] [--steps N] [--warmup N] [--device D] [--csv FILE]
+#include <algorithm>
 #include <cstdio>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <map>
 
 #include "host/cl_small_pipeline.h"
 #include "bench/bench_common.h"
@@ -45,13 +45,15 @@ void print_kernel_breakdown(const Scene& scene, const std::string& device_select
     pipeline.commit();
     std::map<std::string, double> step_total;  // kernels launched more than once per step add up
     for (const LaunchLog::Timing& t : pipeline.launch_log().collect()) {
-      if (!step_total.count(t.name) && s == 0) order.push_back(t.name);
+      if (std::find(order.begin(), order.end(), t.name) == order.end()) order.push_back(t.name);
       step_total[t.name] += t.ms;
     }
+    // A kernel a step leaves out (the lists' build between rebuilds) counts 0 there.
     if (s >= warmup)
-      for (const auto& [name, ms] : step_total) per_kernel[name].push_back(ms);
+      for (const std::string& name : order) per_kernel[name].push_back(step_total[name]);
   }
-  std::printf("\ndevice time per kernel (median over %d steps, profiling events):\n", steps);
+  std::printf("\ndevice time per kernel (median over %d steps, profiling events; the lists' build is rebuilt "
+              "%lld times in all):\n", steps, pipeline.list_builds());
   double total = 0.0;
   for (const std::string& name : order) {
     const double median = percentiles(per_kernel[name]).median;

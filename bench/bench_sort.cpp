@@ -48,7 +48,8 @@ CollisionTimes collision_times(const Scene& scene, const SmallState& state, cons
   const PhysicsParams physics = derive_physics(scene);
   const hs_grid grid = make_small_grid(scene);
   const std::vector<hs_wall> walls = walls_at(scene, 0.0);
-  const hs_small_params params = small_params(physics, grid, int(state.position.size()), int(walls.size()));
+  hs_small_params params = small_params(physics, grid, int(state.position.size()), int(walls.size()));
+  params.list_reach = 0.0f;  // the grid path on both sides: how its gathers depend on the order
   ClSmallPipeline pipeline(select_device(device), grid, state.position.size(), walls.size(), true);
   pipeline.upload(state);
   pipeline.set_walls(walls);

@@ -1,8 +1,11 @@
-// How far from the machine's limits (issue 7): this machine's STREAM-triad
-// bandwidth, measured here; the work of a wave machine step, counted on the
-// simulated state (cells, candidate pairs, contacts); from those, the memory
-// traffic and arithmetic per particle-step of the small pipeline; and the
-// floors they put under a step, against the measured ms of each mode.
+// How far from the machine's limits (issues 7 and 18): this machine's
+// STREAM-triad bandwidth, measured here; the work of a wave machine step,
+// counted on the simulated state (cells, candidate pairs, neighbour-list
+// entries, contacts, list rebuilds); from those, the memory traffic and
+// arithmetic per particle-step of the small pipeline, searching the grid
+// every step or walking neighbour lists; and the floors they put under a
+// step, against the measured ms of each mode (each on the path it takes by
+// default: lists on the device, the grid in the cpu mode).
 //
 // No hardware counters are reachable on this virtual machine (perf sees no
 // CPU PMU), so the traffic is a model: the bytes each pass must move, from
@@ -18,6 +21,7 @@
 
 #include "bench/bench_common.h"
 #include "cl/grid.h"
+#include "cl/neighbours.h"
 #include "host/reference.h"
 #include "bench/suite_scenes.h"
 
@@ -51,19 +55,36 @@ struct Counts {
   double cells = 0, small = 0, large = 0;
   double window_cells = 0;  // the row window's (occupied rows, one more each side)
   double candidates = 0, contacts = 0;              // small-small, per step (ordered pairs)
+  double list_entries = 0;                          // in the lists of reach 2 r + skin
+  double wall_contacts = 0;
   double large_candidates = 0, large_contacts = 0;  // large-small
   double walls = 0;
 };
 
-Counts count_work(const Scene& scene, const SmallState& small, const LargeState& large) {
+Counts count_work(const Scene& scene, const SmallState& small, const LargeState& large, float skin) {
   const hs_grid grid = make_small_grid(scene);
   CellGrid cells;
   build_grid_reference(grid, small.position, small.id, cells);
+  const std::vector<hs_wall> walls = walls_at(scene, 0.0);
   Counts k;
   k.cells = double(grid.nx) * double(grid.ny);
   k.small = double(small.position.size());
   k.large = double(large.position.size());
-  k.walls = double(walls_at(scene, 0.0).size());
+  k.walls = double(walls.size());
+  hs_small_params p{};
+  p.grid = grid;
+  p.list_reach = 2.0f * scene.small_radius + skin;
+  const std::size_t n = small.position.size();
+  std::vector<unsigned int> list(n * HS_LIST_WIDTH), count(n);
+  std::vector<hs_float2> origin(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    hs_build_small_list(int(i), small.position.data(), cells.cell_of.data(), cells.cell_start.data(),
+                        cells.cell_count.data(), cells.cell_particles.data(), p, list.data(), count.data(),
+                        origin.data());
+    if (count[i] <= HS_LIST_WIDTH) k.list_entries += count[i];
+    for (const hs_wall& w : walls)
+      k.wall_contacts += hs_touching(hs_wall_closest_point(w, small.position[i]) - small.position[i], scene.small_radius);
+  }
   int row_lo = grid.ny, row_hi = -1;
   for (int c : cells.cell_of)
     if (c >= 0) {
@@ -127,69 +148,106 @@ int main(int argc, char** argv) {
     // The counts of a rocking, sloshing state, not of the initial lattice.
     Simulation settled(start, {Mode::cpu, ""});
     for (int i = 0; i < settle; ++i) settled.step();
+    const SimulationState settled_state = settled.state();
     const Scene scene = settled.scene_now();
-    SmallState small = initial_small_state(scene);
-    LargeState large = initial_large_state(scene);
-    const Counts k = count_work(scene, small, large);
+    const float skin = start.neighbour_skin.value_or(kDefaultNeighbourSkin) * start.small_radius;
+    const Counts k = count_work(scene, initial_small_state(scene), initial_large_state(scene), skin);
+    // How often the lists are rebuilt from here: the device's default skin,
+    // over the timed steps' span, in the cpu mode (the same rebuilds in
+    // every mode: they follow the motion alone).
+    double rebuild_interval = 0.0;
+    {
+      Scene listed = start;
+      listed.neighbour_skin = skin / start.small_radius;
+      Simulation sim(listed, {Mode::cpu, ""});
+      sim.restore(settled_state);
+      const int span = std::max(steps, 200);
+      for (int i = 0; i < span; ++i) sim.step();
+      rebuild_interval = double(span) / double(std::max(1LL, sim.neighbour_list_builds()));
+    }
     const double n = k.small + k.large;
     std::printf("%s after %d steps: %.0f small + %.0f large, %.0f cells (%.1f per small particle), %.0f in the row "
                 "window (%.1f per small particle)\n",
                 start.source.c_str(), settle, k.small, k.large, k.cells, k.cells / k.small, k.window_cells,
                 k.window_cells / k.small);
-    std::printf("per small particle: %.2f candidates, %.2f contacts; per large: %.1f small candidates, %.1f contacts\n",
-                k.candidates / k.small, k.contacts / k.small, k.large_candidates / std::max(k.large, 1.0),
+    std::printf("per small particle: %.2f grid candidates, %.2f list entries (skin %.2f r, rebuilt every %.1f "
+                "steps), %.2f contacts, %.2f wall contacts; per large: %.1f small candidates, %.1f contacts\n",
+                k.candidates / k.small, k.list_entries / k.small, skin / start.small_radius, rebuild_interval,
+                k.contacts / k.small, k.wall_contacts / k.small, k.large_candidates / std::max(k.large, 1.0),
                 k.large_contacts / std::max(k.large, 1.0));
 
     // Bytes each pass of the device's small pipeline must move (each array
-    // touched once; 4-byte ints, 8-byte float2):
+    // touched once; 4-byte ints and floats, 8-byte float2, 12-byte contact
+    // entries). A contact-table row is read and written up to its end
+    // marker: (contacts + 1) entries each way.
     const double P = k.small, C = k.window_cells;  // the device's passes cover the row window
+    const double rows = 2.0 * 12.0 * (k.contacts + k.wall_contacts + P);
     struct Pass {
       const char* name;
       double bytes;
+      bool grid_path, list_path;
     };
     const Pass passes[] = {
-        {"clear cell counts and starts (row window)", 8 * C},
-        {"grid_assign (pos, id in; cell, rank out; count RMW)", P * (8 + 4 + 4 + 4 + 8)},
-        {"grid_rows (cell in)", P * 4},
-        {"prefix sum of counts (2 reads, 1 write)", 12 * C},
-        {"grid_scatter", P * (4 + 4 + 4 + 4)},
-        {"grid_sort_cells (start, count per cell; ids, list per particle)", 8 * C + P * (4 + 8)},
-        {"collide_small (own pos, vel, cell; 3 rows' start, count; force out)", P * (8 + 8 + 4 + 24 + 8)},
-        {"integrate_small (pos, vel, force, external, id in; pos, vel out)", P * (8 + 8 + 8 + 8 + 4 + 8 + 8)},
+        {"clear cell counts and starts (row window)", 8 * C, true, true},
+        {"grid_assign (pos, id in; cell, rank out; count RMW)", P * (8 + 4 + 4 + 4 + 8), true, true},
+        {"grid_rows (cell in)", P * 4, true, true},
+        {"prefix sum of counts (2 reads, 1 write)", 12 * C, true, true},
+        {"grid_scatter", P * (4 + 4 + 4 + 4), true, true},
+        {"grid_sort_cells (start, count per cell; ids, list per particle)", 8 * C + P * (4 + 8), true, true},
+        {"collide_small (pos, vel, spin, cell; 3 rows' start, count; force, torque out; rows)",
+         P * (8 + 8 + 4 + 4 + 24 + 12) + rows, true, false},
+        {"build_small_lists / interval (pos, cell, 5 rows; entries, count, origin out)",
+         (P * (8 + 4 + 40 + 4 + 8) + 4 * k.list_entries) / rebuild_interval, false, true},
+        {"collide_small_listed (pos, vel, spin, cell, count, entries; force, torque out; rows)",
+         P * (8 + 8 + 4 + 4 + 4 + 12) + 4 * k.list_entries + rows, false, true},
+        {"integrate_small (pos, vel, angle, spin, force, torque, external x2, id; 4 out)", P * (52 + 24), true, true},
+        {"mark_outgrown_lists (pos, origin)", P * 16, false, true},
     };
-    double bytes = 0;
-    std::printf("\nsmall pipeline, compulsory traffic per step:\n");
+    std::printf("\nsmall pipeline, compulsory traffic per step (G: the grid path, L: the lists):\n");
+    double grid_bytes = 0, list_bytes = 0, cell_bytes = 0;
     for (const Pass& p : passes) {
-      std::printf("  %-70s %8.2f MB  %6.1f B/particle\n", p.name, p.bytes * 1e-6, p.bytes / P);
-      bytes += p.bytes;
+      std::printf("  %s%s %-84s %8.2f MB  %6.1f B/particle\n", p.grid_path ? "G" : " ", p.list_path ? "L" : " ",
+                  p.name, p.bytes * 1e-6, p.bytes / P);
+      if (p.grid_path) grid_bytes += p.bytes;
+      if (p.list_path) list_bytes += p.bytes;
     }
-    const double cell_bytes = 8 * C + 12 * C + 8 * C;
-    // Neighbour gathers: every candidate reads its index, position and velocity.
-    const double gathered = k.candidates * (4 + 8 + 8) + k.large_candidates * (4 + 8 + 8);
-    // Arithmetic (float operations in cl/hetsim_shared.h): a candidate costs
-    // the distance test (6), a contact the force (about 45 with friction,
-    // counting the square root and the divide as one each); each wall about
-    // 20; integration 12. Large-small likewise.
-    const double flops = (k.candidates + k.large_candidates) * 6 + (k.contacts + k.large_contacts) * 45 +
-                         P * (k.walls * 20 + 12);
-    std::printf("  total %.2f MB a step = %.1f B per particle-step (%.0f%% of it per-cell arrays); neighbour gathers "
-                "%.1f B per particle-step more, from cache when sorted\n",
-                bytes * 1e-6, bytes / n, 100.0 * cell_bytes / bytes, gathered / n);
-    std::printf("  arithmetic: %.0f flops per particle-step\n", flops / n);
+    cell_bytes = 8 * C + 12 * C + 8 * C;
+    // Neighbour gathers: the grid path reads each candidate's index and
+    // position, the lists each entry's position; both read a contact's
+    // velocity, spin and id.
+    const double grid_gathers = k.candidates * (4 + 8) + k.contacts * 16 + k.large_candidates * (4 + 8 + 8);
+    const double list_gathers = k.list_entries * 8 + k.contacts * 16 + k.large_candidates * (4 + 8 + 8);
+    // Arithmetic (float operations in cl/contact.h and cl/neighbours.h): a
+    // candidate or list entry costs the distance test (6), a touching entry
+    // the lists' cell test (6 more), a contact under the spring law about 50
+    // (the square root and the divide counted as one each); a wall's line
+    // test about 8 and its contact 50; integration with rotation 18.
+    // Large-small likewise.
+    const double contact_flops = (k.contacts + k.large_contacts + k.wall_contacts) * 50 + P * (k.walls * 8 + 18);
+    const double grid_flops = (k.candidates + k.large_candidates) * 6 + contact_flops;
+    const double list_flops = (k.list_entries + k.large_candidates) * 6 + k.contacts * 6 + contact_flops;
+    std::printf("  grid path: %.2f MB a step = %.1f B per particle-step (%.0f%% per-cell arrays), gathers %.1f B "
+                "more from cache, %.0f flops\n",
+                grid_bytes * 1e-6, grid_bytes / n, 100.0 * cell_bytes / grid_bytes, grid_gathers / n, grid_flops / n);
+    std::printf("  lists:     %.2f MB a step = %.1f B per particle-step, gathers %.1f B more from cache, %.0f flops\n",
+                list_bytes * 1e-6, list_bytes / n, list_gathers / n, list_flops / n);
     // Peak: 2.1 GHz x 16 fp32 lanes (AVX-512) x 2 ports per core, without
     // fused multiply-add (the build turns contraction off for bit equality).
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
     const double peak_gflops = double(cores) * 2.1 * 16 * 2;
-    const double floor_bw = bytes / (bandwidth * 1e9) * 1e3, floor_flops = flops / (peak_gflops * 1e9) * 1e3;
-    std::printf("  floors: bandwidth %.3f ms a step (%.1f GB/s), arithmetic %.3f ms (%.0f GFLOP/s peak: %u cores x "
-                "2.1 GHz x 16 lanes x 2 ports)\n",
-                floor_bw, bandwidth, floor_flops, peak_gflops, cores);
-    std::printf("\n%-14s %10s %14s %14s\n", "mode", "ms a step", "x bw floor", "achieved GB/s");
+    const auto floor_ms = [&](double bytes) { return bytes / (bandwidth * 1e9) * 1e3; };
+    std::printf("  floors: bandwidth %.3f ms a step with the grid, %.3f with lists (%.1f GB/s); arithmetic %.3f ms "
+                "(%.0f GFLOP/s peak: %u cores x 2.1 GHz x 16 lanes x 2 ports)\n",
+                floor_ms(grid_bytes), floor_ms(list_bytes), bandwidth,
+                std::min(grid_flops, list_flops) / (peak_gflops * 1e9) * 1e3, peak_gflops, cores);
+    std::printf("\n%-14s %-6s %10s %14s %14s\n", "mode", "path", "ms a step", "x bw floor", "achieved GB/s");
     for (const bench::ModeChoice& m : bench::kModes) {
       if (m.mode == Mode::hetero && !m.shared) continue;  // same traffic model as shared
-      const bench::Measurement r = bench::measure(scene, {m.mode, device, 0, m.shared}, 5, steps);
-      std::printf("%-14s %10.3f %14.1f %14.2f\n", m.label, r.ms.median, r.ms.median / floor_bw,
-                  bytes / (r.ms.median * 1e-3) * 1e-9);
+      const bool lists = m.mode == Mode::hetero || m.mode == Mode::gpu;  // each mode's default (docs/scenes.md)
+      const double bytes = lists ? list_bytes : grid_bytes;
+      const bench::Measurement r = bench::measure(start, {m.mode, device, 0, m.shared}, 5, steps, &settled_state);
+      std::printf("%-14s %-6s %10.3f %14.1f %14.2f\n", m.label, lists ? "lists" : "grid", r.ms.median,
+                  r.ms.median / floor_ms(bytes), bytes / (r.ms.median * 1e-3) * 1e-9);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_traffic: error: %s\n", e.what());

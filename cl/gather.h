@@ -7,6 +7,13 @@
 #include "cl/contact.h"
 #include "cl/grid.h"
 
+/* A small particle's contacts with every wall, in order. */
+HS_FN void hs_add_small_wall_contacts(hs_disk_sum* sum, HS_GLOBAL const hs_wall* walls, hs_small_params p, hs_float2 x,
+                                      hs_float2 v, float omega) {
+  for (int w = 0; w < p.wall_count; ++w)
+    hs_add_wall_contact(sum, w, walls[w], x, v, p.radius, omega, p.damping_wall, p.law);
+}
+
 /* The contacts of small particle i with the small particles in its 3x3
  * block of cells, visited row by row and, within a cell, in the cell's
  * stored order (ascending particle id on every back end), then with every
@@ -39,8 +46,7 @@ HS_FN hs_disk_sum hs_small_force(int i, HS_GLOBAL const hs_float2* position, HS_
                           p.damping_pair, p.law);
     }
   }
-  for (int w = 0; w < p.wall_count; ++w)
-    hs_add_wall_contact(&sum, w, walls[w], xi, vi, p.radius, wi, p.damping_wall, p.law);
+  hs_add_small_wall_contacts(&sum, walls, p, xi, vi, wi);
   hs_rows_end(&sum.rows);
   return sum;
 }

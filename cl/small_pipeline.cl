@@ -8,6 +8,7 @@
 #include "cl/types.h"
 #include "cl/grid.h"
 #include "cl/gather.h"
+#include "cl/neighbours.h"
 #include "cl/bodies.h"
 #include "cl/integrate.h"
 
@@ -154,6 +155,49 @@ __kernel void collide_small(__global const float2* position, __global const floa
   force[i] = sum.force;
   torque[i] = sum.torque;
   report_overflow(&sum, ids[i], status);
+}
+
+/* The neighbour lists (cl/neighbours.h), from this step's grid. */
+__kernel void build_small_lists(__global const float2* position, __global const int* cell_of,
+                                __global const unsigned int* cell_start, __global const unsigned int* cell_count,
+                                __global const unsigned int* cell_particles, __constant hs_small_params* params,
+                                __global unsigned int* list, __global unsigned int* list_count,
+                                __global float2* origin) {
+  int i = get_global_id(0);
+  hs_small_params p = *params;
+  if (i >= p.count) return;
+  hs_build_small_list(i, position, cell_of, cell_start, cell_count, cell_particles, p, list, list_count, origin);
+}
+
+/* collide_small from the neighbour lists: the same results. */
+__kernel void collide_small_listed(__global const float2* position, __global const float2* velocity,
+                                   __global const float* angular_velocity, __global const int* ids,
+                                   __global const int* cell_of, __global const unsigned int* cell_start,
+                                   __global const unsigned int* cell_count,
+                                   __global const unsigned int* cell_particles, __global const hs_wall* walls,
+                                   __constant hs_small_params* params, __global const unsigned int* list,
+                                   __global const unsigned int* list_count, __global const hs_contact* contacts,
+                                   __global hs_contact* contacts_out, __global float2* force, __global float* torque,
+                                   __global unsigned int* status) {
+  int i = get_global_id(0);
+  hs_small_params p = *params;
+  if (i >= p.count) return;
+  hs_disk_sum sum = hs_small_force_listed(i, position, velocity, angular_velocity, ids, cell_of, cell_start,
+                                          cell_count, cell_particles, walls, p, list, list_count, contacts,
+                                          contacts_out);
+  force[i] = sum.force;
+  torque[i] = sum.torque;
+  report_overflow(&sum, ids[i], status);
+}
+
+/* outgrown[0] becomes nonzero when some particle has moved too far from
+ * where the lists were built (every writer writes the same value). */
+__kernel void mark_outgrown_lists(__global const float2* position, __global const float2* origin,
+                                  __constant hs_small_params* params, __global unsigned int* outgrown) {
+  int i = get_global_id(0);
+  hs_small_params p = *params;
+  if (i >= p.count) return;
+  if (hs_list_outgrown(position[i], origin[i], p.list_drift2)) outgrown[0] = 1u;
 }
 
 /* Adds the rigid bodies' contacts after collide_small, only for the small

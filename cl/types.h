@@ -43,7 +43,7 @@ typedef struct {
   float roll;  /* the rolling spring's angle, rad */
 } hs_contact;
 
-/* Everything the small-particle kernels need for one step. 108 bytes. */
+/* Everything the small-particle kernels need for one step. 116 bytes. */
 typedef struct {
   hs_grid grid;
   float radius;
@@ -59,6 +59,11 @@ typedef struct {
   int wall_count;
   float inv_inertia; /* 2 / (m r^2) */
   hs_contact_law law;
+  /* Neighbour lists (cl/neighbours.h): a list holds the particles within
+   * list_reach = 2 r + skin; it is rebuilt once a particle has moved
+   * more than sqrt(list_drift2) since. list_reach 0: no lists. */
+  float list_reach;
+  float list_drift2;
 } hs_small_params;
 
 #define HS_MAX_POLYGON_VERTICES 8
@@ -164,7 +169,7 @@ static_assert(sizeof(hs_wall) == 44, "hs_wall: 44 bytes, as in OpenCL C");
 static_assert(sizeof(hs_grid) == 20, "hs_grid: 20 bytes, as in OpenCL C");
 static_assert(sizeof(hs_contact_law) == 36, "hs_contact_law: 36 bytes, as in OpenCL C");
 static_assert(sizeof(hs_contact) == 12, "hs_contact: 12 bytes, as in OpenCL C");
-static_assert(sizeof(hs_small_params) == 108, "hs_small_params: 108 bytes, as in OpenCL C");
+static_assert(sizeof(hs_small_params) == 116, "hs_small_params: 116 bytes, as in OpenCL C");
 static_assert(sizeof(hs_body_shape) == 192, "hs_body_shape: 192 bytes, as in OpenCL C");
 static_assert(sizeof(hs_body_params) == 68, "hs_body_params: 68 bytes, as in OpenCL C");
 static_assert(sizeof(hs_cell_run) == 16, "hs_cell_run: 16 bytes, as in OpenCL C");

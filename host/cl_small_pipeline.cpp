@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "cl/neighbours.h"
 #include "host/errors.h"
 
 namespace hetsim {
@@ -40,7 +41,8 @@ unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells
                                           + 2 * sizeof(hs_float2)  // force, external force
                                           + 2 * sizeof(cl_float)   // torque, external torque
                                           + 2 * sizeof(cl_int)     // ids, twice
-                                          + 3 * sizeof(cl_uint);   // cell, rank, cell list
+                                          + 3 * sizeof(cl_uint)    // cell, rank, cell list
+                                          + (HS_LIST_WIDTH + 1) * sizeof(cl_uint) + sizeof(hs_float2);  // lists
   const unsigned long long per_cell = 2 * sizeof(cl_uint) + 1;  // count, start, scan levels
   return particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) + 64;
 }
@@ -67,6 +69,9 @@ ClSmallPipeline::ClSmallPipeline(const DeviceInfo& device, const hs_grid& grid,
       collide_(program_, "collide_small"),
       collide_bodies_(program_, "collide_bodies_small"),
       integrate_(program_, "integrate_small"),
+      build_lists_(program_, "build_small_lists"),
+      collide_listed_(program_, "collide_small_listed"),
+      mark_outgrown_(program_, "mark_outgrown_lists"),
       permute_(program_, "permute_small"),
       permute_rotation_(program_, "permute_small_rotation") {
   const std::size_t vec_bytes = count_ * sizeof(hs_float2), scalar_bytes = count_ * sizeof(cl_float);
@@ -214,6 +219,7 @@ void ClSmallPipeline::apply_order(const std::vector<std::uint32_t>& order) {
                        angular_velocity_[next], contacts_[next]); });
   current_ = next;
   std::swap(ids_, ids_spare_);
+  lists_valid_ = lists_valid_ && is_identity_order(order);  // the lists hold slots
 }
 
 void ClSmallPipeline::set_params(const hs_small_params& params) {
@@ -268,6 +274,7 @@ void download_small_state(LaunchLog& log, const SmallStateBuffers& buffers, Smal
 
 void ClSmallPipeline::upload(const SmallState& state) {
   set_full_window();
+  lists_valid_ = false;
   upload_small_state(log_, state_buffers(current_), ids_, state, count_);
 }
 
@@ -342,10 +349,29 @@ void ClSmallPipeline::collide() {
   // The status collects the collision's failures (a full contact row) and the integration's.
   log_.fill("clear_small_status", status_, cl_uint(HS_NO_FAILURE), 0, sizeof(cl_uint));
   const int next = 1 - current_;
-  log_.launch("collide_small", [&] { return collide_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_)),
-                       position_[current_], velocity_[current_], angular_velocity_[current_], ids_, cell_of_,
-                       cell_start_, cell_count_, cell_particles_, walls_, params_, contacts_[current_],
-                       contacts_[next], force_, torque_, status_); });
+  const cl::EnqueueArgs per_particle(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
+  if (lists_on()) {
+    if (!list_()) {
+      list_ = device_buffer(context_, count_ * HS_LIST_WIDTH * sizeof(cl_uint));
+      list_count_ = device_buffer(context_, count_ * sizeof(cl_uint));
+      list_origin_ = device_buffer(context_, count_ * sizeof(hs_float2));
+      outgrown_ = device_buffer(context_, sizeof(cl_uint));
+    }
+    if (!lists_valid_) {
+      ++list_builds_;
+      log_.launch("build_small_lists", [&] { return build_lists_(per_particle, position_[current_], cell_of_,
+                           cell_start_, cell_count_, cell_particles_, params_, list_, list_count_, list_origin_); });
+    }
+    log_.launch("collide_small_listed", [&] { return collide_listed_(per_particle, position_[current_],
+                         velocity_[current_], angular_velocity_[current_], ids_, cell_of_, cell_start_, cell_count_,
+                         cell_particles_, walls_, params_, list_, list_count_, contacts_[current_], contacts_[next],
+                         force_, torque_, status_); });
+  } else {
+    log_.launch("collide_small", [&] { return collide_(per_particle,
+                         position_[current_], velocity_[current_], angular_velocity_[current_], ids_, cell_of_,
+                         cell_start_, cell_count_, cell_particles_, walls_, params_, contacts_[current_],
+                         contacts_[next], force_, torque_, status_); });
+  }
   if (body_params_host_.shape_count > 0 && !runs_host_.empty())
     log_.launch("collide_bodies_small", [&] {
       return collide_bodies_(cl::EnqueueArgs(queue_, cl::NDRange(runs_host_.size() * HS_RUN_LANES),
@@ -392,6 +418,11 @@ void ClSmallPipeline::integrate() {
                          position_[current_], velocity_[current_], angle_[current_], angular_velocity_[current_],
                          force_, torque_, external_force_, external_torque_, ids_, params_,
                          position_[next], velocity_[next], angle_[next], angular_velocity_[next], status_); });
+  if (lists_on()) {
+    log_.fill("clear_outgrown", outgrown_, cl_uint(0), 0, sizeof(cl_uint));
+    log_.launch("mark_outgrown_lists", [&] { return mark_outgrown_(cl::EnqueueArgs(queue_, cl::NDRange(round_up(count_, group_)),
+                         cl::NDRange(group_)), position_[next], list_origin_, params_, outgrown_); });
+  }
 }
 
 unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
@@ -408,8 +439,13 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   rows_host_.resize(2 * ((count_ + kRowChunk - 1) / kRowChunk));
   log_.read("read_outside", outside_, false, 0, sizeof outside, outside);
   log_.read("read_occupied_rows", rows_, false, 0, rows_host_.size() * sizeof(cl_int), rows_host_.data());
+  if (lists_on()) log_.read("read_outgrown", outgrown_, false, 0, sizeof outgrown_host_, &outgrown_host_);
   log_.read("read_small_status", status_, true, 0, sizeof status, &status);
   outside_count = outside[0];
+  // The lists serve the integrated state unless a particle outgrew them, or
+  // one was outside the grid (which the lists' build could not see).
+  next_lists_valid_ = lists_on() && outgrown_host_ == 0 && outside_count == 0;
+  lists_valid_ = false;  // until commit(): a failed step keeps a state they may not serve
   first_outside = outside[0] > 0 ? outside[1] : -1;
   // The next step's row window (see window_first_row_), from the rows of
   // the lowest and highest occupied cell.
@@ -436,6 +472,9 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   return status;
 }
 
-void ClSmallPipeline::commit() { current_ = 1 - current_; }
+void ClSmallPipeline::commit() {
+  current_ = 1 - current_;
+  lists_valid_ = next_lists_valid_;
+}
 
 }  // namespace hetsim

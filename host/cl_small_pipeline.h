@@ -114,6 +114,9 @@ class ClSmallPipeline {
   // Phases of a step, enqueued in order on the pipeline's queue.
   void set_params(const hs_small_params& params);
   void build_grid();
+  // Small-small, small-wall and small-body forces. With neighbour lists
+  // (params.list_reach > 0) it rebuilds them first where the last step
+  // outgrew them, or nothing is known of them (an upload, a new order).
   void collide();
   // After build_grid(): waits for it (the first synchronisation) and gives
   // the host the current positions, velocities, spins, ids and grid, and the
@@ -138,6 +141,8 @@ class ClSmallPipeline {
   unsigned int finish(int& outside_count, int& first_outside);
   // Makes the integrated state current (after a successful finish).
   void commit();
+  // How many times collide() has built the neighbour lists.
+  long long list_builds() const { return list_builds_; }
 
   // The grid as built on the device (blocking). The copy mode's host access
   // leaves out cell_of, which large-small collision does not read.
@@ -228,6 +233,21 @@ class ClSmallPipeline {
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
                     cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer>
       integrate_;
+  // Neighbour lists (cl/neighbours.h), made at the first step that uses them.
+  cl::Buffer list_, list_count_, list_origin_, outgrown_;
+  bool lists_valid_ = false;        // the lists serve the current state
+  bool next_lists_valid_ = false;   // ... and the integrated one (finish)
+  cl_uint outgrown_host_ = 0;
+  long long list_builds_ = 0;
+  bool lists_on() const { return params_host_.list_reach > 0.0f; }
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer>
+      build_lists_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer>
+      collide_listed_;
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer> mark_outgrown_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer, cl::Buffer, cl::Buffer> permute_;
   cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl_int, cl::Buffer, cl::Buffer, cl::Buffer>
       permute_rotation_;

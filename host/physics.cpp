@@ -148,6 +148,8 @@ PhysicsParams derive_physics(const Scene& scene) {
   p.gravity = {scene.gravity[0], scene.gravity[1]};
   p.small_radius = scene.small_radius;
   p.small_fluid = scene.fluid.has_value();
+  p.neighbour_skin = scene.fluid ? 0.0f : scene.neighbour_skin.value_or(kDefaultNeighbourSkin) * scene.small_radius;
+  p.neighbour_skin_given = scene.neighbour_skin.has_value();
   if (!scene.small.empty()) {
     p.small_mass = float(scene.fluid ? fluid_particle_mass(scene) : disk_mass(scene.small_density, scene.small_radius));
     p.small_inv_mass = 1.0f / p.small_mass;
@@ -332,6 +334,13 @@ hs_small_params small_params(const PhysicsParams& physics, const hs_grid& grid, 
   p.gravity_y = physics.gravity.y;
   p.count = count;
   p.wall_count = wall_count;
+  if (physics.neighbour_skin > 0.0f) {
+    // A pair can close by the two particles' moves: each may move 0.45 of
+    // the skin (not 0.5: a margin far above rounding) before a rebuild.
+    p.list_reach = 2.0f * physics.small_radius + physics.neighbour_skin;
+    const float drift = 0.45f * physics.neighbour_skin;
+    p.list_drift2 = drift * drift;
+  }
   return p;
 }
 

@@ -26,6 +26,10 @@ struct PhysicsParams {
 
   float small_radius = 0.0f;
   bool small_fluid = false;  // the small particles are a fluid (scene.fluid)
+  // The grains' neighbour-list skin, m (0: no lists): the scene's, else the
+  // default; the cpu mode uses lists only where the scene asks (given).
+  float neighbour_skin = 0.0f;
+  bool neighbour_skin_given = false;
   float small_mass = 0.0f;
   float small_inv_mass = 0.0f;
   float small_inv_inertia = 0.0f;  // 2 / (m r^2)

@@ -226,10 +226,17 @@ class SceneReader {
 
 
   std::vector<SmallFill> read_small(const json& v) {
-    in_.object(v, "small", {"radius", "density", "fluid", "particles", "fills"});
+    in_.object(v, "small", {"radius", "density", "fluid", "neighbour_skin", "particles", "fills"});
     scene_.small_radius = in_.required_number(v, "small", "radius", kPositive);
     scene_.small_density = in_.required_number(v, "small", "density", kPositive);
     if (const json* fluid = Reader::find(v, "fluid")) read_fluid(*fluid);
+    if (const json* skin = Reader::find(v, "neighbour_skin"); skin && scene_.fluid)
+      in_.fail("small.neighbour_skin", skin,
+               "belongs to grains; a fluid searches its neighbours every step (leave the field out)");
+    constexpr Rule kSkin{[](double x) { return x >= 0.0 && x <= 2.0; },
+                         "must be in [0, 2] (small radii; 0: no neighbour lists)"};
+    if (Reader::find(v, "neighbour_skin"))
+      scene_.neighbour_skin = in_.optional_number(v, "small", "neighbour_skin", kDefaultNeighbourSkin, kSkin);
     if (const json* list = Reader::find(v, "particles")) {
       in_.array(*list, "small.particles", "particles [x, y, vx, vy]");
       check_room(in_, 0, list->size(), kMaxSmall, "small", "small.particles", list);

@@ -16,6 +16,10 @@ enum class TangentialLaw {
   viscous,  // a dashpot capped at mu |F_n|, disks that do not rotate (before 0.17)
 };
 
+// The small grains' neighbour-list skin, in small radii, where the scene
+// gives none and the mode uses lists (docs/performance.md, "Neighbour lists").
+inline constexpr float kDefaultNeighbourSkin = 1.0f;
+
 struct Material {
   float stiffness = 0.0f;    // k, N/m: spring constant of every contact
   float restitution = 0.0f;  // e in [0, 1]: binary-collision restitution
@@ -109,6 +113,10 @@ struct Scene {
   float small_radius = 0.0f;   // shared by every small particle; 0 when there are none
   float small_density = 0.0f;  // areal density, kg/m^2
   std::optional<FluidMaterial> fluid;  // empty: the small particles are grains
+  // Grains' neighbour lists (cl/neighbours.h): the skin in small radii; 0:
+  // none, the grid is searched every step. Empty: each mode takes what
+  // measured fastest (physics.h). The results are the same bits.
+  std::optional<float> neighbour_skin;
   std::vector<SmallParticle> small;
 
   float large_density = 0.0f;

@@ -24,6 +24,15 @@ struct SmallState {
   std::vector<hs_contact> contacts;     // HS_SMALL_CONTACTS per slot
 };
 
+// Whether a new slot order (slot k takes slot order[k]'s particle) keeps
+// every particle where it is: then what holds slots (the neighbour lists)
+// stays good.
+inline bool is_identity_order(std::span<const std::uint32_t> order) {
+  for (std::size_t k = 0; k < order.size(); ++k)
+    if (order[k] != k) return false;
+  return true;
+}
+
 struct LargeState {
   std::vector<hs_float2> position;
   std::vector<hs_float2> velocity;

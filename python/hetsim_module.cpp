@@ -459,6 +459,9 @@ one (np.array(a)) to keep it.)");
   simulation.def("rotational_energy", [](PySimulation& self) { return self.sim().rotational_energy(); },
                  "The rotation's share of kinetic_energy(), J.");
   simulation.def("momentum", [](PySimulation& self) { return self.sim().momentum(); });
+  simulation.def_property_readonly(
+      "neighbour_list_builds", [](PySimulation& self) { return self.sim().neighbour_list_builds(); },
+      "How many times the grains' neighbour lists were built (scene small.neighbour_skin).");
   simulation.def("fluid_relative_density",
                  [](PySimulation& self) { return owned_array(self.sim().fluid_relative_density()); },
                  "A fluid scene's density relative to rest of every small particle in id order, float32 "

@@ -19,12 +19,16 @@ class CpuStepper final : public HostStepper {
   void step(const StepContext& context) override {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
-    const hs_small_params params =
-        small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
+    hs_small_params params = small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
+    // Where the scene does not ask for lists, none: this mode's vector test
+    // of the grid's candidates beats a list walk (docs/performance.md,
+    // "Neighbour lists").
+    if (!physics_.neighbour_skin_given) params.list_reach = 0.0f;
     if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
       // The safe point: nothing reads the small arrays until the grid build.
       PhaseTimer t(profile_, Phase::sort);
       cells_known_ = false;  // the slots move; their cells are found again
+      lists_.valid = lists_.valid && is_identity_order(new_order_);  // the lists hold slots
       reorder_.find_order(grid_, small_.position, small_.id, new_order_);
       apply_order(new_order_, small_, order_scratch_);
     }
@@ -44,17 +48,22 @@ class CpuStepper final : public HostStepper {
           large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies);
         });
     cells_known_ = false;
+    const bool listed = params.list_reach > 0.0f;
     {
       // Both collisions read the particles in cell order from one copy.
       PhaseTimer t(profile_, Phase::small_collision);
       fill_cell_ordered_copy(small_, cells_, cell_copy_);
+      if (listed && !lists_.valid) build_small_lists_parallel(small_, cells_, params, lists_);
     }
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     parallel::invoke(
         [&] {
           PhaseTimer t(profile_, Phase::small_collision);
-          small_failure = small_forces_parallel(small_, small_next_.contacts, cells_, context.walls, context.bodies,
-                                                params, cell_copy_, small_load_);
+          small_failure =
+              listed ? small_forces_listed_parallel(small_, small_next_.contacts, cells_, lists_, context.walls,
+                                                    context.bodies, params, small_load_)
+                     : small_forces_parallel(small_, small_next_.contacts, cells_, context.walls, context.bodies,
+                                             params, cell_copy_, small_load_);
         },
         [&] {
           PhaseTimer t(profile_, Phase::large_small);
@@ -78,14 +87,26 @@ class CpuStepper final : public HostStepper {
           PhaseTimer t(profile_, Phase::bodies);
           context.advance_bodies();  // Box2D, in the integration's idle time
         });
+    // The lists serve the next step unless a particle outgrew them, or one
+    // was outside the grid (which their build could not see).
+    bool lists_serve_next = false;
+    if (listed) {
+      PhaseTimer t(profile_, Phase::integrate_small);
+      lists_serve_next = cells_.outside_count == 0 && !lists_outgrown(small_next_.position, lists_, params);
+    }
+    lists_.valid = false;  // a failed step keeps a state they may not serve
     finish_step(context.step, small_failure, large_failure);  // throws on a blow-up, keeping the current state
     cells_known_ = true;  // next_cells_ holds the cells of the state kept
+    lists_.valid = lists_serve_next;
   }
 
   void load_state(SmallState small, LargeState large, std::span<const std::uint32_t> pending_order) override {
     HostStepper::load_state(std::move(small), std::move(large), pending_order);
     cells_known_ = false;
+    lists_.valid = false;
   }
+
+  long long neighbour_list_builds() const override { return lists_.builds; }
 
   std::string description() const override {
     return std::string("cpu (oneTBB pool, small and large, sort ") + sort_mode_name(reorder_.mode()) + ")";
@@ -97,6 +118,7 @@ class CpuStepper final : public HostStepper {
   SmallOrderScratch order_scratch_;
   LargeParallel large_step_;
   CellOrderedCopy cell_copy_;
+  SmallLists lists_;
   KnownCells next_cells_;     // the integrated particles' cells, found by the integration
   bool cells_known_ = false;  // whether next_cells_ describes small_
 };

@@ -102,6 +102,8 @@ class GpuStepper final : public Stepper {
   void set_large_velocity(std::size_t i, hs_float2 v) override { large_.set_velocity(i, v); }
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
+  long long neighbour_list_builds() const override { return small_.list_builds(); }
+
   std::string description() const override {
     return "gpu (OpenCL: small and large particles, one work-item per particle, on " + small_.device().name + ")";
   }

@@ -135,6 +135,7 @@ class DeviceSide {
   const std::vector<LaunchLog::Timing>& timings() const { return timings_; }
   MemoryMode memory() const { return pipeline_->memory(); }
   const std::string& device_name() const { return pipeline_->device().name; }
+  long long list_builds() const { return pipeline_->list_builds(); }
 
   // While a step's scope unwinds with an exception, waits for the work it
   // posted, so no job runs into the next step's.
@@ -218,6 +219,8 @@ class HeteroStepper final : public Stepper {
   void set_large_velocity(std::size_t i, hs_float2 v) override { large_.velocity[i] = v; }
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
+  long long neighbour_list_builds() const override { return device_.list_builds(); }
+
   std::string description() const override {
     return std::string("hetero (OpenCL small pipeline on a control thread, large on the oneTBB pool, ") +
            memory_mode_name(device_.memory()) + " memory, sort " + sort_mode_name(reorder_.mode()) + ", device " +

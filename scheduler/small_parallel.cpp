@@ -6,6 +6,7 @@
 #include <bit>
 #include <limits>
 
+#include "cl/neighbours.h"
 #include "host/reference.h"
 #include "scheduler/step_common.h"
 
@@ -230,6 +231,21 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid
   return sum;
 }
 
+// The bodies' contacts, after the small-small ones. Runs are disjoint: each
+// particle's body contacts are added by one task.
+unsigned int body_forces_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
+                                  const CellGrid& grid, const BodyContacts& bodies, const hs_small_params& params,
+                                  Loads& out) {
+  return parallel::reduce(
+      0, bodies.runs.size(), 1, HS_NO_FAILURE,
+      [&](std::size_t lo, std::size_t hi, unsigned int seen) {
+        for (std::size_t r = lo; r != hi; ++r)
+          seen = std::min(seen, add_body_forces_in_run(small, next_contacts, grid, bodies, params, bodies.runs[r], out));
+        return seen;
+      },
+      [](unsigned int a, unsigned int b) { return std::min(a, b); }, "small-body collision");
+}
+
 }  // namespace
 
 void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy) {
@@ -293,16 +309,57 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
         out.torque[i] = sum.torque;
         failure = std::min(failure, failure_of(sum, i));
       }
-  // Runs are disjoint: each particle's body contacts are added by one task.
-  return std::min(failure, parallel::reduce(
-                               0, bodies.runs.size(), 1, HS_NO_FAILURE,
-                               [&](std::size_t lo, std::size_t hi, unsigned int seen) {
-                                 for (std::size_t r = lo; r != hi; ++r)
-                                   seen = std::min(seen, add_body_forces_in_run(small, next_contacts, grid, bodies,
-                                                                                params, bodies.runs[r], out));
-                                 return seen;
-                               },
-                               min, "small-body collision"));
+  return std::min(failure, body_forces_parallel(small, next_contacts, grid, bodies, params, out));
+}
+
+void build_small_lists_parallel(const SmallState& small, const CellGrid& grid, const hs_small_params& params,
+                                SmallLists& lists) {
+  const std::size_t n = small.position.size();
+  lists.entries.resize(n * HS_LIST_WIDTH);
+  lists.count.resize(n);
+  lists.origin.resize(n);
+  parallel::for_range(0, n, kGrain, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t i = lo; i != hi; ++i)
+      hs_build_small_list(int(i), small.position.data(), grid.cell_of.data(), grid.cell_start.data(),
+                          grid.cell_count.data(), grid.cell_particles.data(), params, lists.entries.data(),
+                          lists.count.data(), lists.origin.data());
+  }, "neighbour lists");
+  ++lists.builds;
+}
+
+unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
+                                          const CellGrid& grid, const SmallLists& lists,
+                                          std::span<const hs_wall> walls, const BodyContacts& bodies,
+                                          const hs_small_params& params, Loads& out) {
+  out.resize(small.position.size());
+  const unsigned int failure = parallel::reduce(
+      0, small.position.size(), kGrain, HS_NO_FAILURE,
+      [&](std::size_t lo, std::size_t hi, unsigned int seen) {
+        for (std::size_t i = lo; i != hi; ++i) {
+          const hs_disk_sum sum = hs_small_force_listed(
+              int(i), small.position.data(), small.velocity.data(), small.angular_velocity.data(), small.id.data(),
+              grid.cell_of.data(), grid.cell_start.data(), grid.cell_count.data(), grid.cell_particles.data(),
+              walls.data(), params, lists.entries.data(), lists.count.data(), small.contacts.data(),
+              next_contacts.data());
+          out.force[i] = sum.force;
+          out.torque[i] = sum.torque;
+          if (sum.rows.overflow) seen = std::min(seen, hs_failure(unsigned(small.id[i]), HS_STEP_CONTACTS_FULL));
+        }
+        return seen;
+      },
+      [](unsigned int a, unsigned int b) { return std::min(a, b); }, "small-small collision");
+  return std::min(failure, body_forces_parallel(small, next_contacts, grid, bodies, params, out));
+}
+
+bool lists_outgrown(std::span<const hs_float2> position, const SmallLists& lists, const hs_small_params& params) {
+  return parallel::reduce(
+      0, position.size(), 4 * kGrain, false,
+      [&](std::size_t lo, std::size_t hi, bool seen) {
+        for (std::size_t i = lo; i != hi && !seen; ++i)
+          seen = hs_list_outgrown(position[i], lists.origin[i], params.list_drift2) != 0;
+        return seen;
+      },
+      [](bool a, bool b) { return a || b; }, "neighbour-list drift");
 }
 
 unsigned int integrate_small_parallel(const SmallState& current, const Loads& load, const Loads& external,

@@ -56,6 +56,31 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
                                    const CellGrid& grid, std::span<const hs_wall> walls, const BodyContacts& bodies,
                                    const hs_small_params& params, const CellOrderedCopy& copy, Loads& out);
 
+// The small particles' neighbour lists on the host (cl/neighbours.h): the
+// same layout the device's have.
+struct SmallLists {
+  std::vector<unsigned int> entries;  // HS_LIST_WIDTH per slot
+  std::vector<unsigned int> count;    // per slot; HS_LIST_UNUSABLE: the grid serves it
+  std::vector<hs_float2> origin;      // where each particle was at the build
+  bool valid = false;                 // they serve the current state
+  long long builds = 0;
+};
+
+// The lists from this step's grid (hs_build_small_list), in parallel.
+void build_small_lists_parallel(const SmallState& small, const CellGrid& grid, const hs_small_params& params,
+                                SmallLists& lists);
+
+// small_forces_parallel's sums from the lists (hs_small_force_listed), slot
+// by slot: the same bits. Needs no cell-ordered copy.
+unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
+                                          const CellGrid& grid, const SmallLists& lists,
+                                          std::span<const hs_wall> walls, const BodyContacts& bodies,
+                                          const hs_small_params& params, Loads& out);
+
+// Whether some particle has moved too far from where the lists were built
+// (hs_list_outgrown) for them to serve `position`.
+bool lists_outgrown(std::span<const hs_float2> position, const SmallLists& lists, const hs_small_params& params);
+
 // The copy of the particles in the grid's cell order (in parallel).
 void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy);
 

@@ -18,6 +18,8 @@ constexpr std::pair<std::string_view, Phase> kCommandPhases[] = {
     {"scan_chunk_write", Phase::grid_build},     {"grid_rows", Phase::grid_build},
     {"grid_scatter", Phase::grid_build},         {"grid_sort_cells", Phase::grid_build},
     {"collide_small", Phase::small_collision},   {"collide_bodies_small", Phase::small_collision},
+    {"build_small_lists", Phase::small_collision},  {"collide_small_listed", Phase::small_collision},
+    {"clear_outgrown", Phase::integrate_small},  {"mark_outgrown_lists", Phase::integrate_small},
     {"large_small_count", Phase::large_small},   {"large_forces", Phase::large_small},
     {"clear_reaction_counts", Phase::merge},     {"reaction_rank", Phase::merge},
     {"reaction_scatter", Phase::merge},          {"reaction_sort", Phase::merge},

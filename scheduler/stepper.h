@@ -51,6 +51,9 @@ class Stepper {
   virtual void set_large_velocity(std::size_t i, hs_float2 v) = 0;
   virtual OutsideReport last_outside() const = 0;
   virtual const StepProfile& last_profile() const = 0;
+  // How many times the small grains' neighbour lists were built (0 where
+  // the mode has none, or the scene turns them off).
+  virtual long long neighbour_list_builds() const { return 0; }
   virtual std::string description() const = 0;
 };
 

@@ -23,7 +23,8 @@ trap 'rm -rf "$work"' EXIT
 
 # scene (tests/oclgrind/), steps, what the report must show ("leaves": some
 # particles left the domain), then hetsim's options. Together they enqueue
-# every kernel hetsim has (checked below): the granular pipeline with walls
+# every kernel hetsim has (checked below): the granular pipeline, with
+# neighbour lists (the device's default) and without (granular_grid), with walls
 # that rock, rigid bodies and large particles (on the device in the gpu mode,
 # on the pool in the hetero mode), Z-order sorting (the device's permute),
 # both memory modes, and the fluid's pbf passes alone, coupled with large
@@ -31,7 +32,7 @@ trap 'rm -rf "$work"' EXIT
 # move a tenth of their radius a step and are counted outside one cell past
 # the domain).
 runs=(
-  "granular 10 leaves --mode gpu"
+  "granular_grid 10 leaves --mode gpu"
   "granular 10 leaves --mode hetero --memory shared"
   "granular 10 leaves --mode hetero --memory copy --sort incremental"
   "granular 10 leaves --mode hetero --memory shared --sort full"
@@ -45,8 +46,17 @@ runs=(
   "fluid_sph 35 leaves --mode gpu"
 )
 
+# Runs without --inst-counts: Oclgrind 21.10's instruction counter crashes
+# (a segfault in InstructionCounter::getOpcodeName, inside LLVM's
+# Value::getName) on the gpu mode with neighbour lists; the kernels it runs
+# are counted by the runs above.
+uncounted_runs=(
+  "granular 10 leaves --mode gpu"
+)
+
 failed=0
 start_all=$SECONDS
+counts=(--inst-counts)
 # check LABEL EXPECT REPORT COMMAND...: runs COMMAND under oclgrind and
 # prints one line with its time; REPORT is the run's --report (or "-").
 check() {
@@ -54,7 +64,7 @@ check() {
   shift 3
   local run="$work/$((++run_count))" rc=0 problem=""
   local start=${EPOCHREALTIME/./}
-  oclgrind --check-api --data-races --inst-counts --max-errors 20 --log "$run.log" "$@" >"$run.counts" 2>"$run.err" ||
+  oclgrind --check-api --data-races "${counts[@]}" --max-errors 20 --log "$run.log" "$@" >"$run.counts" 2>"$run.err" ||
     rc=$?
   local micros=$((${EPOCHREALTIME/./} - start))
   if [[ $rc -ne 0 ]]; then
@@ -77,13 +87,19 @@ check() {
   fi
 }
 run_count=0
-for entry in "${runs[@]}"; do
-  read -r scene steps expect options <<<"$entry"
+# run_scene ENTRY [NOTE]: one entry of runs (scene steps expect options).
+run_scene() {
+  local scene steps expect options report
+  read -r scene steps expect options <<<"$1"
   report="$work/report$((run_count + 1)).json"
   # shellcheck disable=SC2086  # options are words
-  check "$scene --steps $steps $options" "$expect" "$report" \
+  check "$scene --steps $steps $options${2:-}" "$expect" "$report" \
     "$hetsim" run "tests/oclgrind/$scene.json" --steps "$steps" $options --quiet --report "$report"
-done
+}
+for entry in "${runs[@]}"; do run_scene "$entry"; done
+counts=()
+for entry in "${uncounted_runs[@]}"; do run_scene "$entry" " (no --inst-counts)"; done
+counts=(--inst-counts)
 # fluid_xsph, the XSPH pass alone, is enqueued only by this test (hetsim's
 # step runs XSPH inside fluid_finish and its coupled forms).
 check "hetsim_tests $kernel_test" - - build/tests/hetsim_tests --gtest_filter="$kernel_test"

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "cl/fluid.h"
+#include "cl/neighbours.h"
 #include "host/cl_runtime.h"
 #include "host/cl_small_pipeline.h"
 #include "host/errors.h"
@@ -25,7 +26,7 @@ namespace {
 const std::map<std::string, std::set<std::string>> kKernelsByFile = {
     {"small_pipeline.cl",
      {"grid_assign", "scan_chunk_sums", "scan_chunk_write", "grid_scatter", "grid_sort_cells", "grid_rows", "sort_runs", "collide_small", "collide_bodies_small", "permute_small", "permute_small_rotation",
-      "integrate_small"}},
+      "integrate_small", "build_small_lists", "collide_small_listed", "mark_outgrown_lists"}},
     {"large_pipeline.cl", {"large_small_count", "large_forces", "reaction_rank", "merge_reactions", "integrate_large"}},
     {"fluid_pipeline.cl",
      {"fluid_lambda", "fluid_correct", "fluid_xsph", "fluid_predict", "fluid_velocity", "fluid_finish",
@@ -160,6 +161,161 @@ cl::Buffer input_buffer(const cl::Context& context, const std::vector<T>& data) 
 template <class T>
 bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
+}
+
+// The neighbour lists' kernels against the host: lists built from one
+// state and used at a later one (every particle moved, by up to 0.3 r, less
+// than the 0.45 of the skin that forces a rebuild), in a crowd where some
+// particles have more neighbours than a list holds and some are outside the
+// grid. The listed gather gives the grid path's bits, on the host and on
+// the device, and the lists themselves are the host's.
+TEST(Kernels, NeighbourListsMatchTheHostAndTheGridPath) {
+  const DeviceInfo device = select_device("");
+  const float r = 0.01f;
+  hs_small_params p{};
+  p.grid.origin_x = -1.0f;
+  p.grid.origin_y = -0.5f;
+  p.grid.inv_cell_size = 1.0f / (2.0f * r);
+  p.grid.nx = 100;
+  p.grid.ny = 50;
+  p.radius = r;
+  p.stiffness = 2e4f;
+  p.damping_pair = 0.5f;
+  p.damping_wall = 0.7f;
+  p.dt = 1e-4f;
+  p.inv_dt = 1e4f;
+  p.law = {2e4f, 2e4f * 2.0f / 7.0f, 0.5f, 0.4f, 0.2f, 2.25f * 0.04f * 2e4f, 1e-4f, 1e4f, 1};
+  p.list_reach = 2.0f * r + 0.8f * r;
+  p.list_drift2 = (0.36f * r) * (0.36f * r);
+  std::mt19937 rng(11);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  SmallState built;  // where the lists are built
+  for (int i = 0; i < 2000; ++i) built.position.push_back({uniform(-0.9f, 0.9f), uniform(-0.2f, 0.2f)});
+  for (int i = 0; i < 40; ++i) built.position.push_back({uniform(0.3f, 0.33f), uniform(0.3f, 0.33f)});  // a crowd
+  built.position.push_back({-1.5f, 0.0f});  // outside the grid
+  built.position.push_back({0.0f, 0.75f});
+  std::shuffle(built.position.begin(), built.position.end(), rng);
+  built.position[0] = hs_float2{-1.5f, 0.1f};  // outside the grid at the build
+  const std::size_t n = built.position.size();
+  built.id.resize(n);
+  std::iota(built.id.begin(), built.id.end(), 0);
+  std::shuffle(built.id.begin(), built.id.end(), rng);  // as after Z-order sorting
+  SmallState now = built;
+  for (hs_float2& x : now.position) {
+    const float angle = uniform(0.0f, 6.2831853f), step = uniform(0.0f, 0.3f * r);
+    x = x + hs_float2{step * std::cos(angle), step * std::sin(angle)};
+  }
+  now.position[0] = hs_float2{-0.995f, 0.1f};  // now inside: the lists never saw it (the steppers rebuild)
+  for (std::size_t i = 0; i < n; ++i) {
+    now.velocity.push_back({uniform(-0.5f, 0.5f), uniform(-0.5f, 0.5f)});
+    now.angular_velocity.push_back(uniform(-40.0f, 40.0f));
+  }
+  const std::vector<hs_wall> walls = {{-0.9f, -0.2f, 0.9f, -0.2f, 1.0f / (1.8f * 1.8f), 0, 0, 0, 0, 0, 0},
+                                      {0.9f, -0.2f, 0.9f, 0.2f, 1.0f / (0.4f * 0.4f), 0, 0, 0.5f, 0, 0, 0}};
+  p.count = int(n);
+  p.wall_count = int(walls.size());
+  CellGrid built_cells, cells;
+  build_grid_reference(p.grid, built.position, built.id, built_cells);
+  build_grid_reference(p.grid, now.position, now.id, cells);
+  // Some history to find: one grid-path pass from an empty table.
+  const std::vector<hs_contact> empty = empty_contact_table(n, HS_SMALL_CONTACTS);
+  std::vector<hs_contact> history = empty;
+  for (std::size_t i = 0; i < n; ++i)
+    hs_small_force(int(i), now.position.data(), now.velocity.data(), now.angular_velocity.data(), now.id.data(),
+                   cells.cell_of.data(), cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
+                   walls.data(), p, empty.data(), history.data());
+
+  std::vector<unsigned int> list(n * HS_LIST_WIDTH, 0u), count(n);
+  std::vector<hs_float2> origin(n);
+  for (std::size_t i = 0; i < n; ++i)
+    hs_build_small_list(int(i), built.position.data(), built_cells.cell_of.data(), built_cells.cell_start.data(),
+                        built_cells.cell_count.data(), built_cells.cell_particles.data(), p, list.data(), count.data(),
+                        origin.data());
+  const auto unusable = std::count(count.begin(), count.end(), unsigned(HS_LIST_UNUSABLE));
+  EXPECT_GE(unusable, 40 + 2) << "the crowd and the particles outside the grid";
+  EXPECT_LT(unusable, 100);
+  std::size_t touching = 0, listed = 0;
+  unsigned int failure = HS_NO_FAILURE;  // a row that overflowed (in the crowd)
+  std::vector<hs_float2> force(n), listed_force(n);
+  std::vector<float> torque(n), listed_torque(n);
+  std::vector<hs_contact> rows = empty, listed_rows = empty;
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_FALSE(hs_list_outgrown(now.position[i], origin[i], p.list_drift2) && i != 0) << i;
+    const hs_disk_sum a = hs_small_force(int(i), now.position.data(), now.velocity.data(),
+                                         now.angular_velocity.data(), now.id.data(), cells.cell_of.data(),
+                                         cells.cell_start.data(), cells.cell_count.data(),
+                                         cells.cell_particles.data(), walls.data(), p, history.data(), rows.data());
+    const hs_disk_sum b = hs_small_force_listed(
+        int(i), now.position.data(), now.velocity.data(), now.angular_velocity.data(), now.id.data(),
+        cells.cell_of.data(), cells.cell_start.data(), cells.cell_count.data(), cells.cell_particles.data(),
+        walls.data(), p, list.data(), count.data(), history.data(), listed_rows.data());
+    force[i] = a.force;
+    torque[i] = a.torque;
+    listed_force[i] = b.force;
+    listed_torque[i] = b.torque;
+    touching += std::size_t(a.rows.count);
+    if (a.rows.overflow) failure = std::min(failure, hs_failure(unsigned(now.id[i]), HS_STEP_CONTACTS_FULL));
+    if (count[i] <= HS_LIST_WIDTH) listed += count[i];
+  }
+  EXPECT_GT(touching, n) << "a dense state: most particles touch some";
+  EXPECT_GT(listed, touching) << "the lists hold more than the touching pairs";
+  EXPECT_TRUE(same_bits(listed_force, force));
+  EXPECT_TRUE(same_bits(listed_torque, torque));
+  EXPECT_TRUE(same_bits(listed_rows, rows));
+
+  cl::Context context(device.device);
+  cl::CommandQueue queue(context, device.device);
+  cl::Program program = build_program(context, device, "small_pipeline.cl");
+  const cl::NDRange global((n + 63) / 64 * 64), local(64);
+  const cl::Buffer params = input_buffer(context, std::vector<hs_small_params>{p});
+  cl::Buffer list_out(context, CL_MEM_READ_WRITE, list.size() * sizeof(cl_uint));
+  queue.enqueueFillBuffer(list_out, cl_uint(0), 0, list.size() * sizeof(cl_uint));
+  cl::Buffer count_out(context, CL_MEM_READ_WRITE, n * sizeof(cl_uint));
+  cl::Buffer origin_out(context, CL_MEM_READ_WRITE, n * sizeof(hs_float2));
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer>(program, "build_small_lists")(
+      cl::EnqueueArgs(queue, global, local), input_buffer(context, built.position),
+      input_buffer(context, built_cells.cell_of), input_buffer(context, built_cells.cell_start),
+      input_buffer(context, built_cells.cell_count), input_buffer(context, built_cells.cell_particles), params,
+      list_out, count_out, origin_out);
+  cl::Buffer force_out(context, CL_MEM_WRITE_ONLY, n * sizeof(hs_float2));
+  cl::Buffer torque_out(context, CL_MEM_WRITE_ONLY, n * sizeof(float));
+  cl::Buffer rows_out = input_buffer(context, empty);
+  std::vector<cl_uint> status{HS_NO_FAILURE};
+  cl::Buffer status_out = input_buffer(context, status);
+  const cl::Buffer position = input_buffer(context, now.position);
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer,
+                    cl::Buffer>(program, "collide_small_listed")(
+      cl::EnqueueArgs(queue, global, local), position, input_buffer(context, now.velocity),
+      input_buffer(context, now.angular_velocity), input_buffer(context, now.id), input_buffer(context, cells.cell_of),
+      input_buffer(context, cells.cell_start), input_buffer(context, cells.cell_count),
+      input_buffer(context, cells.cell_particles), input_buffer(context, walls), params, list_out, count_out,
+      input_buffer(context, history), rows_out, force_out, torque_out, status_out);
+  std::vector<cl_uint> outgrown{0u};
+  cl::Buffer outgrown_out = input_buffer(context, outgrown);
+  cl::KernelFunctor<cl::Buffer, cl::Buffer, cl::Buffer, cl::Buffer>(program, "mark_outgrown_lists")(
+      cl::EnqueueArgs(queue, global, local), position, origin_out, params, outgrown_out);
+  std::vector<unsigned int> device_list(list.size()), device_count(n);
+  std::vector<hs_float2> device_origin(n), device_force(n);
+  std::vector<float> device_torque(n);
+  std::vector<hs_contact> device_rows(rows.size());
+  queue.enqueueReadBuffer(list_out, CL_TRUE, 0, list.size() * sizeof(cl_uint), device_list.data());
+  queue.enqueueReadBuffer(count_out, CL_TRUE, 0, n * sizeof(cl_uint), device_count.data());
+  queue.enqueueReadBuffer(origin_out, CL_TRUE, 0, n * sizeof(hs_float2), device_origin.data());
+  queue.enqueueReadBuffer(force_out, CL_TRUE, 0, n * sizeof(hs_float2), device_force.data());
+  queue.enqueueReadBuffer(torque_out, CL_TRUE, 0, n * sizeof(float), device_torque.data());
+  queue.enqueueReadBuffer(rows_out, CL_TRUE, 0, rows.size() * sizeof(hs_contact), device_rows.data());
+  queue.enqueueReadBuffer(status_out, CL_TRUE, 0, sizeof(cl_uint), status.data());
+  queue.enqueueReadBuffer(outgrown_out, CL_TRUE, 0, sizeof(cl_uint), outgrown.data());
+  EXPECT_EQ(device_count, count);
+  EXPECT_EQ(device_list, list);
+  EXPECT_TRUE(same_bits(device_origin, origin));
+  EXPECT_TRUE(same_bits(device_force, force));
+  EXPECT_TRUE(same_bits(device_torque, torque));
+  EXPECT_TRUE(same_bits(device_rows, rows));
+  EXPECT_EQ(status[0], failure);
+  EXPECT_NE(outgrown[0], 0u) << "particle 0 came from outside the grid: far from where its list was built";
 }
 
 // `steps` serial steps of a fluid solver (PbfSolver or SphSolver) with the

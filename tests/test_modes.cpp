@@ -64,6 +64,59 @@ TEST_P(EveryMode, MatchesTheReferenceOnTheWavemachine) {
 INSTANTIATE_TEST_SUITE_P(Modes, EveryMode, ::testing::ValuesIn(kModeCases),
                          [](const auto& test_info) { return mode_case_name(test_info.param); });
 
+// Neighbour lists (scene small.neighbour_skin) in every mode, sorted or
+// not: the reference's bits at every skin, from lists rebuilt every few
+// steps to lists that last. The reference has no lists.
+TEST(NeighbourLists, EveryModeMatchesTheReferenceAtEverySkin) {
+  constexpr int kSteps = 160;
+  for (std::uint32_t seed : {41u, 42u}) {
+    Scene scene = test::random_scene(seed, 2500, 60, true, 0.3f);
+    Simulation reference(scene, {Mode::reference, ""});
+    const auto expected = test::run(reference, kSteps);
+    EXPECT_EQ(reference.neighbour_list_builds(), 0);
+    long long builds_at_last_skin = kSteps + 1;
+    for (float skin : {0.005f, 0.1f, 2.0f}) {
+      scene.neighbour_skin = skin;
+      long long builds_at_one_skin = -1;
+      for (const ModeCase& c : kModeCases) {
+        for (SortMode sort : {SortMode::off, SortMode::incremental}) {
+          if (sort != SortMode::off && c.mode == Mode::gpu) continue;  // the gpu mode does not sort
+          Simulation sim(scene, {c.mode, "", c.threads, c.shared_memory, sort});
+          ASSERT_EQ(test::first_difference(test::run(sim, kSteps), expected), "")
+              << mode_case_name(c) << ", sort " << sort_mode_name(sort) << ", seed " << seed << ", skin " << skin;
+          const long long builds = sim.neighbour_list_builds();
+          EXPECT_GE(builds, 1);
+          // The rebuilds depend only on the motion: the same in every mode.
+          if (sort == SortMode::off) {
+            if (builds_at_one_skin < 0) builds_at_one_skin = builds;
+            EXPECT_EQ(builds, builds_at_one_skin) << mode_case_name(c) << ", skin " << skin;
+          }
+        }
+      }
+      // A wider skin lasts longer; the thinnest is rebuilt every few steps.
+      if (skin < 1.0f) EXPECT_LT(builds_at_one_skin, builds_at_last_skin) << "skin " << skin;
+      EXPECT_LE(builds_at_one_skin, builds_at_last_skin) << "skin " << skin;
+      if (skin < 0.01f) EXPECT_GE(builds_at_one_skin, 20);
+      builds_at_last_skin = builds_at_one_skin;
+      std::printf("seed %u, skin %.3f r: %lld builds in %d steps\n", seed, double(skin), builds_at_one_skin, kSteps);
+    }
+  }
+}
+
+// Without small.neighbour_skin the device modes list their neighbours and
+// the cpu mode searches the grid every step (what measured fastest in each).
+TEST(NeighbourLists, EachModeChoosesWhereTheSceneIsSilent) {
+  const Scene scene = test::random_scene(43, 1500, 20, true, 0.3f);
+  ASSERT_FALSE(scene.neighbour_skin.has_value());
+  Simulation cpu(scene, {Mode::cpu, ""}), hetero(scene, {Mode::hetero, ""}), gpu(scene, {Mode::gpu, ""});
+  test::run(cpu, 40);
+  test::run(hetero, 40);
+  test::run(gpu, 40);
+  EXPECT_EQ(cpu.neighbour_list_builds(), 0);
+  EXPECT_GE(hetero.neighbour_list_builds(), 1);
+  EXPECT_GE(gpu.neighbour_list_builds(), 1);
+}
+
 // FNV-1a over the bytes of every particle record.
 std::uint64_t state_hash(const std::vector<ParticleRecord>& particles) {
   std::uint64_t h = 1469598103934665603ull;

@@ -93,7 +93,7 @@ TEST(Profile, TraceIsValidTraceEventJsonWithTheExpectedTracksAndPhases) {
     }
     for (const char* track : {"main", "control", "device queue"}) EXPECT_TRUE(threads.count(track)) << run.label << ": " << track;
     for (const char* phase : {"step", "sync 1: wait for the grid", "sync 2: wait for the small integration",
-                              "large-large collision", "large-small collision", "grid_assign", "collide_small", "integrate_small",
+                              "large-large collision", "large-small collision", "grid_assign", "collide_small_listed", "integrate_small",
                               "wait for the device"})
       EXPECT_TRUE(names.count(phase)) << run.label << ": " << phase;
     if (run.label == "copy") {

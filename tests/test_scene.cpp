@@ -273,6 +273,12 @@ const BadCase kBadCases[] = {
     {"body_restitution_above_one",
      R"({"bodies": [{"shape": "circle", "radius": 0.1, "position": [0.2, 0.2], "density": 1, "restitution": 1.5}]})",
      "bodies[0].restitution", "1.5"},
+    // the grains' neighbour lists
+    {"neighbour_skin_negative", R"({"small": {"neighbour_skin": -0.1}})", "small.neighbour_skin", "-0.1"},
+    {"neighbour_skin_above_two", R"({"small": {"neighbour_skin": 2.5}})", "small.neighbour_skin", "2.5"},
+    {"neighbour_skin_not_number", R"({"small": {"neighbour_skin": "wide"}})", "small.neighbour_skin", "\"wide\""},
+    {"neighbour_skin_with_fluid", R"({"small": {"fluid": {}, "neighbour_skin": 0.4}})", "small.neighbour_skin",
+     "0.4"},
     // the fluid material
     {"fluid_not_object", R"({"small": {"fluid": 3}})", "small.fluid", "3"},
     {"fluid_unknown_field", R"({"small": {"fluid": {"stiffnes": 1}}})", "small.fluid.stiffnes", "1"},
@@ -419,7 +425,7 @@ TEST(BadSceneText, MessagesSayWhatIsAllowed) {
   };
   EXPECT_NE(message(R"({"material": {"restitution": 1.5}})").find("must be in [0, 1]"), std::string::npos);
   EXPECT_NE(message(R"({"small": {"radius": null}})").find("missing (required)"), std::string::npos);
-  EXPECT_NE(message(R"({"small": {"raduis": 1}})").find("unknown field (expected one of: radius, density, fluid, particles, fills)"),
+  EXPECT_NE(message(R"({"small": {"raduis": 1}})").find("unknown field (expected one of: radius, density, fluid, neighbour_skin, particles, fills)"),
             std::string::npos);
   EXPECT_NE(message(R"({"gravity": [0, 1e39]})").find("does not fit in a 32-bit float"), std::string::npos);
   EXPECT_NE(message(R"({"small": {"fills": [{"rect": [0, 0, 0.1, 0.1], "count": 26}]}})").find("at most 25"),

@@ -122,6 +122,9 @@ class Simulation {
   // Particles outside the domain during the last step.
   OutsideReport outside() const;
   const StepProfile& last_profile() const;
+  // How many times this run's stepper built the grains' neighbour lists
+  // (scene small.neighbour_skin; 0 in the reference mode, which has none).
+  long long neighbour_list_builds() const;
 
  private:
   void refresh_snapshot();

@@ -51,6 +51,7 @@ def full_scene():
     s["walls"] = copy.deepcopy(WALLS)
     s["bodies"] = [copy.deepcopy(BODY_BOX), copy.deepcopy(BODY_POLY), copy.deepcopy(BODY_CIRCLE)]
     s["small"]["fills"] = [copy.deepcopy(SMALL_FILL)]
+    s["small"]["neighbour_skin"] = 0.4
     s["large"] = copy.deepcopy(LARGE)
     return s
 
@@ -162,6 +163,7 @@ NUMERIC_FIELDS = [
     (["material", "rolling_friction"], [("negative", -0.1, "must be >= 0")]),
     (["material", "tangential_stiffness_ratio"], [("zero", 0, "must be > 0"), ("negative", -0.2, "must be > 0")]),
     (["material", "tangential_damping_ratio"], [("negative", -0.5, "must be >= 0")]),
+    (["small", "neighbour_skin"], [("negative", -0.1, "must be in [0, 2]"), ("over_two", 2.5, "must be in [0, 2]")]),
     (["walls", 0, "segments", 0, 2], []),
     (["walls", 0, "motion", "pivot", 0], []),
     (["walls", 0, "motion", "rotation_amplitude_deg"], []),
