@@ -83,8 +83,10 @@ def main():
     print(table)
     print("every configuration ends in the same bits" if same else "THE CONFIGURATIONS DIFFER: " + str(hashes))
     if args.markdown:
+        scene_name = Path(args.scene).resolve()
+        scene_name = scene_name.relative_to(ROOT) if scene_name.is_relative_to(ROOT) else scene_name
         Path(args.markdown).write_text(
-            f"`python3 bench/neighbour_lists.py --scene {args.scene} --settle {args.settle} --steps {args.steps} "
+            f"`python3 bench/neighbour_lists.py --scene {scene_name} --settle {args.settle} --steps {args.steps} "
             f"--modes {args.modes} --skins {args.skins} --rounds {args.rounds}`\n\n{table}\n\n"
             + ("Every configuration ended in the same bits.\n" if same else "The configurations differed.\n"))
     return 0 if same else 1

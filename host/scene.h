@@ -18,7 +18,7 @@ enum class TangentialLaw {
 
 // The small grains' neighbour-list skin, in small radii, where the scene
 // gives none and the mode uses lists (docs/performance.md, "Neighbour lists").
-inline constexpr float kDefaultNeighbourSkin = 1.0f;
+inline constexpr float kDefaultNeighbourSkin = 0.4f;
 
 struct Material {
   float stiffness = 0.0f;    // k, N/m: spring constant of every contact

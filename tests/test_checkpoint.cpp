@@ -116,6 +116,32 @@ TEST(Checkpoint, ResumesInAnotherMode) {
   EXPECT_EQ(test::first_difference(back.particles(), straight.particles()), "") << "cpu to hetero";
 }
 
+// The neighbour lists' skin changes the cost, not the bits, and is not part
+// of the scene's identity: a checkpoint written without lists resumes with
+// them, and back, in every mode that has them.
+TEST(Checkpoint, ResumesAtAnotherNeighbourSkin) {
+  Scene without = test::random_scene(13, 600, 8);
+  without.neighbour_skin = 0.0f;
+  Scene with = without;
+  with.neighbour_skin = 0.05f;
+  Simulation straight(without, {Mode::reference, ""});
+  test::run(straight, 80);
+  for (Mode mode : {Mode::cpu, Mode::hetero, Mode::gpu}) {
+    for (bool lists_first : {false, true}) {
+      Simulation writer(lists_first ? with : without, {mode, ""});
+      test::run(writer, 40);
+      Simulation reader(lists_first ? without : with, {mode, ""});
+      ASSERT_EQ(reader.scene_identity(), writer.scene_identity());
+      reader.restore(decode_checkpoint(encode_checkpoint(writer.state(), writer.scene_identity()),
+                                       reader.scene_identity(), "<bytes>"));
+      test::run(reader, 40);
+      const std::string what = std::string(mode_name(mode)) + (lists_first ? ", lists to none" : ", none to lists");
+      EXPECT_EQ(test::first_difference(reader.particles(), straight.particles()), "") << what;
+      EXPECT_EQ(reader.neighbour_list_builds() > 0, !lists_first) << what;
+    }
+  }
+}
+
 // What the demo changes between steps: a wall group's motion and a dragged
 // large particle, both kept.
 TEST(Checkpoint, KeepsChangedWallMotionAndTheDraggedParticle) {

@@ -189,3 +189,15 @@ def test_grains_turn_and_their_rotation_counts_in_the_kinetic_energy(scene_file)
     still = hetsim.Simulation(scene_file(scene), mode="cpu")
     still.step(200)
     assert not np.any(still.angular_velocities) and still.rotational_energy() == 0.0
+
+
+def test_neighbour_lists_are_counted_and_change_no_bit(scene_file):
+    scene = mixed_scene()
+    grid = hetsim.Simulation(scene_file(scene), mode="cpu")
+    grid.step(300)
+    scene["small"]["neighbour_skin"] = 0.05
+    listed = hetsim.Simulation(scene_file(scene), mode="cpu")
+    listed.step(300)
+    assert grid.neighbour_list_builds == 0
+    assert 1 <= listed.neighbour_list_builds <= 300
+    assert same_bits(listed.positions, grid.positions) and same_bits(listed.velocities, grid.velocities)
