@@ -1,8 +1,8 @@
 /* Neighbour lists of the small particles, with a skin (docs/performance.md,
  * "Neighbour lists"). A list holds the particles within list_reach = 2 r +
  * skin of a particle when it was built; it serves every step until some
- * particle has moved more than half the skin since (hs_list_outgrown), so
- * no pair that touches meanwhile can be missing. Walls and bodies are not
+ * particle has moved more than 0.45 of the skin since (hs_list_outgrown;
+ * half would be exact), so no pair that touches meanwhile can be missing. Walls and bodies are not
  * listed: they are searched every step.
  *
  * The results do not depend on the lists, nor on when they were built: the
@@ -19,9 +19,9 @@
 #include "cl/grid.h"
 #include "cl/gather.h"
 
-/* Entries per particle. Equal disks within 2 r + skin (skin <= 2 r) of one
- * another number at most 12 without deep overlap; a particle with more is
- * served by the grid (HS_LIST_UNUSABLE), so a list never drops a pair. */
+/* Entries per particle: a dense bed holds 6 to 9 within 2 r + 0.4 r, up to
+ * about 18 at the widest skin (2 r). A particle with more is served by the
+ * grid (HS_LIST_UNUSABLE), so a list never drops a pair. */
 #define HS_LIST_WIDTH 16
 #define HS_LIST_UNUSABLE (HS_LIST_WIDTH + 1) /* list_count: the grid path serves this particle */
 

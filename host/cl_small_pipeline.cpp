@@ -21,7 +21,8 @@ std::string mib(unsigned long long bytes) {
 void check_device_memory(const Scene& scene, const DeviceInfo& device) {
   const hs_grid grid = make_small_grid(scene);
   const std::size_t cells = std::size_t(grid.nx) * std::size_t(grid.ny);
-  const unsigned long long need = small_pipeline_bytes(scene.small.size(), cells, 16);
+  const bool lists = !scene.fluid && scene.neighbour_skin.value_or(kDefaultNeighbourSkin) > 0.0f;
+  const unsigned long long need = small_pipeline_bytes(scene.small.size(), cells, 16, lists);
   const unsigned long long largest = std::max<unsigned long long>(
       {4ull * sizeof(hs_float2) * scene.small.size(), 4ull * cells,
        HS_SMALL_CONTACTS * sizeof(hs_contact) * scene.small.size()});
@@ -34,7 +35,7 @@ void check_device_memory(const Scene& scene, const DeviceInfo& device) {
   }
 }
 
-unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls) {
+unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls, bool lists) {
   const unsigned long long per_particle = 4 * sizeof(hs_float2)    // position, velocity, twice
                                           + 4 * sizeof(cl_float)   // angle, spin, twice
                                           + 2 * HS_SMALL_CONTACTS * sizeof(hs_contact)  // contact rows, twice
@@ -42,7 +43,7 @@ unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells
                                           + 2 * sizeof(cl_float)   // torque, external torque
                                           + 2 * sizeof(cl_int)     // ids, twice
                                           + 3 * sizeof(cl_uint)    // cell, rank, cell list
-                                          + (HS_LIST_WIDTH + 1) * sizeof(cl_uint) + sizeof(hs_float2);  // lists
+                                          + (lists ? (HS_LIST_WIDTH + 1) * sizeof(cl_uint) + sizeof(hs_float2) : 0);
   const unsigned long long per_cell = 2 * sizeof(cl_uint) + 1;  // count, start, scan levels
   return particles * per_particle + cells * per_cell + walls * sizeof(hs_wall) + 64;
 }
@@ -351,7 +352,7 @@ void ClSmallPipeline::collide() {
   const int next = 1 - current_;
   const cl::EnqueueArgs per_particle(queue_, cl::NDRange(round_up(count_, group_)), cl::NDRange(group_));
   if (lists_on()) {
-    if (!list_()) {
+    if (!outgrown_()) {  // made last: all four exist once it does
       list_ = device_buffer(context_, count_ * HS_LIST_WIDTH * sizeof(cl_uint));
       list_count_ = device_buffer(context_, count_ * sizeof(cl_uint));
       list_origin_ = device_buffer(context_, count_ * sizeof(hs_float2));
@@ -445,7 +446,7 @@ unsigned int ClSmallPipeline::finish(int& outside_count, int& first_outside) {
   // The lists serve the integrated state unless a particle outgrew them, or
   // one was outside the grid (which the lists' build could not see).
   next_lists_valid_ = lists_on() && outgrown_host_ == 0 && outside_count == 0;
-  lists_valid_ = false;  // until commit(): a failed step keeps a state they may not serve
+  lists_valid_ = false;  // until commit(), which keeps the state they serve (a failed step commits twice: back)
   first_outside = outside[0] > 0 ? outside[1] : -1;
   // The next step's row window (see window_first_row_), from the rows of
   // the lowest and highest occupied cell.

@@ -18,8 +18,8 @@
 
 namespace hetsim {
 
-// Bytes of device memory the pipeline needs.
-unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls);
+// Bytes of device memory the pipeline needs, with or without neighbour lists.
+unsigned long long small_pipeline_bytes(std::size_t particles, std::size_t cells, std::size_t walls, bool lists);
 
 // Throws SceneError (field "small") when the scene's small particles would
 // not fit the device's memory or its largest allocation.

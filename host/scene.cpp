@@ -233,8 +233,8 @@ class SceneReader {
     if (const json* skin = Reader::find(v, "neighbour_skin"); skin && scene_.fluid)
       in_.fail("small.neighbour_skin", skin,
                "belongs to grains; a fluid searches its neighbours every step (leave the field out)");
-    constexpr Rule kSkin{[](double x) { return x >= 0.0 && x <= 2.0; },
-                         "must be in [0, 2] (small radii; 0: no neighbour lists)"};
+    constexpr Rule kSkin{[](double x) { return x == 0.0 || (x >= kMinNeighbourSkin && x <= kMaxNeighbourSkin); },
+                         "must be 0 (no neighbour lists) or in [0.001, 2] (small radii)"};
     if (Reader::find(v, "neighbour_skin"))
       scene_.neighbour_skin = in_.optional_number(v, "small", "neighbour_skin", kDefaultNeighbourSkin, kSkin);
     if (const json* list = Reader::find(v, "particles")) {

@@ -19,6 +19,10 @@ enum class TangentialLaw {
 // The small grains' neighbour-list skin, in small radii, where the scene
 // gives none and the mode uses lists (docs/performance.md, "Neighbour lists").
 inline constexpr float kDefaultNeighbourSkin = 0.4f;
+// Its range: at most a small diameter (a list's search spans 5x5 cells of
+// one diameter), and thick enough that the drift check's margin (a tenth
+// of the skin) stays far above rounding.
+inline constexpr float kMinNeighbourSkin = 0.001f, kMaxNeighbourSkin = 2.0f;
 
 struct Material {
   float stiffness = 0.0f;    // k, N/m: spring constant of every contact

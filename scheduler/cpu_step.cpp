@@ -28,8 +28,8 @@ class CpuStepper final : public HostStepper {
       // The safe point: nothing reads the small arrays until the grid build.
       PhaseTimer t(profile_, Phase::sort);
       cells_known_ = false;  // the slots move; their cells are found again
-      lists_.valid = lists_.valid && is_identity_order(new_order_);  // the lists hold slots
       reorder_.find_order(grid_, small_.position, small_.id, new_order_);
+      lists_.valid = lists_.valid && is_identity_order(new_order_);  // the lists hold slots
       apply_order(new_order_, small_, order_scratch_);
     }
     size_like(small_, small_next_);

@@ -79,7 +79,7 @@ TEST(NeighbourLists, EveryModeMatchesTheReferenceAtEverySkin) {
       scene.neighbour_skin = skin;
       long long builds_at_one_skin = -1;
       for (const ModeCase& c : kModeCases) {
-        for (SortMode sort : {SortMode::off, SortMode::incremental}) {
+        for (SortMode sort : {SortMode::off, SortMode::incremental, SortMode::full}) {
           if (sort != SortMode::off && c.mode == Mode::gpu) continue;  // the gpu mode does not sort
           Simulation sim(scene, {c.mode, "", c.threads, c.shared_memory, sort});
           ASSERT_EQ(test::first_difference(test::run(sim, kSteps), expected), "")
@@ -99,6 +99,33 @@ TEST(NeighbourLists, EveryModeMatchesTheReferenceAtEverySkin) {
       if (skin < 0.01f) EXPECT_GE(builds_at_one_skin, 20);
       builds_at_last_skin = builds_at_one_skin;
       std::printf("seed %u, skin %.3f r: %lld builds in %d steps\n", seed, double(skin), builds_at_one_skin, kSteps);
+    }
+  }
+}
+
+// A calm, touching bed whose Z order holds for stretches of steps while
+// the lists last, and then changes when a few disks drift across a cell
+// edge: the new order must retire the lists at once (they hold slots),
+// whether applied in the step that finds it (cpu) or in the next (hetero).
+TEST(NeighbourLists, ANewOrderRetiresTheListsAtOnce) {
+  Scene scene = test::empty_scene(0.5f, 0.3f);
+  const float r = scene.small_radius;
+  for (int row = 0; row < 30; ++row)
+    for (int col = 0; col < 30; ++col)  // spacing just under a diameter: every disk touches its neighbours
+      scene.small.push_back({-0.5f + (float(col) + 0.5f * float(row % 2)) * 1.98f * r,
+                             -0.5f + float(row) * 1.72f * r, 0.0f, 0.0f});
+  for (int k = 0; k < 8; ++k)  // slow drifters across the bed's cells
+    scene.small.push_back({-0.4f + float(k) * 0.09f, 0.2f, 0.02f, -0.01f});
+  scene.neighbour_skin = 2.0f;
+  constexpr int kSteps = 400;
+  Simulation reference(scene, {Mode::reference, ""});
+  const auto expected = test::run(reference, kSteps);
+  for (Mode mode : {Mode::cpu, Mode::hetero}) {
+    for (SortMode sort : {SortMode::incremental, SortMode::full}) {
+      Simulation sim(scene, {mode, "", 2, true, sort});
+      const std::string what = std::string(mode_name(mode)) + ", sort " + sort_mode_name(sort);
+      EXPECT_EQ(test::first_difference(test::run(sim, kSteps), expected), "") << what;
+      EXPECT_LT(sim.neighbour_list_builds(), kSteps) << what << ": some steps keep the order and the lists";
     }
   }
 }

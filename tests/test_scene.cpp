@@ -276,6 +276,7 @@ const BadCase kBadCases[] = {
     // the grains' neighbour lists
     {"neighbour_skin_negative", R"({"small": {"neighbour_skin": -0.1}})", "small.neighbour_skin", "-0.1"},
     {"neighbour_skin_above_two", R"({"small": {"neighbour_skin": 2.5}})", "small.neighbour_skin", "2.5"},
+    {"neighbour_skin_too_thin", R"({"small": {"neighbour_skin": 0.0005}})", "small.neighbour_skin", "0.0005"},
     {"neighbour_skin_not_number", R"({"small": {"neighbour_skin": "wide"}})", "small.neighbour_skin", "\"wide\""},
     {"neighbour_skin_with_fluid", R"({"small": {"fluid": {}, "neighbour_skin": 0.4}})", "small.neighbour_skin",
      "0.4"},
