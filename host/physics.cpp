@@ -148,10 +148,8 @@ PhysicsParams derive_physics(const Scene& scene) {
   p.gravity = {scene.gravity[0], scene.gravity[1]};
   p.small_radius = scene.small_radius;
   p.small_fluid = scene.fluid.has_value();
-  if (const float skin = scene.neighbour_skin.value_or(0.0f);
-      skin != 0.0f && !(skin >= kMinNeighbourSkin && skin <= kMaxNeighbourSkin))  // a scene built in code
-    throw SceneError(scene.source, "small.neighbour_skin", std::to_string(skin),
-                     "must be 0 (no neighbour lists) or in [0.001, 2] (small radii)");
+  if (scene.neighbour_skin && !neighbour_skin_in_range(*scene.neighbour_skin))  // a scene built in code
+    throw SceneError(scene.source, "small.neighbour_skin", std::to_string(*scene.neighbour_skin), kNeighbourSkinRule);
   p.neighbour_skin = scene.fluid ? 0.0f : scene.neighbour_skin.value_or(kDefaultNeighbourSkin) * scene.small_radius;
   p.neighbour_skin_given = scene.neighbour_skin.has_value();
   if (!scene.small.empty()) {

@@ -230,13 +230,13 @@ class SceneReader {
     scene_.small_radius = in_.required_number(v, "small", "radius", kPositive);
     scene_.small_density = in_.required_number(v, "small", "density", kPositive);
     if (const json* fluid = Reader::find(v, "fluid")) read_fluid(*fluid);
-    if (const json* skin = Reader::find(v, "neighbour_skin"); skin && scene_.fluid)
-      in_.fail("small.neighbour_skin", skin,
-               "belongs to grains; a fluid searches its neighbours every step (leave the field out)");
-    constexpr Rule kSkin{[](double x) { return x == 0.0 || (x >= kMinNeighbourSkin && x <= kMaxNeighbourSkin); },
-                         "must be 0 (no neighbour lists) or in [0.001, 2] (small radii)"};
-    if (Reader::find(v, "neighbour_skin"))
-      scene_.neighbour_skin = in_.optional_number(v, "small", "neighbour_skin", kDefaultNeighbourSkin, kSkin);
+    if (const json* skin = Reader::find(v, "neighbour_skin")) {
+      if (scene_.fluid)
+        in_.fail("small.neighbour_skin", skin,
+                 "belongs to grains; a fluid searches its neighbours every step (leave the field out)");
+      scene_.neighbour_skin =
+          in_.required_number(v, "small", "neighbour_skin", Rule{neighbour_skin_in_range, kNeighbourSkinRule});
+    }
     if (const json* list = Reader::find(v, "particles")) {
       in_.array(*list, "small.particles", "particles [x, y, vx, vy]");
       check_room(in_, 0, list->size(), kMaxSmall, "small", "small.particles", list);

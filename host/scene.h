@@ -23,6 +23,10 @@ inline constexpr float kDefaultNeighbourSkin = 0.4f;
 // one diameter), and thick enough that the drift check's margin (a tenth
 // of the skin) stays far above rounding.
 inline constexpr float kMinNeighbourSkin = 0.001f, kMaxNeighbourSkin = 2.0f;
+inline constexpr const char* kNeighbourSkinRule = "must be 0 (no neighbour lists) or in [0.001, 2] (small radii)";
+inline bool neighbour_skin_in_range(double skin) {
+  return skin == 0.0 || (skin >= kMinNeighbourSkin && skin <= kMaxNeighbourSkin);
+}
 
 struct Material {
   float stiffness = 0.0f;    // k, N/m: spring constant of every contact

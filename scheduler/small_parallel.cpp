@@ -231,6 +231,12 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid
   return sum;
 }
 
+// The failure of particle `id`'s contact row: HS_STEP_CONTACTS_FULL where it
+// overflowed.
+unsigned int row_failure(const hs_disk_sum& sum, std::int32_t id) {
+  return sum.rows.overflow ? hs_failure(unsigned(id), HS_STEP_CONTACTS_FULL) : HS_NO_FAILURE;
+}
+
 // The bodies' contacts, after the small-small ones. Runs are disjoint: each
 // particle's body contacts are added by one task.
 unsigned int body_forces_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
@@ -276,9 +282,7 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
   // the copy, and its cell is the one the build found from the same position.
   const WallLines lines(walls);
   const hs_grid& g = grid.grid;
-  const auto failure_of = [&](const hs_disk_sum& sum, std::size_t i) {
-    return sum.rows.overflow ? hs_failure(unsigned(small.id[i]), HS_STEP_CONTACTS_FULL) : HS_NO_FAILURE;
-  };
+  const auto failure_of = [&](const hs_disk_sum& sum, std::size_t i) { return row_failure(sum, small.id[i]); };
   const auto min = [](unsigned int a, unsigned int b) { return std::min(a, b); };
   unsigned int failure = parallel::reduce(
       0, grid.cell_particles.size(), kGrain, HS_NO_FAILURE,
@@ -343,7 +347,7 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
               next_contacts.data());
           out.force[i] = sum.force;
           out.torque[i] = sum.torque;
-          if (sum.rows.overflow) seen = std::min(seen, hs_failure(unsigned(small.id[i]), HS_STEP_CONTACTS_FULL));
+          seen = std::min(seen, row_failure(sum, small.id[i]));
         }
         return seen;
       },
