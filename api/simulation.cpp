@@ -382,5 +382,6 @@ void Simulation::restore(const SimulationState& state) {
 OutsideReport Simulation::outside() const { return engine_->stepper->last_outside(); }
 const StepProfile& Simulation::last_profile() const { return engine_->stepper->last_profile(); }
 long long Simulation::neighbour_list_builds() const { return engine_->stepper->neighbour_list_builds(); }
+long long Simulation::large_list_builds() const { return engine_->stepper->large_list_builds(); }
 
 }  // namespace hetsim

@@ -88,8 +88,9 @@ void add_run_options(CLI::App& run, RunOptions& o, MemoryMode& memory, std::opti
                                        "the final (or last good) state: group,id,x,y,vx,vy,radius,angle,angular_velocity")
       ->type_name("FILE.csv");
   run.add_option_function<std::string>("--report", [&o](const std::string& path) { o.report = path; },
-                                       "JSON: steps, dt, counts, step_ms, neighbour_list_builds, kinetic_energy,\n"
-                                       "momentum, particles outside, status, phase_ms")
+                                       "JSON: steps, dt, counts, step_ms, neighbour_list_builds,\n"
+                                       "large_list_builds, kinetic_energy, momentum, particles outside,\n"
+                                       "status, phase_ms")
       ->type_name("FILE.json");
   run.add_option_function<std::string>("--vtk", [&o](const std::string& dir) { o.vtk = dir; },
                                        "a ParaView time series in DIR (made if missing): the particles,\n"

@@ -104,6 +104,7 @@ void write_report_json(OutputFile& out, Simulation& sim, const RunSummary& summa
       {"large_count", sim.scene().large.size()},
       {"step_ms", {{"median", ms.median}, {"p10", ms.p10}, {"p90", ms.p90}}},
       {"neighbour_list_builds", sim.neighbour_list_builds()},
+      {"large_list_builds", sim.large_list_builds()},
       {"kinetic_energy", sim.kinetic_energy()},
       {"rotational_energy", sim.rotational_energy()},
       {"momentum", {momentum[0], momentum[1]}},

@@ -80,6 +80,48 @@ struct ScanRowOneByOne {
   }
 };
 
+// The small grid's cells under the bounding box of a disk's reach, clipped
+// to the grid: columns [x0, x1] of rows [y0, y1] (none when x1 < x0).
+struct CellBox {
+  int x0, x1, y0, y1;
+  bool holds(int x, int y) const { return x >= x0 && x <= x1 && y >= y0 && y <= y1; }
+};
+inline CellBox cells_under(const hs_grid& g, hs_float2 centre, float reach) {
+  CellBox box;
+  hs_cell_span(centre.x - reach, centre.x + reach, g.origin_x, g.inv_cell_size, g.nx, &box.x0, &box.x1);
+  hs_cell_span(centre.y - reach, centre.y + reach, g.origin_y, g.inv_cell_size, g.ny, &box.y0, &box.y1);
+  return box;
+}
+
+// scan_row over each row of the box, bottom to top: a row's cells are
+// consecutive in the cell order, one run of slots.
+template <class ScanRow, class Add>
+void scan_cells_under(const SmallGridView& small, const CellBox& box, hs_float2 centre, float reach,
+                      const ScanRow& scan_row, Add&& add) {
+  if (box.x1 < box.x0) return;  // entirely left or right of the grid
+  const std::size_t nx = std::size_t(small.grid.nx);
+  for (int y = box.y0; y <= box.y1; ++y) {
+    const std::size_t row = std::size_t(y) * nx;
+    const unsigned int begin = small.cell_start[row + std::size_t(box.x0)];
+    const unsigned int end = small.cell_start[row + std::size_t(box.x1)] + small.cell_count[row + std::size_t(box.x1)];
+    scan_row(small, begin, end, centre, reach, add);
+  }
+}
+
+// Large particle i's contact with small particle j (at offset d from it,
+// with velocity vj), added to `sum`; the reaction goes to on_small(j,
+// force_on_large, torque_on_small).
+template <class OnSmall>
+void add_large_small_pair(hs_disk_sum& sum, std::size_t i, const LargeState& large, const SmallGridView& small,
+                          const PhysicsParams& physics, unsigned int j, hs_float2 d, hs_float2 vj, OnSmall& on_small) {
+  const float rs = physics.small_radius;
+  const hs_contact_load load =
+      hs_add_disk_contact(&sum, small.id[j], d, vj - large.velocity[i], large.radius[i], rs,
+                          large.angular_velocity[i], small.angular_velocity[j], physics.damping_large_small[i],
+                          physics.law);
+  on_small(j, load.force, rs * load.tangential - load.rolling);
+}
+
 // Term 4, added to `sum` (terms 1 to 3): continuing the same sum, so a path
 // may compute the two parts at different times and get the same bits. Each
 // touching contact's reaction goes to on_small(j, force_on_large,
@@ -88,29 +130,12 @@ template <class OnSmall, class ScanRow = ScanRowOneByOne>
 void add_large_small_contacts(hs_disk_sum& sum, std::size_t i, const LargeState& large, const SmallGridView& small,
                               const PhysicsParams& physics, OnSmall&& on_small, const ScanRow& scan_row = {}) {
   if (small.position.empty()) return;
-  const hs_float2 xi = large.position[i], vi = large.velocity[i];
-  const float ri = large.radius[i], wi = large.angular_velocity[i];
-  const float rs = physics.small_radius;
-  const hs_grid& g = small.grid;
-  const float reach = ri + rs;
-  int x0, x1, y0, y1;
-  hs_cell_span(xi.x - reach, xi.x + reach, g.origin_x, g.inv_cell_size, g.nx, &x0, &x1);
-  hs_cell_span(xi.y - reach, xi.y + reach, g.origin_y, g.inv_cell_size, g.ny, &y0, &y1);
-  if (x1 < x0) return;  // entirely left or right of the grid
-  const auto add_pair = [&](unsigned int s, hs_float2 d, hs_float2 vj) {
-    const unsigned int j = small.cell_particles[s];
-    const hs_contact_load load = hs_add_disk_contact(&sum, small.id[j], d, vj - vi, ri, rs, wi,
-                                                     small.angular_velocity[j], physics.damping_large_small[i],
-                                                     physics.law);
-    on_small(j, load.force, rs * load.tangential - load.rolling);
-  };
-  for (int y = y0; y <= y1; ++y) {
-    // A row's cells are consecutive in the cell order: one run of particles.
-    const std::size_t row = std::size_t(y) * std::size_t(g.nx);
-    const unsigned int begin = small.cell_start[row + std::size_t(x0)];
-    const unsigned int end = small.cell_start[row + std::size_t(x1)] + small.cell_count[row + std::size_t(x1)];
-    scan_row(small, begin, end, xi, reach, add_pair);
-  }
+  const hs_float2 xi = large.position[i];
+  const float reach = large.radius[i] + physics.small_radius;
+  scan_cells_under(small, cells_under(small.grid, xi, reach), xi, reach, scan_row,
+                   [&](unsigned int s, hs_float2 d, hs_float2 vj) {
+                     add_large_small_pair(sum, i, large, small, physics, small.cell_particles[s], d, vj, on_small);
+                   });
   hs_rows_end(&sum.rows);
 }
 

@@ -462,6 +462,9 @@ one (np.array(a)) to keep it.)");
   simulation.def_property_readonly(
       "neighbour_list_builds", [](PySimulation& self) { return self.sim().neighbour_list_builds(); },
       "How many times the grains' neighbour lists were built (scene small.neighbour_skin).");
+  simulation.def_property_readonly(
+      "large_list_builds", [](PySimulation& self) { return self.sim().large_list_builds(); },
+      "How many times the oneTBB pool built the large particles' neighbour lists (cpu and hetero modes).");
   simulation.def("fluid_relative_density",
                  [](PySimulation& self) { return owned_array(self.sim().fluid_relative_density()); },
                  "A fluid scene's density relative to rest of every small particle in id order, float32 "

@@ -20,10 +20,13 @@ class CpuStepper final : public HostStepper {
     profile_.clear();
     PhaseTimer total(profile_, Phase::step);
     hs_small_params params = small_params(physics_, grid_, int(small_.position.size()), int(context.walls.size()));
-    // Where the scene does not ask for lists, none: this mode's vector test
-    // of the grid's candidates beats a list walk (docs/performance.md,
-    // "Neighbour lists").
+    // Where the scene does not ask for lists, the small grains search the
+    // grid (this mode's vector test of its candidates beats a list walk,
+    // docs/performance.md, "Neighbour lists"), and only the pool lists its
+    // candidates, with the small particles' drift tracked for it.
     if (!physics_.neighbour_skin_given) params.list_reach = 0.0f;
+    const bool listed = params.list_reach > 0.0f;
+    const bool drift_tracked = physics_.neighbour_skin > 0.0f;
     if (reorder_.mode() != SortMode::off && !small_.position.empty()) {
       // The safe point: nothing reads the small arrays until the grid build.
       PhaseTimer t(profile_, Phase::sort);
@@ -34,6 +37,7 @@ class CpuStepper final : public HostStepper {
     }
     size_like(small_, small_next_);
     size_like(large_, large_next_);
+    const LargeParallel::ListUse large_lists = large_step_.list_use(drift_tracked, !lists_.valid, large_);
     // The grid build's counting sort is serial: the other thread meanwhile
     // takes the large particles' forces that do not need the grid.
     parallel::invoke(
@@ -45,15 +49,15 @@ class CpuStepper final : public HostStepper {
         },
         [&] {
           PhaseTimer t(profile_, Phase::large_large);
-          large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies);
+          large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies, large_lists);
         });
     cells_known_ = false;
-    const bool listed = params.list_reach > 0.0f;
     {
       // Both collisions read the particles in cell order from one copy.
       PhaseTimer t(profile_, Phase::small_collision);
       fill_cell_ordered_copy(small_, cells_, cell_copy_);
       if (listed && !lists_.valid) build_small_lists_parallel(small_, cells_, params, lists_);
+      else if (drift_tracked && !lists_.valid) lists_.origin = small_.position;  // an epoch without lists
     }
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
     parallel::invoke(
@@ -90,7 +94,7 @@ class CpuStepper final : public HostStepper {
     // The lists serve the next step unless a particle outgrew them, or one
     // was outside the grid (which their build could not see).
     bool lists_serve_next = false;
-    if (listed) {
+    if (drift_tracked) {
       PhaseTimer t(profile_, Phase::integrate_small);
       lists_serve_next = cells_.outside_count == 0 && !lists_outgrown(small_next_.position, lists_, params);
     }
@@ -104,9 +108,11 @@ class CpuStepper final : public HostStepper {
     HostStepper::load_state(std::move(small), std::move(large), pending_order);
     cells_known_ = false;
     lists_.valid = false;
+    large_step_.forget_lists();
   }
 
   long long neighbour_list_builds() const override { return lists_.builds; }
+  long long large_list_builds() const override { return large_step_.list_builds(); }
 
   std::string description() const override {
     return std::string("cpu (oneTBB pool, small and large, sort ") + sort_mode_name(reorder_.mode()) + ")";

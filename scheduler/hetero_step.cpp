@@ -53,9 +53,14 @@ class DeviceSide {
 
   // Start of the step: a pending order applied (the safe point: before any
   // kernel), the walls, parameters and bodies set, the grid build enqueued.
-  // The future gives the positions the grid build reads when sorting.
-  std::future<std::span<const hs_float2>> start_step(const StepContext& context, const hs_small_params& params,
-                                                     const std::vector<std::uint32_t>* new_order, Shape shape) {
+  // The future gives the positions the grid build reads when sorting, and
+  // whether the step rebuilds the small particles' lists.
+  struct Started {
+    std::span<const hs_float2> positions;
+    bool lists_rebuilt;
+  };
+  std::future<Started> start_step(const StepContext& context, const hs_small_params& params,
+                                  const std::vector<std::uint32_t>* new_order, Shape shape) {
     return control_.post([this, &context, params, new_order, shape] {
       if (new_order) pipeline_->apply_order(*new_order);
       pipeline_->set_walls(context.walls);
@@ -64,7 +69,7 @@ class DeviceSide {
       const auto positions = shape.sorting ? pipeline_->positions_for_host() : std::span<const hs_float2>{};
       pipeline_->build_grid();
       pipeline_->queue().flush();
-      return positions;
+      return Started{positions, pipeline_->lists_to_build()};
     });
   }
 
@@ -179,14 +184,18 @@ class HeteroStepper final : public Stepper {
     const DeviceSide::Shape shape{!large_.position.empty() && !ids_.empty(),
                                   reorder_.mode() != SortMode::off && !ids_.empty(), !context.bodies.empty()};
     const DeviceSide::DrainOnUnwind drain(device_);
-    auto grid_started = device_.start_step(context, small_params(physics_, grid_, int(ids_.size()), int(context.walls.size())),
-                                           order_pending_ ? &new_order_ : nullptr, shape);
+    const hs_small_params params = small_params(physics_, grid_, int(ids_.size()), int(context.walls.size()));
+    auto grid_started = device_.start_step(context, params, order_pending_ ? &new_order_ : nullptr, shape);
     take_pending_order();
-    sort_during_grid_build(shape, grid_started.get());
+    const DeviceSide::Started started = grid_started.get();
+    sort_during_grid_build(shape, started.positions);
     auto grid_built = device_.after_grid(shape);
     size_like(large_, large_next_);
-    run(Phase::large_large,
-        [&] { large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies); });
+    const LargeParallel::ListUse large_lists =
+        large_step_.list_use(params.list_reach > 0.0f, started.lists_rebuilt, large_);
+    run(Phase::large_large, [&] {
+      large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies, large_lists);
+    });
     HostAccess access = wait(Phase::sync_grid, grid_built);
     if (!shape.coupled) access.small.grid = grid_;
     run(Phase::large_small, [&] { large_step_.collide_with_small(large_, access.small); });
@@ -211,6 +220,7 @@ class HeteroStepper final : public Stepper {
     new_order_.assign(pending_order.begin(), pending_order.end());
     order_pending_ = !pending_order.empty();
     outside_ = {};
+    large_step_.forget_lists();
   }
   std::vector<std::uint32_t> pending_order() const override {
     return order_pending_ ? new_order_ : std::vector<std::uint32_t>{};
@@ -220,6 +230,7 @@ class HeteroStepper final : public Stepper {
   OutsideReport last_outside() const override { return outside_; }
   const StepProfile& last_profile() const override { return profile_; }
   long long neighbour_list_builds() const override { return device_.list_builds(); }
+  long long large_list_builds() const override { return large_step_.list_builds(); }
 
   std::string description() const override {
     return std::string("hetero (OpenCL small pipeline on a control thread, large on the oneTBB pool, ") +

@@ -57,12 +57,12 @@ void LargeBroadphase::build(std::span<const hs_float2> position) {
 }
 
 void LargeBroadphase::candidates(std::size_t i, std::span<const hs_float2> position,
-                                 std::vector<std::uint32_t>& out) const {
+                                 std::vector<std::uint32_t>& out, float margin) const {
   out.clear();
   const hs_float2 p = position[i];
   for (const Level& level : levels_) {
     if (level.members.empty()) continue;
-    const float reach = radius_[i] + level.max_radius;
+    const float reach = radius_[i] + level.max_radius + margin;
     const std::int64_t x0 = cell_coord(level, p.x - reach), x1 = cell_coord(level, p.x + reach);
     const std::int64_t y0 = cell_coord(level, p.y - reach), y1 = cell_coord(level, p.y + reach);
     const double cells = double(x1 - x0 + 1) * double(y1 - y0 + 1);

@@ -22,8 +22,10 @@ class LargeBroadphase {
   void build(std::span<const hs_float2> position);
 
   // Every particle j != i that may touch i, ascending, without duplicates
-  // (a superset of the touching ones).
-  void candidates(std::size_t i, std::span<const hs_float2> position, std::vector<std::uint32_t>& out) const;
+  // (a superset of the touching ones); with a margin, every j that may come
+  // within `margin` of touching i.
+  void candidates(std::size_t i, std::span<const hs_float2> position, std::vector<std::uint32_t>& out,
+                  float margin = 0.0f) const;
 
  private:
   struct Level {

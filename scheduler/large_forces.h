@@ -1,16 +1,23 @@
-// The pool's faster scan of one cell row for large-small contacts: over the
-// cell-ordered copy (the cpu mode has one), four candidates to a test. It
-// finds the same touching particles in the same slot order as
-// ScanRowOneByOne (host/large_contact.h), so the sums are the same bits.
+// The pool's faster ways to the large-small contacts, each with the same
+// sums as add_large_small_contacts (host/large_contact.h) to the last bit:
+//   - a scan of one cell row over the cell-ordered copy (the cpu mode has
+//     one), four candidates to a test;
+//   - a large particle's neighbour list (LargeParallel's lists): the small
+//     particles that were within its reach and a margin when it was built.
 #pragma once
 
+#include <algorithm>
 #include <bit>
+#include <cstdint>
+#include <vector>
 
 #include "host/large_contact.h"
 #include "scheduler/lane_tests.h"
 
 namespace hetsim {
 
+// Finds the same touching particles in the same slot order as
+// ScanRowOneByOne.
 struct ScanRowFourWide {
   const CellOrderedCopy& copy;
   template <class Add>
@@ -27,5 +34,59 @@ struct ScanRowFourWide {
       }
   }
 };
+
+// Large particle i's list: the small particles within its reach plus
+// `margin` now, in slot order (the grid's order; a list's order does not
+// matter to its sums).
+inline void build_large_small_list(std::size_t i, const LargeState& large, const SmallGridView& small,
+                                   const PhysicsParams& physics, float margin, std::vector<std::uint32_t>& list) {
+  list.clear();
+  if (small.position.empty()) return;
+  const hs_float2 xi = large.position[i];
+  const float reach = large.radius[i] + physics.small_radius + margin;
+  scan_cells_under(small, cells_under(small.grid, xi, reach), xi, reach, ScanRowOneByOne{},
+                   [&](unsigned int s, hs_float2, hs_float2) { list.push_back(small.cell_particles[s]); });
+}
+
+// A touching small particle from a list, with the key of its place in the
+// grid path's order: rows bottom to top, cells left to right, each cell in
+// id order, that is ascending (cell index, id).
+struct ListedSmall {
+  std::uint64_t order;
+  std::uint32_t j;
+  hs_float2 d;
+};
+
+// Term 4 from i's list, which must hold every small particle that touches i
+// now: its touching entries that the grid path would visit (those in the
+// cells under the reach's box, so none outside the grid), added in the grid
+// path's order, so the sums and contact rows are add_large_small_contacts'.
+template <class OnSmall>
+void add_large_small_contacts_listed(hs_disk_sum& sum, std::size_t i, const LargeState& large,
+                                     const SmallGridView& small, const PhysicsParams& physics,
+                                     const std::vector<std::uint32_t>& list, std::vector<ListedSmall>& touching,
+                                     OnSmall&& on_small) {
+  if (small.position.empty()) return;
+  const hs_float2 xi = large.position[i];
+  const float reach = large.radius[i] + physics.small_radius;
+  const hs_grid& g = small.grid;
+  const CellBox box = cells_under(g, xi, reach);
+  touching.clear();
+  for (const std::uint32_t j : list) {
+    const hs_float2 xj = small.position[j];
+    const hs_float2 d = xj - xi;
+    if (!hs_touching(d, reach)) continue;
+    const int x = hs_cell_coord(xj.x, g.origin_x, g.inv_cell_size, g.nx);
+    const int y = hs_cell_coord(xj.y, g.origin_y, g.inv_cell_size, g.ny);
+    if (!box.holds(x, y)) continue;  // outside the box, or the grid (-1)
+    const std::uint64_t cell = std::uint64_t(y) * std::uint64_t(g.nx) + std::uint64_t(x);
+    touching.push_back({cell << 32 | std::uint32_t(small.id[j]), j, d});
+  }
+  std::sort(touching.begin(), touching.end(),
+            [](const ListedSmall& a, const ListedSmall& b) { return a.order < b.order; });
+  for (const ListedSmall& t : touching)
+    add_large_small_pair(sum, i, large, small, physics, t.j, t.d, small.velocity[t.j], on_small);
+  hs_rows_end(&sum.rows);
+}
 
 }  // namespace hetsim

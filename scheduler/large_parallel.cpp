@@ -1,5 +1,6 @@
 #include "scheduler/large_parallel.h"
 
+#include "cl/neighbours.h"
 #include "host/reference.h"
 #include "scheduler/parallel.h"
 #include "scheduler/step_common.h"
@@ -15,17 +16,48 @@ LargeParallel::LargeParallel(const LargeState& initial, std::size_t small_count,
       reactions_by_group_bucket_(groups_ * kBuckets),
       touched_(kBuckets) {}
 
+LargeParallel::ListUse LargeParallel::list_use(bool small_listed, bool small_lists_rebuilt,
+                                               const LargeState& large) const {
+  if (!small_listed) return ListUse::none;
+  if (small_lists_rebuilt || !lists_built_) return ListUse::rebuild;
+  const float drift = 0.45f * physics_.neighbour_skin;
+  for (std::size_t i = 0; i < large.position.size(); ++i)
+    if (hs_list_outgrown(large.position[i], list_origin_[i], drift * drift)) return ListUse::rebuild;
+  return ListUse::keep;
+}
+
 void LargeParallel::collide_without_small(const LargeState& large, std::vector<hs_contact>& next_contacts,
-                                          std::span<const hs_wall> walls, const BodyContacts& bodies) {
-  broadphase_.build(large.position);
+                                          std::span<const hs_wall> walls, const BodyContacts& bodies,
+                                          ListUse lists) {
+  lists_ = lists;
+  const float skin = physics_.neighbour_skin;
+  if (lists == ListUse::rebuild) {
+    ++list_builds_;
+    lists_built_ = true;
+    list_origin_ = large.position;
+    large_lists_.resize(large.position.size());
+    small_lists_.resize(large.position.size());
+  }
+  if (lists != ListUse::keep) broadphase_.build(large.position);
   parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
     std::vector<std::uint32_t> others;
     for (std::size_t g = first_group; g != last_group; ++g) {
       const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
       for (std::size_t i = g * kGroupSize; i < end; ++i) {
-        broadphase_.candidates(i, large.position, others);
+        if (lists == ListUse::rebuild) {
+          // Kept in ascending index, the order of the broadphase's candidates.
+          broadphase_.candidates(i, large.position, others, skin);
+          std::vector<std::uint32_t>& list = large_lists_[i];
+          list.clear();
+          for (const std::uint32_t j : others)
+            if (hs_touching(large.position[j] - large.position[i], large.radius[i] + large.radius[j] + skin))
+              list.push_back(j);
+        } else if (lists == ListUse::none) {
+          broadphase_.candidates(i, large.position, others);
+        }
         sums_[i] = large_sum_begin(i, large, next_contacts, physics_);
-        add_large_contacts_without_small(sums_[i], i, large, others, walls, bodies, physics_);
+        add_large_contacts_without_small(sums_[i], i, large, lists == ListUse::none ? others : large_lists_[i],
+                                         walls, bodies, physics_);
       }
     }
   }, "large-large collision");
@@ -33,7 +65,11 @@ void LargeParallel::collide_without_small(const LargeState& large, std::vector<h
 
 void LargeParallel::collide_with_small(const LargeState& large, const SmallGridView& small,
                                        const CellOrderedCopy* ordered) {
+  // A small particle may have moved 0.9 of the skin since the build, a
+  // large one 0.45.
+  const float small_margin = 1.5f * physics_.neighbour_skin;
   parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
+    std::vector<ListedSmall> touching;
     for (std::size_t g = first_group; g != last_group; ++g) {
       std::vector<Reaction>* buckets = &reactions_by_group_bucket_[g * kBuckets];
       for (std::size_t b = 0; b < kBuckets; ++b) buckets[b].clear();
@@ -42,8 +78,13 @@ void LargeParallel::collide_with_small(const LargeState& large, const SmallGridV
         const auto on_small = [&](std::uint32_t j, hs_float2 fs, float torque) {
           buckets[bucket_of(j)].push_back({j, fs, torque});
         };
-        if (ordered) add_large_small_contacts(sums_[i], i, large, small, physics_, on_small, ScanRowFourWide{*ordered});
-        else add_large_small_contacts(sums_[i], i, large, small, physics_, on_small);
+        if (lists_ == ListUse::rebuild) build_large_small_list(i, large, small, physics_, small_margin, small_lists_[i]);
+        if (lists_ != ListUse::none)
+          add_large_small_contacts_listed(sums_[i], i, large, small, physics_, small_lists_[i], touching, on_small);
+        else if (ordered)
+          add_large_small_contacts(sums_[i], i, large, small, physics_, on_small, ScanRowFourWide{*ordered});
+        else
+          add_large_small_contacts(sums_[i], i, large, small, physics_, on_small);
       }
     }
   }, "large-small collision");

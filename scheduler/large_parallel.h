@@ -10,6 +10,17 @@
 // receive their reactions group by group, so each small particle sums its
 // reactions in ascending large index, exactly as the reference does. The
 // merge touches only the entries written (and last step's, to clear them).
+//
+// Neighbour lists (docs/performance.md, "Neighbour lists"): where the scene
+// has a skin, each large particle keeps the large ones within the skin of
+// touching it, and the small ones within 1.5 skins, found when the lists
+// were built. They are rebuilt in every step that rebuilds the small lists
+// (or, where the small particles are not listed, would: the cpu mode tracks
+// their drift alone), and in a step that finds a large particle moved more
+// than 0.45 of the skin since the last build. A small particle has then
+// moved at most 0.9 of the skin since (0.45 either side of its own lists'
+// origin) and a large one 0.45, so no pair that touches can be missing.
+// The listed sums keep the grid path's terms and order: the same bits.
 #pragma once
 
 #include <cstdint>
@@ -28,14 +39,26 @@ class LargeParallel {
 
   LargeParallel(const LargeState& initial, std::size_t small_count, const PhysicsParams& physics);
 
+  // This step's use of the lists: none (the broadphase and the grid), or the
+  // lists, rebuilt first where the small lists are (`small_lists_rebuilt`),
+  // where none were built since forget_lists(), or where `large` has
+  // outgrown them.
+  enum class ListUse { none, keep, rebuild };
+  ListUse list_use(bool small_listed, bool small_lists_rebuilt, const LargeState& large) const;
+  // After an upload of other particles: the lists serve nothing.
+  void forget_lists() { lists_built_ = false; }
+  long long list_builds() const { return list_builds_; }
+
   // The forces in two parts (large_forces.h), so that the first can run
   // before the small grid exists: large-large, walls and bodies, then
   // large-small added to them, with the reactions into the groups' buffers.
   // The contact table rows go to next_contacts (sized like large.contacts).
   void collide_without_small(const LargeState& large, std::vector<hs_contact>& next_contacts,
-                             std::span<const hs_wall> walls, const BodyContacts& bodies);
-  // `ordered`: the same particles in cell order, where the caller has them,
-  // for four-wide tests (the same sums).
+                             std::span<const hs_wall> walls, const BodyContacts& bodies,
+                             ListUse lists = ListUse::none);
+  // With the lists that collide_without_small() was given. `ordered`: the
+  // same particles in cell order, where the caller has them, for four-wide
+  // tests (the same sums).
   void collide_with_small(const LargeState& large, const SmallGridView& small,
                           const CellOrderedCopy* ordered = nullptr);
   // Reactions into the dense external force and torque buffers the small
@@ -65,6 +88,12 @@ class LargeParallel {
   std::size_t small_count_;
   std::size_t groups_;
   LargeBroadphase broadphase_;
+  ListUse lists_ = ListUse::none;                        // this step's
+  std::vector<std::vector<std::uint32_t>> large_lists_;  // per large particle: large indices, ascending
+  std::vector<std::vector<std::uint32_t>> small_lists_;  // per large particle: small slots
+  std::vector<hs_float2> list_origin_;                   // where each large particle was at the build
+  bool lists_built_ = false;
+  long long list_builds_ = 0;
   std::vector<hs_disk_sum> sums_;
   Loads loads_;
   std::vector<std::vector<Reaction>> reactions_by_group_bucket_;  // [group * kBuckets + bucket]

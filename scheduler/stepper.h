@@ -54,6 +54,8 @@ class Stepper {
   // How many times the small grains' neighbour lists were built (0 where
   // the mode has none, or the scene turns them off).
   virtual long long neighbour_list_builds() const { return 0; }
+  // ... and the oneTBB pool's lists of the large particles' candidates.
+  virtual long long large_list_builds() const { return 0; }
   virtual std::string description() const = 0;
 };
 

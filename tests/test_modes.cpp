@@ -86,6 +86,10 @@ TEST(NeighbourLists, EveryModeMatchesTheReferenceAtEverySkin) {
               << mode_case_name(c) << ", sort " << sort_mode_name(sort) << ", seed " << seed << ", skin " << skin;
           const long long builds = sim.neighbour_list_builds();
           EXPECT_GE(builds, 1);
+          // The pool lists the large particles' candidates too, rebuilding
+          // with the small lists and where a large particle outgrew them.
+          if (c.mode == Mode::gpu) EXPECT_EQ(sim.large_list_builds(), 0);
+          else EXPECT_GE(sim.large_list_builds(), builds) << mode_case_name(c) << ", skin " << skin;
           // The rebuilds depend only on the motion: the same in every mode.
           if (sort == SortMode::off) {
             if (builds_at_one_skin < 0) builds_at_one_skin = builds;
@@ -130,8 +134,42 @@ TEST(NeighbourLists, ANewOrderRetiresTheListsAtOnce) {
   }
 }
 
+// A resting bed, with large disks running into it and into each other
+// faster than the small ones move: the pool's lists are rebuilt for the
+// large particles' motion alone (a list that missed a small or a large
+// neighbour would change the bits), the small lists seldom.
+TEST(NeighbourLists, LargeParticlesInMotionRebuildThePoolsLists) {
+  Scene scene = test::empty_scene(0.5f, 0.3f);
+  const float r = scene.small_radius;
+  for (int row = 0; row < 12; ++row)
+    for (int col = 0; col < 60; ++col)  // spacing just over a diameter: at rest, not touching
+      scene.small.push_back({-0.6f + (float(col) + 0.5f * float(row % 2)) * 2.02f * r, -0.5f + float(row) * 1.76f * r,
+                             0.0f, 0.0f});
+  // The bed's top is at y = -0.296; the disks meet it, or each other, about
+  // two thirds of the way through the run.
+  scene.large.push_back({-0.3f, -0.2f, 0.0f, -1.5f, 0.05f});   // down into the bed
+  scene.large.push_back({0.34f, -0.265f, -2.0f, 0.0f, 0.03f});  // along its top, into the next one
+  scene.large.push_back({0.2f, -0.255f, 0.0f, 0.0f, 0.04f});
+  scene.neighbour_skin = 0.4f;
+  constexpr int kSteps = 600;
+  Simulation reference(scene, {Mode::reference, ""});
+  const auto expected = test::run(reference, kSteps);
+  for (Mode mode : {Mode::cpu, Mode::hetero}) {
+    for (int threads : {1, 2}) {
+      Simulation sim(scene, {mode, "", threads, true});
+      const std::string what = std::string(mode_name(mode)) + ", " + std::to_string(threads) + " threads";
+      EXPECT_EQ(test::first_difference(test::run(sim, kSteps), expected), "") << what;
+      EXPECT_GE(sim.large_list_builds(), sim.neighbour_list_builds() + 20) << what;
+      std::printf("%s: %lld small, %lld large list builds, in %g s\n", what.c_str(), sim.neighbour_list_builds(),
+                  sim.large_list_builds(), sim.time());
+    }
+  }
+}
+
 // Without small.neighbour_skin the device modes list their neighbours and
-// the cpu mode searches the grid every step (what measured fastest in each).
+// the cpu mode searches the grid every step (what measured fastest in each);
+// the pool lists the large particles' candidates in the cpu and hetero
+// modes either way.
 TEST(NeighbourLists, EachModeChoosesWhereTheSceneIsSilent) {
   const Scene scene = test::random_scene(43, 1500, 20, true, 0.3f);
   ASSERT_FALSE(scene.neighbour_skin.has_value());
@@ -142,6 +180,17 @@ TEST(NeighbourLists, EachModeChoosesWhereTheSceneIsSilent) {
   EXPECT_EQ(cpu.neighbour_list_builds(), 0);
   EXPECT_GE(hetero.neighbour_list_builds(), 1);
   EXPECT_GE(gpu.neighbour_list_builds(), 1);
+  EXPECT_GE(cpu.large_list_builds(), 1);
+  EXPECT_GE(hetero.large_list_builds(), hetero.neighbour_list_builds());
+  EXPECT_EQ(gpu.large_list_builds(), 0);
+  // A skin of 0 turns every list off.
+  Scene unlisted = scene;
+  unlisted.neighbour_skin = 0.0f;
+  for (Mode mode : {Mode::cpu, Mode::hetero, Mode::gpu}) {
+    Simulation sim(unlisted, {mode, ""});
+    test::run(sim, 40);
+    EXPECT_EQ(sim.neighbour_list_builds() + sim.large_list_builds(), 0) << mode_name(mode);
+  }
 }
 
 // FNV-1a over the bytes of every particle record.
@@ -212,6 +261,88 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
   external.assign_zero(small.position.size());
   large.merge(external.force, external.torque);
   EXPECT_GT(large.reactions_last_step(), 3 * small.position.size());
+}
+
+// The pool's lists against its broadphase and grid search, bit for bit:
+// built on one state, used on another where each small particle has moved
+// up to 0.89 of the skin and each large one up to 0.44 (the most the
+// rebuild rule lets them), with a small particle gone outside the grid
+// and a large one reaching past its edge. The loads, contact rows and
+// merged reactions must be the same.
+TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
+  Scene scene = test::random_scene(44, 3000, 90, true, 0.3f);
+  scene.neighbour_skin = 2.0f;  // the widest: the most motion, the most new contacts
+  scene.large.push_back({-0.98f, 0.0f, 0.0f, 0.0f, 0.05f});  // past the grid's left edge
+  const PhysicsParams physics = derive_physics(scene);
+  const float skin = physics.neighbour_skin;
+  ASSERT_GT(skin, 0.0f);
+  const hs_grid grid = make_small_grid(scene);
+  const SmallState built_small = initial_small_state(scene);
+  const LargeState built_large = initial_large_state(scene);
+  std::mt19937 rng(12);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  auto nudge = [&](hs_float2 p, float most) {
+    const float angle = uniform(0.0f, 6.2831853f), length = most * std::sqrt(uniform(0.0f, 1.0f));
+    return hs_float2{p.x + length * std::cos(angle), p.y + length * std::sin(angle)};
+  };
+  SmallState small = built_small;
+  for (hs_float2& p : small.position) p = nudge(p, 0.89f * skin);
+  small.position[5] = {-5.0f, 0.0f};
+  LargeState large = built_large;
+  for (hs_float2& p : large.position) p = nudge(p, 0.44f * skin);
+
+  struct Result {
+    std::vector<hs_contact> rows;
+    Loads loads, external;
+  };
+  // Both steps of a pool given the same lists' use: the first on the state
+  // they were built on, the second on the moved one.
+  auto two_steps = [&](LargeParallel::ListUse first, LargeParallel::ListUse second) {
+    LargeParallel pool(built_large, small.position.size(), physics);
+    Result result;
+    result.external.assign_zero(small.position.size());
+    auto one_step = [&](const SmallState& s, const LargeState& l, LargeParallel::ListUse use) {
+      CellGrid cells;
+      build_grid_reference(grid, s.position, s.id, cells);
+      result.rows.assign(l.contacts.size(), hs_contact{});
+      pool.collide_without_small(l, result.rows, {}, BodyContacts{}, use);
+      pool.collide_with_small(l, view_of(s, cells));
+      pool.merge(result.external.force, result.external.torque);
+      EXPECT_EQ(pool.finish_contacts(), HS_NO_FAILURE);
+    };
+    one_step(built_small, built_large, first);
+    one_step(small, large, second);
+    result.loads = pool.loads();
+    return std::pair{result, pool.reactions_last_step()};
+  };
+  using Use = LargeParallel::ListUse;
+  const auto [searched, reactions] = two_steps(Use::none, Use::none);
+  const auto [listed, listed_reactions] = two_steps(Use::rebuild, Use::keep);
+  EXPECT_GT(reactions, 100u) << "the moved state must have large-small contacts";
+  EXPECT_EQ(listed_reactions, reactions);
+  auto same_bits = [](const auto& a, const auto& b) {
+    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof a[0]) == 0;
+  };
+  EXPECT_TRUE(same_bits(listed.loads.force, searched.loads.force));
+  EXPECT_TRUE(same_bits(listed.loads.torque, searched.loads.torque));
+  EXPECT_TRUE(same_bits(listed.external.force, searched.external.force));
+  EXPECT_TRUE(same_bits(listed.external.torque, searched.external.torque));
+  EXPECT_TRUE(same_bits(listed.rows, searched.rows));
+  // The rule the steppers follow: a large particle past 0.45 of the skin
+  // asks for a rebuild; a small one does not (its own lists' rule does).
+  LargeParallel pool(built_large, small.position.size(), physics);
+  EXPECT_EQ(pool.list_use(false, false, built_large), Use::none);
+  EXPECT_EQ(pool.list_use(true, false, built_large), Use::rebuild) << "nothing built yet";
+  std::vector<hs_contact> rows(built_large.contacts.size());
+  pool.collide_without_small(built_large, rows, {}, BodyContacts{}, Use::rebuild);
+  EXPECT_EQ(pool.list_use(true, false, large), Use::keep);
+  EXPECT_EQ(pool.list_use(true, true, large), Use::rebuild);
+  LargeState outgrown = large;
+  outgrown.position[3] = {built_large.position[3].x + 0.46f * skin, built_large.position[3].y};
+  EXPECT_EQ(pool.list_use(true, false, outgrown), Use::rebuild);
+  pool.forget_lists();
+  EXPECT_EQ(pool.list_use(true, false, large), Use::rebuild);
+  EXPECT_EQ(pool.list_builds(), 1);
 }
 
 // The cpu mode's gather (a cell-ordered copy, four-wide tests, walls four

@@ -200,4 +200,6 @@ def test_neighbour_lists_are_counted_and_change_no_bit(scene_file):
     listed.step(300)
     assert grid.neighbour_list_builds == 0
     assert 1 <= listed.neighbour_list_builds <= 300
+    assert 1 <= grid.large_list_builds <= 300  # the pool lists its candidates by default
+    assert listed.neighbour_list_builds <= listed.large_list_builds <= 300
     assert same_bits(listed.positions, grid.positions) and same_bits(listed.velocities, grid.velocities)
