@@ -145,7 +145,8 @@ class ClSmallPipeline {
   long long list_builds() const { return list_builds_; }
   // Whether this step's collide() will build them (known once the step's
   // order and parameters are set).
-  bool lists_to_build() const { return lists_on() && !lists_valid_; }
+  // Without particles there is nothing to build, ever.
+  bool lists_to_build() const { return lists_on() && count_ > 0 && !lists_valid_; }
 
   // The grid as built on the device (blocking). The copy mode's host access
   // leaves out cell_of, which large-small collision does not read.

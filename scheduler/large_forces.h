@@ -35,6 +35,11 @@ struct ScanRowFourWide {
   }
 };
 
+// Whether two centres d apart are within `reach`, coincident ones included:
+// a list keeps a pair that does not touch yet, and two disks on the same
+// centre touch once they part (hs_touching leaves them out meanwhile).
+inline bool within(hs_float2 d, float reach) { return d.x * d.x + d.y * d.y < reach * reach; }
+
 // Large particle i's list: the small particles within its reach plus
 // `margin` now, in slot order (the grid's order; a list's order does not
 // matter to its sums).
@@ -44,13 +49,20 @@ inline void build_large_small_list(std::size_t i, const LargeState& large, const
   if (small.position.empty()) return;
   const hs_float2 xi = large.position[i];
   const float reach = large.radius[i] + physics.small_radius + margin;
-  scan_cells_under(small, cells_under(small.grid, xi, reach), xi, reach, ScanRowOneByOne{},
-                   [&](unsigned int s, hs_float2, hs_float2) { list.push_back(small.cell_particles[s]); });
+  const auto scan_row = [&](const SmallGridView& view, unsigned int begin, unsigned int end, hs_float2 centre,
+                            float row_reach, auto&&) {
+    for (unsigned int s = begin; s < end; ++s) {
+      const unsigned int j = view.cell_particles[s];
+      if (within(view.position[j] - centre, row_reach)) list.push_back(j);
+    }
+  };
+  scan_cells_under(small, cells_under(small.grid, xi, reach), xi, reach, scan_row, 0);
 }
 
 // A touching small particle from a list, with the key of its place in the
 // grid path's order: rows bottom to top, cells left to right, each cell in
-// id order, that is ascending (cell index, id).
+// id order, that is ascending (cell index, id). Ids are 0..n-1 (a state's
+// ids are a permutation of them), so as unsigned they keep their order.
 struct ListedSmall {
   std::uint64_t order;
   std::uint32_t j;

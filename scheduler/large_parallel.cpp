@@ -32,8 +32,8 @@ void LargeParallel::collide_without_small(const LargeState& large, std::vector<h
   lists_ = lists;
   const float skin = physics_.neighbour_skin;
   if (lists == ListUse::rebuild) {
-    ++list_builds_;
-    lists_built_ = true;
+    // Built only once collide_with_small() has made the large-small part.
+    lists_built_ = false;
     list_origin_ = large.position;
     large_lists_.resize(large.position.size());
     small_lists_.resize(large.position.size());
@@ -50,7 +50,7 @@ void LargeParallel::collide_without_small(const LargeState& large, std::vector<h
           std::vector<std::uint32_t>& list = large_lists_[i];
           list.clear();
           for (const std::uint32_t j : others)
-            if (hs_touching(large.position[j] - large.position[i], large.radius[i] + large.radius[j] + skin))
+            if (within(large.position[j] - large.position[i], large.radius[i] + large.radius[j] + skin))
               list.push_back(j);
         } else if (lists == ListUse::none) {
           broadphase_.candidates(i, large.position, others);
@@ -88,6 +88,10 @@ void LargeParallel::collide_with_small(const LargeState& large, const SmallGridV
       }
     }
   }, "large-small collision");
+  if (lists_ == ListUse::rebuild) {
+    lists_built_ = true;
+    ++list_builds_;
+  }
 }
 
 void LargeParallel::merge(std::span<hs_float2> external_force, std::span<float> external_torque) {

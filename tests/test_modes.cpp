@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <algorithm>
+#include <numeric>
 #include <random>
 #include <set>
 #include <thread>
@@ -159,11 +160,29 @@ TEST(NeighbourLists, LargeParticlesInMotionRebuildThePoolsLists) {
       Simulation sim(scene, {mode, "", threads, true});
       const std::string what = std::string(mode_name(mode)) + ", " + std::to_string(threads) + " threads";
       EXPECT_EQ(test::first_difference(test::run(sim, kSteps), expected), "") << what;
+      // 50 builds were measured: the lists last several steps each.
       EXPECT_GE(sim.large_list_builds(), sim.neighbour_list_builds() + 20) << what;
+      EXPECT_LE(sim.large_list_builds(), 100) << what;
       std::printf("%s: %lld small, %lld large list builds, in %g s\n", what.c_str(), sim.neighbour_list_builds(),
                   sim.large_list_builds(), sim.time());
     }
   }
+}
+
+// Large particles alone: the pool's lists follow their drift in both modes
+// alike (the hetero step's device has no small lists to rebuild).
+TEST(NeighbourLists, LargeParticlesAloneRebuildOnlyForTheirDrift) {
+  Scene scene = test::random_scene(45, 0, 40, true, 0.3f);
+  ASSERT_TRUE(scene.small.empty());
+  scene.neighbour_skin = 0.4f;
+  constexpr int kSteps = 300;
+  Simulation reference(scene, {Mode::reference, ""}), cpu(scene, {Mode::cpu, ""}), hetero(scene, {Mode::hetero, ""});
+  const auto expected = test::run(reference, kSteps);
+  EXPECT_EQ(test::first_difference(test::run(cpu, kSteps), expected), "");
+  EXPECT_EQ(test::first_difference(test::run(hetero, kSteps), expected), "");
+  EXPECT_GE(cpu.large_list_builds(), 2);
+  EXPECT_LT(cpu.large_list_builds(), kSteps / 3);
+  EXPECT_EQ(hetero.large_list_builds(), cpu.large_list_builds());
 }
 
 // Without small.neighbour_skin the device modes list their neighbours and
@@ -266,20 +285,32 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
 // The pool's lists against its broadphase and grid search, bit for bit:
 // built on one state, used on another where each small particle has moved
 // up to 0.89 of the skin and each large one up to 0.44 (the most the
-// rebuild rule lets them), with a small particle gone outside the grid
-// and a large one reaching past its edge. The loads, contact rows and
-// merged reactions must be the same.
+// rebuild rule lets them), with a small particle gone outside the grid, a
+// large one reaching past its edge, and pairs that were on the same centre
+// at the build (touching only once they part). The slots are shuffled, so
+// ids are not slots. The loads, contact rows and merged reactions must be
+// the same.
 TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
   Scene scene = test::random_scene(44, 3000, 90, true, 0.3f);
   scene.neighbour_skin = 2.0f;  // the widest: the most motion, the most new contacts
   scene.large.push_back({-0.98f, 0.0f, 0.0f, 0.0f, 0.05f});  // past the grid's left edge
+  scene.large.push_back({0.85f, 0.85f, 0.0f, 0.0f, 0.02f});   // two on one centre
+  scene.large.push_back({0.85f, 0.85f, 0.0f, 0.0f, 0.03f});
   const PhysicsParams physics = derive_physics(scene);
   const float skin = physics.neighbour_skin;
   ASSERT_GT(skin, 0.0f);
   const hs_grid grid = make_small_grid(scene);
-  const SmallState built_small = initial_small_state(scene);
+  SmallState built_small = initial_small_state(scene);
   const LargeState built_large = initial_large_state(scene);
+  // A small particle on the centre of the pair of large ones pushed last.
+  const std::size_t coincident_small = 7, coincident_large = built_large.position.size() - 2;
+  built_small.position[coincident_small] = built_large.position[coincident_large];
   std::mt19937 rng(12);
+  std::vector<std::uint32_t> order(built_small.position.size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::shuffle(order.begin(), order.end(), rng);
+  SmallOrderScratch scratch;
+  apply_order(order, built_small, scratch);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
   auto nudge = [&](hs_float2 p, float most) {
     const float angle = uniform(0.0f, 6.2831853f), length = most * std::sqrt(uniform(0.0f, 1.0f));
@@ -290,6 +321,19 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
   small.position[5] = {-5.0f, 0.0f};
   LargeState large = built_large;
   for (hs_float2& p : large.position) p = nudge(p, 0.44f * skin);
+  // Large-large pairs that touch only in the moved state: the lists must
+  // have kept them from the build.
+  auto touching_large_pairs = [&](const LargeState& l) {
+    std::set<std::pair<std::size_t, std::size_t>> pairs;
+    for (std::size_t i = 0; i < l.position.size(); ++i)
+      for (std::size_t j = i + 1; j < l.position.size(); ++j)
+        if (hs_touching(l.position[j] - l.position[i], l.radius[i] + l.radius[j])) pairs.insert({i, j});
+    return pairs;
+  };
+  const auto before = touching_large_pairs(built_large), after = touching_large_pairs(large);
+  const auto parted = std::pair{coincident_large, coincident_large + 1};
+  EXPECT_TRUE(after.count(parted) && !before.count(parted)) << "the coincident large pair touches once parted";
+  EXPECT_GE(std::count_if(after.begin(), after.end(), [&](const auto& p) { return !before.count(p); }), 2);
 
   struct Result {
     std::vector<hs_contact> rows;
@@ -319,6 +363,9 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
   const auto [searched, reactions] = two_steps(Use::none, Use::none);
   const auto [listed, listed_reactions] = two_steps(Use::rebuild, Use::keep);
   EXPECT_GT(reactions, 100u) << "the moved state must have large-small contacts";
+  // The coincident small one touches the large one once parted.
+  const std::size_t slot = std::size_t(std::find(order.begin(), order.end(), coincident_small) - order.begin());
+  EXPECT_NE(searched.external.force[slot].x, 0.0f);
   EXPECT_EQ(listed_reactions, reactions);
   auto same_bits = [](const auto& a, const auto& b) {
     return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof a[0]) == 0;
@@ -335,6 +382,10 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
   EXPECT_EQ(pool.list_use(true, false, built_large), Use::rebuild) << "nothing built yet";
   std::vector<hs_contact> rows(built_large.contacts.size());
   pool.collide_without_small(built_large, rows, {}, BodyContacts{}, Use::rebuild);
+  EXPECT_EQ(pool.list_use(true, false, large), Use::rebuild) << "half built (the large-small part is missing)";
+  CellGrid cells;
+  build_grid_reference(grid, built_small.position, built_small.id, cells);
+  pool.collide_with_small(built_large, view_of(built_small, cells));
   EXPECT_EQ(pool.list_use(true, false, large), Use::keep);
   EXPECT_EQ(pool.list_use(true, true, large), Use::rebuild);
   LargeState outgrown = large;
