@@ -37,7 +37,7 @@ class CpuStepper final : public HostStepper {
     }
     size_like(small_, small_next_);
     size_like(large_, large_next_);
-    const LargeParallel::ListUse large_lists = large_step_.list_use(drift_tracked, !lists_.valid, large_);
+    const LargeParallel::ListUses large_lists = large_step_.list_use(drift_tracked, !lists_.valid, large_);
     // The grid build's counting sort is serial: the other thread meanwhile
     // takes the large particles' forces that do not need the grid.
     parallel::invoke(

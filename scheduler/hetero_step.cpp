@@ -191,7 +191,7 @@ class HeteroStepper final : public Stepper {
     sort_during_grid_build(shape, started.positions);
     auto grid_built = device_.after_grid(shape);
     size_like(large_, large_next_);
-    const LargeParallel::ListUse large_lists =
+    const LargeParallel::ListUses large_lists =
         large_step_.list_use(params.list_reach > 0.0f, started.lists_rebuilt, large_);
     run(Phase::large_large, [&] {
       large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies, large_lists);

@@ -16,35 +16,43 @@ LargeParallel::LargeParallel(const LargeState& initial, std::size_t small_count,
       reactions_by_group_bucket_(groups_ * kBuckets),
       touched_(kBuckets) {}
 
-LargeParallel::ListUse LargeParallel::list_use(bool small_listed, bool small_lists_rebuilt,
-                                               const LargeState& large) const {
-  if (!small_listed) return ListUse::none;
-  if (small_lists_rebuilt || !lists_built_) return ListUse::rebuild;
-  const float drift = 0.45f * physics_.neighbour_skin;
+LargeParallel::ListUse LargeParallel::ListPart::use(const LargeState& large, float drift2) const {
+  if (!built) return ListUse::rebuild;
   for (std::size_t i = 0; i < large.position.size(); ++i)
-    if (hs_list_outgrown(large.position[i], list_origin_[i], drift * drift)) return ListUse::rebuild;
+    if (hs_list_outgrown(large.position[i], origin[i], drift2)) return ListUse::rebuild;
   return ListUse::keep;
+}
+
+LargeParallel::ListUses LargeParallel::list_use(bool small_listed, bool small_lists_rebuilt,
+                                                const LargeState& large) const {
+  if (!small_listed) return {};
+  const float drift = 0.45f * physics_.neighbour_skin;
+  // Where the small lists live one step at a time (a new order every step,
+  // with Z-order sorting), a large-small list would too: it costs more than
+  // the search it replaces, so the search serves until they last again.
+  const bool one_step_lives = small_part_fresh_ || small_part_skipped_;
+  return {large_part_.use(large, drift * drift),
+          small_lists_rebuilt ? (one_step_lives ? ListUse::none : ListUse::rebuild) : small_part_.use(large, drift * drift)};
 }
 
 void LargeParallel::collide_without_small(const LargeState& large, std::vector<hs_contact>& next_contacts,
                                           std::span<const hs_wall> walls, const BodyContacts& bodies,
-                                          ListUse lists) {
+                                          ListUses lists) {
   lists_ = lists;
+  const ListUse use = lists.large;
   const float skin = physics_.neighbour_skin;
-  if (lists == ListUse::rebuild) {
-    // Built only once collide_with_small() has made the large-small part.
-    lists_built_ = false;
-    list_origin_ = large.position;
+  if (use == ListUse::rebuild) {
+    large_part_.built = false;  // until the loop below is through
+    large_part_.origin = large.position;
     large_lists_.resize(large.position.size());
-    small_lists_.resize(large.position.size());
   }
-  if (lists != ListUse::keep) broadphase_.build(large.position);
+  if (use != ListUse::keep) broadphase_.build(large.position);
   parallel::for_range(0, groups_, 1, [&](std::size_t first_group, std::size_t last_group) {
     std::vector<std::uint32_t> others;
     for (std::size_t g = first_group; g != last_group; ++g) {
       const std::size_t end = std::min(large.position.size(), (g + 1) * kGroupSize);
       for (std::size_t i = g * kGroupSize; i < end; ++i) {
-        if (lists == ListUse::rebuild) {
+        if (use == ListUse::rebuild) {
           // Kept in ascending index, the order of the broadphase's candidates.
           broadphase_.candidates(i, large.position, others, skin);
           std::vector<std::uint32_t>& list = large_lists_[i];
@@ -52,15 +60,27 @@ void LargeParallel::collide_without_small(const LargeState& large, std::vector<h
           for (const std::uint32_t j : others)
             if (within(large.position[j] - large.position[i], large.radius[i] + large.radius[j] + skin))
               list.push_back(j);
-        } else if (lists == ListUse::none) {
+        } else if (use == ListUse::none) {
           broadphase_.candidates(i, large.position, others);
         }
         sums_[i] = large_sum_begin(i, large, next_contacts, physics_);
-        add_large_contacts_without_small(sums_[i], i, large, lists == ListUse::none ? others : large_lists_[i],
+        add_large_contacts_without_small(sums_[i], i, large, use == ListUse::none ? others : large_lists_[i],
                                          walls, bodies, physics_);
       }
     }
   }, "large-large collision");
+  if (use == ListUse::rebuild) large_part_.built = true;
+  if (lists.small == ListUse::rebuild) {
+    small_part_.built = false;  // until collide_with_small() is through
+    small_part_.origin = large.position;
+    small_lists_.resize(large.position.size());
+  } else if (lists.small == ListUse::keep) {
+    small_part_fresh_ = small_part_skipped_ = false;
+  } else if (lists.large != ListUse::none) {  // listed, but the search serves
+    small_part_.built = small_part_fresh_ = false;
+    small_part_skipped_ = true;
+  }
+  if (use == ListUse::rebuild || lists.small == ListUse::rebuild) ++list_builds_;
 }
 
 void LargeParallel::collide_with_small(const LargeState& large, const SmallGridView& small,
@@ -78,8 +98,9 @@ void LargeParallel::collide_with_small(const LargeState& large, const SmallGridV
         const auto on_small = [&](std::uint32_t j, hs_float2 fs, float torque) {
           buckets[bucket_of(j)].push_back({j, fs, torque});
         };
-        if (lists_ == ListUse::rebuild) build_large_small_list(i, large, small, physics_, small_margin, small_lists_[i]);
-        if (lists_ != ListUse::none)
+        if (lists_.small == ListUse::rebuild)
+          build_large_small_list(i, large, small, physics_, small_margin, small_lists_[i]);
+        if (lists_.small != ListUse::none)
           add_large_small_contacts_listed(sums_[i], i, large, small, physics_, small_lists_[i], touching, on_small);
         else if (ordered)
           add_large_small_contacts(sums_[i], i, large, small, physics_, on_small, ScanRowFourWide{*ordered});
@@ -88,9 +109,9 @@ void LargeParallel::collide_with_small(const LargeState& large, const SmallGridV
       }
     }
   }, "large-small collision");
-  if (lists_ == ListUse::rebuild) {
-    lists_built_ = true;
-    ++list_builds_;
+  if (lists_.small == ListUse::rebuild) {
+    small_part_.built = small_part_fresh_ = true;
+    small_part_skipped_ = false;
   }
 }
 

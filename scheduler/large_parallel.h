@@ -14,13 +14,17 @@
 // Neighbour lists (docs/performance.md, "Neighbour lists"): where the scene
 // has a skin, each large particle keeps the large ones within the skin of
 // touching it, and the small ones within 1.5 skins, found when the lists
-// were built. They are rebuilt in every step that rebuilds the small lists
-// (or, where the small particles are not listed, would: the cpu mode tracks
-// their drift alone), and in a step that finds a large particle moved more
-// than 0.45 of the skin since the last build. A small particle has then
-// moved at most 0.9 of the skin since (0.45 either side of its own lists'
-// origin) and a large one 0.45, so no pair that touches can be missing.
-// The listed sums keep the grid path's terms and order: the same bits.
+// were built. Each part is rebuilt in a step that finds a large particle
+// moved more than 0.45 of the skin since that part's last build; the
+// large-small part also in every step that rebuilds the small lists (or,
+// where the small particles are not listed, would: the cpu mode tracks
+// their drift alone), since it holds small slots and a small particle's
+// drift is bounded within one of those lists' lives only; where those live
+// one step at a time (sorting), the grid search serves that part instead. A small particle
+// has then moved at most 0.9 of the skin since (0.45 either side of its own
+// lists' origin) and a large one 0.45, so no pair that touches can be
+// missing. The listed sums keep the grid path's terms and order: the same
+// bits.
 #pragma once
 
 #include <cstdint>
@@ -32,6 +36,14 @@
 
 namespace hetsim {
 
+// How a step uses each part of the pool's lists (LargeParallel::list_use).
+enum class PoolListUse { none, keep, rebuild };
+struct PoolListUses {
+  PoolListUse large = PoolListUse::none;  // large-large
+  PoolListUse small = PoolListUse::none;  // large-small
+  bool operator==(const PoolListUses&) const = default;
+};
+
 class LargeParallel {
  public:
   static constexpr std::size_t kGroupSize = 16;
@@ -39,14 +51,17 @@ class LargeParallel {
 
   LargeParallel(const LargeState& initial, std::size_t small_count, const PhysicsParams& physics);
 
-  // This step's use of the lists: none (the broadphase and the grid), or the
-  // lists, rebuilt first where the small lists are (`small_lists_rebuilt`),
-  // where none were built since forget_lists(), or where `large` has
-  // outgrown them.
-  enum class ListUse { none, keep, rebuild };
-  ListUse list_use(bool small_listed, bool small_lists_rebuilt, const LargeState& large) const;
+  // This step's use of each part of the lists: none (the broadphase, the
+  // grid), or the lists, rebuilt first where none were built since
+  // forget_lists() or `large` has outgrown them, and for the large-small
+  // part where the small lists are rebuilt (`small_lists_rebuilt`), unless
+  // they were in the last step too: then the grid search serves it.
+  using ListUse = PoolListUse;
+  using ListUses = PoolListUses;
+  ListUses list_use(bool small_listed, bool small_lists_rebuilt, const LargeState& large) const;
   // After an upload of other particles: the lists serve nothing.
-  void forget_lists() { lists_built_ = false; }
+  void forget_lists() { large_part_.built = small_part_.built = small_part_fresh_ = small_part_skipped_ = false; }
+  // Steps that rebuilt either part.
   long long list_builds() const { return list_builds_; }
 
   // The forces in two parts (large_forces.h), so that the first can run
@@ -54,8 +69,7 @@ class LargeParallel {
   // large-small added to them, with the reactions into the groups' buffers.
   // The contact table rows go to next_contacts (sized like large.contacts).
   void collide_without_small(const LargeState& large, std::vector<hs_contact>& next_contacts,
-                             std::span<const hs_wall> walls, const BodyContacts& bodies,
-                             ListUse lists = ListUse::none);
+                             std::span<const hs_wall> walls, const BodyContacts& bodies, ListUses lists = {});
   // With the lists that collide_without_small() was given. `ordered`: the
   // same particles in cell order, where the caller has them, for four-wide
   // tests (the same sums).
@@ -88,11 +102,17 @@ class LargeParallel {
   std::size_t small_count_;
   std::size_t groups_;
   LargeBroadphase broadphase_;
-  ListUse lists_ = ListUse::none;                        // this step's
+  struct ListPart {
+    std::vector<hs_float2> origin;  // where each large particle was at the build
+    bool built = false;
+    ListUse use(const LargeState& large, float drift2) const;
+  };
+  ListUses lists_;                                       // this step's
+  ListPart large_part_, small_part_;
+  bool small_part_fresh_ = false;    // the large-small part was rebuilt and not kept since
+  bool small_part_skipped_ = false;  // ... or the search served it since
   std::vector<std::vector<std::uint32_t>> large_lists_;  // per large particle: large indices, ascending
   std::vector<std::vector<std::uint32_t>> small_lists_;  // per large particle: small slots
-  std::vector<hs_float2> list_origin_;                   // where each large particle was at the build
-  bool lists_built_ = false;
   long long list_builds_ = 0;
   std::vector<hs_disk_sum> sums_;
   Loads loads_;

@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "cl/neighbours.h"
 #include "scheduler/control_thread.h"
 #include "scheduler/large_broadphase.h"
 #include "scheduler/large_parallel.h"
@@ -87,10 +88,10 @@ TEST(NeighbourLists, EveryModeMatchesTheReferenceAtEverySkin) {
               << mode_case_name(c) << ", sort " << sort_mode_name(sort) << ", seed " << seed << ", skin " << skin;
           const long long builds = sim.neighbour_list_builds();
           EXPECT_GE(builds, 1);
-          // The pool lists the large particles' candidates too, rebuilding
-          // with the small lists and where a large particle outgrew them.
+          // The pool lists the large particles' candidates too (not the gpu
+          // mode, whose large particles are on the device).
           if (c.mode == Mode::gpu) EXPECT_EQ(sim.large_list_builds(), 0);
-          else EXPECT_GE(sim.large_list_builds(), builds) << mode_case_name(c) << ", skin " << skin;
+          else EXPECT_GE(sim.large_list_builds(), 1) << mode_case_name(c) << ", skin " << skin;
           // The rebuilds depend only on the motion: the same in every mode.
           if (sort == SortMode::off) {
             if (builds_at_one_skin < 0) builds_at_one_skin = builds;
@@ -200,7 +201,7 @@ TEST(NeighbourLists, EachModeChoosesWhereTheSceneIsSilent) {
   EXPECT_GE(hetero.neighbour_list_builds(), 1);
   EXPECT_GE(gpu.neighbour_list_builds(), 1);
   EXPECT_GE(cpu.large_list_builds(), 1);
-  EXPECT_GE(hetero.large_list_builds(), hetero.neighbour_list_builds());
+  EXPECT_GE(hetero.large_list_builds(), 1);
   EXPECT_EQ(gpu.large_list_builds(), 0);
   // A skin of 0 turns every list off.
   Scene unlisted = scene;
@@ -341,11 +342,11 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
   };
   // Both steps of a pool given the same lists' use: the first on the state
   // they were built on, the second on the moved one.
-  auto two_steps = [&](LargeParallel::ListUse first, LargeParallel::ListUse second) {
+  auto two_steps = [&](LargeParallel::ListUses first, LargeParallel::ListUses second) {
     LargeParallel pool(built_large, small.position.size(), physics);
     Result result;
     result.external.assign_zero(small.position.size());
-    auto one_step = [&](const SmallState& s, const LargeState& l, LargeParallel::ListUse use) {
+    auto one_step = [&](const SmallState& s, const LargeState& l, LargeParallel::ListUses use) {
       CellGrid cells;
       build_grid_reference(grid, s.position, s.id, cells);
       result.rows.assign(l.contacts.size(), hs_contact{});
@@ -360,8 +361,9 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
     return std::pair{result, pool.reactions_last_step()};
   };
   using Use = LargeParallel::ListUse;
-  const auto [searched, reactions] = two_steps(Use::none, Use::none);
-  const auto [listed, listed_reactions] = two_steps(Use::rebuild, Use::keep);
+  using Uses = LargeParallel::ListUses;
+  const auto [searched, reactions] = two_steps({}, {});
+  const auto [listed, listed_reactions] = two_steps({Use::rebuild, Use::rebuild}, {Use::keep, Use::keep});
   EXPECT_GT(reactions, 100u) << "the moved state must have large-small contacts";
   // The coincident small one touches the large one once parted.
   const std::size_t slot = std::size_t(std::find(order.begin(), order.end(), coincident_small) - order.begin());
@@ -376,24 +378,50 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
   EXPECT_TRUE(same_bits(listed.external.torque, searched.external.torque));
   EXPECT_TRUE(same_bits(listed.rows, searched.rows));
   // The rule the steppers follow: a large particle past 0.45 of the skin
-  // asks for a rebuild; a small one does not (its own lists' rule does).
+  // asks for both parts to be rebuilt; a rebuild of the small lists (their
+  // drift, a new order) for the large-small part only.
   LargeParallel pool(built_large, small.position.size(), physics);
-  EXPECT_EQ(pool.list_use(false, false, built_large), Use::none);
-  EXPECT_EQ(pool.list_use(true, false, built_large), Use::rebuild) << "nothing built yet";
+  EXPECT_EQ(pool.list_use(false, false, built_large), Uses{});
+  EXPECT_EQ(pool.list_use(true, false, built_large), (Uses{Use::rebuild, Use::rebuild})) << "nothing built yet";
   std::vector<hs_contact> rows(built_large.contacts.size());
-  pool.collide_without_small(built_large, rows, {}, BodyContacts{}, Use::rebuild);
-  EXPECT_EQ(pool.list_use(true, false, large), Use::rebuild) << "half built (the large-small part is missing)";
+  pool.collide_without_small(built_large, rows, {}, BodyContacts{}, {Use::rebuild, Use::rebuild});
+  EXPECT_EQ(pool.list_use(true, false, large), (Uses{Use::keep, Use::rebuild}))
+      << "half built (the large-small part is missing)";
   CellGrid cells;
   build_grid_reference(grid, built_small.position, built_small.id, cells);
   pool.collide_with_small(built_large, view_of(built_small, cells));
-  EXPECT_EQ(pool.list_use(true, false, large), Use::keep);
-  EXPECT_EQ(pool.list_use(true, true, large), Use::rebuild);
+  EXPECT_EQ(pool.list_use(true, false, large), (Uses{Use::keep, Use::keep}));
+  EXPECT_EQ(pool.list_use(true, true, large), (Uses{Use::keep, Use::none})) << "a list that would live one step";
   LargeState outgrown = large;
   outgrown.position[3] = {built_large.position[3].x + 0.46f * skin, built_large.position[3].y};
-  EXPECT_EQ(pool.list_use(true, false, outgrown), Use::rebuild);
+  EXPECT_EQ(pool.list_use(true, false, outgrown), (Uses{Use::rebuild, Use::rebuild}));
+  // The large-small part alone, rebuilt later from moved large particles:
+  // each part measures the drift from its own build.
+  pool.collide_without_small(large, rows, {}, BodyContacts{}, {Use::keep, Use::rebuild});
+  pool.collide_with_small(large, view_of(built_small, cells));
+  LargeState past_first = large;
+  past_first.position[3] = {built_large.position[3].x + 0.46f * skin, built_large.position[3].y};
+  const bool past_second = hs_list_outgrown(past_first.position[3], large.position[3],
+                                            0.45f * skin * 0.45f * skin) != 0;
+  EXPECT_EQ(pool.list_use(true, false, past_first).large, Use::rebuild);
+  EXPECT_EQ(pool.list_use(true, false, past_first).small, past_second ? Use::rebuild : Use::keep);
+  EXPECT_EQ(pool.list_builds(), 2);
   pool.forget_lists();
-  EXPECT_EQ(pool.list_use(true, false, large), Use::rebuild);
-  EXPECT_EQ(pool.list_builds(), 1);
+  EXPECT_EQ(pool.list_use(true, false, large), (Uses{Use::rebuild, Use::rebuild}));
+  // Small lists rebuilt in steps running (a new order every step, with
+  // sorting): the grid search serves the large-small part until they last
+  // a step again; the large-large part does not depend on them.
+  LargeParallel sorted(built_large, small.position.size(), physics);
+  const std::pair<bool, Uses> steps[] = {{true, {Use::rebuild, Use::rebuild}}, {true, {Use::keep, Use::none}},
+                                         {true, {Use::keep, Use::none}},       {false, {Use::keep, Use::rebuild}},
+                                         {false, {Use::keep, Use::keep}},      {true, {Use::keep, Use::rebuild}},
+                                         {true, {Use::keep, Use::none}}};
+  for (const auto& [small_rebuilt, expected_uses] : steps) {
+    const Uses uses = sorted.list_use(true, small_rebuilt, built_large);
+    EXPECT_EQ(uses, expected_uses) << "after " << sorted.list_builds() << " builds";
+    sorted.collide_without_small(built_large, rows, {}, BodyContacts{}, uses);
+    sorted.collide_with_small(built_large, view_of(built_small, cells));
+  }
 }
 
 // The cpu mode's gather (a cell-ordered copy, four-wide tests, walls four

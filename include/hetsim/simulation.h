@@ -125,9 +125,9 @@ class Simulation {
   // How many times this run's stepper built the grains' neighbour lists
   // (scene small.neighbour_skin; 0 in the reference mode, which has none).
   long long neighbour_list_builds() const;
-  // ... and the large particles' lists on the oneTBB pool (the cpu and
-  // hetero modes; 0 elsewhere): at least as often as the small ones, and
-  // also when a large particle outgrows them.
+  // ... and the steps that rebuilt the large particles' lists on the oneTBB
+  // pool (the cpu and hetero modes; 0 elsewhere): with the small ones, and
+  // when a large particle outgrows them.
   long long large_list_builds() const;
 
  private:
