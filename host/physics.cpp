@@ -337,11 +337,8 @@ hs_small_params small_params(const PhysicsParams& physics, const hs_grid& grid, 
   p.count = count;
   p.wall_count = wall_count;
   if (physics.neighbour_skin > 0.0f) {
-    // A pair can close by the two particles' moves: each may move 0.45 of
-    // the skin (not 0.5: a margin far above rounding) before a rebuild.
     p.list_reach = 2.0f * physics.small_radius + physics.neighbour_skin;
-    const float drift = 0.45f * physics.neighbour_skin;
-    p.list_drift2 = drift * drift;
+    p.list_drift2 = neighbour_list_drift2(physics);
   }
   return p;
 }

@@ -90,4 +90,12 @@ hs_grid make_small_grid(const Scene& scene, long long max_cells = 1ll << 28);
 hs_small_params small_params(const PhysicsParams& physics, const hs_grid& grid, int count,
                              int wall_count);
 
+// The square of how far a particle may move from where the neighbour lists
+// were built before they must be rebuilt: 0.45 of the skin (not 0.5, a
+// margin far above rounding), so a pair closes by at most 0.9 skins.
+inline float neighbour_list_drift2(const PhysicsParams& physics) {
+  const float drift = 0.45f * physics.neighbour_skin;
+  return drift * drift;
+}
+
 }  // namespace hetsim

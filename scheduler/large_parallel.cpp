@@ -26,13 +26,12 @@ LargeParallel::ListUse LargeParallel::ListPart::use(const LargeState& large, flo
 LargeParallel::ListUses LargeParallel::list_use(bool small_listed, bool small_lists_rebuilt,
                                                 const LargeState& large) const {
   if (!small_listed) return {};
-  const float drift = 0.45f * physics_.neighbour_skin;
+  const float drift2 = neighbour_list_drift2(physics_);
+  if (!small_lists_rebuilt) return {large_part_.use(large, drift2), small_part_.use(large, drift2)};
   // Where the small lists live one step at a time (a new order every step,
   // with Z-order sorting), a large-small list would too: it costs more than
   // the search it replaces, so the search serves until they last again.
-  const bool one_step_lives = small_part_fresh_ || small_part_skipped_;
-  return {large_part_.use(large, drift * drift),
-          small_lists_rebuilt ? (one_step_lives ? ListUse::none : ListUse::rebuild) : small_part_.use(large, drift * drift)};
+  return {large_part_.use(large, drift2), small_part_kept_ ? ListUse::rebuild : ListUse::none};
 }
 
 void LargeParallel::collide_without_small(const LargeState& large, std::vector<hs_contact>& next_contacts,
@@ -74,11 +73,11 @@ void LargeParallel::collide_without_small(const LargeState& large, std::vector<h
     small_part_.built = false;  // until collide_with_small() is through
     small_part_.origin = large.position;
     small_lists_.resize(large.position.size());
+    small_part_kept_ = false;
   } else if (lists.small == ListUse::keep) {
-    small_part_fresh_ = small_part_skipped_ = false;
+    small_part_kept_ = true;
   } else if (lists.large != ListUse::none) {  // listed, but the search serves
-    small_part_.built = small_part_fresh_ = false;
-    small_part_skipped_ = true;
+    small_part_.built = small_part_kept_ = false;
   }
   if (use == ListUse::rebuild || lists.small == ListUse::rebuild) ++list_builds_;
 }
@@ -109,10 +108,7 @@ void LargeParallel::collide_with_small(const LargeState& large, const SmallGridV
       }
     }
   }, "large-small collision");
-  if (lists_.small == ListUse::rebuild) {
-    small_part_.built = small_part_fresh_ = true;
-    small_part_skipped_ = false;
-  }
+  if (lists_.small == ListUse::rebuild) small_part_.built = true;
 }
 
 void LargeParallel::merge(std::span<hs_float2> external_force, std::span<float> external_torque) {

@@ -20,11 +20,11 @@
 // where the small particles are not listed, would: the cpu mode tracks
 // their drift alone), since it holds small slots and a small particle's
 // drift is bounded within one of those lists' lives only; where those live
-// one step at a time (sorting), the grid search serves that part instead. A small particle
-// has then moved at most 0.9 of the skin since (0.45 either side of its own
-// lists' origin) and a large one 0.45, so no pair that touches can be
-// missing. The listed sums keep the grid path's terms and order: the same
-// bits.
+// one step at a time (sorting), the grid search serves that part instead.
+// A small particle has then moved at most 0.9 of the skin since (0.45
+// either side of its own lists' origin) and a large one 0.45, so no pair
+// that touches can be missing. The listed sums keep the grid path's terms
+// and order: the same bits.
 #pragma once
 
 #include <cstdint>
@@ -60,7 +60,10 @@ class LargeParallel {
   using ListUses = PoolListUses;
   ListUses list_use(bool small_listed, bool small_lists_rebuilt, const LargeState& large) const;
   // After an upload of other particles: the lists serve nothing.
-  void forget_lists() { large_part_.built = small_part_.built = small_part_fresh_ = small_part_skipped_ = false; }
+  void forget_lists() {
+    large_part_.built = small_part_.built = false;
+    small_part_kept_ = true;
+  }
   // Steps that rebuilt either part.
   long long list_builds() const { return list_builds_; }
 
@@ -109,8 +112,9 @@ class LargeParallel {
   };
   ListUses lists_;                                       // this step's
   ListPart large_part_, small_part_;
-  bool small_part_fresh_ = false;    // the large-small part was rebuilt and not kept since
-  bool small_part_skipped_ = false;  // ... or the search served it since
+  // The large-small part was kept in the step after its last build or
+  // search, so the small lists lasted (true before any step).
+  bool small_part_kept_ = true;
   std::vector<std::vector<std::uint32_t>> large_lists_;  // per large particle: large indices, ascending
   std::vector<std::vector<std::uint32_t>> small_lists_;  // per large particle: small slots
   long long list_builds_ = 0;
