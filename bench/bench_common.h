@@ -60,9 +60,9 @@ inline Measurement measure(const Scene& scene, const SimulationOptions& options,
   for (int i = 0; i < warmup; ++i) sim.step();
   std::vector<double> ms;
   for (int i = 0; i < steps; ++i) {
-    const auto start = std::chrono::steady_clock::now();
+    const auto began = std::chrono::steady_clock::now();
     sim.step();
-    ms.push_back(ms_since(start));
+    ms.push_back(ms_since(began));
   }
   sim.particles();
   const Percentiles p = percentiles(ms);
