@@ -100,9 +100,13 @@ TEST(NeighbourLists, EveryModeMatchesTheReferenceAtEverySkin) {
         }
       }
       // A wider skin lasts longer; the thinnest is rebuilt every few steps.
-      if (skin < 1.0f) EXPECT_LT(builds_at_one_skin, builds_at_last_skin) << "skin " << skin;
+      if (skin < 1.0f) {
+        EXPECT_LT(builds_at_one_skin, builds_at_last_skin) << "skin " << skin;
+      }
       EXPECT_LE(builds_at_one_skin, builds_at_last_skin) << "skin " << skin;
-      if (skin < 0.01f) EXPECT_GE(builds_at_one_skin, 20);
+      if (skin < 0.01f) {
+        EXPECT_GE(builds_at_one_skin, 20);
+      }
       builds_at_last_skin = builds_at_one_skin;
       std::printf("seed %u, skin %.3f r: %lld builds in %d steps\n", seed, double(skin), builds_at_one_skin, kSteps);
     }

@@ -649,6 +649,32 @@ def summarise(prepared, samples, omitted, lammps_note):
     return rows
 
 
+def ratios(rows):
+    """Per size, LAMMPS's time over Hetsim's in each round (> 1: Hetsim ahead),
+    as the median of the per-round ratios (a busy moment hits both codes of a
+    round alike): best against best (each code's fastest configuration in
+    that round), and thread count against the same rank count."""
+    out = []
+    for size in dict.fromkeys(r["size"] for r in rows):
+        timed = {r["config"]: r["rounds_ms"] for r in rows if r["size"] == size and r.get("rounds_ms")}
+        hetsim = {c: v for c, v in timed.items() if c.startswith("hetsim")}
+        lammps = {c: v for c, v in timed.items() if c.startswith("lammps")}
+        if not hetsim or not lammps:
+            continue
+        rounds = min(len(v) for v in timed.values())
+        pairs = [("best against best", [min(v[k] for v in hetsim.values()) for k in range(rounds)],
+                  [min(v[k] for v in lammps.values()) for k in range(rounds)])]
+        for h, hv in hetsim.items():
+            threads = re.search(r"(\d+) threads?$", h)
+            for l, lv in lammps.items():
+                if threads and re.search(rf" {threads.group(1)} ranks?$", l):
+                    pairs.append((f"{l} against {h}", hv[:rounds], lv[:rounds]))
+        for name, hv, lv in pairs:
+            per_round = [b / a for a, b in zip(hv, lv)]
+            out.append({"size": size, "pair": name, "per_round": per_round, "median": statistics.median(per_round)})
+    return out
+
+
 def markdown(rows, checks, header):
     out = [header, "", "| N (small) | particles | configuration | ms/step | particle-steps/s | rounds (ms/step) |",
            "|---:|---:|---|---:|---:|---|"]
@@ -659,6 +685,13 @@ def markdown(rows, checks, header):
                        f"{r['particle_steps_per_s']:.3g} | {rounds} |")
         else:
             out.append(f"| {r['size']:,} | {r['particles']:,} | {r['config']} | – | – | {r['note']} |")
+    paired = ratios(rows)
+    if paired:
+        out += ["", "LAMMPS's ms/step over Hetsim's, round by round (> 1: Hetsim is ahead); the median of the rounds:",
+                "", "| N (small) | pair | median | rounds |", "|---:|---|---:|---|"]
+        for p in paired:
+            out.append(f"| {p['size']:,} | {p['pair']} | {p['median']:.2f} | "
+                       + ", ".join(f"{v:.2f}" for v in p["per_round"]) + " |")
     for w in checks:
         out += ["", work_table(w)]
     return "\n".join(out) + "\n"
@@ -739,7 +772,7 @@ def main(argv=None):
         if args.markdown:
             args.markdown.write_text(text)
         if args.json:
-            args.json.write_text(json.dumps({"rows": rows, "check_work": checks}, indent=1) + "\n")
+            args.json.write_text(json.dumps({"rows": rows, "ratios": ratios(rows), "check_work": checks}, indent=1) + "\n")
     except (RuntimeError, ValueError) as e:
         print(f"peer: error: {e}", file=sys.stderr)
         return 1

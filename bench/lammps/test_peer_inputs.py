@@ -4,7 +4,7 @@ without LAMMPS. A dry run on the 1,000-disk wave machine, then checks that the
 data file holds Hetsim's disks (count, positions, diameters) with Hetsim's
 areal masses, and that the input carries Hetsim's dt and the mapped law
 (Kt = 2/7 Kn, gammat = gamman / 2, the scene's mu). Then the tank-frame
-transform against its inverse.
+transform against its inverse, and the per-round ratios of the tables.
 
 usage: test_peer_inputs.py --hetsim build/hetsim --bench-suite build/bench_suite"""
 import argparse
@@ -93,7 +93,34 @@ def main():
                                vx=c * vx_t - s * vy_t, vy=s * vx_t + c * vy_t, omega=moved.omega + rate)
     for name in ("x", "y", "vx", "vy", "omega"):
         check(abs(getattr(back, name) - getattr(disk, name)) < 1e-12, f"tank frame: {name} does not come back")
-    print("peer.py's LAMMPS inputs: Hetsim's disks, masses, dt and law")
+
+    # The ratios are per round: a round where the machine was slow for both
+    # codes weighs like any other, and best against best takes each code's
+    # fastest configuration of that round.
+    rows = [{"size": 10, "config": "hetsim cpu 1 thread", "rounds_ms": [2.0, 4.0, 2.0]},
+            {"size": 10, "config": "hetsim cpu 2 threads", "rounds_ms": [1.0, 3.0, 1.5]},
+            {"size": 10, "config": "hetsim hetero", "rounds_ms": [5.0, 2.0, 5.0]},
+            {"size": 10, "config": "lammps multi 1 rank", "rounds_ms": [3.0, 8.0, 3.0]},
+            {"size": 10, "config": "lammps multi 2 ranks", "rounds_ms": [2.0, 6.0, 1.5]},
+            {"size": 20, "config": "hetsim cpu 2 threads", "rounds_ms": [1.0]},
+            {"size": 20, "config": "lammps multi 2 ranks", "rounds_ms": []}]  # LAMMPS not run: no ratio
+    for r in rows:  # the fields summarise() adds
+        r["particles"] = r["size"]
+        if r["rounds_ms"]:
+            r["ms_per_step"] = sorted(r["rounds_ms"])[len(r["rounds_ms"]) // 2]
+            r["particle_steps_per_s"] = r["size"] / (r["ms_per_step"] * 1e-3)
+        else:
+            r["note"] = "not run"
+    got = {(r["size"], r["pair"]): r for r in peer.ratios(rows)}
+    check(sorted(got) == [(10, "best against best"), (10, "lammps multi 1 rank against hetsim cpu 1 thread"),
+                          (10, "lammps multi 2 ranks against hetsim cpu 2 threads")], f"ratio pairs {sorted(got)}")
+    best = got[(10, "best against best")]
+    check(best["per_round"] == [2.0, 3.0, 1.0] and best["median"] == 2.0, f"best against best {best}")
+    check(got[(10, "lammps multi 1 rank against hetsim cpu 1 thread")]["per_round"] == [1.5, 2.0, 1.5],
+          "1 rank against 1 thread")
+    check("| 10 | best against best | 2.00 | 2.00, 3.00, 1.00 |" in peer.markdown(rows, [], "header"),
+          "the ratio table is not in the Markdown")
+    print("peer.py's LAMMPS inputs: Hetsim's disks, masses, dt and law; its per-round ratios")
     return 0
 
 
