@@ -231,6 +231,20 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid
   return sum;
 }
 
+// Slots in cell order visit the contact tables' rows (kept in slot order)
+// out of order, and a row's first load would wait on the cache: the row
+// kRowPrefetch slots ahead is asked for early (a hint: no result changes).
+constexpr std::size_t kRowPrefetch = 32;
+void prefetch_rows(unsigned int i, const hs_contact* old_table, hs_contact* new_table) {
+  constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact);
+  const char* old_row = reinterpret_cast<const char*>(old_table + std::size_t(i) * HS_SMALL_CONTACTS);
+  const char* new_row = reinterpret_cast<const char*>(new_table + std::size_t(i) * HS_SMALL_CONTACTS);
+  for (std::size_t offset = 0; offset < kRowBytes; offset += 64) {
+    __builtin_prefetch(old_row + offset, 0);
+    __builtin_prefetch(new_row + offset, 1);
+  }
+}
+
 // The failure of particle `id`'s contact row: HS_STEP_CONTACTS_FULL where it
 // overflowed.
 unsigned int row_failure(const hs_disk_sum& sum, std::int32_t id) {
@@ -282,12 +296,16 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
   // the copy, and its cell is the one the build found from the same position.
   const WallLines lines(walls);
   const hs_grid& g = grid.grid;
-  const auto failure_of = [&](const hs_disk_sum& sum, std::size_t i) { return row_failure(sum, small.id[i]); };
   const auto min = [](unsigned int a, unsigned int b) { return std::min(a, b); };
   unsigned int failure = parallel::reduce(
       0, grid.cell_particles.size(), kGrain, HS_NO_FAILURE,
       [&](std::size_t lo, std::size_t hi, unsigned int seen) {
+        const auto prefetch = [&](std::size_t s) {
+          prefetch_rows(grid.cell_particles[s], small.contacts.data(), next_contacts.data());
+        };
+        for (std::size_t s = lo; s != std::min(hi, lo + kRowPrefetch); ++s) prefetch(s);
         for (std::size_t s = lo; s != hi; ++s) {
+          if (s + kRowPrefetch < hi) prefetch(s + kRowPrefetch);
           const int cx = hs_cell_coord(copy.x[s], g.origin_x, g.inv_cell_size, g.nx);
           const int cy = hs_cell_coord(copy.y[s], g.origin_y, g.inv_cell_size, g.ny);
           const unsigned int i = grid.cell_particles[s];
@@ -295,7 +313,7 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
                                                      small.contacts.data(), next_contacts.data());
           out.force[i] = sum.force;
           out.torque[i] = sum.torque;
-          seen = std::min(seen, failure_of(sum, i));
+          seen = std::min(seen, row_failure(sum, copy.id[s]));  // the copy's id: no scattered load
         }
         return seen;
       },
@@ -311,7 +329,7 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
             walls.data(), params, small.contacts.data(), next_contacts.data());
         out.force[i] = sum.force;
         out.torque[i] = sum.torque;
-        failure = std::min(failure, failure_of(sum, i));
+        failure = std::min(failure, row_failure(sum, small.id[i]));
       }
   return std::min(failure, body_forces_parallel(small, next_contacts, grid, bodies, params, out));
 }
