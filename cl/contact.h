@@ -218,6 +218,14 @@ HS_FN int hs_touching(hs_float2 d, float reach) {
   return dist2 < reach * reach && dist2 != 0.0f;
 }
 
+/* Whether two centres d apart are within a reach whose square is reach2,
+ * coincident ones included: what a neighbour list keeps, a pair that may
+ * touch before the next rebuild (hs_touching leaves two disks on one
+ * centre out until they part). */
+HS_FN int hs_within(hs_float2 d, float reach2) {
+  return d.x * d.x + d.y * d.y < reach2;
+}
+
 /* Damping coefficient of a pair: c = 2 zeta sqrt(k m_eff) + offset, from
  * two_zeta_sqrt_k = 2 zeta sqrt(k), the inverse masses (0 for a wall) and the
  * time-step calibration offset (docs/physics.md), so that a binary collision

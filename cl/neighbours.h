@@ -75,7 +75,7 @@ HS_FN void hs_build_small_list(int i, HS_GLOBAL const hs_float2* position, HS_GL
       unsigned int j = cell_particles[s];
       if ((int)j == i) continue;
       hs_float2 d = position[j] - xi;
-      if (!(d.x * d.x + d.y * d.y < reach2)) continue;
+      if (!hs_within(d, reach2)) continue;
       if (n == HS_LIST_WIDTH) {
         list_count[i] = HS_LIST_UNUSABLE;
         return;

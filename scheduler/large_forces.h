@@ -35,10 +35,9 @@ struct ScanRowFourWide {
   }
 };
 
-// Whether two centres d apart are within `reach`, coincident ones included:
-// a list keeps a pair that does not touch yet, and two disks on the same
-// centre touch once they part (hs_touching leaves them out meanwhile).
-inline bool within(hs_float2 d, float reach) { return d.x * d.x + d.y * d.y < reach * reach; }
+// Whether two centres d apart are within `reach` (hs_within: coincident
+// ones included, as the small lists keep them).
+inline bool within(hs_float2 d, float reach) { return hs_within(d, reach * reach) != 0; }
 
 // Large particle i's list: the small particles within its reach plus
 // `margin` now, in slot order (the grid's order; a list's order does not
