@@ -35,10 +35,6 @@ struct ScanRowFourWide {
   }
 };
 
-// Whether two centres d apart are within `reach` (hs_within: coincident
-// ones included, as the small lists keep them).
-inline bool within(hs_float2 d, float reach) { return hs_within(d, reach * reach) != 0; }
-
 // Large particle i's list: the small particles within its reach plus
 // `margin` now, in slot order (the grid's order; a list's order does not
 // matter to its sums).
@@ -52,7 +48,7 @@ inline void build_large_small_list(std::size_t i, const LargeState& large, const
                             float row_reach, auto&&) {
     for (unsigned int s = begin; s < end; ++s) {
       const unsigned int j = view.cell_particles[s];
-      if (within(view.position[j] - centre, row_reach)) list.push_back(j);
+      if (hs_within(view.position[j] - centre, row_reach * row_reach)) list.push_back(j);
     }
   };
   scan_cells_under(small, cells_under(small.grid, xi, reach), xi, reach, scan_row, 0);

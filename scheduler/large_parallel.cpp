@@ -56,9 +56,10 @@ void LargeParallel::collide_without_small(const LargeState& large, std::vector<h
           broadphase_.candidates(i, large.position, others, skin);
           std::vector<std::uint32_t>& list = large_lists_[i];
           list.clear();
-          for (const std::uint32_t j : others)
-            if (within(large.position[j] - large.position[i], large.radius[i] + large.radius[j] + skin))
-              list.push_back(j);
+          for (const std::uint32_t j : others) {
+            const float reach = large.radius[i] + large.radius[j] + skin;
+            if (hs_within(large.position[j] - large.position[i], reach * reach)) list.push_back(j);
+          }
         } else if (use == ListUse::none) {
           broadphase_.candidates(i, large.position, others);
         }

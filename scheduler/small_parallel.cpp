@@ -236,10 +236,10 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid
 // kRowPrefetch slots ahead is asked for early (a hint: no result changes).
 constexpr std::size_t kRowPrefetch = 32;
 void prefetch_rows(unsigned int i, const hs_contact* old_table, hs_contact* new_table) {
-  constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact);
+  constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact), kCacheLine = 64;
   const char* old_row = reinterpret_cast<const char*>(old_table + std::size_t(i) * HS_SMALL_CONTACTS);
   const char* new_row = reinterpret_cast<const char*>(new_table + std::size_t(i) * HS_SMALL_CONTACTS);
-  for (std::size_t offset = 0; offset < kRowBytes; offset += 64) {
+  for (std::size_t offset = 0; offset < kRowBytes; offset += kCacheLine) {
     __builtin_prefetch(old_row + offset, 0);
     __builtin_prefetch(new_row + offset, 1);
   }
