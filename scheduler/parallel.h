@@ -5,18 +5,22 @@
 //     since the distribution's libtbb is not instrumented.
 // Every body depends only on its own range, and reductions combine in a
 // fixed order, so results never depend on the back end or thread count.
+// The small particles' phases split their range into owned chunks
+// (reduce_owned, for_owned), so that a thread keeps the same particles from
+// one phase to the next.
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <cstddef>
+#include <memory>
 #include <utility>
+#include <vector>
 
 #include "host/trace.h"
 
 #ifdef HETSIM_PARALLEL_STD_THREADS
-#include <atomic>
 #include <thread>
-#include <vector>
 #else
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
@@ -24,9 +28,81 @@
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_invoke.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/partitioner.h>
 #endif
 
 namespace hetsim::parallel {
+
+// [begin, end) in chunks owned by participants (threads): participant t
+// owns the t-th run of chunks. Each takes its own chunks in order, then
+// the others' from their far ends. So a phase split this way touches the
+// same part of the arrays on the same thread as every other phase split
+// this way over the same range, whatever the load: on a machine whose cores
+// are far apart, a line that another core wrote costs several times one in
+// the core's own cache (docs/performance.md, "Owned chunks").
+class OwnedChunks {
+ public:
+  static constexpr std::size_t kPerParticipant = 32;
+  OwnedChunks(std::size_t begin, std::size_t end, std::size_t grain, std::size_t participants)
+      : begin_(begin), size_(end - begin), participants_(std::max<std::size_t>(1, participants)) {
+    const std::size_t chunks = std::max<std::size_t>(1, size_ / std::max<std::size_t>(1, grain));
+    per_ = std::max<std::size_t>(1, std::min(kPerParticipant, chunks / participants_));
+    runs_ = std::make_unique<Run[]>(participants_);
+  }
+  std::size_t participants() const { return participants_; }
+  // Runs visit(lo, hi) for every chunk that participant `me` claims.
+  template <class Visit>
+  void take(std::size_t me, Visit&& visit) {
+    me %= participants_;
+    for (std::size_t k = 0; k != per_; ++k) claim(me, k, visit);
+    for (std::size_t other = 1; other != participants_; ++other)
+      for (std::size_t k = per_; k-- != 0;) claim((me + other) % participants_, k, visit);
+  }
+
+ private:
+  // A participant's claims on a cache line of their own: the owner's claims
+  // stay in its core, and only a thief's reach another.
+  struct alignas(64) Run {
+    std::atomic<bool> claimed[kPerParticipant] = {};
+  };
+  template <class Visit>
+  void claim(std::size_t owner, std::size_t k, Visit& visit) {
+    if (runs_[owner].claimed[k].exchange(true, std::memory_order_relaxed)) return;
+    const std::size_t chunks = participants_ * per_, c = owner * per_ + k;
+    visit(begin_ + size_ * c / chunks, begin_ + size_ * (c + 1) / chunks);
+  }
+  std::size_t begin_, size_, participants_, per_ = 1;
+  std::unique_ptr<Run[]> runs_;
+};
+
+// Each participant's running value of a reduce over OwnedChunks, a cache
+// line apart (and never a packed vector<bool>).
+template <class T>
+class OwnedShares {
+ public:
+  OwnedShares(const OwnedChunks& chunks, T identity) : shares_(chunks.participants(), Share{identity}) {}
+  // Participant me's chunks, each one span: value = body(lo, hi, value).
+  template <class F>
+  void take(OwnedChunks& chunks, std::size_t me, F& body, const char* span) {
+    me %= shares_.size();
+    chunks.take(me, [&](std::size_t lo, std::size_t hi) {
+      ScopedSpan s(span ? span : "parallel work", SpanKind::cpu);
+      shares_[me].value = body(lo, hi, shares_[me].value);
+    });
+  }
+  // The participants' values combined in participant order.
+  template <class C>
+  T combined(T identity, C& combine) const {
+    for (const Share& s : shares_) identity = combine(identity, s.value);
+    return identity;
+  }
+
+ private:
+  struct alignas(64) Share {
+    T value;
+  };
+  std::vector<Share> shares_;
+};
 
 #ifdef HETSIM_PARALLEL_STD_THREADS
 
@@ -65,6 +141,21 @@ void invoke(A&& a, B&& b) {
   std::thread other([&] { a(); });
   b();
   other.join();
+}
+
+// reduce over OwnedChunks: thread t of the call is participant t.
+template <class T, class F, class C>
+T reduce_owned(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine,
+               const char* span = nullptr) {
+  if (end <= begin) return identity;
+  OwnedChunks chunks(begin, end, grain, std::size_t(std::max(1, std_thread_count().load())));
+  OwnedShares<T> shares(chunks, identity);
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < chunks.participants(); ++t)
+    pool.emplace_back([&, t] { shares.take(chunks, t, body, span); });
+  shares.take(chunks, 0, body, span);
+  for (std::thread& t : pool) t.join();
+  return shares.combined(identity, combine);
 }
 
 template <class T, class F, class C>
@@ -126,6 +217,26 @@ T reduce(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& 
       combine);
 }
 
+// reduce over OwnedChunks: the arena's thread in slot t is participant t.
+// One task per participant, each claiming for the thread that runs it, so
+// a thread that arrives late (busy in another branch of an invoke) finds
+// its chunks taken and helps with what is left.
+template <class T, class F, class C>
+T reduce_owned(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine,
+               const char* span = nullptr) {
+  if (end <= begin) return identity;
+  OwnedChunks chunks(begin, end, grain, std::size_t(tbb::this_task_arena::max_concurrency()));
+  OwnedShares<T> shares(chunks, identity);
+  tbb::parallel_for(
+      std::size_t(0), chunks.participants(),
+      [&](std::size_t) {
+        const int slot = tbb::this_task_arena::current_thread_index();
+        shares.take(chunks, slot < 0 ? 0 : std::size_t(slot), body, span);
+      },
+      tbb::static_partitioner());
+  return shares.combined(identity, combine);
+}
+
 // The pool the phases run on, capped at `threads` (0: all cores); a
 // Simulation's work enters it through execute().
 class WorkerPool {
@@ -145,5 +256,17 @@ class WorkerPool {
 };
 
 #endif
+
+// body(lo, hi) over OwnedChunks.
+template <class F>
+void for_owned(std::size_t begin, std::size_t end, std::size_t grain, F&& body, const char* span = nullptr) {
+  reduce_owned(
+      begin, end, grain, 0,
+      [&](std::size_t lo, std::size_t hi, int) {
+        body(lo, hi);
+        return 0;
+      },
+      [](int, int) { return 0; }, span);
+}
 
 }  // namespace hetsim::parallel

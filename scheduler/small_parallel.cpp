@@ -12,12 +12,12 @@
 
 namespace hetsim {
 namespace {
-constexpr std::size_t kGrain = 1024;  // particles per task
+constexpr std::size_t kGrain = 256;  // the fewest particles in an owned chunk
 }
 
 CellSurvey survey_cells(const hs_grid& grid, std::span<const hs_float2> position, std::vector<int>& cell_of) {
   cell_of.resize(position.size());
-  return parallel::reduce(
+  return parallel::reduce_owned(
       0, position.size(), kGrain, CellSurvey{},
       [&](std::size_t lo, std::size_t hi, CellSurvey seen) {
         for (std::size_t i = lo; i != hi; ++i) seen.add(cell_of[i] = hs_cell_index(grid, position[i]));
@@ -275,7 +275,8 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellO
     std::fill(v->begin() + std::ptrdiff_t(n), v->end(), 0.0f);  // padding for the last vector load
   }
   copy.id.resize(n);
-  parallel::for_range(0, n, 4 * kGrain, [&](std::size_t lo, std::size_t hi) {
+  // The chunk's loop is compiled on its own (noinline), as in the gather below.
+  parallel::for_owned(0, n, kGrain, [&](std::size_t lo, std::size_t hi) __attribute__((noinline)) {
     for (std::size_t s = lo; s != hi; ++s) {
       const unsigned int i = grid.cell_particles[s];
       copy.x[s] = small.position[i].x;
@@ -297,9 +298,11 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
   const WallLines lines(walls);
   const hs_grid& g = grid.grid;
   const auto min = [](unsigned int a, unsigned int b) { return std::min(a, b); };
-  unsigned int failure = parallel::reduce(
+  // The chunk's loop is compiled apart from the owned chunks' scheduling
+  // (noinline): inlined into it, the phase was 2 % slower on one thread.
+  unsigned int failure = parallel::reduce_owned(
       0, grid.cell_particles.size(), kGrain, HS_NO_FAILURE,
-      [&](std::size_t lo, std::size_t hi, unsigned int seen) {
+      [&](std::size_t lo, std::size_t hi, unsigned int seen) __attribute__((noinline)) {
         const auto prefetch = [&](std::size_t s) {
           prefetch_rows(grid.cell_particles[s], small.contacts.data(), next_contacts.data());
         };
@@ -340,7 +343,7 @@ void build_small_lists_parallel(const SmallState& small, const CellGrid& grid, c
   lists.entries.resize(n * HS_LIST_WIDTH);
   lists.count.resize(n);
   lists.origin.resize(n);
-  parallel::for_range(0, n, kGrain, [&](std::size_t lo, std::size_t hi) {
+  parallel::for_owned(0, n, kGrain, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t i = lo; i != hi; ++i)
       hs_build_small_list(int(i), small.position.data(), grid.cell_of.data(), grid.cell_start.data(),
                           grid.cell_count.data(), grid.cell_particles.data(), params, lists.entries.data(),
@@ -354,7 +357,7 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
                                           std::span<const hs_wall> walls, const BodyContacts& bodies,
                                           const hs_small_params& params, Loads& out) {
   out.resize(small.position.size());
-  const unsigned int failure = parallel::reduce(
+  const unsigned int failure = parallel::reduce_owned(
       0, small.position.size(), kGrain, HS_NO_FAILURE,
       [&](std::size_t lo, std::size_t hi, unsigned int seen) {
         for (std::size_t i = lo; i != hi; ++i) {
@@ -374,8 +377,8 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
 }
 
 bool lists_outgrown(std::span<const hs_float2> position, const SmallLists& lists, const hs_small_params& params) {
-  return parallel::reduce(
-      0, position.size(), 4 * kGrain, false,
+  return parallel::reduce_owned(
+      0, position.size(), kGrain, false,
       [&](std::size_t lo, std::size_t hi, bool seen) {
         for (std::size_t i = lo; i != hi && !seen; ++i)
           seen = hs_list_outgrown(position[i], lists.origin[i], params.list_drift2) != 0;
@@ -396,7 +399,7 @@ unsigned int integrate_small_parallel(const SmallState& current, const Loads& lo
   const SmallIntegration integration(current, load, external, physics, next);
   int* next_cell = next_cells ? next_cells->cell_of.data() : nullptr;
   const hs_grid g = grid ? *grid : hs_grid{};
-  const Outcome outcome = parallel::reduce(
+  const Outcome outcome = parallel::reduce_owned(
       0, current.position.size(), kGrain, Outcome{},
       [&](std::size_t lo, std::size_t hi, Outcome out) {
         out.failure = std::min(out.failure, integration.run(lo, hi));

@@ -5,8 +5,8 @@ include(GoogleTest)
 # pool and the control thread in every mode. With HETSIM_PARALLEL_STD_THREADS
 # they also build alone as race_tests, without the CLI, so the
 # ThreadSanitizer build compiles half the suite.
-set(HETSIM_RACE_TEST_SOURCES test_support.cpp test_modes.cpp test_zorder.cpp test_bodies.cpp test_fluid.cpp
-    test_fluid_device.cpp test_fluid_bodies.cpp)
+set(HETSIM_RACE_TEST_SOURCES test_support.cpp test_modes.cpp test_zorder.cpp test_parallel.cpp test_bodies.cpp
+    test_fluid.cpp test_fluid_device.cpp test_fluid_bodies.cpp)
 add_executable(hetsim_tests ${HETSIM_RACE_TEST_SOURCES}
   test_scene.cpp test_kernels.cpp test_pipeline.cpp test_physics.cpp test_run_errors.cpp
   test_cli.cpp test_cli_runner.cpp test_profile.cpp test_fluid_sph.cpp test_checkpoint.cpp test_grains.cpp)
@@ -38,7 +38,7 @@ set(HETSIM_TEST_ENV "POCL_CACHE_DIR=${PROJECT_BINARY_DIR}/pocl-cache")
 # each). Each suite is discovered once, under one filter, with the timeout
 # of its kind (seconds, several times what it takes here).
 set(HETSIM_UNIT_SUITES BadSceneText GoodScene LoadScene RepoScenes Table/BadScene Physics BlockTransitionSort
-    Broadphase ControlThread CpuGather CpuIntegration Merge Morton RadixSort SmallReorder Fluid FluidKernels
+    Broadphase ControlThread CpuGather CpuIntegration Merge Morton OwnedChunks RadixSort SmallReorder Fluid FluidKernels
     FluidDeterminism FluidCoupling FluidSph FluidBodies DurationHistogram OutputFile CheckpointFormat ContactLaw)
 set(HETSIM_CLI_SUITES Cli RunErrors Modes/RunErrors CheckpointCli)
 set(HETSIM_SLOW_TESTS Bodies.ALightBodyFloatsAndAHeavyOneSinks Bodies.ThePointerStirsAndADraggedParticleFollowsInEveryMode
