@@ -16,33 +16,56 @@
 
 namespace {
 
-// Pins the calling thread to `cpu` (one main() checked it may run on).
-void pin_to(int cpu) {
+// Pins the calling thread to `cpu`; false where the system refuses.
+bool pin_to(int cpu) {
   cpu_set_t set;
   CPU_ZERO(&set);
   CPU_SET(cpu, &set);
-  pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+  return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
 }
 
+// The line the two threads bounce, alone on its cache line.
+struct alignas(64) Turn {
+  std::atomic<int> value{0};
+};
+
 // Median ns of a round trip (one write seen by the other CPU and answered)
-// over `rounds` rounds of `trips` trips; both CPUs were checked pinnable.
+// over `rounds` rounds of `trips` trips; < 0 where a thread could not be
+// pinned (then nothing was timed).
 double round_trip_ns(int cpu_a, int cpu_b, int trips, int rounds) {
-  alignas(64) std::atomic<int> turn{0};
-  std::vector<double> per_round;
+  Turn turn;
+  std::atomic<bool> other_pinned{false}, other_ready{false};
   std::thread other([&] {
-    pin_to(cpu_b);
-    for (int k = 0; k < trips * rounds; ++k) {
-      while (turn.load(std::memory_order_acquire) != 1) {
+    other_pinned = pin_to(cpu_b);
+    other_ready = true;
+    if (!other_pinned) return;
+    for (int r = 0; r < rounds; ++r)
+      for (int k = 0; k < trips; ++k) {
+        while (turn.value.load(std::memory_order_acquire) != 1) {
+        }
+        turn.value.store(0, std::memory_order_release);
       }
-      turn.store(0, std::memory_order_release);
-    }
   });
-  pin_to(cpu_a);
+  while (!other_ready) {
+  }
+  if (!pin_to(cpu_a) || !other_pinned) {
+    if (other_pinned) {  // let the other thread finish its trips unanswered: answer them
+      for (int r = 0; r < rounds; ++r)
+        for (int k = 0; k < trips; ++k) {
+          turn.value.store(1, std::memory_order_release);
+          while (turn.value.load(std::memory_order_acquire) != 0) {
+          }
+        }
+    }
+    other.join();
+    return -1.0;
+  }
+  std::vector<double> per_round;
   for (int r = 0; r < rounds; ++r) {
     const auto start = std::chrono::steady_clock::now();
     for (int k = 0; k < trips; ++k) {
-      turn.store(1, std::memory_order_release);
-      while (turn.load(std::memory_order_acquire) != 0) {
+      turn.value.store(1, std::memory_order_release);
+      while (turn.value.load(std::memory_order_acquire) != 0) {
       }
     }
     per_round.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count() /
@@ -58,13 +81,13 @@ double round_trip_ns(int cpu_a, int cpu_b, int trips, int rounds) {
 int main(int argc, char** argv) {
   CLI::App app{"The round trip of a cache line between two CPUs (median ns)"};
   int cpu_a = 0, cpu_b = 1, trips = 20000, rounds = 9;
-  app.add_option("--cpus", cpu_a, "the first CPU (default 0)")->check(CLI::NonNegativeNumber);
+  app.add_option("--cpu", cpu_a, "the first CPU (default 0)")->check(CLI::NonNegativeNumber);
   app.add_option("--other", cpu_b, "the second CPU (default 1)")->check(CLI::NonNegativeNumber);
   app.add_option("--trips", trips, "round trips a round (default 20000)")->check(CLI::PositiveNumber);
   app.add_option("--rounds", rounds, "rounds; the median is printed (default 9)")->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   if (cpu_a == cpu_b) {
-    std::fprintf(stderr, "bench_core_latency: --cpus and --other are both %d; name two different CPUs\n", cpu_a);
+    std::fprintf(stderr, "bench_core_latency: --cpu and --other are both %d; name two different CPUs\n", cpu_a);
     return 2;
   }
   // A CPU this process may not run on (absent, or outside its affinity
@@ -78,10 +101,15 @@ int main(int argc, char** argv) {
   for (int cpu : {cpu_a, cpu_b})
     if (cpu >= CPU_SETSIZE || !CPU_ISSET(cpu, &allowed)) {
       std::fprintf(stderr, "bench_core_latency: CPU %d is not one this process may run on (it may use %d CPUs); "
-                   "choose --cpus and --other among them (nproc)\n", cpu, CPU_COUNT(&allowed));
+                   "choose --cpu and --other among them (nproc)\n", cpu, CPU_COUNT(&allowed));
       return 2;
     }
-  std::printf("CPU %d <-> CPU %d: round trip %.1f ns (median of %d rounds of %d)\n", cpu_a, cpu_b,
-              round_trip_ns(cpu_a, cpu_b, trips, rounds), rounds, trips);
+  const double ns = round_trip_ns(cpu_a, cpu_b, trips, rounds);
+  if (ns < 0) {
+    std::fprintf(stderr, "bench_core_latency: the system refused to pin a thread to CPU %d or %d; nothing was timed\n",
+                 cpu_a, cpu_b);
+    return 1;
+  }
+  std::printf("CPU %d <-> CPU %d: round trip %.1f ns (median of %d rounds of %d)\n", cpu_a, cpu_b, ns, rounds, trips);
   return 0;
 }

@@ -61,46 +61,61 @@ class OwnedChunks {
 
  private:
   // A participant's claims on a cache line of their own: the owner's claims
-  // stay in its core, and only a thief's reach another.
+  // stay in its core, and a thief reads before it writes another's line.
   struct alignas(64) Run {
     std::atomic<bool> claimed[kPerParticipant] = {};
   };
   template <class Visit>
   void claim(std::size_t owner, std::size_t k, Visit& visit) {
-    if (runs_[owner].claimed[k].exchange(true, std::memory_order_relaxed)) return;
-    const std::size_t chunks = participants_ * per_, c = owner * per_ + k;
-    visit(begin_ + size_ * c / chunks, begin_ + size_ * (c + 1) / chunks);
+    std::atomic<bool>& flag = runs_[owner].claimed[k];
+    if (flag.load(std::memory_order_relaxed) || flag.exchange(true, std::memory_order_relaxed)) return;
+    const std::size_t c = owner * per_ + k;
+    visit(bound(c), bound(c + 1));
+  }
+  // Where chunk c starts: the range in participants * per_ near-equal
+  // pieces, without a product that could overflow.
+  std::size_t bound(std::size_t c) const {
+    const std::size_t chunks = participants_ * per_, piece = size_ / chunks, extra = size_ % chunks;
+    return begin_ + piece * c + std::min(c, extra);
   }
   std::size_t begin_, size_, participants_, per_ = 1;
   std::unique_ptr<Run[]> runs_;
 };
 
-// Each participant's running value of a reduce over OwnedChunks, a cache
-// line apart (and never a packed vector<bool>).
+// Each participant's value of a reduce over OwnedChunks, a cache line apart
+// (and never a packed vector<bool>).
 template <class T>
 class OwnedShares {
  public:
-  OwnedShares(const OwnedChunks& chunks, T identity) : shares_(chunks.participants(), Share{identity}) {}
-  // Participant me's chunks, each one span: value = body(lo, hi, value).
-  template <class F>
-  void take(OwnedChunks& chunks, std::size_t me, F& body, const char* span) {
+  OwnedShares(const OwnedChunks& chunks, T identity)
+      : identity_(identity), shares_(chunks.participants(), Share{identity}) {}
+  // Participant me's chunks, each one span. Their value is gathered apart
+  // and combined into me's share at the end, so that a second task of the
+  // same thread (were a body ever to wait inside the pool and run one)
+  // could not overwrite it.
+  template <class F, class C>
+  void take(OwnedChunks& chunks, std::size_t me, F& body, C& combine, const char* span) {
     me %= shares_.size();
+    T value = identity_;
     chunks.take(me, [&](std::size_t lo, std::size_t hi) {
       ScopedSpan s(span ? span : "parallel work", SpanKind::cpu);
-      shares_[me].value = body(lo, hi, shares_[me].value);
+      value = body(lo, hi, value);
     });
+    shares_[me].value = combine(shares_[me].value, value);
   }
   // The participants' values combined in participant order.
   template <class C>
-  T combined(T identity, C& combine) const {
-    for (const Share& s : shares_) identity = combine(identity, s.value);
-    return identity;
+  T combined(C& combine) const {
+    T result = identity_;
+    for (const Share& s : shares_) result = combine(result, s.value);
+    return result;
   }
 
  private:
   struct alignas(64) Share {
     T value;
   };
+  T identity_;
   std::vector<Share> shares_;
 };
 
@@ -152,10 +167,10 @@ T reduce_owned(std::size_t begin, std::size_t end, std::size_t grain, T identity
   OwnedShares<T> shares(chunks, identity);
   std::vector<std::thread> pool;
   for (std::size_t t = 1; t < chunks.participants(); ++t)
-    pool.emplace_back([&, t] { shares.take(chunks, t, body, span); });
-  shares.take(chunks, 0, body, span);
+    pool.emplace_back([&, t] { shares.take(chunks, t, body, combine, span); });
+  shares.take(chunks, 0, body, combine, span);
   for (std::thread& t : pool) t.join();
-  return shares.combined(identity, combine);
+  return shares.combined(combine);
 }
 
 template <class T, class F, class C>
@@ -231,10 +246,10 @@ T reduce_owned(std::size_t begin, std::size_t end, std::size_t grain, T identity
       std::size_t(0), chunks.participants(),
       [&](std::size_t) {
         const int slot = tbb::this_task_arena::current_thread_index();
-        shares.take(chunks, slot < 0 ? 0 : std::size_t(slot), body, span);
+        shares.take(chunks, slot < 0 ? 0 : std::size_t(slot), body, combine, span);
       },
       tbb::static_partitioner());
-  return shares.combined(identity, combine);
+  return shares.combined(combine);
 }
 
 // The pool the phases run on, capped at `threads` (0: all cores); a

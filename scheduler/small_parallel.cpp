@@ -12,7 +12,7 @@
 
 namespace hetsim {
 namespace {
-constexpr std::size_t kGrain = 256;  // the fewest particles in an owned chunk
+constexpr std::size_t kGrain = 256;  // an owned chunk's particles, at least (where the range has them)
 }
 
 CellSurvey survey_cells(const hs_grid& grid, std::span<const hs_float2> position, std::vector<int>& cell_of) {

@@ -74,7 +74,7 @@ struct SmallIntegration {
 
   // Compiled on its own: inlined into the owned chunks' scheduling, the loop
   // ran 15 % slower on one thread (docs/performance.md, "Owned chunks").
-  [[gnu::noinline]] unsigned int run(std::size_t lo, std::size_t hi) const {
+  __attribute__((noinline)) unsigned int run(std::size_t lo, std::size_t hi) const {
     unsigned int failure = HS_NO_FAILURE;
     for (std::size_t i = lo; i != hi; ++i) {
       next_id[i] = id[i];

@@ -24,26 +24,37 @@ std::vector<Visit> claims(parallel::OwnedChunks& chunks, std::size_t me) {
   return seen;
 }
 
+// Whether `visits` tile [begin, end): sorted by start, each begins where the
+// last ended, none twice, and together they cover the range.
+::testing::AssertionResult tiles(std::vector<Visit> visits, std::size_t begin, std::size_t end) {
+  std::sort(visits.begin(), visits.end(),
+            [](const Visit& a, const Visit& b) { return a.lo < b.lo || (a.lo == b.lo && a.hi < b.hi); });
+  std::size_t at = begin;
+  for (const Visit& v : visits) {
+    if (v.lo != at || v.hi < v.lo)
+      return ::testing::AssertionFailure() << "a chunk [" << v.lo << ", " << v.hi << ") where one should start at " << at;
+    at = v.hi;
+  }
+  if (at != end) return ::testing::AssertionFailure() << "the chunks end at " << at << ", not " << end;
+  return ::testing::AssertionSuccess();
+}
+
 TEST(OwnedChunks, EveryIndexOnceWhoeverClaimsFirst) {
+  const std::size_t huge = std::size_t(1) << 62;  // bounds that a product size * chunk would overflow
   for (std::size_t participants : {1u, 2u, 3u, 4u})
-    for (std::size_t size : {0u, 1u, 5u, 1000u, 50001u})
+    for (std::size_t size : {std::size_t(0), std::size_t(1), std::size_t(5), std::size_t(1000), std::size_t(50001),
+                             huge})
       for (std::size_t grain : {1u, 1024u})
         for (bool reversed : {false, true}) {
           const std::size_t begin = 7;
           parallel::OwnedChunks chunks(begin, begin + size, grain, participants);
-          std::vector<int> hits(size, 0);
+          std::vector<Visit> all;
           for (std::size_t k = 0; k != participants; ++k) {
-            const std::size_t me = reversed ? participants - 1 - k : k;
-            for (const Visit& v : claims(chunks, me)) {
-              ASSERT_LE(begin, v.lo);
-              ASSERT_LE(v.lo, v.hi);
-              ASSERT_LE(v.hi, begin + size);
-              for (std::size_t i = v.lo; i != v.hi; ++i) ++hits[i - begin];
-            }
+            const std::vector<Visit> mine = claims(chunks, reversed ? participants - 1 - k : k);
+            all.insert(all.end(), mine.begin(), mine.end());
           }
-          // A participant that comes back finds nothing left.
-          EXPECT_TRUE(claims(chunks, 0).empty());
-          EXPECT_TRUE(std::all_of(hits.begin(), hits.end(), [](int h) { return h == 1; }))
+          EXPECT_TRUE(claims(chunks, 0).empty());  // a participant that comes back finds nothing left
+          EXPECT_TRUE(tiles(all, begin, begin + size))
               << participants << " participants, size " << size << ", grain " << grain;
         }
 }
@@ -57,17 +68,45 @@ TEST(OwnedChunks, AParticipantTakesItsOwnRunInOrderThenTheOthersFromTheirFarEnds
   for (std::size_t k = 0; k != 4; ++k) EXPECT_EQ(seen[4 + k].lo, 30 - 10 * k);  // then 0's, from the end
 }
 
-TEST(OwnedChunks, TheSameRangeSplitsTheSameWayInEveryPhase) {
-  // What keeps a thread on the same particles from phase to phase: two
-  // phases over one range give participant t the same run.
-  parallel::OwnedChunks first(0, 50500, 1024, 2), second(0, 50500, 1024, 2);
-  const std::vector<Visit> a = claims(first, 0), b = claims(second, 0);
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t k = 0; k != a.size() / 2; ++k) {  // its own run
-    EXPECT_EQ(a[k].lo, b[k].lo);
-    EXPECT_EQ(a[k].hi, b[k].hi);
+TEST(OwnedChunks, AParticipantThatArrivesLateStartsOnItsOwnRunAndHelpsFromTheFarEnd) {
+  // Participant 0 claims two of its chunks; then participant 1 arrives (its
+  // claims run inside 0's visit, as if on another thread at that moment).
+  parallel::OwnedChunks chunks(0, 80, 10, 2);
+  std::vector<Visit> first, second;
+  chunks.take(0, [&](std::size_t lo, std::size_t hi) {
+    first.push_back({lo, hi});
+    if (first.size() == 2) second = claims(chunks, 1);
+  });
+  ASSERT_EQ(first.size(), 2u);  // 1 took the rest
+  EXPECT_EQ(first[0].lo, 0u);
+  EXPECT_EQ(first[1].lo, 10u);
+  ASSERT_EQ(second.size(), 6u);
+  for (std::size_t k = 0; k != 4; ++k) EXPECT_EQ(second[k].lo, 40 + 10 * k);  // its own run first
+  EXPECT_EQ(second[4].lo, 30u);  // then 0's, from the far end
+  EXPECT_EQ(second[5].lo, 20u);
+  std::vector<Visit> all = first;
+  all.insert(all.end(), second.begin(), second.end());
+  EXPECT_TRUE(tiles(all, 0, 80));
+}
+
+TEST(OwnedChunks, AParticipantsOwnRunIsItsShareOfTheRange) {
+  // What keeps a thread on the same particles from phase to phase: its own
+  // run is the same part of the range in every phase over that range.
+  for (std::size_t participants : {1u, 2u, 3u, 4u}) {
+    const std::size_t size = 50500;
+    for (std::size_t t = 0; t != participants; ++t) {
+      parallel::OwnedChunks chunks(0, size, 256, participants);  // t the first to claim
+      std::vector<Visit> own = claims(chunks, t);
+      ASSERT_GE(own.size(), parallel::OwnedChunks::kPerParticipant);
+      own.resize(std::min<std::size_t>(own.size(), parallel::OwnedChunks::kPerParticipant));
+      const std::size_t lo = own.front().lo, hi = own.back().hi;
+      // Within one index a chunk: the remainder goes to the first chunks.
+      const double slack = double(participants * parallel::OwnedChunks::kPerParticipant);
+      EXPECT_NEAR(double(lo), double(size * t / participants), slack) << t << " of " << participants;
+      EXPECT_NEAR(double(hi), double(size * (t + 1) / participants), slack) << t << " of " << participants;
+      EXPECT_TRUE(tiles(own, lo, hi));
+    }
   }
-  EXPECT_EQ(a[a.size() / 2 - 1].hi, 50500u / 2);
 }
 
 TEST(OwnedChunks, ReductionsOnThePoolMatchTheSerialOnes) {
@@ -99,6 +138,20 @@ TEST(OwnedChunks, ReductionsOnThePoolMatchTheSerialOnes) {
         for (std::size_t i = lo; i != hi; ++i) ++writes[i];
       });
       EXPECT_TRUE(std::all_of(writes.begin(), writes.end(), [](int w) { return w == 1; })) << threads << " threads";
+      // As the phases use them: one in each branch of an invoke at once.
+      std::uint64_t left = 0, right = 0;
+      const auto sum_of = [&](std::size_t lo, std::size_t hi) {
+        return parallel::reduce_owned(
+            lo, hi, 256, std::uint64_t(0),
+            [&](std::size_t a, std::size_t b, std::uint64_t s) {
+              for (std::size_t i = a; i != b; ++i) s += values[i];
+              return s;
+            },
+            [](std::uint64_t a, std::uint64_t b) { return a + b; });
+      };
+      parallel::invoke([&] { left = sum_of(0, values.size() / 3); },
+                       [&] { right = sum_of(values.size() / 3, values.size()); });
+      EXPECT_EQ(left + right, serial_sum) << threads << " threads, in an invoke";
     });
   }
 }
