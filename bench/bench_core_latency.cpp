@@ -34,11 +34,15 @@ struct alignas(64) Turn {
 // pinned (then nothing was timed).
 double round_trip_ns(int cpu_a, int cpu_b, int trips, int rounds) {
   Turn turn;
+  enum Start { waiting, go, stop };
   std::atomic<bool> other_pinned{false}, other_ready{false};
+  std::atomic<int> start{waiting};
   std::thread other([&] {
     other_pinned = pin_to(cpu_b);
     other_ready = true;
-    if (!other_pinned) return;
+    while (start == waiting) {
+    }
+    if (start == stop) return;
     for (int r = 0; r < rounds; ++r)
       for (int k = 0; k < trips; ++k) {
         while (turn.value.load(std::memory_order_acquire) != 1) {
@@ -48,30 +52,21 @@ double round_trip_ns(int cpu_a, int cpu_b, int trips, int rounds) {
   });
   while (!other_ready) {
   }
-  if (!pin_to(cpu_a) || !other_pinned) {
-    if (other_pinned) {  // let the other thread finish its trips unanswered: answer them
-      for (int r = 0; r < rounds; ++r)
-        for (int k = 0; k < trips; ++k) {
-          turn.value.store(1, std::memory_order_release);
-          while (turn.value.load(std::memory_order_acquire) != 0) {
-          }
-        }
-    }
-    other.join();
-    return -1.0;
-  }
+  const bool pinned = pin_to(cpu_a) && other_pinned;
+  start = pinned ? go : stop;
   std::vector<double> per_round;
-  for (int r = 0; r < rounds; ++r) {
-    const auto start = std::chrono::steady_clock::now();
+  for (int r = 0; pinned && r < rounds; ++r) {
+    const auto began = std::chrono::steady_clock::now();
     for (int k = 0; k < trips; ++k) {
       turn.value.store(1, std::memory_order_release);
       while (turn.value.load(std::memory_order_acquire) != 0) {
       }
     }
-    per_round.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count() /
+    per_round.push_back(std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - began).count() /
                         trips);
   }
   other.join();
+  if (!pinned) return -1.0;
   std::sort(per_round.begin(), per_round.end());
   return per_round[per_round.size() / 2];
 }

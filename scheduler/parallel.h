@@ -158,18 +158,16 @@ void invoke(A&& a, B&& b) {
   other.join();
 }
 
-// reduce over OwnedChunks: thread t of the call is participant t.
+// reduce over OwnedChunks, a participant to each of run_chunks' chunks
+// (this back end starts its threads afresh on every call, so the ownership
+// keeps no cache warm here; it runs for the race check).
 template <class T, class F, class C>
 T reduce_owned(std::size_t begin, std::size_t end, std::size_t grain, T identity, F&& body, C&& combine,
                const char* span = nullptr) {
   if (end <= begin) return identity;
   OwnedChunks chunks(begin, end, grain, std::size_t(std::max(1, std_thread_count().load())));
   OwnedShares<T> shares(chunks, identity);
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < chunks.participants(); ++t)
-    pool.emplace_back([&, t] { shares.take(chunks, t, body, combine, span); });
-  shares.take(chunks, 0, body, combine, span);
-  for (std::thread& t : pool) t.join();
+  run_chunks(chunks.participants(), [&](std::size_t me) { shares.take(chunks, me, body, combine, span); });
   return shares.combined(combine);
 }
 
