@@ -2,6 +2,7 @@
 // (later sorting reorders slots); ids are the particles' indices in the scene.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -89,6 +90,21 @@ struct CellOrderedCopy {
   std::vector<float> x, y, vx, vy;
   std::vector<float> angular_velocity;
   std::vector<std::int32_t> id;
+  std::vector<int> cell;  // slot s's cell, as the grid build found it
+  // For each cell (x, y), the slots of cells x - 1 .. x + 1 of row y
+  // (clipped to the grid): one of the three runs a particle there searches.
+  // Only the rows a particle in the grid can search are held: first_run_row
+  // and on, rows -1 and ny included as empty runs (row_runs_of below).
+  struct SlotRange {
+    unsigned int begin, end;
+  };
+  std::vector<SlotRange> row_runs;
+  int first_run_row = 0;
+  // The run of row y - 1 for cell c = y * nx + x; those of rows y and y + 1
+  // follow at + nx and + 2 nx.
+  const SlotRange* row_runs_of(int c, int nx) const {
+    return row_runs.data() + (std::ptrdiff_t(c) - std::ptrdiff_t(first_run_row + 1) * nx);
+  }
 };
 
 // The rigid bodies as the particles see them during one step: their shapes,

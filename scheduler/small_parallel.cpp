@@ -170,30 +170,26 @@ unsigned int walls_maybe_touching(const WallLines& lines, std::size_t first, hs_
 }
 
 // hs_small_force for the particle in slot s of the cell-ordered copy, whose
-// cell is (cx, cy) and slot in the state `i`: the same candidates in the
-// same order, and the same function for each pair, writing the same row.
-// Candidates that cannot touch are skipped, as hs_small_force skips them.
-hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const CellGrid& grid, unsigned int s, unsigned int i,
-                               int cx, int cy, std::span<const hs_wall> walls, const WallLines& lines,
-                               const hs_small_params& p, const hs_contact* old_table, hs_contact* new_table) {
+// slot in the state is `i`: the same candidates in the same order, and the
+// same function for each pair, writing the same row. Candidates that cannot
+// touch are skipped, as hs_small_force skips them.
+hs_disk_sum gather_small_force(const CellOrderedCopy& copy, unsigned int s, unsigned int i,
+                               std::span<const hs_wall> walls, const WallLines& lines, const hs_small_params& p,
+                               const hs_contact* old_table, hs_contact* new_table) {
   const hs_float2 xi{copy.x[s], copy.y[s]};
   const hs_float2 vi{copy.vx[s], copy.vy[s]};
   const float wi = copy.angular_velocity[s];
   const float reach = p.radius + p.radius;
   const float reach2 = reach * reach;
   hs_disk_sum sum = hs_disk_sum_begin(old_table, new_table, int(i), HS_SMALL_CONTACTS);
-  const int x0 = cx > 0 ? cx - 1 : 0;
-  const int x1 = cx + 1 < p.grid.nx ? cx + 1 : p.grid.nx - 1;
-  // The three rows' runs; a row outside the grid is an empty run.
+  // The three rows' runs, from the copy's table (a row outside the grid is
+  // an empty run there).
+  const CellOrderedCopy::SlotRange* run = copy.row_runs_of(copy.cell[s], p.grid.nx);
   unsigned int begin[3], end[3];
   bool short_runs = true;  // every run fits one four-wide test
-  for (int r = 0; r < 3; ++r) {
-    const int y = cy - 1 + r;
-    begin[r] = end[r] = 0;
-    if (y < 0 || y >= p.grid.ny) continue;
-    const std::size_t row = std::size_t(y) * std::size_t(p.grid.nx);
-    begin[r] = grid.cell_start[row + std::size_t(x0)];
-    end[r] = grid.cell_start[row + std::size_t(x1)] + grid.cell_count[row + std::size_t(x1)];
+  for (int r = 0; r < 3; ++r, run += p.grid.nx) {
+    begin[r] = run->begin;
+    end[r] = run->end;
     short_runs = short_runs && end[r] - begin[r] <= kTestLanes;
   }
   const auto add_pair = [&](unsigned int j) {
@@ -268,6 +264,49 @@ unsigned int body_forces_parallel(const SmallState& small, std::vector<hs_contac
 
 }  // namespace
 
+namespace {
+
+// The copy's table of row runs (CellOrderedCopy::row_runs): each cell's
+// three-cell run in its row, over the rows a particle in the grid can
+// search. Computed once a cell, where the gather would find the run
+// particle by particle from six loads of cell_start and cell_count and the
+// clips at the grid's edges (40 % of its time; docs/performance.md, "The
+// row runs").
+void fill_row_runs(const CellGrid& grid, CellOrderedCopy& copy) {
+  const std::size_t nx = std::size_t(grid.grid.nx), ny = std::size_t(grid.grid.ny);
+  // The rows that hold particles: the build's window, or every row where the
+  // grid came without one (the reference build).
+  std::size_t first_row = 0, last_row = 0;
+  if (grid.window_first < grid.window_last) {
+    first_row = grid.window_first / nx;
+    last_row = grid.window_last / nx;
+  } else if (!grid.cell_particles.empty()) {
+    last_row = ny;
+  }
+  // One row more each side: rows -1 and ny, outside the grid, stay empty.
+  copy.first_run_row = int(first_row) - 1;
+  const std::size_t rows = last_row - first_row + 2;
+  copy.row_runs.resize(rows * nx);
+  parallel::for_range(0, rows, 16, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t k = lo; k != hi; ++k) {
+      CellOrderedCopy::SlotRange* out = copy.row_runs.data() + k * nx;
+      const std::ptrdiff_t y = std::ptrdiff_t(first_row + k) - 1;
+      if (y < 0 || y >= std::ptrdiff_t(ny)) {
+        std::fill(out, out + nx, CellOrderedCopy::SlotRange{0, 0});
+        continue;
+      }
+      const unsigned int* start = grid.cell_start.data() + std::size_t(y) * nx;
+      const unsigned int* count = grid.cell_count.data() + std::size_t(y) * nx;
+      for (std::size_t x = 0; x != nx; ++x) {
+        const std::size_t x0 = x > 0 ? x - 1 : 0, x1 = x + 1 < nx ? x + 1 : nx - 1;
+        out[x] = {start[x0], start[x1] + count[x1]};
+      }
+    }
+  }, "row runs");
+}
+
+}  // namespace
+
 void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy) {
   const std::size_t n = grid.cell_particles.size();
   for (std::vector<float>* v : {&copy.x, &copy.y, &copy.vx, &copy.vy, &copy.angular_velocity}) {
@@ -275,6 +314,8 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellO
     std::fill(v->begin() + std::ptrdiff_t(n), v->end(), 0.0f);  // padding for the last vector load
   }
   copy.id.resize(n);
+  copy.cell.resize(n);
+  fill_row_runs(grid, copy);
   // The chunk's loop is compiled on its own (noinline), as in the gather below.
   parallel::for_owned(0, n, kGrain, [&](std::size_t lo, std::size_t hi) __attribute__((noinline)) {
     for (std::size_t s = lo; s != hi; ++s) {
@@ -285,6 +326,7 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellO
       copy.vy[s] = small.velocity[i].y;
       copy.angular_velocity[s] = small.angular_velocity[i];
       copy.id[s] = small.id[i];
+      copy.cell[s] = grid.cell_of[i];
     }
   }, "cell-ordered copy");
 }
@@ -296,7 +338,6 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
   // Slot by slot in cell order: a particle's candidates are contiguous in
   // the copy, and its cell is the one the build found from the same position.
   const WallLines lines(walls);
-  const hs_grid& g = grid.grid;
   const auto min = [](unsigned int a, unsigned int b) { return std::min(a, b); };
   // The chunk's loop is compiled apart from the owned chunks' scheduling
   // (noinline): inlined into it, the phase was 2 % slower on one thread.
@@ -309,10 +350,8 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
         for (std::size_t s = lo; s != std::min(hi, lo + kRowPrefetch); ++s) prefetch(s);
         for (std::size_t s = lo; s != hi; ++s) {
           if (s + kRowPrefetch < hi) prefetch(s + kRowPrefetch);
-          const int cx = hs_cell_coord(copy.x[s], g.origin_x, g.inv_cell_size, g.nx);
-          const int cy = hs_cell_coord(copy.y[s], g.origin_y, g.inv_cell_size, g.ny);
           const unsigned int i = grid.cell_particles[s];
-          const hs_disk_sum sum = gather_small_force(copy, grid, unsigned(s), i, cx, cy, walls, lines, params,
+          const hs_disk_sum sum = gather_small_force(copy, unsigned(s), i, walls, lines, params,
                                                      small.contacts.data(), next_contacts.data());
           out.force[i] = sum.force;
           out.torque[i] = sum.torque;

@@ -432,8 +432,11 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
 // at a time) against hs_small_force, the function the kernels and the
 // reference call, bit for bit: on crowded cells (row runs longer than one
 // test), sparse ones, coincident particles, a particle outside the grid,
-// one with a NaN velocity, six walls (a full batch and a partial one), and
-// with the slots in id order and shuffled (the build's id sort).
+// one with a NaN velocity, particles in the grid's four corner cells (whose
+// runs are clipped, and one of whose rows lies outside), six walls (a full
+// batch and a partial one), with the slots in id order and shuffled (the
+// build's id sort), and over the build's row window and a grid without one
+// (the reference build's).
 TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
   std::mt19937 rng(5);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
@@ -450,6 +453,8 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
   for (int k = 0; k < 150; ++k) add(uniform(0.12f, 0.22f), uniform(0.02f, 0.22f));  // sparse
   add(small.position[7].x, small.position[7].y);  // coincident with another
   add(-1.0f, 0.1f);                                // outside the grid
+  for (const float x : {0.004f, 0.236f})
+    for (const float y : {0.004f, 0.236f}) add(x, y), add(x + 0.002f, y + 0.003f);  // corner cells, touching
   small.velocity[40] = {std::nanf(""), 0.0f};
   std::vector<hs_wall> walls;
   const float segments[6][4] = {{0.01f, 0.01f, 0.23f, 0.01f}, {0.23f, 0.01f, 0.23f, 0.23f},
@@ -531,6 +536,20 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
       spun += sum.torque != 0.0f && !std::isnan(sum.torque);
     }
     ASSERT_EQ(std::memcmp(rows.data(), expected_rows.data(), rows.size() * sizeof(hs_contact)), 0);
+    for (std::size_t i = state.position.size() - 8; i < state.position.size(); ++i)
+      EXPECT_NE(loads.force[i].x, 0.0f) << "corner particle " << i << " met its partner";
+    {
+      // The same gather over the reference build's grid, which has no row window.
+      CellOrderedCopy unwindowed;
+      fill_cell_ordered_copy(state, reference_cells, unwindowed);
+      Loads unwindowed_loads;
+      std::vector<hs_contact> unwindowed_rows(state.contacts.size());
+      small_forces_parallel(state, unwindowed_rows, reference_cells, walls, BodyContacts{}, params, unwindowed,
+                            unwindowed_loads);
+      ASSERT_EQ(std::memcmp(unwindowed_loads.force.data(), loads.force.data(), loads.force.size() * sizeof(hs_float2)),
+                0);
+      ASSERT_EQ(std::memcmp(unwindowed_rows.data(), rows.data(), rows.size() * sizeof(hs_contact)), 0);
+    }
     EXPECT_GT(spun, 800);  // the tangential springs and rolling torques were exercised
     EXPECT_GT(touched, 800);    // the test saw contacts, not just zeros
     EXPECT_GT(nan_forces, 0);   // the NaN velocity reached its neighbours, as in the reference
