@@ -184,12 +184,13 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, unsigned int s, unsi
   hs_disk_sum sum = hs_disk_sum_begin(old_table, new_table, int(i), HS_SMALL_CONTACTS);
   // The three rows' runs, from the copy's table (a row outside the grid is
   // an empty run there).
-  const CellOrderedCopy::SlotRange* run = copy.row_runs_of(copy.cell[s], p.grid.nx);
+  const CellOrderedCopy::SlotRange* runs = copy.row_runs_of(copy.cell[s], p.grid.nx);
   unsigned int begin[3], end[3];
   bool short_runs = true;  // every run fits one four-wide test
-  for (int r = 0; r < 3; ++r, run += p.grid.nx) {
-    begin[r] = run->begin;
-    end[r] = run->end;
+  for (int r = 0; r < 3; ++r) {
+    const CellOrderedCopy::SlotRange& run = runs[std::ptrdiff_t(r) * p.grid.nx];
+    begin[r] = run.begin;
+    end[r] = run.end;
     short_runs = short_runs && end[r] - begin[r] <= kTestLanes;
   }
   const auto add_pair = [&](unsigned int j) {
