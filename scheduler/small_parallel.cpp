@@ -263,10 +263,6 @@ unsigned int body_forces_parallel(const SmallState& small, std::vector<hs_contac
       [](unsigned int a, unsigned int b) { return std::min(a, b); }, "small-body collision");
 }
 
-}  // namespace
-
-namespace {
-
 // The copy's table of row runs (CellOrderedCopy::row_runs): each cell's
 // three-cell run in its row, over the rows a particle in the grid can
 // search. Computed once a cell, where the gather would find the run

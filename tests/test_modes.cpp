@@ -536,8 +536,16 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
       spun += sum.torque != 0.0f && !std::isnan(sum.torque);
     }
     ASSERT_EQ(std::memcmp(rows.data(), expected_rows.data(), rows.size() * sizeof(hs_contact)), 0);
-    for (std::size_t i = state.position.size() - 8; i < state.position.size(); ++i)
-      EXPECT_NE(loads.force[i].x, 0.0f) << "corner particle " << i << " met its partner";
+    // Each corner pair met: a corner particle's row holds its partner's id.
+    const std::int32_t first_corner = std::int32_t(state.position.size()) - 8;  // the last eight added
+    for (std::size_t i = 0; i < state.position.size(); ++i) {
+      if (state.id[i] < first_corner) continue;
+      const std::int32_t partner = first_corner + ((state.id[i] - first_corner) ^ 1);
+      bool met = false;
+      for (std::size_t k = 0; k < HS_SMALL_CONTACTS && rows[i * HS_SMALL_CONTACTS + k].key != HS_NO_CONTACT; ++k)
+        met = met || rows[i * HS_SMALL_CONTACTS + k].key == partner;
+      EXPECT_TRUE(met) << "corner particle " << state.id[i] << " and its partner " << partner;
+    }
     {
       // The same gather over the reference build's grid, which has no row window.
       CellOrderedCopy unwindowed;
