@@ -229,7 +229,9 @@ class CheckpointFormat : public ::testing::Test {
     good_ = encode_checkpoint(sim.state(), sim.scene_identity());
   }
   std::string refusal(const std::string& bytes, const Scene& scene) {
-    const std::string path = ::testing::TempDir() + "hetsim_checkpoint_format.ck";
+    // A file of this test's own: ctest runs the fixture's tests in parallel.
+    const std::string path = ::testing::TempDir() + "hetsim_checkpoint_format_" +
+                             ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".ck";
     std::ofstream(path, std::ios::binary) << bytes;
     Simulation sim(scene, {Mode::reference, ""});
     try {
