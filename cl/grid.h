@@ -37,6 +37,14 @@ HS_FN void hs_cell_span(float lo, float hi, float origin, float inv_cell, int ce
   *last = (int)b > cells - 1 ? cells - 1 : (int)b;
 }
 
+/* The slots of the particles in cells x0..x1 of the row that starts at cell
+ * `row`: one contiguous run of cell_particles, [*begin, *end). */
+HS_FN void hs_row_run(int row, int x0, int x1, HS_GLOBAL const unsigned int* cell_start,
+                      HS_GLOBAL const unsigned int* cell_count, unsigned int* begin, unsigned int* end) {
+  *begin = cell_start[row + x0];
+  *end = cell_start[row + x1] + cell_count[row + x1];
+}
+
 /* The slots of the particles in the 3x3 block of cells around `cell`, as
  * one run per row: the three cells of a row are consecutive in the cell
  * order, so their particles form one contiguous run of cell_particles. Run k
@@ -54,9 +62,7 @@ HS_FN void hs_block_runs(int cell, hs_grid g, HS_GLOBAL const unsigned int* cell
   for (int k = 0; k < 3; ++k) {
     int y = cy - 1 + k;
     if (y < 0 || y >= g.ny) continue;
-    int row = y * g.nx;
-    begin[k] = cell_start[row + x0];
-    end[k] = cell_start[row + x1] + cell_count[row + x1];
+    hs_row_run(y * g.nx, x0, x1, cell_start, cell_count, &begin[k], &end[k]);
   }
 }
 

@@ -42,9 +42,7 @@ HS_FN void hs_wide_block_runs(int cx, int cy, hs_grid g, HS_GLOBAL const unsigne
   for (int k = 0; k < 2 * HS_LIST_BLOCK + 1; ++k) {
     int y = cy - HS_LIST_BLOCK + k;
     if (y < 0 || y >= g.ny) continue;
-    int row = y * g.nx;
-    begin[k] = cell_start[row + x0];
-    end[k] = cell_start[row + x1] + cell_count[row + x1];
+    hs_row_run(y * g.nx, x0, x1, cell_start, cell_count, &begin[k], &end[k]);
   }
 }
 

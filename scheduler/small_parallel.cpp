@@ -6,6 +6,7 @@
 #include <bit>
 #include <limits>
 
+#include "cl/grid.h"
 #include "cl/neighbours.h"
 #include "host/reference.h"
 #include "scheduler/step_common.h"
@@ -292,12 +293,14 @@ void fill_row_runs(const CellGrid& grid, CellOrderedCopy& copy) {
         std::fill(out, out + nx, CellOrderedCopy::SlotRange{0, 0});
         continue;
       }
-      const unsigned int* start = grid.cell_start.data() + std::size_t(y) * nx;
-      const unsigned int* count = grid.cell_count.data() + std::size_t(y) * nx;
-      for (std::size_t x = 0; x != nx; ++x) {
-        const std::size_t x0 = x > 0 ? x - 1 : 0, x1 = x + 1 < nx ? x + 1 : nx - 1;
-        out[x] = {start[x0], start[x1] + count[x1]};
-      }
+      const int row = int(y) * int(nx), last = int(nx) - 1;
+      const auto run = [&](int x, int x0, int x1) {
+        hs_row_run(row, x0, x1, grid.cell_start.data(), grid.cell_count.data(), &out[x].begin, &out[x].end);
+      };
+      // The edge columns clipped, the others without a test.
+      run(0, 0, last > 0 ? 1 : 0);
+      for (int x = 1; x < last; ++x) run(x, x - 1, x + 1);
+      if (last > 0) run(last, last - 1, last);
     }
   }, "row runs");
 }
