@@ -69,7 +69,7 @@ int main(int argc, char** argv) {
       });
       shared_ms.push_back(ms_since(start));
       start = std::chrono::steady_clock::now();
-      fill_cell_ordered_copy(state, cells, copy);
+      fill_cell_ordered_copy(state, cells, walls, params.radius, copy);
       small_forces_parallel(state, cpu_rows, cells, walls, BodyContacts{}, params, copy, cpu);
       cpu_ms.push_back(ms_since(start));
       if (std::memcmp(shared_force.data(), cpu.force.data(), shared_force.size() * sizeof(hs_float2)) != 0) {

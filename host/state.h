@@ -105,6 +105,15 @@ struct CellOrderedCopy {
   const SlotRange* row_runs_of(int c, int nx) const {
     return row_runs.data() + (std::ptrdiff_t(c) - std::ptrdiff_t(first_run_row + 1) * nx);
   }
+  // Per cell, laid out as row_runs: nonzero where some wall's line may pass
+  // within a disk's reach of a particle in the cell. Where it is zero, every
+  // wall's first test (the distance to its line) rules the wall out.
+  std::vector<std::uint8_t> walls_near;
+  std::vector<hs_wall> walls_marked;  // the walls, and the disks' radius, it was marked for
+  float radius_marked = 0.0f;
+  bool walls_may_reach(int c, int nx) const {
+    return walls_near[std::size_t(std::ptrdiff_t(c) - std::ptrdiff_t(first_run_row) * nx)] != 0;
+  }
 };
 
 // The rigid bodies as the particles see them during one step: their shapes,

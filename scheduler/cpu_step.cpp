@@ -55,7 +55,7 @@ class CpuStepper final : public HostStepper {
     {
       // Both collisions read the particles in cell order from one copy.
       PhaseTimer t(profile_, Phase::small_collision);
-      fill_cell_ordered_copy(small_, cells_, cell_copy_);
+      fill_cell_ordered_copy(small_, cells_, context.walls, params.radius, cell_copy_);
       if (listed && !lists_.valid) build_small_lists_parallel(small_, cells_, params, lists_);
       else if (drift_tracked && !lists_.valid) lists_.origin = small_.position;  // an epoch without lists
     }

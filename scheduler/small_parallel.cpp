@@ -4,6 +4,9 @@
 #include "scheduler/parallel.h"
 #include <algorithm>
 #include <bit>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
 #include <limits>
 
 #include "cl/grid.h"
@@ -174,6 +177,12 @@ unsigned int walls_maybe_touching(const WallLines& lines, std::size_t first, hs_
 // slot in the state is `i`: the same candidates in the same order, and the
 // same function for each pair, writing the same row. Candidates that cannot
 // touch are skipped, as hs_small_force skips them.
+// kWalls: whether the walls are tested; the caller passes false only where
+// the copy says no wall's line passes within reach of the particle's cell
+// (CellOrderedCopy::walls_near), so the sum is the same either way. Without
+// them the compiled loop is shorter by more than the tests it skips
+// (docs/performance.md, "The walls near a cell").
+template <bool kWalls>
 hs_disk_sum gather_small_force(const CellOrderedCopy& copy, unsigned int s, unsigned int i,
                                std::span<const hs_wall> walls, const WallLines& lines, const hs_small_params& p,
                                const hs_contact* old_table, hs_contact* new_table) {
@@ -217,12 +226,14 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, unsigned int s, unsi
              lanes &= lanes - 1)
           add_pair(first + unsigned(std::countr_zero(lanes)));
   }
-  const float radius2 = p.radius * p.radius;
-  for (std::size_t first = 0; first < lines.count; first += kTestLanes) {
-    for (unsigned int lanes = walls_maybe_touching(lines, first, xi, radius2) & lanes_below(lines.count, first);
-         lanes != 0; lanes &= lanes - 1) {
-      const std::size_t w = first + std::size_t(std::countr_zero(lanes));
-      hs_add_wall_contact(&sum, int(w), walls[w], xi, vi, p.radius, wi, p.damping_wall, p.law);
+  if constexpr (kWalls) {
+    const float radius2 = p.radius * p.radius;
+    for (std::size_t first = 0; first < lines.count; first += kTestLanes) {
+      for (unsigned int lanes = walls_maybe_touching(lines, first, xi, radius2) & lanes_below(lines.count, first);
+           lanes != 0; lanes &= lanes - 1) {
+        const std::size_t w = first + std::size_t(std::countr_zero(lanes));
+        hs_add_wall_contact(&sum, int(w), walls[w], xi, vi, p.radius, wi, p.damping_wall, p.law);
+      }
     }
   }
   hs_rows_end(&sum.rows);
@@ -270,7 +281,46 @@ unsigned int body_forces_parallel(const SmallState& small, std::vector<hs_contac
 // particle by particle from six loads of cell_start and cell_count and the
 // clips at the grid's edges (40 % of its time; docs/performance.md, "The
 // row runs").
-void fill_row_runs(const CellGrid& grid, CellOrderedCopy& copy) {
+// Marks the cells of grid row y (row: its nx flags) where a disk of
+// `radius` may find wall w's line within reach, as hs_add_wall_contact's
+// first test sees it: the columns where the row's band meets the strip of
+// half-width radius around the line. In double, with the band and the
+// strip each a cell wider (a particle's cell comes from a rounded float
+// division) and a slack for the float test's own rounding, so that no cell
+// whose particles the test could pass is left unmarked.
+void mark_wall_cells(const hs_wall& w, const hs_grid& g, std::ptrdiff_t y, float radius, std::uint8_t* row) {
+  const int nx = g.nx;
+  const double cell = 1.0 / double(g.inv_cell_size);
+  const double ax = w.ax, ay = w.ay, ex = double(w.bx) - ax, ey = double(w.by) - ay;
+  const double length = std::sqrt(ex * ex + ey * ey);
+  const double scale = std::abs(ax) + std::abs(ay) + length + std::abs(double(g.origin_x)) +
+                       std::abs(double(g.origin_y)) + cell * (double(nx) + double(g.ny));
+  const double margin = cell + 1e-5 * scale;
+  const double strip = (double(radius) + margin) * length;  // |cross| below it: within reach
+  const double band_lo = double(g.origin_y) + double(y) * cell - margin, band_hi = band_lo + cell + 2.0 * margin;
+  const auto mark = [&](int x0, int x1) { std::fill(row + x0, row + x1 + 1, std::uint8_t(1)); };
+  if (!std::isfinite(w.inv_length2) || !(length > 0.0) || !std::isfinite(strip)) return mark(0, nx - 1);
+  if (ey == 0.0) {  // parallel to the rows: all of the row or none of it
+    const double nearest = ay < band_lo ? band_lo - ay : ay > band_hi ? ay - band_hi : 0.0;
+    if (std::abs(ex) * nearest < strip) mark(0, nx - 1);
+    return;
+  }
+  // Where the strip crosses the band's two edges: x - ax = (ex (y - ay) -+ strip) / ey.
+  double x_lo = std::numeric_limits<double>::infinity(), x_hi = -x_lo;
+  for (const double band_y : {band_lo, band_hi})
+    for (const double side : {-strip, strip}) {
+      const double x = ax + (ex * (band_y - ay) + side) / ey;
+      x_lo = std::min(x_lo, x);
+      x_hi = std::max(x_hi, x);
+    }
+  const double c_lo = std::floor((x_lo - margin - double(g.origin_x)) / cell);
+  const double c_hi = std::floor((x_hi + margin - double(g.origin_x)) / cell);
+  if (!(c_lo <= c_hi)) return mark(0, nx - 1);  // NaN: leave nothing to chance
+  if (c_hi < 0.0 || c_lo > double(nx - 1)) return;
+  mark(int(std::max(c_lo, 0.0)), int(std::min(c_hi, double(nx - 1))));
+}
+
+void fill_row_runs(const CellGrid& grid, std::span<const hs_wall> walls, float radius, CellOrderedCopy& copy) {
   const std::size_t nx = std::size_t(grid.grid.nx), ny = std::size_t(grid.grid.ny);
   // The rows that hold particles: the build's window, or every row where the
   // grid came without one (the reference build).
@@ -285,14 +335,20 @@ void fill_row_runs(const CellGrid& grid, CellOrderedCopy& copy) {
   copy.first_run_row = int(first_row) - 1;
   const std::size_t rows = last_row - first_row + 2;
   copy.row_runs.resize(rows * nx);
+  copy.walls_near.resize(rows * nx);
+  copy.walls_marked.assign(walls.begin(), walls.end());
+  copy.radius_marked = radius;
   parallel::for_range(0, rows, 16, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t k = lo; k != hi; ++k) {
       CellOrderedCopy::SlotRange* out = copy.row_runs.data() + k * nx;
+      std::uint8_t* near = copy.walls_near.data() + k * nx;
+      std::fill(near, near + nx, std::uint8_t(0));
       const std::ptrdiff_t y = std::ptrdiff_t(first_row + k) - 1;
       if (y < 0 || y >= std::ptrdiff_t(ny)) {
         std::fill(out, out + nx, CellOrderedCopy::SlotRange{0, 0});
         continue;
       }
+      for (const hs_wall& w : walls) mark_wall_cells(w, grid.grid, y, radius, near);
       const int row = int(y) * int(nx), last = int(nx) - 1;
       const auto run = [&](int x, int x0, int x1) {
         hs_row_run(row, x0, x1, grid.cell_start.data(), grid.cell_count.data(), &out[x].begin, &out[x].end);
@@ -307,7 +363,8 @@ void fill_row_runs(const CellGrid& grid, CellOrderedCopy& copy) {
 
 }  // namespace
 
-void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy) {
+void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
+                            float radius, CellOrderedCopy& copy) {
   const std::size_t n = grid.cell_particles.size();
   for (std::vector<float>* v : {&copy.x, &copy.y, &copy.vx, &copy.vy, &copy.angular_velocity}) {
     v->resize(n + kTestLanes);
@@ -315,7 +372,7 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellO
   }
   copy.id.resize(n);
   copy.cell.resize(n);
-  fill_row_runs(grid, copy);
+  fill_row_runs(grid, walls, radius, copy);
   // The chunk's loop is compiled on its own (noinline), as in the gather below.
   parallel::for_owned(0, n, kGrain, [&](std::size_t lo, std::size_t hi) __attribute__((noinline)) {
     for (std::size_t s = lo; s != hi; ++s) {
@@ -338,6 +395,14 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
   // Slot by slot in cell order: a particle's candidates are contiguous in
   // the copy, and its cell is the one the build found from the same position.
   const WallLines lines(walls);
+  // The cells the walls may reach were marked for these walls and disks.
+  const bool marked_for_these = copy.radius_marked == params.radius && copy.walls_marked.size() == walls.size() &&
+                                std::equal(walls.begin(), walls.end(), copy.walls_marked.begin(),
+                                           [](const hs_wall& a, const hs_wall& b) {
+                                             return std::memcmp(&a, &b, sizeof a) == 0;
+                                           });
+  if (!marked_for_these)
+    throw std::logic_error("small_forces_parallel: the cell-ordered copy was filled for other walls or radius");
   const auto min = [](unsigned int a, unsigned int b) { return std::min(a, b); };
   // The chunk's loop is compiled apart from the owned chunks' scheduling
   // (noinline): inlined into it, the phase was 2 % slower on one thread.
@@ -351,8 +416,12 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
         for (std::size_t s = lo; s != hi; ++s) {
           if (s + kRowPrefetch < hi) prefetch(s + kRowPrefetch);
           const unsigned int i = grid.cell_particles[s];
-          const hs_disk_sum sum = gather_small_force(copy, unsigned(s), i, walls, lines, params,
-                                                     small.contacts.data(), next_contacts.data());
+          const hs_disk_sum sum =
+              copy.walls_may_reach(copy.cell[s], params.grid.nx)
+                  ? gather_small_force<true>(copy, unsigned(s), i, walls, lines, params, small.contacts.data(),
+                                             next_contacts.data())
+                  : gather_small_force<false>(copy, unsigned(s), i, walls, lines, params, small.contacts.data(),
+                                              next_contacts.data());
           out.force[i] = sum.force;
           out.torque[i] = sum.torque;
           seen = std::min(seen, row_failure(sum, copy.id[s]));  // the copy's id: no scattered load

@@ -81,8 +81,10 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
 // (hs_list_outgrown) for them to serve `position`.
 bool lists_outgrown(std::span<const hs_float2> position, const SmallLists& lists, const hs_small_params& params);
 
-// The copy of the particles in the grid's cell order (in parallel).
-void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, CellOrderedCopy& copy);
+// The copy of the particles in the grid's cell order (in parallel), with
+// the cells that this step's walls may reach for disks of `radius`.
+void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
+                            float radius, CellOrderedCopy& copy);
 
 // Returns the failure code (HS_NO_FAILURE when all is well). With next_cells,
 // also each integrated particle's cell in `grid`.

@@ -515,7 +515,7 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
     EXPECT_GT(longest_run, 8u);  // some rows take three or more four-wide tests
     EXPECT_EQ(cells.outside_count, 1);
     CellOrderedCopy copy;
-    fill_cell_ordered_copy(state, cells, copy);
+    fill_cell_ordered_copy(state, cells, walls, params.radius, copy);
     Loads loads;
     std::vector<hs_contact> rows(state.contacts.size()), expected_rows(state.contacts.size());
     small_forces_parallel(state, rows, cells, walls, BodyContacts{}, params, copy, loads);
@@ -549,7 +549,7 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
     {
       // The same gather over the reference build's grid, which has no row window.
       CellOrderedCopy unwindowed;
-      fill_cell_ordered_copy(state, reference_cells, unwindowed);
+      fill_cell_ordered_copy(state, reference_cells, walls, params.radius, unwindowed);
       Loads unwindowed_loads;
       std::vector<hs_contact> unwindowed_rows(state.contacts.size());
       small_forces_parallel(state, unwindowed_rows, reference_cells, walls, BodyContacts{}, params, unwindowed,
@@ -561,6 +561,88 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
     EXPECT_GT(spun, 800);  // the tangential springs and rolling torques were exercised
     EXPECT_GT(touched, 800);    // the test saw contacts, not just zeros
     EXPECT_GT(nan_forces, 0);   // the NaN velocity reached its neighbours, as in the reference
+  }
+}
+
+// The cpu gather skips the walls' tests in cells that the copy says no
+// wall's line can reach (CellOrderedCopy::walls_near). That must never skip
+// a particle whose first wall test (hs_add_wall_contact's distance to the
+// line) would pass: checked for walls at every slope, nearly level ones,
+// ones ending outside the grid and a tiny one, with particles packed
+// densely and placed just inside each line's reach, at two radii (one
+// wider than a cell, which the marks' margin alone would not cover).
+TEST(CpuGather, MarksEveryCellAWallMayReach) {
+  std::mt19937 rng(11);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  const hs_grid grid{-0.12f, 0.0f, 100.0f, 24, 24};  // 1 cm cells over [-0.12, 0.12] x [0, 0.24]
+  std::vector<hs_wall> walls;
+  auto wall = [&](float ax, float ay, float bx, float by) {
+    hs_wall w{};
+    w.ax = ax, w.ay = ay, w.bx = bx, w.by = by;
+    const float ex = bx - ax, ey = by - ay;
+    w.inv_length2 = 1.0f / (ex * ex + ey * ey);
+    walls.push_back(w);
+  };
+  wall(-0.1f, 0.02f, 0.1f, 0.02f);          // level
+  wall(0.1f, 0.0f, 0.1f, 0.24f);            // upright
+  wall(-0.2f, 0.1f, 0.2f, 0.1000001f);      // nearly level, past both edges
+  wall(-0.05f, -0.3f, 0.02f, 0.5f);         // steep, past the bottom and top
+  wall(0.0f, 0.2f, 0.0000004f, 0.2000003f);  // tiny
+  for (int k = 0; k < 6; ++k) {             // rocked, as a tank's walls are
+    const float angle = uniform(-3.2f, 3.2f), cx = uniform(-0.1f, 0.1f), cy = uniform(0.02f, 0.22f);
+    wall(cx - 0.3f * std::cos(angle), cy - 0.3f * std::sin(angle), cx + 0.3f * std::cos(angle),
+         cy + 0.3f * std::sin(angle));
+  }
+  for (const float radius : {0.005f, 0.03f}) {
+    SmallState state;
+    auto add = [&](hs_float2 p) {
+      state.position.push_back(p);
+      state.velocity.push_back({0.0f, 0.0f});
+      state.id.push_back(std::int32_t(state.id.size()));
+      state.angle.push_back(0.0f);
+      state.angular_velocity.push_back(0.0f);
+    };
+    for (int k = 0; k < 20000; ++k) add({uniform(-0.12f, 0.12f), uniform(0.0f, 0.24f)});
+    for (const hs_wall& w : walls) {  // on both sides of the line, just inside its reach
+      const float ex = w.bx - w.ax, ey = w.by - w.ay, length = std::sqrt(ex * ex + ey * ey);
+      for (int k = 0; k < 400; ++k) {
+        const float t = uniform(-1.0f, 2.0f), side = k % 2 ? 1.0f : -1.0f;
+        const float d = side * radius * (1.0f - 1e-4f);
+        add({w.ax + t * ex - d * ey / length, w.ay + t * ey + d * ex / length});
+      }
+    }
+    state.contacts = empty_contact_table(state.position.size(), HS_SMALL_CONTACTS);
+    CellGrid cells;
+    build_grid_parallel(grid, state.position, state.id, cells);
+    CellOrderedCopy copy;
+    fill_cell_ordered_copy(state, cells, walls, radius, copy);
+    int reached = 0;
+    for (std::size_t i = 0; i < state.position.size(); ++i) {
+      const int c = cells.cell_of[i];
+      if (c < 0) continue;
+      const hs_float2 p = state.position[i];
+      for (std::size_t k = 0; k < walls.size(); ++k) {
+        const hs_wall& w = walls[k];
+        const float cross = (w.bx - w.ax) * (p.y - w.ay) - (w.by - w.ay) * (p.x - w.ax);
+        if (cross * cross * w.inv_length2 >= radius * radius) continue;  // ruled out, as the gather rules it out
+        ++reached;
+        ASSERT_TRUE(copy.walls_may_reach(c, grid.nx))
+            << "radius " << radius << ": wall " << k << " reaches the particle at (" << p.x << ", " << p.y
+            << ") in cell " << c << ", which is not marked";
+      }
+    }
+    EXPECT_GT(reached, 8000);  // the walls' reach was sampled, densely
+    if (radius == 0.005f) {
+      // The marks leave most cells out: the level and the upright wall alone
+      // mark at most five rows and five columns (a cell and a half each side
+      // of the line), the rest of the grid is free of walls.
+      std::vector<hs_wall> two(walls.begin(), walls.begin() + 2);
+      fill_cell_ordered_copy(state, cells, two, radius, copy);
+      int marked = 0;
+      for (int c = 0; c < grid.nx * grid.ny; ++c) marked += copy.walls_may_reach(c, grid.nx);
+      EXPECT_LE(marked, 5 * grid.nx + 5 * grid.ny);
+      EXPECT_GE(marked, grid.nx + grid.ny);  // both walls' cells at least
+    }
   }
 }
 
