@@ -2,8 +2,13 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <limits>
 #include <string_view>
 #include <utility>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace hetsim {
 namespace {
@@ -49,6 +54,77 @@ void add_device_timings(const std::vector<LaunchLog::Timing>& timings, StepProfi
       if (name == t.name) profile[phase] += t.ms;
 }
 
+unsigned int SmallIntegration::run_one_at_a_time(std::size_t lo, std::size_t hi) const {
+  unsigned int failure = HS_NO_FAILURE;
+  for (std::size_t i = lo; i != hi; ++i) {
+    next_id[i] = id[i];
+    hs_float2 p = position[i], v = velocity[i];
+    float a = angle[i], w = angular_velocity[i];
+    int code = hs_integrate(&p, &v, force[i] + external_force[i], inv_mass, gravity, dt, radius);
+    const int spin = hs_integrate_rotation(&a, &w, torque[i] + external_torque[i], inv_inertia, dt);
+    if (code == HS_STEP_OK) code = spin;
+    next_position[i] = p;
+    next_velocity[i] = v;
+    next_angle[i] = a;
+    next_angular_velocity[i] = w;
+    if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(id[i]), code));
+  }
+  return failure;
+}
+
+unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
+  unsigned int failure = HS_NO_FAILURE;
+  std::size_t i = lo;
+#if defined(__SSE2__)
+  // hs_integrate's and hs_integrate_rotation's operations in the same order,
+  // so every lane gives the same bits. A batch where some lane failed (a
+  // non-finite value or a step longer than the radius) is done again one at
+  // a time, which writes the same values and finds the codes.
+  const __m128 inv_mass4 = _mm_set1_ps(inv_mass), inv_inertia4 = _mm_set1_ps(inv_inertia), dt4 = _mm_set1_ps(dt);
+  const __m128 gravity2 = _mm_setr_ps(gravity.x, gravity.y, gravity.x, gravity.y);
+  const __m128 radius2 = _mm_set1_ps(radius * radius);
+  const __m128 magnitude = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  const __m128 infinity = _mm_set1_ps(std::numeric_limits<float>::infinity());
+  const auto finite = [&](__m128 x) { return _mm_cmplt_ps(_mm_and_ps(x, magnitude), infinity); };
+  const __m128 pi = _mm_set1_ps(HS_PI), minus_pi = _mm_set1_ps(-HS_PI), two_pi = _mm_set1_ps(HS_TWO_PI);
+  const auto load2 = [](const hs_float2* v) { return _mm_loadu_ps(&v->x); };  // two particles' x, y
+  for (; i + 4 <= hi; i += 4) {
+    __m128 all_finite = _mm_castsi128_ps(_mm_set1_epi32(-1));
+    __m128 step2[2];
+    for (std::size_t h = 0; h < 2; ++h) {
+      const std::size_t k = i + 2 * h;
+      const __m128 acceleration =
+          _mm_add_ps(_mm_mul_ps(_mm_add_ps(load2(force + k), load2(external_force + k)), inv_mass4), gravity2);
+      const __m128 v = _mm_add_ps(load2(velocity + k), _mm_mul_ps(acceleration, dt4));
+      const __m128 step = _mm_mul_ps(v, dt4);
+      const __m128 p = _mm_add_ps(load2(position + k), step);
+      _mm_storeu_ps(&next_velocity[k].x, v);
+      _mm_storeu_ps(&next_position[k].x, p);
+      all_finite = _mm_and_ps(all_finite, _mm_and_ps(finite(p), finite(v)));
+      step2[h] = _mm_mul_ps(step, step);
+    }
+    const __m128 moved2 = _mm_add_ps(_mm_shuffle_ps(step2[0], step2[1], _MM_SHUFFLE(2, 0, 2, 0)),
+                                     _mm_shuffle_ps(step2[0], step2[1], _MM_SHUFFLE(3, 1, 3, 1)));
+    const __m128 w = _mm_add_ps(_mm_loadu_ps(angular_velocity + i),
+                                _mm_mul_ps(_mm_mul_ps(_mm_add_ps(_mm_loadu_ps(torque + i), _mm_loadu_ps(external_torque + i)),
+                                                      inv_inertia4),
+                                           dt4));
+    const __m128 turned = _mm_add_ps(_mm_loadu_ps(angle + i), _mm_mul_ps(w, dt4));
+    const __m128 above = _mm_cmpgt_ps(turned, pi), below = _mm_cmple_ps(turned, minus_pi);
+    const __m128 wrapped = _mm_or_ps(_mm_and_ps(above, _mm_sub_ps(turned, two_pi)),
+                                     _mm_andnot_ps(above, _mm_or_ps(_mm_and_ps(below, _mm_add_ps(turned, two_pi)),
+                                                                    _mm_andnot_ps(below, turned))));
+    _mm_storeu_ps(next_angular_velocity + i, w);
+    _mm_storeu_ps(next_angle + i, wrapped);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(next_id + i), _mm_loadu_si128(reinterpret_cast<const __m128i*>(id + i)));
+    all_finite = _mm_and_ps(all_finite, _mm_and_ps(finite(w), finite(wrapped)));
+    const int failed = (_mm_movemask_ps(all_finite) ^ 0xf) | _mm_movemask_ps(_mm_cmpgt_ps(moved2, radius2));
+    if (failed != 0) failure = std::min(failure, run_one_at_a_time(i, i + 4));
+  }
+#endif
+  return std::min(failure, run_one_at_a_time(i, hi));
+}
+
 void size_like(const SmallState& current, SmallState& next) {
   next.position.resize(current.position.size());
   next.velocity.resize(current.velocity.size());
@@ -76,7 +152,7 @@ unsigned int integrate_large(const LargeState& current, const Loads& load, const
 unsigned int integrate_small_host(const SmallState& current, const Loads& load, const Loads& external,
                                   const PhysicsParams& physics, SmallState& next) {
   size_like(current, next);
-  return SmallIntegration(current, load, external, physics, next).run(0, current.position.size());
+  return SmallIntegration(current, load, external, physics, next).run_one_at_a_time(0, current.position.size());
 }
 
 void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int large_failure,

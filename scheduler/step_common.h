@@ -74,23 +74,13 @@ struct SmallIntegration {
 
   // Compiled on its own: inlined into the owned chunks' scheduling, the loop
   // ran 15 % slower on one thread (docs/performance.md, "Owned chunks").
-  __attribute__((noinline)) unsigned int run(std::size_t lo, std::size_t hi) const {
-    unsigned int failure = HS_NO_FAILURE;
-    for (std::size_t i = lo; i != hi; ++i) {
-      next_id[i] = id[i];
-      hs_float2 p = position[i], v = velocity[i];
-      float a = angle[i], w = angular_velocity[i];
-      int code = hs_integrate(&p, &v, force[i] + external_force[i], inv_mass, gravity, dt, radius);
-      const int spin = hs_integrate_rotation(&a, &w, torque[i] + external_torque[i], inv_inertia, dt);
-      if (code == HS_STEP_OK) code = spin;
-      next_position[i] = p;
-      next_velocity[i] = v;
-      next_angle[i] = a;
-      next_angular_velocity[i] = w;
-      if (code != HS_STEP_OK) failure = std::min(failure, hs_failure(unsigned(id[i]), code));
-    }
-    return failure;
-  }
+  // Four particles at a time where SSE2 is there, with the same float
+  // operations lane by lane as one at a time.
+  __attribute__((noinline)) unsigned int run(std::size_t lo, std::size_t hi) const;
+  // hs_integrate and hs_integrate_rotation, one particle at a time: the
+  // reference's integration, the four-wide loop's tail, and where that loop
+  // met a failure, the failure's code.
+  unsigned int run_one_at_a_time(std::size_t lo, std::size_t hi) const;
 };
 
 // Sizes `next` like `current` (what the integrations above expect).

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <algorithm>
 #include <numeric>
 #include <random>
@@ -17,6 +18,7 @@
 #include "scheduler/large_parallel.h"
 #include "host/reference.h"
 #include "scheduler/small_parallel.h"
+#include "scheduler/step_common.h"
 #include "tests/test_support.h"
 #include "scheduler/zorder_sort.h"
 
@@ -687,6 +689,59 @@ TEST(CpuIntegration, FindsTheCellsHsCellIndexFinds) {
   EXPECT_EQ(cells.survey.lowest, expected.lowest);
   EXPECT_EQ(cells.survey.highest, expected.highest);
   EXPECT_GT(outside, 500);  // the test reached the outside and the edges
+}
+
+// The cpu integration runs four particles at a time: the same bits as one
+// at a time, and the same failure, where a batch holds a non-finite force,
+// a step longer than the radius or both, and for angles at the wrap.
+TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
+  std::mt19937 rng(12);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  const std::size_t n = 1003;  // not a multiple of four: the tail runs too
+  SmallState current;
+  Loads load, external;
+  load.assign_zero(n);
+  external.assign_zero(n);
+  const float wraps[] = {3.14159265358979f, -3.14159265358979f, 3.1415925f, -3.1415925f, 3.1415928f, -3.1415928f};
+  for (std::size_t i = 0; i < n; ++i) {
+    current.position.push_back({uniform(-1.0f, 1.0f), uniform(-1.0f, 1.0f)});
+    current.velocity.push_back({uniform(-2.0f, 2.0f), uniform(-2.0f, 2.0f)});
+    current.id.push_back(std::int32_t((i * 7919) % n));  // ids not in slot order
+    current.angle.push_back(i % 5 == 0 ? wraps[i / 5 % 6] : uniform(-3.14f, 3.14f));
+    current.angular_velocity.push_back(uniform(-50.0f, 50.0f));
+    load.force[i] = {uniform(-3.0f, 3.0f), uniform(-3.0f, 3.0f)};
+    load.torque[i] = uniform(-1e-4f, 1e-4f);
+    if (i % 3 == 0) external.force[i] = {uniform(-1.0f, 1.0f), uniform(-1.0f, 1.0f)};
+    if (i % 3 == 0) external.torque[i] = uniform(-1e-5f, 1e-5f);
+  }
+  PhysicsParams physics{};
+  physics.small_inv_mass = 12.7f;
+  physics.small_inv_inertia = 5.1e5f;
+  physics.dt = 2e-5f;
+  physics.small_radius = 0.005f;
+  physics.gravity = {0.0f, -9.81f};
+  const auto both = [&](const char* what) {
+    SmallState four, one;
+    size_like(current, four);
+    size_like(current, one);
+    const unsigned int four_failure = SmallIntegration(current, load, external, physics, four).run(0, n);
+    const unsigned int one_failure = SmallIntegration(current, load, external, physics, one).run_one_at_a_time(0, n);
+    EXPECT_EQ(four_failure, one_failure) << what;
+    EXPECT_EQ(std::memcmp(four.position.data(), one.position.data(), n * sizeof(hs_float2)), 0) << what;
+    EXPECT_EQ(std::memcmp(four.velocity.data(), one.velocity.data(), n * sizeof(hs_float2)), 0) << what;
+    EXPECT_EQ(std::memcmp(four.angle.data(), one.angle.data(), n * sizeof(float)), 0) << what;
+    EXPECT_EQ(std::memcmp(four.angular_velocity.data(), one.angular_velocity.data(), n * sizeof(float)), 0) << what;
+    EXPECT_EQ(four.id, current.id) << what;
+    return four_failure;
+  };
+  EXPECT_EQ(both("no failure"), HS_NO_FAILURE);
+  load.force[601] = {std::nanf(""), 0.0f};                       // non-finite, id 601 * 7919 % n
+  current.velocity[602] = {300.0f, 0.0f};                        // too fast, in the same batch
+  external.torque[997] = std::numeric_limits<float>::infinity();  // the spin, in another batch
+  current.velocity[1001] = {0.0f, -400.0f};                      // too fast, in the tail
+  const unsigned int failure = both("failures");
+  EXPECT_NE(failure, HS_NO_FAILURE);
+  EXPECT_EQ(hs_failure_id(failure), std::min({601 * 7919 % 1003, 602 * 7919 % 1003, 997 * 7919 % 1003, 1001 * 7919 % 1003}));
 }
 
 TEST(Broadphase, FindsEveryTouchingPairAtRadiusRatio50WithoutAllPairs) {
