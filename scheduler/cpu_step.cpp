@@ -77,11 +77,13 @@ class CpuStepper final : public HostStepper {
       PhaseTimer t(profile_, Phase::merge);
       large_step_.merge(external_load_.force, external_load_.torque);
     }
+    ListDrift drift{lists_.origin, params.list_drift2};
     parallel::invoke(
         [&] {
           PhaseTimer t(profile_, Phase::integrate_small);
           small_failure = std::min(small_failure, integrate_small_parallel(small_, small_load_, external_load_, physics_,
-                                                                           small_next_, &grid_, &next_cells_));
+                                                                           small_next_, &grid_, &next_cells_,
+                                                                           drift_tracked ? &drift : nullptr));
         },
         [&] {
           {
@@ -93,11 +95,7 @@ class CpuStepper final : public HostStepper {
         });
     // The lists serve the next step unless a particle outgrew them, or one
     // was outside the grid (which their build could not see).
-    bool lists_serve_next = false;
-    if (drift_tracked) {
-      PhaseTimer t(profile_, Phase::integrate_small);
-      lists_serve_next = cells_.outside_count == 0 && !lists_outgrown(small_next_.position, lists_, params);
-    }
+    const bool lists_serve_next = drift_tracked && cells_.outside_count == 0 && !drift.outgrown;
     lists_.valid = false;  // a failed step keeps a state they may not serve
     finish_step(context.step, small_failure, large_failure);  // throws on a blow-up, keeping the current state
     cells_known_ = true;  // next_cells_ holds the cells of the state kept

@@ -484,25 +484,18 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
   return std::min(failure, body_forces_parallel(small, next_contacts, grid, bodies, params, out));
 }
 
-bool lists_outgrown(std::span<const hs_float2> position, const SmallLists& lists, const hs_small_params& params) {
-  return parallel::reduce_owned(
-      0, position.size(), kGrain, false,
-      [&](std::size_t lo, std::size_t hi, bool seen) {
-        for (std::size_t i = lo; i != hi && !seen; ++i)
-          seen = hs_list_outgrown(position[i], lists.origin[i], params.list_drift2) != 0;
-        return seen;
-      },
-      [](bool a, bool b) { return a || b; }, "neighbour-list drift");
-}
-
 unsigned int integrate_small_parallel(const SmallState& current, const Loads& load, const Loads& external,
                                       const PhysicsParams& physics,
-                                      SmallState& next, const hs_grid* grid, KnownCells* next_cells) {
+                                      SmallState& next, const hs_grid* grid, KnownCells* next_cells,
+                                      ListDrift* drift) {
   size_like(current, next);
   if (next_cells) next_cells->cell_of.resize(current.position.size());
+  if (drift && drift->origin.size() != current.position.size())
+    throw std::logic_error("integrate_small_parallel: the lists' origins are not the particles'");
   struct Outcome {
     unsigned int failure = HS_NO_FAILURE;
     CellSurvey cells;
+    bool outgrown = false;
   };
   const SmallIntegration integration(current, load, external, physics, next);
   int* next_cell = next_cells ? next_cells->cell_of.data() : nullptr;
@@ -518,11 +511,17 @@ unsigned int integrate_small_parallel(const SmallState& current, const Loads& lo
           for (; i != hi; ++i) next_cell[i] = hs_cell_index(g, next_position[i]);
           for (i = lo; i != hi; ++i) out.cells.add(next_cell[i]);
         }
+        if (drift)  // from the same positions, where no other chunk has found a particle that outgrew them
+          for (std::size_t i = lo; i != hi && !out.outgrown; ++i)
+            out.outgrown = hs_list_outgrown(integration.next_position[i], drift->origin[i], drift->drift2) != 0;
         return out;
       },
-      [](Outcome a, Outcome b) { return Outcome{std::min(a.failure, b.failure), CellSurvey::combine(a.cells, b.cells)}; },
+      [](Outcome a, Outcome b) {
+        return Outcome{std::min(a.failure, b.failure), CellSurvey::combine(a.cells, b.cells), a.outgrown || b.outgrown};
+      },
       "integrate small");
   if (next_cells) next_cells->survey = outcome.cells;
+  if (drift) drift->outgrown = outcome.outgrown;
   return outcome.failure;
 }
 

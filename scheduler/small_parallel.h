@@ -77,9 +77,14 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
                                           std::span<const hs_wall> walls, const BodyContacts& bodies,
                                           const hs_small_params& params, Loads& out);
 
-// Whether some particle has moved too far from where the lists were built
-// (hs_list_outgrown) for them to serve `position`.
-bool lists_outgrown(std::span<const hs_float2> position, const SmallLists& lists, const hs_small_params& params);
+// Whether some integrated particle has moved too far from where the lists
+// were built (hs_list_outgrown) for them to serve the next step: found by
+// the integration, from the positions it has just written.
+struct ListDrift {
+  std::span<const hs_float2> origin;  // per slot, where each particle was at the build
+  float drift2 = 0.0f;                // hs_small_params::list_drift2
+  bool outgrown = false;              // the answer
+};
 
 // The copy of the particles in the grid's cell order (in parallel), with
 // the cells that this step's walls may reach for disks of `radius`.
@@ -87,10 +92,11 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::
                             float radius, CellOrderedCopy& copy);
 
 // Returns the failure code (HS_NO_FAILURE when all is well). With next_cells,
-// also each integrated particle's cell in `grid`.
+// also each integrated particle's cell in `grid`; with drift, whether a
+// particle outgrew the lists.
 unsigned int integrate_small_parallel(const SmallState& current, const Loads& load, const Loads& external,
                                       const PhysicsParams& physics,
                                       SmallState& next, const hs_grid* grid = nullptr,
-                                      KnownCells* next_cells = nullptr);
+                                      KnownCells* next_cells = nullptr, ListDrift* drift = nullptr);
 
 }  // namespace hetsim
