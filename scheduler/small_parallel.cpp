@@ -17,6 +17,76 @@
 namespace hetsim {
 namespace {
 constexpr std::size_t kGrain = 256;  // an owned chunk's particles, at least (where the range has them)
+
+// The cells of positions p[lo, hi) into cell[lo, hi) (hs_cell_index), and
+// their survey. Four at a time on SSE2, with the same float operations and
+// tests: NaN and every position outside the grid give -1.
+CellSurvey find_cells(const hs_grid& g, const hs_float2* p, int* cell, std::size_t lo, std::size_t hi) {
+  CellSurvey survey;
+  std::size_t i = lo;
+#if defined(__SSE2__)
+  // SSE2 has no 32-bit min and max: a compare and a select.
+  const auto min4 = [](__m128i a, __m128i b) {
+    const __m128i a_above = _mm_cmpgt_epi32(a, b);
+    return _mm_or_si128(_mm_and_si128(a_above, b), _mm_andnot_si128(a_above, a));
+  };
+  const auto max4 = [](__m128i a, __m128i b) {
+    const __m128i a_above = _mm_cmpgt_epi32(a, b);
+    return _mm_or_si128(_mm_and_si128(a_above, a), _mm_andnot_si128(a_above, b));
+  };
+  const __m128 origin_x = _mm_set1_ps(g.origin_x), origin_y = _mm_set1_ps(g.origin_y);
+  const __m128 inv_cell = _mm_set1_ps(g.inv_cell_size), zero = _mm_setzero_ps();
+  const __m128 nx_f = _mm_set1_ps(float(g.nx)), ny_f = _mm_set1_ps(float(g.ny));
+  const __m128i nx = _mm_set1_epi32(g.nx), ny = _mm_set1_epi32(g.ny), none = _mm_set1_epi32(-1);
+  const __m128i no_lowest = _mm_set1_epi32(std::numeric_limits<int>::max());
+  __m128i lowest = no_lowest, highest = none;
+  for (; i + 4 <= hi; i += 4) {
+    const __m128 a = _mm_loadu_ps(&p[i].x), b = _mm_loadu_ps(&p[i + 2].x);  // x0 y0 x1 y1, x2 y2 x3 y3
+    const __m128 fx = _mm_mul_ps(_mm_sub_ps(_mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)), origin_x), inv_cell);
+    const __m128 fy = _mm_mul_ps(_mm_sub_ps(_mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)), origin_y), inv_cell);
+    const __m128 in_range = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(fx, zero), _mm_cmplt_ps(fx, nx_f)),
+                                       _mm_and_ps(_mm_cmpge_ps(fy, zero), _mm_cmplt_ps(fy, ny_f)));
+    const __m128i cx = _mm_cvttps_epi32(fx), cy = _mm_cvttps_epi32(fy);  // truncation: the floor where in range
+    const __m128i valid = _mm_and_si128(_mm_castps_si128(in_range),
+                                        _mm_and_si128(_mm_cmplt_epi32(cx, nx), _mm_cmplt_epi32(cy, ny)));
+    // cy * nx + cx: SSE2 multiplies two lanes at a time (the low 32 bits are
+    // the int product wherever the lane is valid).
+    const __m128i even = _mm_mul_epu32(cy, nx), odd = _mm_mul_epu32(_mm_srli_epi64(cy, 32), nx);
+    const __m128i product = _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(0, 0, 2, 0)),
+                                               _mm_shuffle_epi32(odd, _MM_SHUFFLE(0, 0, 2, 0)));
+    const __m128i index = _mm_and_si128(valid, _mm_add_epi32(product, cx));
+    const __m128i found = _mm_or_si128(index, _mm_andnot_si128(valid, none));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(cell + i), found);
+    lowest = min4(lowest, _mm_or_si128(index, _mm_andnot_si128(valid, no_lowest)));
+    highest = max4(highest, found);
+  }
+  alignas(16) int lowest4[4], highest4[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(lowest4), lowest);
+  _mm_store_si128(reinterpret_cast<__m128i*>(highest4), highest);
+  for (int k = 0; k < 4; ++k) survey = CellSurvey::combine(survey, CellSurvey{lowest4[k], highest4[k]});
+#endif
+  for (; i != hi; ++i) survey.add(cell[i] = hs_cell_index(g, p[i]));
+  return survey;
+}
+
+// Whether some particle in [lo, hi) has moved too far from its origin
+// (hs_list_outgrown); four at a time on SSE2, with the same operations.
+bool any_outgrown(const hs_float2* x, const hs_float2* origin, float drift2, std::size_t lo, std::size_t hi) {
+  std::size_t i = lo;
+#if defined(__SSE2__)
+  const __m128 limit = _mm_set1_ps(drift2);
+  for (; i + 4 <= hi; i += 4) {
+    const __m128 da = _mm_sub_ps(_mm_loadu_ps(&x[i].x), _mm_loadu_ps(&origin[i].x));
+    const __m128 db = _mm_sub_ps(_mm_loadu_ps(&x[i + 2].x), _mm_loadu_ps(&origin[i + 2].x));
+    const __m128 sa = _mm_mul_ps(da, da), sb = _mm_mul_ps(db, db);
+    const __m128 d2 = _mm_add_ps(_mm_shuffle_ps(sa, sb, _MM_SHUFFLE(2, 0, 2, 0)), _mm_shuffle_ps(sa, sb, _MM_SHUFFLE(3, 1, 3, 1)));
+    if (_mm_movemask_ps(_mm_cmpnle_ps(d2, limit)) != 0) return true;  // not within: NaN included
+  }
+#endif
+  for (; i != hi; ++i)
+    if (hs_list_outgrown(x[i], origin[i], drift2)) return true;
+  return false;
+}
 }
 
 CellSurvey survey_cells(const hs_grid& grid, std::span<const hs_float2> position, std::vector<int>& cell_of) {
@@ -24,8 +94,7 @@ CellSurvey survey_cells(const hs_grid& grid, std::span<const hs_float2> position
   return parallel::reduce_owned(
       0, position.size(), kGrain, CellSurvey{},
       [&](std::size_t lo, std::size_t hi, CellSurvey seen) {
-        for (std::size_t i = lo; i != hi; ++i) seen.add(cell_of[i] = hs_cell_index(grid, position[i]));
-        return seen;
+        return CellSurvey::combine(seen, find_cells(grid, position.data(), cell_of.data(), lo, hi));
       },
       CellSurvey::combine, "grid cells");
 }
@@ -100,35 +169,6 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
 }
 
 namespace {
-
-// hs_cell_index of p[0..3] into cell[0..3], four at once: the same float
-// operations and tests (NaN and every position outside the grid give -1).
-void cell_index_four(const hs_grid& g, const hs_float2* p, int* cell) {
-#if defined(__SSE2__)
-  const __m128 a = _mm_loadu_ps(&p[0].x), b = _mm_loadu_ps(&p[2].x);  // x0 y0 x1 y1, x2 y2 x3 y3
-  const __m128 fx = _mm_mul_ps(_mm_sub_ps(_mm_shuffle_ps(a, b, _MM_SHUFFLE(2, 0, 2, 0)), _mm_set1_ps(g.origin_x)),
-                               _mm_set1_ps(g.inv_cell_size));
-  const __m128 fy = _mm_mul_ps(_mm_sub_ps(_mm_shuffle_ps(a, b, _MM_SHUFFLE(3, 1, 3, 1)), _mm_set1_ps(g.origin_y)),
-                               _mm_set1_ps(g.inv_cell_size));
-  const __m128 zero = _mm_setzero_ps();
-  const __m128 in_range = _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(fx, zero), _mm_cmplt_ps(fx, _mm_set1_ps(float(g.nx)))),
-                                     _mm_and_ps(_mm_cmpge_ps(fy, zero), _mm_cmplt_ps(fy, _mm_set1_ps(float(g.ny)))));
-  const __m128i cx = _mm_cvttps_epi32(fx), cy = _mm_cvttps_epi32(fy);  // truncation: the floor where in range
-  const __m128i nx = _mm_set1_epi32(g.nx);
-  const __m128i valid = _mm_and_si128(_mm_castps_si128(in_range),
-                                      _mm_and_si128(_mm_cmplt_epi32(cx, nx), _mm_cmplt_epi32(cy, _mm_set1_epi32(g.ny))));
-  // cy * nx + cx: SSE2 multiplies two lanes at a time (the low 32 bits are
-  // the int product wherever the lane is valid).
-  const __m128i even = _mm_mul_epu32(cy, nx), odd = _mm_mul_epu32(_mm_srli_epi64(cy, 32), nx);
-  const __m128i product = _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(0, 0, 2, 0)),
-                                             _mm_shuffle_epi32(odd, _MM_SHUFFLE(0, 0, 2, 0)));
-  const __m128i index = _mm_add_epi32(product, cx);
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(cell),
-                   _mm_or_si128(_mm_and_si128(valid, index), _mm_andnot_si128(valid, _mm_set1_epi32(-1))));
-#else
-  for (int k = 0; k < 4; ++k) cell[k] = hs_cell_index(g, p[k]);
-#endif
-}
 
 // Every candidate for which hs_contact_force can return nonzero.
 unsigned int maybe_touching(const CellOrderedCopy& copy, unsigned int first, hs_float2 xi, float reach2) {
@@ -504,16 +544,10 @@ unsigned int integrate_small_parallel(const SmallState& current, const Loads& lo
       0, current.position.size(), kGrain, Outcome{},
       [&](std::size_t lo, std::size_t hi, Outcome out) {
         out.failure = std::min(out.failure, integration.run(lo, hi));
-        if (next_cell) {  // the chunk's cells, four at a time, from positions still in the cache
-          const hs_float2* next_position = integration.next_position;
-          std::size_t i = lo;
-          for (; i + 4 <= hi; i += 4) cell_index_four(g, next_position + i, next_cell + i);
-          for (; i != hi; ++i) next_cell[i] = hs_cell_index(g, next_position[i]);
-          for (i = lo; i != hi; ++i) out.cells.add(next_cell[i]);
-        }
-        if (drift)  // from the same positions, where no other chunk has found a particle that outgrew them
-          for (std::size_t i = lo; i != hi && !out.outgrown; ++i)
-            out.outgrown = hs_list_outgrown(integration.next_position[i], drift->origin[i], drift->drift2) != 0;
+        // The chunk's cells and drift, from positions still in the cache.
+        if (next_cell) out.cells = CellSurvey::combine(out.cells, find_cells(g, integration.next_position, next_cell, lo, hi));
+        if (drift && !out.outgrown)
+          out.outgrown = any_outgrown(integration.next_position, drift->origin.data(), drift->drift2, lo, hi);
         return out;
       },
       [](Outcome a, Outcome b) {
