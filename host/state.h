@@ -81,15 +81,15 @@ struct CellGrid {
   std::size_t window_first = 0, window_last = 0;
 };
 
-// The small particles' positions and velocities in a grid's cell order
-// (slot s holds particle cell_particles[s]), as separate coordinates: a
-// cell row's candidates are then contiguous, four to a vector load
-// (lane_tests.h). Padded past the last slot; with the spins and ids the
-// contact law needs.
+// The small particles' positions in a grid's cell order (slot s holds
+// particle cell_particles[s]), as separate coordinates: a cell row's
+// candidates are then contiguous, four to a vector load (lane_tests.h).
+// Padded past the last slot. What only a touching pair needs (velocities,
+// spins, ids) is read from the state through cell_particles: about one
+// candidate in fifteen touches, so copying it for all cost more than the
+// scattered loads (docs/performance.md, "The walls near a cell").
 struct CellOrderedCopy {
-  std::vector<float> x, y, vx, vy;
-  std::vector<float> angular_velocity;
-  std::vector<std::int32_t> id;
+  std::vector<float> x, y;
   std::vector<int> cell;  // slot s's cell, as the grid build found it
   // For each cell (x, y), the slots of cells x - 1 .. x + 1 of row y
   // (clipped to the grid): one of the three runs a particle there searches.

@@ -21,7 +21,7 @@ namespace hetsim {
 struct ScanRowFourWide {
   const CellOrderedCopy& copy;
   template <class Add>
-  void operator()(const SmallGridView&, unsigned int begin, unsigned int end, hs_float2 xi, float reach,
+  void operator()(const SmallGridView& view, unsigned int begin, unsigned int end, hs_float2 xi, float reach,
                   Add&& add) const {
     const float reach2 = reach * reach;
     for (unsigned int first = begin; first < end; first += kTestLanes)
@@ -30,7 +30,7 @@ struct ScanRowFourWide {
                                 lanes_below(end, first);
            lanes != 0; lanes &= lanes - 1) {
         const unsigned int s = first + unsigned(std::countr_zero(lanes));
-        add(s, hs_float2{copy.x[s], copy.y[s]} - xi, hs_float2{copy.vx[s], copy.vy[s]});
+        add(s, hs_float2{copy.x[s], copy.y[s]} - xi, view.velocity[view.cell_particles[s]]);
       }
   }
 };

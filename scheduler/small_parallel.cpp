@@ -216,19 +216,21 @@ unsigned int walls_maybe_touching(const WallLines& lines, std::size_t first, hs_
 // hs_small_force for the particle in slot s of the cell-ordered copy, whose
 // slot in the state is `i`: the same candidates in the same order, and the
 // same function for each pair, writing the same row. Candidates that cannot
-// touch are skipped, as hs_small_force skips them.
+// touch are skipped, as hs_small_force skips them; a touching one's
+// velocity, spin and id come from the state, at its slot in cell_particles.
 // kWalls: whether the walls are tested; the caller passes false only where
 // the copy says no wall's line passes within reach of the particle's cell
 // (CellOrderedCopy::walls_near), so the sum is the same either way. Without
 // them the compiled loop is shorter by more than the tests it skips
 // (docs/performance.md, "The walls near a cell").
 template <bool kWalls>
-hs_disk_sum gather_small_force(const CellOrderedCopy& copy, unsigned int s, unsigned int i,
+hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const SmallState& small,
+                               const unsigned int* cell_particles, unsigned int s, unsigned int i,
                                std::span<const hs_wall> walls, const WallLines& lines, const hs_small_params& p,
                                const hs_contact* old_table, hs_contact* new_table) {
   const hs_float2 xi{copy.x[s], copy.y[s]};
-  const hs_float2 vi{copy.vx[s], copy.vy[s]};
-  const float wi = copy.angular_velocity[s];
+  const hs_float2 vi = small.velocity[i];
+  const float wi = small.angular_velocity[i];
   const float reach = p.radius + p.radius;
   const float reach2 = reach * reach;
   hs_disk_sum sum = hs_disk_sum_begin(old_table, new_table, int(i), HS_SMALL_CONTACTS);
@@ -247,8 +249,9 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, unsigned int s, unsi
     if (j == s) return;
     const hs_float2 d = hs_float2{copy.x[j], copy.y[j]} - xi;
     if (!hs_touching(d, reach)) return;
-    hs_add_disk_contact(&sum, copy.id[j], d, hs_float2{copy.vx[j], copy.vy[j]} - vi, p.radius, p.radius, wi,
-                        copy.angular_velocity[j], p.damping_pair, p.law);
+    const unsigned int slot = cell_particles[j];
+    hs_add_disk_contact(&sum, small.id[slot], d, small.velocity[slot] - vi, p.radius, p.radius, wi,
+                        small.angular_velocity[slot], p.damping_pair, p.law);
   };
   if (short_runs) {
     // One test per row, then the candidates that may touch, in row order.
@@ -406,11 +409,10 @@ void fill_row_runs(const CellGrid& grid, std::span<const hs_wall> walls, float r
 void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
                             float radius, CellOrderedCopy& copy) {
   const std::size_t n = grid.cell_particles.size();
-  for (std::vector<float>* v : {&copy.x, &copy.y, &copy.vx, &copy.vy, &copy.angular_velocity}) {
+  for (std::vector<float>* v : {&copy.x, &copy.y}) {
     v->resize(n + kTestLanes);
     std::fill(v->begin() + std::ptrdiff_t(n), v->end(), 0.0f);  // padding for the last vector load
   }
-  copy.id.resize(n);
   copy.cell.resize(n);
   fill_row_runs(grid, walls, radius, copy);
   // The chunk's loop is compiled on its own (noinline), as in the gather below.
@@ -419,10 +421,6 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::
       const unsigned int i = grid.cell_particles[s];
       copy.x[s] = small.position[i].x;
       copy.y[s] = small.position[i].y;
-      copy.vx[s] = small.velocity[i].x;
-      copy.vy[s] = small.velocity[i].y;
-      copy.angular_velocity[s] = small.angular_velocity[i];
-      copy.id[s] = small.id[i];
       copy.cell[s] = grid.cell_of[i];
     }
   }, "cell-ordered copy");
@@ -458,13 +456,13 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
           const unsigned int i = grid.cell_particles[s];
           const hs_disk_sum sum =
               copy.walls_may_reach(copy.cell[s], params.grid.nx)
-                  ? gather_small_force<true>(copy, unsigned(s), i, walls, lines, params, small.contacts.data(),
-                                             next_contacts.data())
-                  : gather_small_force<false>(copy, unsigned(s), i, walls, lines, params, small.contacts.data(),
-                                              next_contacts.data());
+                  ? gather_small_force<true>(copy, small, grid.cell_particles.data(), unsigned(s), i, walls, lines,
+                                             params, small.contacts.data(), next_contacts.data())
+                  : gather_small_force<false>(copy, small, grid.cell_particles.data(), unsigned(s), i, walls, lines,
+                                              params, small.contacts.data(), next_contacts.data());
           out.force[i] = sum.force;
           out.torque[i] = sum.torque;
-          seen = std::min(seen, row_failure(sum, copy.id[s]));  // the copy's id: no scattered load
+          seen = std::min(seen, row_failure(sum, small.id[i]));
         }
         return seen;
       },

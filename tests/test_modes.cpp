@@ -439,6 +439,14 @@ TEST(PoolLists, MatchTheBroadphaseAndTheGridBitForBit) {
 // batch and a partial one), with the slots in id order and shuffled (the
 // build's id sort), and over the build's row window and a grid without one
 // (the reference build's).
+// The same bits, or both NaN. IEEE 754 leaves a NaN result's sign and
+// payload to the implementation, and a compiler may commute an addition's
+// operands, which then passes on the other operand's NaN. A NaN force is a
+// blow-up, reported and never kept, so its being NaN is the whole result.
+bool same_bits_or_both_nan(float a, float b) {
+  return std::memcmp(&a, &b, sizeof a) == 0 || (std::isnan(a) && std::isnan(b));
+}
+
 TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
   std::mt19937 rng(5);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
@@ -529,15 +537,19 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
                          cells.cell_particles.data(), walls.data(), params, state.contacts.data(),
                          expected_rows.data());
       const hs_float2 expected = sum.force;
-      ASSERT_EQ(std::memcmp(&expected, &loads.force[i], sizeof(hs_float2)), 0)
+      ASSERT_TRUE(same_bits_or_both_nan(expected.x, loads.force[i].x) &&
+                  same_bits_or_both_nan(expected.y, loads.force[i].y))
           << "slot " << i << " (id " << state.id[i] << "), shuffled " << shuffled << ": " << expected.x << ", "
           << expected.y << " against " << loads.force[i].x << ", " << loads.force[i].y;
-      ASSERT_EQ(std::memcmp(&sum.torque, &loads.torque[i], sizeof(float)), 0) << "slot " << i;
+      ASSERT_TRUE(same_bits_or_both_nan(sum.torque, loads.torque[i])) << "slot " << i;
       touched += expected.x != 0.0f || expected.y != 0.0f;
       nan_forces += std::isnan(expected.x);
       spun += sum.torque != 0.0f && !std::isnan(sum.torque);
     }
-    ASSERT_EQ(std::memcmp(rows.data(), expected_rows.data(), rows.size() * sizeof(hs_contact)), 0);
+    for (std::size_t k = 0; k < rows.size(); ++k)
+      ASSERT_TRUE(rows[k].key == expected_rows[k].key && same_bits_or_both_nan(rows[k].shear, expected_rows[k].shear) &&
+                  same_bits_or_both_nan(rows[k].roll, expected_rows[k].roll))
+          << "contact table entry " << k << ", shuffled " << shuffled;
     // Each corner pair met: a corner particle's row holds its partner's id.
     const std::int32_t first_corner = std::int32_t(state.position.size()) - 8;  // the last eight added
     for (std::size_t i = 0; i < state.position.size(); ++i) {
