@@ -318,12 +318,6 @@ unsigned int body_forces_parallel(const SmallState& small, std::vector<hs_contac
       [](unsigned int a, unsigned int b) { return std::min(a, b); }, "small-body collision");
 }
 
-// The copy's table of row runs (CellOrderedCopy::row_runs): each cell's
-// three-cell run in its row, over the rows a particle in the grid can
-// search. Computed once a cell, where the gather would find the run
-// particle by particle from six loads of cell_start and cell_count and the
-// clips at the grid's edges (40 % of its time; docs/performance.md, "The
-// row runs").
 // Marks the cells of grid row y (row: its nx flags) where a disk of
 // `radius` may find wall w's line within reach, as hs_add_wall_contact's
 // first test sees it: the columns where the row's band meets the strip of
@@ -363,6 +357,13 @@ void mark_wall_cells(const hs_wall& w, const hs_grid& g, std::ptrdiff_t y, float
   mark(int(std::max(c_lo, 0.0)), int(std::min(c_hi, double(nx - 1))));
 }
 
+// The copy's table of row runs (CellOrderedCopy::row_runs): each cell's
+// three-cell run in its row, over the rows a particle in the grid can
+// search. Computed once a cell, where the gather would find the run
+// particle by particle from six loads of cell_start and cell_count and the
+// clips at the grid's edges (40 % of its time; docs/performance.md, "The
+// row runs").
+// With them, whether a wall may reach each cell (mark_wall_cells).
 void fill_row_runs(const CellGrid& grid, std::span<const hs_wall> walls, float radius, CellOrderedCopy& copy) {
   const std::size_t nx = std::size_t(grid.grid.nx), ny = std::size_t(grid.grid.ny);
   // The rows that hold particles: the build's window, or every row where the
