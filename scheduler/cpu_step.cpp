@@ -1,5 +1,6 @@
 // The cpu step: everything on the oneTBB pool, the small pipeline included.
-//   (grid build ∥ large-large) -> copy into cell order -> (small-small ∥ large-small)
+//   (grid build ∥ large-large, then large-small where the lists serve it)
+//   -> copy into cell order -> (small-small ∥ large-small where it searches the grid)
 //   -> merge -> (integrate small, finding the next cells ∥ integrate large)
 #include "scheduler/large_parallel.h"
 #include "scheduler/parallel.h"
@@ -48,8 +49,17 @@ class CpuStepper final : public HostStepper {
           build_grid_parallel(grid_, small_.position, small_.id, cells_, &next_cells_.survey);
         },
         [&] {
-          PhaseTimer t(profile_, Phase::large_large);
-          large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies, large_lists);
+          {
+            PhaseTimer t(profile_, Phase::large_large);
+            large_step_.collide_without_small(large_, large_next_.contacts, context.walls, context.bodies, large_lists);
+          }
+          // Where the lists serve the large-small part, it needs no grid:
+          // it runs here too, beside the build, and not beside the gather.
+          if (!large_step_.small_part_reads_grid()) {
+            PhaseTimer t(profile_, Phase::large_small);
+            large_step_.collide_with_small(large_, SmallGridView{grid_, small_.position, small_.velocity,
+                                                                 small_.angular_velocity, small_.id, {}, {}, {}});
+          }
         });
     cells_known_ = false;
     {
@@ -60,19 +70,20 @@ class CpuStepper final : public HostStepper {
       else if (drift_tracked && !lists_.valid) lists_.origin = small_.position;  // an epoch without lists
     }
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
-    parallel::invoke(
-        [&] {
-          PhaseTimer t(profile_, Phase::small_collision);
-          small_failure =
-              listed ? small_forces_listed_parallel(small_, small_next_.contacts, cells_, lists_, context.walls,
-                                                    context.bodies, params, small_load_)
-                     : small_forces_parallel(small_, small_next_.contacts, cells_, context.walls, context.bodies,
-                                             params, cell_copy_, small_load_);
-        },
-        [&] {
-          PhaseTimer t(profile_, Phase::large_small);
-          large_step_.collide_with_small(large_, view_of(small_, cells_), &cell_copy_);
-        });
+    const auto small_small = [&] {
+      PhaseTimer t(profile_, Phase::small_collision);
+      small_failure = listed ? small_forces_listed_parallel(small_, small_next_.contacts, cells_, lists_, context.walls,
+                                                            context.bodies, params, small_load_)
+                             : small_forces_parallel(small_, small_next_.contacts, cells_, context.walls,
+                                                     context.bodies, params, cell_copy_, small_load_);
+    };
+    if (large_step_.small_part_reads_grid())
+      parallel::invoke(small_small, [&] {
+        PhaseTimer t(profile_, Phase::large_small);
+        large_step_.collide_with_small(large_, view_of(small_, cells_), &cell_copy_);
+      });
+    else
+      small_small();
     {
       PhaseTimer t(profile_, Phase::merge);
       large_step_.merge(external_load_.force, external_load_.torque);

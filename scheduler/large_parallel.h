@@ -78,6 +78,11 @@ class LargeParallel {
   // tests (the same sums).
   void collide_with_small(const LargeState& large, const SmallGridView& small,
                           const CellOrderedCopy* ordered = nullptr);
+  // Whether collide_with_small() reads the small grid in this step: not
+  // where the large-small lists serve, since the listed sums need only the
+  // particles (positions, velocities, spins, ids) and the grid's geometry.
+  // Then it may run before this step's grid is built.
+  bool small_part_reads_grid() const { return lists_.small != ListUse::keep; }
   // Reactions into the dense external force and torque buffers the small
   // integration reads; entries no longer touched are cleared.
   void merge(std::span<hs_float2> external_force, std::span<float> external_torque);
