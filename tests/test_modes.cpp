@@ -192,6 +192,48 @@ TEST(NeighbourLists, LargeParticlesAloneRebuildOnlyForTheirDrift) {
   EXPECT_EQ(hetero.large_list_builds(), cpu.large_list_builds());
 }
 
+// Large disks pressing into a bed, with the scene silent on the skin: the
+// cpu mode searches the grid for the small disks' contacts and lists the
+// large disks' candidates. Where those lists serve a step, the large-small
+// contacts run beside the grid build, before this step's grid exists
+// (LargeParallel::small_part_reads_grid). The reference's bits, on one
+// thread and two.
+TEST(PoolLists, LargeSmallBesideTheGridBuildKeepsTheReferenceBits) {
+  Scene scene = test::empty_scene(0.5f, 0.3f);
+  test::add_box(scene, -0.9f, -0.9f, 0.9f, 0.9f);
+  const float r = scene.small_radius;
+  const float floor = -0.9f;
+  // A bed at rest on the floor, its ids in no order along a row: a large
+  // disk's contacts summed in another order than the grid's (cell, then
+  // id) change the bits.
+  for (int row = 0; row < 10; ++row)
+    for (int col = 0; col < 80; ++col)  // spacing just over a diameter: at rest, not touching
+      scene.small.push_back({-0.8f + (float(col) + 0.5f * float(row % 2)) * 2.02f * r,
+                             floor + r + float(row) * 1.76f * r, 0.0f, 0.0f});
+  std::mt19937 rng(13);
+  std::shuffle(scene.small.begin(), scene.small.end(), rng);
+  const float top = floor + r + 9.0f * 1.76f * r + r;
+  const float speed = 0.3f;
+  for (int k = 0; k < 12; ++k) {  // just touching its top, moving down into it
+    const float radius = 0.02f + 0.002f * float(k % 5);
+    scene.large.push_back({-0.75f + float(k) * 0.13f, top + radius - 0.02f * r, 0.0f, -speed, radius});
+  }
+  constexpr int kSteps = 300;
+  Simulation reference(scene, {Mode::reference, ""});
+  const auto expected = test::run(reference, kSteps);
+  for (int threads : {1, 2}) {
+    Simulation sim(scene, {Mode::cpu, "", threads});
+    const std::string what = std::to_string(threads) + " threads";
+    ASSERT_EQ(test::first_difference(test::run(sim, kSteps), expected), "") << what;
+    EXPECT_EQ(sim.neighbour_list_builds(), 0) << what;  // the grid path for the small disks
+    EXPECT_GE(sim.large_list_builds(), 1) << what;
+    EXPECT_LT(sim.large_list_builds(), kSteps / 4) << what << ": the lists serve most steps";
+  }
+  // The bed slowed every large disk: their contacts were there to sum.
+  for (const auto& disk : reference.scene_now().large)
+    EXPECT_GT(disk.vy, -0.8f * speed) << "the large disk at x = " << disk.x << " met no bed";
+}
+
 // Without small.neighbour_skin the device modes list their neighbours and
 // the cpu mode searches the grid every step (what measured fastest in each);
 // the pool lists the large particles' candidates in the cpu and hetero
