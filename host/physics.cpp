@@ -305,11 +305,14 @@ hs_grid make_small_grid(const Scene& scene, long long max_cells) {
     return g;
   }
   if (nx * ny > double(max_cells)) {
-    char value[128];
+    char value[128], cells[64];
     std::snprintf(value, sizeof value, "[%g, %g]..[%g, %g]", scene.domain_min[0], scene.domain_min[1],
                   scene.domain_max[0], scene.domain_max[1]);
+    // The count as a double: a domain of 1e38 m needs more cells than any
+    // integer type holds (converting it would be undefined behaviour).
+    std::snprintf(cells, sizeof cells, nx * ny < 1e15 ? "%.0f" : "%.3g", nx * ny);
     throw SceneError(scene.source, "domain", value,
-                     "needs " + std::to_string((long long)(nx * ny)) + " grid cells of size " +
+                     std::string("needs ") + cells + " grid cells of size " +
                          std::to_string(cell) + " (the small diameter), more than the " +
                          std::to_string(max_cells) + " allowed; shrink the domain to the region particles can reach");
   }
