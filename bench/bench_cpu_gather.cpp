@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
       shared_ms.push_back(ms_since(start));
       start = std::chrono::steady_clock::now();
       fill_cell_ordered_copy(state, cells, walls, params.radius, copy);
-      small_forces_parallel(state, cpu_rows, cells, walls, BodyContacts{}, params, copy, cpu);
+      small_forces_parallel(state, cpu_rows, cells, BodyContacts{}, params, copy, cpu);
       cpu_ms.push_back(ms_since(start));
       if (std::memcmp(shared_force.data(), cpu.force.data(), shared_force.size() * sizeof(hs_float2)) != 0) {
         std::fprintf(stderr, "bench_cpu_gather: the two gathers differ (a bug: they must agree bit for bit)\n");

@@ -68,7 +68,7 @@ CollisionTimes collision_times(const Scene& scene, const SmallState& state, cons
       if (std::string(t.name) == "collide_small" && s >= 3) device_ms.push_back(t.ms);
     const auto start = std::chrono::steady_clock::now();
     fill_cell_ordered_copy(state, cells, walls, params.radius, copy);  // reads the arrays in their order
-    small_forces_parallel(state, next_contacts, cells, walls, BodyContacts{}, params, copy, loads);
+    small_forces_parallel(state, next_contacts, cells, BodyContacts{}, params, copy, loads);
     if (s >= 3) host_ms.push_back(ms_since(start));
   }
   return {percentiles(device_ms).median, percentiles(host_ms).median};

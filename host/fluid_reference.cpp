@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 #include <string>
 
@@ -11,6 +10,7 @@
 #include "cl/grid.h"
 #include "cl/integrate.h"
 #include "host/errors.h"
+#include "host/physics.h"
 #include "host/reference.h"
 
 namespace hetsim {
@@ -33,24 +33,7 @@ hs_grid make_fluid_grid(const Scene& scene, double h) {
   // Cells a hair wider than h, so float rounding of the inverse never makes
   // them narrower: a neighbour within h is always in the 3x3 block.
   const double cell = h * (1.0 + 1e-5);
-  hs_grid g{};
-  g.origin_x = scene.domain_min[0];
-  g.origin_y = scene.domain_min[1];
-  g.inv_cell_size = float(1.0 / cell);
-  const double nx = std::floor((double(scene.domain_max[0]) - scene.domain_min[0]) / cell) + 1.0;
-  const double ny = std::floor((double(scene.domain_max[1]) - scene.domain_min[1]) / cell) + 1.0;
-  constexpr double kMaxCells = double(1ll << 28);
-  if (nx * ny > kMaxCells) {
-    char value[128];
-    std::snprintf(value, sizeof value, "[%g, %g]..[%g, %g]", scene.domain_min[0], scene.domain_min[1],
-                  scene.domain_max[0], scene.domain_max[1]);
-    throw SceneError(scene.source, "domain", value,
-                     "needs " + std::to_string((long long)(nx * ny)) + " fluid grid cells of size h = " +
-                         std::to_string(h) + ", more than the 268435456 allowed; shrink the domain");
-  }
-  g.nx = int(nx);
-  g.ny = int(ny);
-  return g;
+  return grid_over_domain(scene, cell, 1ll << 28, "fluid grid cells of size h = " + std::to_string(h));
 }
 
 }  // namespace

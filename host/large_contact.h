@@ -36,6 +36,12 @@ inline SmallGridView view_of(const SmallState& small, const CellGrid& cells) {
           cells.cell_count, cells.cell_particles};
 }
 
+// The particles without their cells, for sums that read no cell (the
+// pool's listed large-small contacts), before this step's grid is built.
+inline SmallGridView view_without_cells(const SmallState& small, const hs_grid& grid) {
+  return {grid, small.position, small.velocity, small.angular_velocity, small.id, {}, {}, {}};
+}
+
 // Large particle i's sum, its rows reading `large.contacts` and writing
 // `next_contacts` (the next state's table).
 inline hs_disk_sum large_sum_begin(std::size_t i, const LargeState& large, std::vector<hs_contact>& next_contacts,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
@@ -290,35 +291,43 @@ std::vector<hs_wall> walls_at(const Scene& scene, double t) {
   return walls;
 }
 
-hs_grid make_small_grid(const Scene& scene, long long max_cells) {
+hs_grid grid_over_domain(const Scene& scene, double cell, long long max_cells, const std::string& cells_named) {
   hs_grid g{};
   g.origin_x = scene.domain_min[0];
   g.origin_y = scene.domain_min[1];
-  const double cell = scene.small.empty() ? 1.0 : 2.0 * double(scene.small_radius);
   g.inv_cell_size = float(1.0 / cell);
   // One spare cell so a particle just inside the domain's max edge never
   // rounds onto the grid's edge.
   const double nx = std::floor((double(scene.domain_max[0]) - scene.domain_min[0]) / cell) + 1.0;
   const double ny = std::floor((double(scene.domain_max[1]) - scene.domain_min[1]) / cell) + 1.0;
-  if (scene.small.empty()) {
-    g.nx = g.ny = 1;
-    return g;
-  }
   if (nx * ny > double(max_cells)) {
-    char value[128], cells[64];
+    char value[128], count[64];
     std::snprintf(value, sizeof value, "[%g, %g]..[%g, %g]", scene.domain_min[0], scene.domain_min[1],
                   scene.domain_max[0], scene.domain_max[1]);
     // The count as a double: a domain of 1e38 m needs more cells than any
     // integer type holds (converting it would be undefined behaviour).
-    std::snprintf(cells, sizeof cells, nx * ny < 1e15 ? "%.0f" : "%.3g", nx * ny);
+    std::snprintf(count, sizeof count, nx * ny < 1e15 ? "%.0f" : "%.3g", nx * ny);
     throw SceneError(scene.source, "domain", value,
-                     std::string("needs ") + cells + " grid cells of size " +
-                         std::to_string(cell) + " (the small diameter), more than the " +
+                     std::string("needs ") + count + " " + cells_named + ", more than the " +
                          std::to_string(max_cells) + " allowed; shrink the domain to the region particles can reach");
   }
   g.nx = int(nx);
   g.ny = int(ny);
   return g;
+}
+
+hs_grid make_small_grid(const Scene& scene, long long max_cells) {
+  if (scene.small.empty()) {  // one cell of unit size: nothing is binned
+    hs_grid g{};
+    g.origin_x = scene.domain_min[0];
+    g.origin_y = scene.domain_min[1];
+    g.inv_cell_size = 1.0f;
+    g.nx = g.ny = 1;
+    return g;
+  }
+  const double cell = 2.0 * double(scene.small_radius);
+  return grid_over_domain(scene, cell, max_cells,
+                          "grid cells of size " + std::to_string(cell) + " (the small diameter)");
 }
 
 hs_small_params small_params(const PhysicsParams& physics, const hs_grid& grid, int count,

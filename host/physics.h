@@ -3,6 +3,7 @@
 // the walls' state at a given time.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "cl/platform.h"
@@ -82,6 +83,11 @@ WallPose wall_pose(const WallGroup& group, double t);
 std::array<float, 2> wall_pivot(const WallGroup& group);  // in the scene's coordinates
 // Appends the group's segments placed at `pose`.
 void place_walls(const WallGroup& group, const WallPose& pose, std::vector<hs_wall>& walls);
+
+// A grid of square cells over the scene's domain, with one spare cell past
+// its max edges. Throws SceneError (field "domain") when it would exceed
+// max_cells, naming the cells as `cells_named` ("grid cells of size ...").
+hs_grid grid_over_domain(const Scene& scene, double cell, long long max_cells, const std::string& cells_named);
 
 // The small-particle grid over the scene's domain (cell = small diameter).
 // Throws SceneError (field "domain") when it would exceed max_cells.

@@ -109,8 +109,10 @@ struct CellOrderedCopy {
   // within a disk's reach of a particle in the cell. Where it is zero, every
   // wall's first test (the distance to its line) rules the wall out.
   std::vector<std::uint8_t> walls_near;
-  std::vector<hs_wall> walls_marked;  // the walls, and the disks' radius, it was marked for
-  float radius_marked = 0.0f;
+  // The walls it was marked for, which the gather sums (so the marks and
+  // the sum cannot disagree), and the disks' radius it was marked for.
+  std::vector<hs_wall> walls;
+  float radius = 0.0f;
   bool walls_may_reach(int c, int nx) const {
     return walls_near[std::size_t(std::ptrdiff_t(c) - std::ptrdiff_t(first_run_row) * nx)] != 0;
   }

@@ -57,8 +57,7 @@ class CpuStepper final : public HostStepper {
           // it runs here too, beside the build, and not beside the gather.
           if (!large_step_.small_part_reads_grid()) {
             PhaseTimer t(profile_, Phase::large_small);
-            large_step_.collide_with_small(large_, SmallGridView{grid_, small_.position, small_.velocity,
-                                                                 small_.angular_velocity, small_.id, {}, {}, {}});
+            large_step_.collide_with_small(large_, view_without_cells(small_, grid_));
           }
         });
     cells_known_ = false;
@@ -74,8 +73,8 @@ class CpuStepper final : public HostStepper {
       PhaseTimer t(profile_, Phase::small_collision);
       small_failure = listed ? small_forces_listed_parallel(small_, small_next_.contacts, cells_, lists_, context.walls,
                                                             context.bodies, params, small_load_)
-                             : small_forces_parallel(small_, small_next_.contacts, cells_, context.walls,
-                                                     context.bodies, params, cell_copy_, small_load_);
+                             : small_forces_parallel(small_, small_next_.contacts, cells_, context.bodies, params,
+                                                     cell_copy_, small_load_);
     };
     if (large_step_.small_part_reads_grid())
       parallel::invoke(small_small, [&] {

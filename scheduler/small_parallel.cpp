@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
-#include <cstring>
 #include <stdexcept>
 #include <limits>
 
@@ -380,8 +379,8 @@ void fill_row_runs(const CellGrid& grid, std::span<const hs_wall> walls, float r
   const std::size_t rows = last_row - first_row + 2;
   copy.row_runs.resize(rows * nx);
   copy.walls_near.resize(rows * nx);
-  copy.walls_marked.assign(walls.begin(), walls.end());
-  copy.radius_marked = radius;
+  copy.walls.assign(walls.begin(), walls.end());
+  copy.radius = radius;
   parallel::for_range(0, rows, 16, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t k = lo; k != hi; ++k) {
       CellOrderedCopy::SlotRange* out = copy.row_runs.data() + k * nx;
@@ -428,20 +427,16 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::
 }
 
 unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
-                                   const CellGrid& grid, std::span<const hs_wall> walls, const BodyContacts& bodies,
-                                   const hs_small_params& params, const CellOrderedCopy& copy, Loads& out) {
+                                   const CellGrid& grid, const BodyContacts& bodies, const hs_small_params& params,
+                                   const CellOrderedCopy& copy, Loads& out) {
   out.resize(small.position.size());
   // Slot by slot in cell order: a particle's candidates are contiguous in
   // the copy, and its cell is the one the build found from the same position.
+  // The walls are the copy's: those its cells were marked for.
+  const std::span<const hs_wall> walls = copy.walls;
   const WallLines lines(walls);
-  // The cells the walls may reach were marked for these walls and disks.
-  const bool marked_for_these = copy.radius_marked == params.radius && copy.walls_marked.size() == walls.size() &&
-                                std::equal(walls.begin(), walls.end(), copy.walls_marked.begin(),
-                                           [](const hs_wall& a, const hs_wall& b) {
-                                             return std::memcmp(&a, &b, sizeof a) == 0;
-                                           });
-  if (!marked_for_these)
-    throw std::logic_error("small_forces_parallel: the cell-ordered copy was filled for other walls or radius");
+  if (copy.radius != params.radius)
+    throw std::logic_error("small_forces_parallel: the cell-ordered copy was marked for disks of another radius");
   const auto min = [](unsigned int a, unsigned int b) { return std::min(a, b); };
   // The chunk's loop is compiled apart from the owned chunks' scheduling
   // (noinline): inlined into it, the phase was 2 % slower on one thread.

@@ -49,12 +49,12 @@ struct KnownCells {
 // Each small particle's force from its neighbours, the walls and the
 // bodies: the sums hs_small_force and add_body_forces_in_run give, bit for
 // bit, computed slot by slot over the copy (fill_cell_ordered_copy, after
-// build_grid_parallel).
+// build_grid_parallel), with the walls the copy was filled for.
 // Writes the particles' contact table rows to next_contacts; returns the
 // failure of a row that overflowed (small_forces_reference's).
 unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
-                                   const CellGrid& grid, std::span<const hs_wall> walls, const BodyContacts& bodies,
-                                   const hs_small_params& params, const CellOrderedCopy& copy, Loads& out);
+                                   const CellGrid& grid, const BodyContacts& bodies, const hs_small_params& params,
+                                   const CellOrderedCopy& copy, Loads& out);
 
 // The small particles' neighbour lists on the host (cl/neighbours.h): the
 // same layout the device's have.

@@ -570,7 +570,7 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
     fill_cell_ordered_copy(state, cells, walls, params.radius, copy);
     Loads loads;
     std::vector<hs_contact> rows(state.contacts.size()), expected_rows(state.contacts.size());
-    small_forces_parallel(state, rows, cells, walls, BodyContacts{}, params, copy, loads);
+    small_forces_parallel(state, rows, cells, BodyContacts{}, params, copy, loads);
     int touched = 0, nan_forces = 0, spun = 0;
     for (std::size_t i = 0; i < state.position.size(); ++i) {
       const hs_disk_sum sum =
@@ -608,7 +608,7 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
       fill_cell_ordered_copy(state, reference_cells, walls, params.radius, unwindowed);
       Loads unwindowed_loads;
       std::vector<hs_contact> unwindowed_rows(state.contacts.size());
-      small_forces_parallel(state, unwindowed_rows, reference_cells, walls, BodyContacts{}, params, unwindowed,
+      small_forces_parallel(state, unwindowed_rows, reference_cells, BodyContacts{}, params, unwindowed,
                             unwindowed_loads);
       ASSERT_EQ(std::memcmp(unwindowed_loads.force.data(), loads.force.data(), loads.force.size() * sizeof(hs_float2)),
                 0);
