@@ -46,6 +46,10 @@ class CpuStepper final : public HostStepper {
           PhaseTimer t(profile_, Phase::grid_build);
           if (!cells_known_) return build_grid_parallel(grid_, small_.position, small_.id, cells_);
           std::swap(cells_.cell_of, next_cells_.cell_of);
+          // Last step's grid, with the few particles that changed cell moved.
+          if (update_grid_parallel(small_.id, next_cells_.cell_of, next_cells_.moves(), next_cells_.survey,
+                                   grid_update_, cells_))
+            return;
           build_grid_parallel(grid_, small_.position, small_.id, cells_, &next_cells_.survey);
         },
         [&] {
@@ -88,6 +92,7 @@ class CpuStepper final : public HostStepper {
       large_step_.merge(external_load_.force, external_load_.torque);
     }
     ListDrift drift{lists_.origin, params.list_drift2};
+    next_cells_.previous = &cells_.cell_of;  // the moves are found against this step's grid
     parallel::invoke(
         [&] {
           PhaseTimer t(profile_, Phase::integrate_small);
@@ -134,6 +139,7 @@ class CpuStepper final : public HostStepper {
   CellOrderedCopy cell_copy_;
   SmallLists lists_;
   KnownCells next_cells_;     // the integrated particles' cells, found by the integration
+  GridUpdateScratch grid_update_;
   bool cells_known_ = false;  // whether next_cells_ describes small_
 };
 

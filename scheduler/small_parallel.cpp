@@ -68,6 +68,24 @@ CellSurvey find_cells(const hs_grid& g, const hs_float2* p, int* cell, std::size
   return survey;
 }
 
+// Appends to known.moved the slots in [lo, hi) whose cell differs from
+// `previous` (four compared at a time on SSE2).
+void record_moved(const int* cell, const int* previous, std::size_t lo, std::size_t hi, KnownCells& known) {
+  const auto append = [&](std::size_t s) { known.moved[known.moved_count.fetch_add(1, std::memory_order_relaxed)] = unsigned(s); };
+  std::size_t i = lo;
+#if defined(__SSE2__)
+  for (; i + 4 <= hi; i += 4) {
+    const __m128i same = _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(cell + i)),
+                                         _mm_loadu_si128(reinterpret_cast<const __m128i*>(previous + i)));
+    if (_mm_movemask_epi8(same) == 0xFFFF) continue;
+    for (std::size_t k = i; k != i + 4; ++k)
+      if (cell[k] != previous[k]) append(k);
+  }
+#endif
+  for (; i != hi; ++i)
+    if (cell[i] != previous[i]) append(i);
+}
+
 // Whether some particle in [lo, hi) has moved too far from its origin
 // (hs_list_outgrown); four at a time on SSE2, with the same operations.
 bool any_outgrown(const hs_float2* x, const hs_float2* origin, float drift2, std::size_t lo, std::size_t hi) {
@@ -165,6 +183,94 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
       cell[t] = slot;
     }
   }
+}
+
+bool update_grid_parallel(std::span<const std::int32_t> id, std::span<const int> previous,
+                          std::span<const unsigned int> moved, const CellSurvey& survey, GridUpdateScratch& scratch,
+                          CellGrid& out) {
+  using Edit = GridUpdateScratch::Edit;
+  const std::size_t nx = std::size_t(out.grid.nx), n = out.cell_of.size();
+  // A move costs the cells between its ends, about a row; past one particle
+  // in 16 moving, the counting sort's passes are cheaper.
+  if (moved.size() > n / 16 || survey.lowest > survey.highest || previous.size() != n ||
+      out.cell_count.size() != nx * std::size_t(out.grid.ny))
+    return false;
+  const std::size_t first = std::size_t(survey.lowest) / nx * nx, last = (std::size_t(survey.highest) / nx + 1) * nx;
+  if (first != out.window_first || last != out.window_last) return false;
+  std::vector<Edit>& edits = scratch.edits;
+  edits.clear();
+  for (const unsigned int s : moved) {
+    const int from = previous[s], to = out.cell_of[s];
+    if (from < 0 || to < 0) return false;  // outside_count and first_outside would change
+    if (from == to) continue;
+    edits.push_back({from, id[s], s, false});
+    edits.push_back({to, id[s], s, true});
+  }
+  // By cell; in a cell its leavers, then its arrivals in id order.
+  std::sort(edits.begin(), edits.end(), [](const Edit& a, const Edit& b) {
+    if (a.cell != b.cell) return a.cell < b.cell;
+    if (a.arrives != b.arrives) return b.arrives;
+    return a.id < b.id;
+  });
+  // Groups: each edited cell, with the cells since the last edited one.
+  // Between two edited cells the starts shift by the arrivals so far less
+  // the leavers so far (`shift`); where that is zero nothing moves, so a
+  // group whose shift before it is zero begins a region of its own, and only
+  // the regions' slots move. Every group's new places are known from its
+  // shift, so the groups run in parallel, reading the regions' old slots
+  // from a scratch copy.
+  std::vector<GridUpdateScratch::Group>& groups = scratch.groups;
+  std::vector<GridUpdateScratch::SlotRange>& regions = scratch.regions;
+  groups.clear();
+  regions.clear();
+  long long shift = 0;
+  for (std::size_t e = 0; e != edits.size();) {
+    const int cell = edits[e].cell;
+    const bool begins_region = shift == 0;
+    if (begins_region) regions.push_back({out.cell_start[std::size_t(cell)], 0});
+    groups.push_back({cell, begins_region ? cell : groups.back().cell + 1, e, 0, int(shift)});
+    for (; e != edits.size() && edits[e].cell == cell; ++e) shift += edits[e].arrives ? 1 : -1;
+    groups.back().last_edit = e;
+    if (shift == 0) regions.back().end = out.cell_start[std::size_t(cell)] + out.cell_count[std::size_t(cell)];
+  }
+  if (shift != 0) return false;  // unreachable: every move leaves one cell and arrives in another
+  scratch.slots.resize(out.cell_particles.size());
+  parallel::for_range(0, regions.size(), 1, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t r = lo; r != hi; ++r)
+      std::copy(out.cell_particles.begin() + regions[r].begin, out.cell_particles.begin() + regions[r].end,
+                scratch.slots.begin() + regions[r].begin);
+  }, "grid update: the regions' slots");
+  parallel::for_range(0, groups.size(), 8, [&](std::size_t lo, std::size_t hi) {
+    unsigned int* to = out.cell_particles.data();
+    const unsigned int* from = scratch.slots.data();
+    for (std::size_t g = lo; g != hi; ++g) {
+      const GridUpdateScratch::Group& group = groups[g];
+      const auto c = std::size_t(group.cell), span = std::size_t(group.span_first);
+      const int d = group.shift;
+      // The cells since the last edited one keep their slots, shifted.
+      if (span < c) {
+        const unsigned int begin = out.cell_start[span], end = out.cell_start[c];
+        std::copy(from + begin, from + end, to + std::ptrdiff_t(begin) + d);
+        for (std::size_t k = span; k != c; ++k) out.cell_start[k] = unsigned(int(out.cell_start[k]) + d);
+      }
+      // The edited cell: its stayers, in id order, merged with its arrivals.
+      const unsigned int start = unsigned(int(out.cell_start[c]) + d);
+      unsigned int written = start;
+      std::size_t e = group.first_edit;
+      while (e != group.last_edit && !edits[e].arrives) ++e;  // its leavers, skipped below by their new cells
+      const unsigned int* stayer = from + out.cell_start[c];
+      for (const unsigned int* end = stayer + out.cell_count[c]; stayer != end; ++stayer) {
+        if (std::size_t(out.cell_of[*stayer]) != c) continue;  // it left
+        for (const std::int32_t key = id[*stayer]; e != group.last_edit && edits[e].id < key; ++e)
+          to[written++] = edits[e].slot;
+        to[written++] = *stayer;
+      }
+      for (; e != group.last_edit; ++e) to[written++] = edits[e].slot;
+      out.cell_start[c] = start;
+      out.cell_count[c] = written - start;
+    }
+  }, "grid update");
+  return true;
 }
 
 namespace {
@@ -524,6 +630,14 @@ unsigned int integrate_small_parallel(const SmallState& current, const Loads& lo
                                       ListDrift* drift) {
   size_like(current, next);
   if (next_cells) next_cells->cell_of.resize(current.position.size());
+  const int* previous_cell = nullptr;
+  if (next_cells && next_cells->previous) {
+    if (next_cells->previous->size() != current.position.size())
+      throw std::logic_error("integrate_small_parallel: the previous cells are not the particles'");
+    previous_cell = next_cells->previous->data();
+    next_cells->moved.resize(current.position.size());
+    next_cells->moved_count = 0;
+  }
   if (drift && drift->origin.size() != current.position.size())
     throw std::logic_error("integrate_small_parallel: the lists' origins are not the particles'");
   struct Outcome {
@@ -540,6 +654,7 @@ unsigned int integrate_small_parallel(const SmallState& current, const Loads& lo
         out.failure = std::min(out.failure, integration.run(lo, hi));
         // The chunk's cells and drift, from positions still in the cache.
         if (next_cell) out.cells = CellSurvey::combine(out.cells, find_cells(g, integration.next_position, next_cell, lo, hi));
+        if (previous_cell) record_moved(next_cell, previous_cell, lo, hi, *next_cells);
         if (drift && !out.outgrown)
           out.outgrown = any_outgrown(integration.next_position, drift->origin.data(), drift->drift2, lo, hi);
         return out;

@@ -5,6 +5,8 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <limits>
 #include <span>
 #include <vector>
@@ -41,10 +43,55 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
 
 // The cells of the integrated positions, found in the integration's pass
 // instead of another pass over the positions in the next grid build.
+// Given `previous` (the cells of the grid this step built, over the same
+// slots), also the slots whose cell differs from it: the moves the next
+// build applies (update_grid_parallel). About one particle in 500 changes
+// cell in a step of the peer's beds.
 struct KnownCells {
   std::vector<int> cell_of;
   CellSurvey survey;
+  const std::vector<int>* previous = nullptr;
+  std::vector<unsigned int> moved;  // in no order (threads append as they find them)
+  std::atomic<std::size_t> moved_count{0};
+  std::span<const unsigned int> moves() const { return {moved.data(), moved_count.load()}; }
 };
+
+// The scratch of update_grid_parallel, kept from step to step.
+struct GridUpdateScratch {
+  struct Edit {
+    int cell;
+    std::int32_t id;
+    unsigned int slot;
+    bool arrives;
+  };
+  std::vector<Edit> edits;  // by cell
+  struct Group {
+    int cell;                           // an edited cell
+    int span_first;                     // cells [span_first, cell) shift with it; none where it begins a region
+    std::size_t first_edit, last_edit;  // its edits
+    int shift;                          // how far the starts shift before its own edits
+  };
+  std::vector<Group> groups;
+  struct SlotRange {
+    unsigned int begin, end;
+  };
+  std::vector<SlotRange> regions;   // the slots that move
+  std::vector<unsigned int> slots;  // the regions' old slots, at their old places
+};
+
+// Brings `out`, last step's grid over the same slots, to the cells now in
+// out.cell_of. `moved` lists (in any order) every slot whose cell differs
+// from `previous`, the cells `out` was built from; `survey` is the new
+// cells'. The result is build_grid_parallel's, bit for bit: a moved
+// particle leaves its cell and joins its new one in id order, and only the
+// cells between a move's two ends, whose starts it shifts, are written
+// (each such region of cells on its own, in parallel). Returns false,
+// having changed nothing, where the update would not serve: a move to or
+// from outside the grid, a change in the window of occupied rows, or so
+// many moves that the counting sort is cheaper. Then build the grid.
+bool update_grid_parallel(std::span<const std::int32_t> id, std::span<const int> previous,
+                          std::span<const unsigned int> moved, const CellSurvey& survey, GridUpdateScratch& scratch,
+                          CellGrid& out);
 
 // Each small particle's force from its neighbours, the walls and the
 // bodies: the sums hs_small_force and add_body_forces_in_run give, bit for

@@ -702,6 +702,121 @@ TEST(CpuGather, MarksEveryCellAWallMayReach) {
   }
 }
 
+// The cpu step updates last step's grid where few particles changed cell
+// (update_grid_parallel): the grid the counting sort builds, bit for bit,
+// after moves to neighbouring and distant cells, many into one cell and many
+// out of one, with ids in slot order and shuffled. Where the update cannot
+// serve (a move to the outside, the window of rows moved, too many moves)
+// it says so and leaves the grid as it was.
+void expect_same_grid(const CellGrid& got, const CellGrid& want, const std::string& what) {
+  ASSERT_EQ(got.cell_particles, want.cell_particles) << what;
+  ASSERT_EQ(got.cell_count, want.cell_count) << what;
+  ASSERT_EQ(got.cell_start, want.cell_start) << what;
+  ASSERT_EQ(got.cell_of, want.cell_of) << what;
+  ASSERT_EQ(got.outside_count, want.outside_count) << what;
+  ASSERT_EQ(got.first_outside, want.first_outside) << what;
+  ASSERT_EQ(got.window_first, want.window_first) << what;
+  ASSERT_EQ(got.window_last, want.window_last) << what;
+}
+
+TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
+  std::mt19937 rng(31);
+  const hs_grid grid{0.0f, 0.0f, 100.0f, 60, 40};  // 1 cm cells
+  const auto centre = [](int x, int y, float jitter) {
+    return hs_float2{(float(x) + 0.5f + jitter) * 0.01f, (float(y) + 0.5f + jitter) * 0.01f};
+  };
+  const auto coin = [&](int n) { return int(rng() % unsigned(n)); };
+  int updated = 0, refused = 0, moves_applied = 0;
+  for (const bool shuffled_ids : {false, true}) {
+    const std::size_t n = 4000;
+    std::vector<hs_float2> position(n);
+    std::vector<std::int32_t> id(n);
+    for (std::size_t i = 0; i < n; ++i) id[i] = std::int32_t(i);
+    if (shuffled_ids) std::shuffle(id.begin(), id.end(), rng);
+    // Rows 5 to 34: the window. Rows 5 and 34 keep particles that never move.
+    for (std::size_t i = 0; i < n; ++i) {
+      const int y = i < 120 ? (i % 2 ? 5 : 34) : 5 + coin(30);
+      position[i] = centre(coin(60), y, 0.1f * float(coin(7) - 3));
+    }
+    CellGrid grid_kept;
+    build_grid_parallel(grid, position, id, grid_kept);
+    GridUpdateScratch scratch;
+    for (int round = 0; round < 300; ++round) {
+      std::vector<hs_float2> next = position;
+      const int moves = round % 10 == 9 ? 400 : 1 + coin(round % 3 == 0 ? 200 : 12);
+      const int pile_x = coin(60), pile_y = 6 + coin(28);
+      for (int m = 0; m < moves; ++m) {
+        const std::size_t i = 120 + std::size_t(coin(int(n) - 120));
+        const int cx = int(position[i].x * 100.0f), cy = int(position[i].y * 100.0f);
+        switch (coin(4)) {
+          case 0:  // a neighbouring cell, clipped to the grid and the window
+            next[i] = centre(std::clamp(cx + coin(3) - 1, 0, 59), std::clamp(cy + coin(3) - 1, 5, 34), 0.2f);
+            break;
+          case 1:  // anywhere in the window
+            next[i] = centre(coin(60), 5 + coin(30), -0.2f);
+            break;
+          case 2:  // into one cell, many of them
+            next[i] = centre(pile_x, pile_y, 0.1f * float(coin(5) - 2));
+            break;
+          default:  // a move within its cell
+            next[i] = centre(cx, cy, 0.3f);
+        }
+      }
+      const bool to_outside = round % 25 == 24, window_moves = round % 25 == 12;
+      if (to_outside) next[200] = {-1.0f, 0.1f};
+      if (window_moves) next[201] = centre(3, 36, 0.0f);
+      // The moves, as the integration finds them: against the kept grid's cells.
+      KnownCells known;
+      known.previous = &grid_kept.cell_of;
+      SmallState current;
+      current.position = position;
+      current.velocity.resize(n);
+      for (std::size_t i = 0; i < n; ++i) current.velocity[i] = (next[i] - position[i]) * (1.0f / 1e-3f);
+      current.id = id;
+      current.angle.assign(n, 0.0f);
+      current.angular_velocity.assign(n, 0.0f);
+      Loads no_force;
+      no_force.assign_zero(n);
+      PhysicsParams physics{};
+      physics.small_inv_mass = 1.0f;
+      physics.dt = 1e-3f;
+      physics.small_radius = 1.0f;
+      SmallState integrated;
+      integrate_small_parallel(current, no_force, no_force, physics, integrated, &grid, &known);
+      std::vector<unsigned int> found(known.moves().begin(), known.moves().end());
+      std::sort(found.begin(), found.end());
+      std::vector<unsigned int> expected;
+      for (std::size_t i = 0; i < n; ++i)
+        if (known.cell_of[i] != grid_kept.cell_of[i]) expected.push_back(unsigned(i));
+      ASSERT_EQ(found, expected) << "round " << round;
+      CellGrid want;
+      build_grid_parallel(grid, integrated.position, id, want);
+      CellGrid got = grid_kept;
+      std::vector<int> previous = got.cell_of;
+      got.cell_of = known.cell_of;
+      const std::string what = std::string(shuffled_ids ? "shuffled ids" : "ids in slot order") + ", round " +
+                               std::to_string(round) + ", " + std::to_string(expected.size()) + " moved";
+      if (update_grid_parallel(id, previous, known.moves(), known.survey, scratch, got)) {
+        ASSERT_FALSE(to_outside || window_moves) << what;
+        expect_same_grid(got, want, what);
+        ++updated;
+        moves_applied += int(expected.size());
+      } else {
+        ASSERT_TRUE(to_outside || window_moves || expected.size() > n / 16) << what;
+        got.cell_of = previous;
+        expect_same_grid(got, grid_kept, what + ", refused");
+        ++refused;
+      }
+      if (to_outside || window_moves) continue;  // the kept grid stays the last one served
+      position = integrated.position;
+      grid_kept = want;
+    }
+  }
+  EXPECT_GT(updated, 450);
+  EXPECT_GT(refused, 40);
+  EXPECT_GT(moves_applied, 10000);
+}
+
 // The cpu integration finds each integrated particle's cell for the next
 // grid build (four at a time on SSE2): the cells hs_cell_index gives, for
 // positions inside, on the edges of, and outside the grid, and NaN, and the
