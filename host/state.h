@@ -79,6 +79,15 @@ struct CellGrid {
   // The cpu mode's build fills only the cells of occupied rows,
   // [window_first, window_last); all others hold count 0 and start 0.
   std::size_t window_first = 0, window_last = 0;
+  // The cpu mode's builds and updates each give the grid a version no other
+  // grid had (0: none). An update from version v records v in updated_from
+  // and the cells whose start or count it rewrote in `changed`; every other
+  // cell is as v had it. After a build updated_from is 0.
+  std::uint64_t version = 0, updated_from = 0;
+  struct CellRange {
+    std::size_t first, last;  // cells [first, last]
+  };
+  std::vector<CellRange> changed;
 };
 
 // The small particles' positions in a grid's cell order (slot s holds
@@ -100,6 +109,7 @@ struct CellOrderedCopy {
   };
   std::vector<SlotRange> row_runs;
   int first_run_row = 0;
+  std::uint64_t runs_version = 0;  // the version of the grid the runs are of (CellGrid::version)
   // The run of row y - 1 for cell c = y * nx + x; those of rows y and y + 1
   // follow at + nx and + 2 nx.
   const SlotRange* row_runs_of(int c, int nx) const {

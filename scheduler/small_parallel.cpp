@@ -15,7 +15,13 @@
 
 namespace hetsim {
 namespace {
-constexpr std::size_t kGrain = 256;  // an owned chunk's particles, at least (where the range has them)
+constexpr std::size_t kGrain = 256;
+
+// A version no grid had before (CellGrid::version).
+std::uint64_t new_grid_version() {
+  static std::atomic<std::uint64_t> last{0};
+  return last.fetch_add(1, std::memory_order_relaxed) + 1;
+}  // an owned chunk's particles, at least (where the range has them)
 
 // The cells of positions p[lo, hi) into cell[lo, hi) (hs_cell_index), and
 // their survey. Four at a time on SSE2, with the same float operations and
@@ -122,6 +128,9 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
   const std::size_t nx = std::size_t(grid.nx);
   out.grid = grid;
   const CellSurvey occupied = known ? *known : survey_cells(grid, position, out.cell_of);
+  out.version = new_grid_version();
+  out.updated_from = 0;
+  out.changed.clear();
   // Only the occupied rows are counted, scanned and sorted. Every other row
   // keeps count 0 and start 0: an empty run wherever it is read, the same as
   // the full prefix sum gives (docs/performance.md, "Row window").
@@ -234,6 +243,14 @@ bool update_grid_parallel(std::span<const std::int32_t> id, std::span<const int>
     if (shift == 0) regions.back().end = out.cell_start[std::size_t(cell)] + out.cell_count[std::size_t(cell)];
   }
   if (shift != 0) return false;  // unreachable: every move leaves one cell and arrives in another
+  out.updated_from = out.version;
+  out.version = new_grid_version();
+  out.changed.clear();
+  for (const GridUpdateScratch::Group& group : groups)  // the regions' cells
+    if (group.shift == 0)
+      out.changed.push_back({std::size_t(group.cell), std::size_t(group.cell)});
+    else
+      out.changed.back().last = std::size_t(group.cell);
   scratch.slots.resize(out.cell_particles.size());
   parallel::for_range(0, regions.size(), 1, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t r = lo; r != hi; ++r)
@@ -481,12 +498,23 @@ void fill_row_runs(const CellGrid& grid, std::span<const hs_wall> walls, float r
     last_row = ny;
   }
   // One row more each side: rows -1 and ny, outside the grid, stay empty.
-  copy.first_run_row = int(first_row) - 1;
+  const int first_run_row = int(first_row) - 1;
   const std::size_t rows = last_row - first_row + 2;
+  // Where the grid is an update of the one the runs are of, over the same
+  // rows, only the runs that read a changed cell are found again.
+  const bool update = grid.updated_from != 0 && copy.runs_version == grid.updated_from &&
+                      copy.first_run_row == first_run_row && copy.row_runs.size() == rows * nx;
+  copy.first_run_row = first_run_row;
   copy.row_runs.resize(rows * nx);
   copy.walls_near.resize(rows * nx);
   copy.walls.assign(walls.begin(), walls.end());
   copy.radius = radius;
+  copy.runs_version = grid.version;
+  const auto run_at = [&](std::size_t y, std::size_t x) {
+    CellOrderedCopy::SlotRange& out = copy.row_runs[(y - first_row + 1) * nx + x];
+    hs_row_run(int(y * nx), x > 0 ? int(x) - 1 : 0, int(std::min(x + 1, nx - 1)), grid.cell_start.data(),
+               grid.cell_count.data(), &out.begin, &out.end);
+  };
   parallel::for_range(0, rows, 16, [&](std::size_t lo, std::size_t hi) {
     for (std::size_t k = lo; k != hi; ++k) {
       CellOrderedCopy::SlotRange* out = copy.row_runs.data() + k * nx;
@@ -498,16 +526,24 @@ void fill_row_runs(const CellGrid& grid, std::span<const hs_wall> walls, float r
         continue;
       }
       for (const hs_wall& w : walls) mark_wall_cells(w, grid.grid, y, radius, near);
-      const int row = int(y) * int(nx), last = int(nx) - 1;
-      const auto run = [&](int x, int x0, int x1) {
-        hs_row_run(row, x0, x1, grid.cell_start.data(), grid.cell_count.data(), &out[x].begin, &out[x].end);
-      };
+      if (update) continue;
       // The edge columns clipped, the others without a test.
-      run(0, 0, last > 0 ? 1 : 0);
-      for (int x = 1; x < last; ++x) run(x, x - 1, x + 1);
-      if (last > 0) run(last, last - 1, last);
+      run_at(std::size_t(y), 0);
+      if (nx > 1) run_at(std::size_t(y), nx - 1);
+      const int row = int(y) * int(nx);
+      for (int x = 1; x + 1 < int(nx); ++x)
+        hs_row_run(row, x - 1, x + 1, grid.cell_start.data(), grid.cell_count.data(), &out[x].begin, &out[x].end);
     }
   }, "row runs");
+  if (!update) return;
+  // A run reads its cell and the cells beside it in the row.
+  parallel::for_range(0, grid.changed.size(), 1, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t r = lo; r != hi; ++r) {
+      const std::size_t first = grid.changed[r].first > 0 ? grid.changed[r].first - 1 : 0;
+      const std::size_t last = std::min(grid.changed[r].last + 1, ny * nx - 1);
+      for (std::size_t c = first; c <= last; ++c) run_at(c / nx, c % nx);
+    }
+  }, "row runs of the changed cells");
 }
 
 }  // namespace

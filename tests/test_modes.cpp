@@ -707,7 +707,8 @@ TEST(CpuGather, MarksEveryCellAWallMayReach) {
 // after moves to neighbouring and distant cells, many into one cell and many
 // out of one, with ids in slot order and shuffled. Where the update cannot
 // serve (a move to the outside, the window of rows moved, too many moves)
-// it says so and leaves the grid as it was.
+// it says so and leaves the grid as it was. The cell-ordered copy's row runs,
+// found again only where an update changed cells, are those of a fresh fill.
 void expect_same_grid(const CellGrid& got, const CellGrid& want, const std::string& what) {
   ASSERT_EQ(got.cell_particles, want.cell_particles) << what;
   ASSERT_EQ(got.cell_count, want.cell_count) << what;
@@ -726,7 +727,11 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
     return hs_float2{(float(x) + 0.5f + jitter) * 0.01f, (float(y) + 0.5f + jitter) * 0.01f};
   };
   const auto coin = [&](int n) { return int(rng() % unsigned(n)); };
-  int updated = 0, refused = 0, moves_applied = 0;
+  int updated = 0, refused = 0, moves_applied = 0, runs_updated = 0;
+  hs_wall wall{};  // a sloping wall across the grid: its marks are found every step
+  wall.ax = 0.0f, wall.ay = 0.05f, wall.bx = 0.6f, wall.by = 0.3f;
+  wall.inv_length2 = 1.0f / (0.6f * 0.6f + 0.25f * 0.25f);
+  const std::vector<hs_wall> walls{wall};
   for (const bool shuffled_ids : {false, true}) {
     const std::size_t n = 4000;
     std::vector<hs_float2> position(n);
@@ -741,6 +746,7 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
     CellGrid grid_kept;
     build_grid_parallel(grid, position, id, grid_kept);
     GridUpdateScratch scratch;
+    CellOrderedCopy copy_kept;
     for (int round = 0; round < 300; ++round) {
       std::vector<hs_float2> next = position;
       const int moves = round % 10 == 9 ? 400 : 1 + coin(round % 3 == 0 ? 200 : 12);
@@ -796,11 +802,23 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
       got.cell_of = known.cell_of;
       const std::string what = std::string(shuffled_ids ? "shuffled ids" : "ids in slot order") + ", round " +
                                std::to_string(round) + ", " + std::to_string(expected.size()) + " moved";
-      if (update_grid_parallel(id, previous, known.moves(), known.survey, scratch, got)) {
+      const bool applied = update_grid_parallel(id, previous, known.moves(), known.survey, scratch, got);
+      if (applied) {
         ASSERT_FALSE(to_outside || window_moves) << what;
         expect_same_grid(got, want, what);
         ++updated;
         moves_applied += int(expected.size());
+        runs_updated += copy_kept.runs_version == got.updated_from;
+        fill_cell_ordered_copy(integrated, got, walls, 0.005f, copy_kept);
+        CellOrderedCopy fresh;
+        fill_cell_ordered_copy(integrated, want, walls, 0.005f, fresh);
+        ASSERT_EQ(copy_kept.first_run_row, fresh.first_run_row) << what;
+        ASSERT_EQ(copy_kept.row_runs.size(), fresh.row_runs.size()) << what;
+        ASSERT_EQ(std::memcmp(copy_kept.row_runs.data(), fresh.row_runs.data(),
+                              fresh.row_runs.size() * sizeof(CellOrderedCopy::SlotRange)),
+                  0)
+            << what;
+        ASSERT_EQ(copy_kept.walls_near, fresh.walls_near) << what;
       } else {
         ASSERT_TRUE(to_outside || window_moves || expected.size() > n / 16) << what;
         got.cell_of = previous;
@@ -809,12 +827,13 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
       }
       if (to_outside || window_moves) continue;  // the kept grid stays the last one served
       position = integrated.position;
-      grid_kept = want;
+      grid_kept = applied ? got : want;
     }
   }
   EXPECT_GT(updated, 450);
   EXPECT_GT(refused, 40);
   EXPECT_GT(moves_applied, 10000);
+  EXPECT_GT(runs_updated, 400);
 }
 
 // The cpu integration finds each integrated particle's cell for the next
