@@ -34,6 +34,12 @@ target_link_libraries(bench_cpu_gather PRIVATE hetsim_apps hetsim_scheduler hets
 target_compile_definitions(bench_cpu_gather PRIVATE HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(bench_cpu_gather PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
+# The cpu step's grid update against its counting sort.
+add_executable(bench_grid_update bench_grid_update.cpp)
+target_link_libraries(bench_grid_update PRIVATE hetsim_apps hetsim_scheduler hetsim_options CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(bench_grid_update PRIVATE HETSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+set_target_properties(bench_grid_update PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
 # The round trip of a cache line between two CPUs (the VM's two states).
 add_executable(bench_core_latency bench_core_latency.cpp)
 target_link_libraries(bench_core_latency PRIVATE hetsim_options CLI11::CLI11 Threads::Threads)

@@ -10,6 +10,7 @@
 
 #include "apps/cli_options.h"
 #include "apps/output.h"
+#include "bench/suite_scenes.h"
 #include "hetsim/simulation.h"
 
 namespace hetsim::bench {
@@ -95,6 +96,26 @@ class Options {
   }
 
   CLI::App app;
+};
+
+// A benchmark of one phase of the cpu step times it on the wave machine in
+// motion: its bodies removed, after --settle cpu steps, in id order.
+struct SettledWavemachine {
+  int settle, repeats, small = 0;
+
+  void add_options(Options& options) {
+    options.count("--settle", settle, "steps before the state is taken", 0)
+        .count("--repeats", repeats, "timed repetitions of each, per case", 1)
+        .count("--small", small, "the suite's wave machine scaled to N small particles; 0: scenes/wavemachine.json", 0);
+  }
+  // `wavemachine_path`: scenes/wavemachine.json, where --small is 0.
+  Scene state(const std::string& wavemachine_path) const {
+    Scene initial = small > 0 ? scaled_wavemachine(small) : load_scene(wavemachine_path);
+    initial.bodies.clear();
+    Simulation moving(initial, {Mode::cpu, ""});
+    for (int s = 0; s < settle; ++s) moving.step();
+    return moving.scene_now();
+  }
 };
 
 }  // namespace hetsim::bench

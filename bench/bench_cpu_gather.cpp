@@ -31,19 +31,12 @@ using namespace hetsim;
 using bench::ms_since;
 
 int main(int argc, char** argv) {
-  int settle = 300, repeats = 60, small = 0;
+  bench::SettledWavemachine bed{300, 60};
   bench::Options options("bench_cpu_gather", "The cpu mode's small gather against the shared one, forces compared bit for bit");
-  options.count("--settle", settle, "steps before the state is taken", 0)
-      .count("--repeats", repeats, "timed repetitions of each gather", 1)
-      .count("--small", small, "the suite's wave machine scaled to N small particles; 0: scenes/wavemachine.json", 0)
-      .parse(argc, argv);
+  bed.add_options(options);
+  options.parse(argc, argv);
   try {
-    Scene initial = small > 0 ? bench::scaled_wavemachine(small)
-                              : load_scene(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
-    initial.bodies.clear();
-    Simulation moving(initial, {Mode::cpu, ""});
-    for (int s = 0; s < settle; ++s) moving.step();
-    const Scene scene = moving.scene_now();  // a state in motion, in id order
+    const Scene scene = bed.state(std::string(HETSIM_SOURCE_DIR) + "/scenes/wavemachine.json");
     const SmallState state = initial_small_state(scene);
     const PhysicsParams physics = derive_physics(scene);
     const hs_grid grid = make_small_grid(scene);
@@ -56,7 +49,7 @@ int main(int argc, char** argv) {
     std::vector<hs_contact> shared_rows(state.contacts.size()), cpu_rows(state.contacts.size());
     Loads cpu;
     std::vector<double> shared_ms, cpu_ms;
-    for (int r = 0; r < repeats; ++r) {
+    for (int r = 0; r < bed.repeats; ++r) {
       auto start = std::chrono::steady_clock::now();
       parallel::for_range(0, state.position.size(), 1024, [&](std::size_t lo, std::size_t hi) {
         for (std::size_t i = lo; i != hi; ++i)
@@ -79,7 +72,7 @@ int main(int argc, char** argv) {
     }
     const double shared = percentiles(shared_ms).median, cpu_gather = percentiles(cpu_ms).median;
     std::printf("%s: %zu small particles after %d steps, %d repetitions, medians\n", scene.source.c_str(),
-                state.position.size(), settle, repeats);
+                state.position.size(), bed.settle, bed.repeats);
     std::printf("  shared gather (hs_small_force per particle)        %8.3f ms\n", shared);
     std::printf("  cpu gather (cell-ordered copy, four-wide tests)    %8.3f ms  (%.2f of the shared one)\n", cpu_gather,
                 cpu_gather / shared);

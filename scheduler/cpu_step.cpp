@@ -48,7 +48,7 @@ class CpuStepper final : public HostStepper {
           std::swap(cells_.cell_of, next_cells_.cell_of);
           // Last step's grid, with the few particles that changed cell moved.
           if (update_grid_parallel(small_.id, next_cells_.cell_of, next_cells_.moves(), next_cells_.survey,
-                                   grid_update_, cells_))
+                                   grid_update_, cells_, small_.position.size() / kGridUpdateShare))
             return;
           build_grid_parallel(grid_, small_.position, small_.id, cells_, &next_cells_.survey);
         },

@@ -196,12 +196,10 @@ void build_grid_parallel(const hs_grid& grid, std::span<const hs_float2> positio
 
 bool update_grid_parallel(std::span<const std::int32_t> id, std::span<const int> previous,
                           std::span<const unsigned int> moved, const CellSurvey& survey, GridUpdateScratch& scratch,
-                          CellGrid& out) {
+                          CellGrid& out, std::size_t most_moved) {
   using Edit = GridUpdateScratch::Edit;
   const std::size_t nx = std::size_t(out.grid.nx), n = out.cell_of.size();
-  // A move costs the cells between its ends, about a row; past one particle
-  // in 16 moving, the counting sort's passes are cheaper.
-  if (moved.size() > n / 16 || survey.lowest > survey.highest || previous.size() != n ||
+  if (moved.size() > most_moved || survey.lowest > survey.highest || previous.size() != n ||
       out.cell_count.size() != nx * std::size_t(out.grid.ny))
     return false;
   const std::size_t first = std::size_t(survey.lowest) / nx * nx, last = (std::size_t(survey.highest) / nx + 1) * nx;

@@ -85,13 +85,16 @@ struct GridUpdateScratch {
 // cells'. The result is build_grid_parallel's, bit for bit: a moved
 // particle leaves its cell and joins its new one in id order, and only the
 // cells between a move's two ends, whose starts it shifts, are written
-// (each such region of cells on its own, in parallel). Returns false,
-// having changed nothing, where the update would not serve: a move to or
-// from outside the grid, a change in the window of occupied rows, or so
-// many moves that the counting sort is cheaper. Then build the grid.
+// (each edited cell with the cells before it on its own, in parallel).
+// Returns false, having changed nothing, where the update would not serve:
+// a move to or from outside the grid, a change in the window of occupied
+// rows, or more than `most_moved` moves.
 bool update_grid_parallel(std::span<const std::int32_t> id, std::span<const int> previous,
                           std::span<const unsigned int> moved, const CellSurvey& survey, GridUpdateScratch& scratch,
-                          CellGrid& out);
+                          CellGrid& out, std::size_t most_moved);
+// Past one particle in kGridUpdateShare changing cell, the counting sort
+// is the cheaper (bench_grid_update, docs/performance.md "The grid update").
+inline constexpr std::size_t kGridUpdateShare = 64;
 
 // Each small particle's force from its neighbours, the walls and the
 // bodies: the sums hs_small_force and add_body_forces_in_run give, bit for

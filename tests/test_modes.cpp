@@ -747,6 +747,9 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
     build_grid_parallel(grid, position, id, grid_kept);
     GridUpdateScratch scratch;
     CellOrderedCopy copy_kept;
+    // The test's own limit, above the step's n / kGridUpdateShare so that
+    // rounds of up to 200 moves are served and the 400-move rounds refused.
+    const std::size_t most_moved = 300;
     for (int round = 0; round < 300; ++round) {
       std::vector<hs_float2> next = position;
       const int moves = round % 10 == 9 ? 400 : 1 + coin(round % 3 == 0 ? 200 : 12);
@@ -802,7 +805,7 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
       got.cell_of = known.cell_of;
       const std::string what = std::string(shuffled_ids ? "shuffled ids" : "ids in slot order") + ", round " +
                                std::to_string(round) + ", " + std::to_string(expected.size()) + " moved";
-      const bool applied = update_grid_parallel(id, previous, known.moves(), known.survey, scratch, got);
+      const bool applied = update_grid_parallel(id, previous, known.moves(), known.survey, scratch, got, most_moved);
       if (applied) {
         ASSERT_FALSE(to_outside || window_moves) << what;
         expect_same_grid(got, want, what);
@@ -820,7 +823,7 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
             << what;
         ASSERT_EQ(copy_kept.walls_near, fresh.walls_near) << what;
       } else {
-        ASSERT_TRUE(to_outside || window_moves || expected.size() > n / 16) << what;
+        ASSERT_TRUE(to_outside || window_moves || expected.size() > most_moved) << what;
         got.cell_of = previous;
         expect_same_grid(got, grid_kept, what + ", refused");
         ++refused;
