@@ -5,7 +5,8 @@
 // arithmetic per particle-step of the small pipeline, searching the grid
 // every step or walking neighbour lists; and the floors they put under a
 // step, against the measured ms of each mode (each on the path it takes by
-// default: lists on the device, the grid in the cpu mode).
+// default: lists on the device, the grid in the reference, and in the cpu
+// mode the grid updated from last step's, with its copy into cell order).
 //
 // No hardware counters are reachable on this virtual machine (perf sees no
 // CPU PMU), so the traffic is a model: the bytes each pass must move, from
@@ -23,6 +24,7 @@
 #include "cl/grid.h"
 #include "cl/neighbours.h"
 #include "host/reference.h"
+#include "scheduler/small_parallel.h"
 #include "bench/suite_scenes.h"
 
 using namespace hetsim;
@@ -59,7 +61,32 @@ struct Counts {
   double wall_contacts = 0;
   double large_candidates = 0, large_contacts = 0;  // large-small
   double walls = 0;
+  // The cpu step's grid update into the next step: the particles that
+  // changed cell, the slots of the regions it rewrites, the cells it edits.
+  double moves = 0, update_slots = 0, update_cells = 0;
 };
+
+// What update_grid_parallel does from `before`'s grid to `after`'s (one
+// step later, the same slots), into k; false where the step would build.
+bool count_update(const Scene& scene, const SmallState& before, const SmallState& after, Counts& k) {
+  const hs_grid grid = make_small_grid(scene);
+  CellGrid kept;
+  build_grid_parallel(grid, before.position, before.id, kept);
+  std::vector<int> next_cells;
+  const CellSurvey survey = survey_cells(grid, after.position, next_cells);
+  std::vector<unsigned int> moved;
+  for (std::size_t i = 0; i < next_cells.size(); ++i)
+    if (next_cells[i] != kept.cell_of[i]) moved.push_back(unsigned(i));
+  const std::vector<int> previous = kept.cell_of;
+  kept.cell_of = next_cells;
+  GridUpdateScratch scratch;
+  if (!update_grid_parallel(after.id, previous, moved, survey, scratch, kept, after.position.size() / kGridUpdateShare))
+    return false;
+  k.moves = double(moved.size());
+  for (const GridUpdateScratch::SlotRange& r : scratch.regions) k.update_slots += double(r.end - r.begin);
+  for (const CellGrid::CellRange& r : kept.changed) k.update_cells += double(r.last - r.first + 1);
+  return true;
+}
 
 Counts count_work(const Scene& scene, const SmallState& small, const LargeState& large, float skin) {
   const hs_grid grid = make_small_grid(scene);
@@ -151,7 +178,9 @@ int main(int argc, char** argv) {
     const SimulationState settled_state = settled.state();
     const Scene scene = settled.scene_now();
     const float skin = start.neighbour_skin.value_or(kDefaultNeighbourSkin) * start.small_radius;
-    const Counts k = count_work(scene, initial_small_state(scene), initial_large_state(scene), skin);
+    Counts k = count_work(scene, initial_small_state(scene), initial_large_state(scene), skin);
+    settled.step();
+    const bool updated = count_update(scene, initial_small_state(scene), initial_small_state(settled.scene_now()), k);
     // How often the lists are rebuilt from here: the device's default skin,
     // over the timed steps' span, in the cpu mode (the same rebuilds in
     // every mode: they follow the motion alone).
@@ -175,6 +204,12 @@ int main(int argc, char** argv) {
                 k.candidates / k.small, k.list_entries / k.small, skin / start.small_radius, rebuild_interval,
                 k.contacts / k.small, k.wall_contacts / k.small, k.large_candidates / std::max(k.large, 1.0),
                 k.large_contacts / std::max(k.large, 1.0));
+    if (updated)
+      std::printf("the cpu step's grid update into the next step: %.0f particles changed cell (1 in %.0f); it "
+                  "rewrites %.0f slots and %.0f cells\n",
+                  k.moves, k.small / std::max(k.moves, 1.0), k.update_slots, k.update_cells);
+    else
+      std::printf("the cpu step builds the next step's grid (too many moves, or the row window changed)\n");
 
     // Bytes each pass of the device's small pipeline must move (each array
     // touched once; 4-byte ints and floats, 8-byte float2, 12-byte contact
@@ -182,35 +217,50 @@ int main(int argc, char** argv) {
     // marker: (contacts + 1) entries each way.
     const double P = k.small, C = k.window_cells;  // the device's passes cover the row window
     const double rows = 2.0 * 12.0 * (k.contacts + k.wall_contacts + P);
+    // U: the cpu step, which updates last step's grid (where it builds, its
+    // passes are the grid path's).
     struct Pass {
       const char* name;
       double bytes;
-      bool grid_path, list_path;
+      bool grid_path, list_path, update_path;
     };
     const Pass passes[] = {
-        {"clear cell counts and starts (row window)", 8 * C, true, true},
-        {"grid_assign (pos, id in; cell, rank out; count RMW)", P * (8 + 4 + 4 + 4 + 8), true, true},
-        {"grid_rows (cell in)", P * 4, true, true},
-        {"prefix sum of counts (2 reads, 1 write)", 12 * C, true, true},
-        {"grid_scatter", P * (4 + 4 + 4 + 4), true, true},
-        {"grid_sort_cells (start, count per cell; ids, list per particle)", 8 * C + P * (4 + 8), true, true},
+        {"clear cell counts and starts (row window)", 8 * C, true, true, false},
+        {"grid_assign (pos, id in; cell, rank out; count RMW)", P * (8 + 4 + 4 + 4 + 8), true, true, false},
+        {"grid_rows (cell in)", P * 4, true, true, false},
+        {"prefix sum of counts (2 reads, 1 write)", 12 * C, true, true, false},
+        {"grid_scatter", P * (4 + 4 + 4 + 4), true, true, false},
+        {"grid_sort_cells (start, count per cell; ids, list per particle)", 8 * C + P * (4 + 8), true, true, false},
+        {"grid update (moves' cells, ids; regions' slots to scratch and back; edited cells' start, count)",
+         k.moves * 16 + k.update_slots * 16 + k.update_cells * 16, false, false, true},
+        {"copy into cell order (slot's particle; pos, cell in; x, y, cell out)", P * (4 + 8 + 4 + 12), false, false,
+         true},
+        {"row runs of the changed cells (3 cells' start, count in; run out); wall marks (window)",
+         k.update_cells * 32 + C, false, false, true},
         {"collide_small (pos, vel, spin, cell; 3 rows' start, count; force, torque out; rows)",
-         P * (8 + 8 + 4 + 4 + 24 + 12) + rows, true, false},
+         P * (8 + 8 + 4 + 4 + 24 + 12) + rows, true, false, false},
+        {"cpu gather (x, y, cell, slot's particle; vel, spin; run, marks per cell; force, torque out; rows)",
+         P * (12 + 4 + 8 + 4 + 12) + 9 * C + rows, false, false, true},
         {"build_small_lists / interval (pos, cell, 5 rows; entries, count, origin out)",
-         (P * (8 + 4 + 40 + 4 + 8) + 4 * k.list_entries) / rebuild_interval, false, true},
+         (P * (8 + 4 + 40 + 4 + 8) + 4 * k.list_entries) / rebuild_interval, false, true, false},
         {"collide_small_listed (pos, vel, spin, cell, count, entries; force, torque out; rows)",
-         P * (8 + 8 + 4 + 4 + 4 + 12) + 4 * k.list_entries + rows, false, true},
-        {"integrate_small (pos, vel, angle, spin, force, torque, external x2, id; 4 out)", P * (52 + 24), true, true},
-        {"mark_outgrown_lists (pos, origin)", P * 16, false, true},
+         P * (8 + 8 + 4 + 4 + 4 + 12) + 4 * k.list_entries + rows, false, true, false},
+        {"integrate_small (pos, vel, angle, spin, force, torque, external x2, id; 4 out)", P * (52 + 24), true, true,
+         true},
+        {"the next cells, in the integration (last step's cell in; cell out)", P * 8, false, false, true},
+        {"mark_outgrown_lists (pos, origin)", P * 16, false, true, false},
     };
-    std::printf("\nsmall pipeline, compulsory traffic per step (G: the grid path, L: the lists):\n");
-    double grid_bytes = 0, list_bytes = 0, cell_bytes = 0;
+    std::printf("\nsmall pipeline, compulsory traffic per step (G: the grid path, L: the lists, U: the cpu step's "
+                "updated grid):\n");
+    double grid_bytes = 0, list_bytes = 0, update_bytes = 0, cell_bytes = 0;
     for (const Pass& p : passes) {
-      std::printf("  %s%s %-84s %8.2f MB  %6.1f B/particle\n", p.grid_path ? "G" : " ", p.list_path ? "L" : " ",
-                  p.name, p.bytes * 1e-6, p.bytes / P);
+      std::printf("  %s%s%s %-96s %8.2f MB  %6.1f B/particle\n", p.grid_path ? "G" : " ", p.list_path ? "L" : " ",
+                  p.update_path ? "U" : " ", p.name, p.bytes * 1e-6, p.bytes / P);
       if (p.grid_path) grid_bytes += p.bytes;
       if (p.list_path) list_bytes += p.bytes;
+      if (p.update_path) update_bytes += p.bytes;
     }
+    if (!updated) update_bytes = grid_bytes;
     cell_bytes = 8 * C + 12 * C + 8 * C;
     // Neighbour gathers: the grid path reads each candidate's index and
     // position, the lists each entry's position; both read a contact's
@@ -231,22 +281,26 @@ int main(int argc, char** argv) {
                 grid_bytes * 1e-6, grid_bytes / n, 100.0 * cell_bytes / grid_bytes, grid_gathers / n, grid_flops / n);
     std::printf("  lists:     %.2f MB a step = %.1f B per particle-step, gathers %.1f B more from cache, %.0f flops\n",
                 list_bytes * 1e-6, list_bytes / n, list_gathers / n, list_flops / n);
+    std::printf("  updated:   %.2f MB a step = %.1f B per particle-step (the grid path's gathers and flops)\n",
+                update_bytes * 1e-6, update_bytes / n);
     // Peak: 2.1 GHz x 16 fp32 lanes (AVX-512) x 2 ports per core, without
     // fused multiply-add (the build turns contraction off for bit equality).
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
     const double peak_gflops = double(cores) * 2.1 * 16 * 2;
     const auto floor_ms = [&](double bytes) { return bytes / (bandwidth * 1e9) * 1e3; };
-    std::printf("  floors: bandwidth %.3f ms a step with the grid, %.3f with lists (%.1f GB/s); arithmetic %.3f ms "
-                "(%.0f GFLOP/s peak: %u cores x 2.1 GHz x 16 lanes x 2 ports)\n",
-                floor_ms(grid_bytes), floor_ms(list_bytes), bandwidth,
+    std::printf("  floors: bandwidth %.3f ms a step with the grid, %.3f with lists, %.3f with the updated grid "
+                "(%.1f GB/s); arithmetic %.3f ms (%.0f GFLOP/s peak: %u cores x 2.1 GHz x 16 lanes x 2 ports)\n",
+                floor_ms(grid_bytes), floor_ms(list_bytes), floor_ms(update_bytes), bandwidth,
                 std::min(grid_flops, list_flops) / (peak_gflops * 1e9) * 1e3, peak_gflops, cores);
-    std::printf("\n%-14s %-6s %10s %14s %14s\n", "mode", "path", "ms a step", "x bw floor", "achieved GB/s");
+    std::printf("\n%-14s %-8s %10s %14s %14s\n", "mode", "path", "ms a step", "x bw floor", "achieved GB/s");
     for (const bench::ModeChoice& m : bench::kModes) {
       if (m.mode == Mode::hetero && !m.shared) continue;  // same traffic model as shared
-      const bool lists = m.mode == Mode::hetero || m.mode == Mode::gpu;  // each mode's default (docs/scenes.md)
-      const double bytes = lists ? list_bytes : grid_bytes;
+      // Each mode's default path (docs/scenes.md): lists on the device, the
+      // grid in the reference, the updated grid in the cpu mode.
+      const bool lists = m.mode == Mode::hetero || m.mode == Mode::gpu, update = m.mode == Mode::cpu;
+      const double bytes = lists ? list_bytes : update ? update_bytes : grid_bytes;
       const bench::Measurement r = bench::measure(start, {m.mode, device, 0, m.shared}, 5, steps, &settled_state);
-      std::printf("%-14s %-6s %10.3f %14.1f %14.2f\n", m.label, lists ? "lists" : "grid", r.ms.median,
+      std::printf("%-14s %-8s %10.3f %14.1f %14.2f\n", m.label, lists ? "lists" : update ? "updated" : "grid", r.ms.median,
                   r.ms.median / floor_ms(bytes), bytes / (r.ms.median * 1e-3) * 1e-9);
     }
   } catch (const std::exception& e) {
