@@ -15,13 +15,14 @@
 
 namespace hetsim {
 namespace {
-constexpr std::size_t kGrain = 256;
+constexpr std::size_t kGrain = 256;  // an owned chunk's particles, at least (where the range has them)
 
-// A version no grid had before (CellGrid::version).
+// A version no grid had before (CellGrid::version): one counter for every
+// grid, so that a grid rebuilt in another's memory is never taken for it.
 std::uint64_t new_grid_version() {
   static std::atomic<std::uint64_t> last{0};
   return last.fetch_add(1, std::memory_order_relaxed) + 1;
-}  // an owned chunk's particles, at least (where the range has them)
+}
 
 // The cells of positions p[lo, hi) into cell[lo, hi) (hs_cell_index), and
 // their survey. Four at a time on SSE2, with the same float operations and
