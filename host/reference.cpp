@@ -59,6 +59,11 @@ void build_grid_reference(const hs_grid& grid, std::span<const hs_float2> positi
   out.cell_start.assign(cells, 0u);
   out.outside_count = 0;
   out.first_outside = -1;
+  // No row window and no version: whatever was kept for this memory's last
+  // grid (the cpu build's window, an update's changed cells) is not of this one.
+  out.window_first = out.window_last = 0;
+  out.version = out.updated_from = 0;
+  out.changed.clear();
   for (std::size_t i = 0; i < position.size(); ++i) {
     const int c = hs_cell_index(grid, position[i]);
     out.cell_of[i] = c;

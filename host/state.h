@@ -87,7 +87,7 @@ struct CellGrid {
   struct CellRange {
     std::size_t first, last;  // cells [first, last]
   };
-  std::vector<CellRange> changed;
+  std::vector<CellRange> changed;  // ascending, disjoint
 };
 
 // The small particles' positions in a grid's cell order (slot s holds
@@ -110,6 +110,7 @@ struct CellOrderedCopy {
   std::vector<SlotRange> row_runs;
   int first_run_row = 0;
   std::uint64_t runs_version = 0;  // the version of the grid the runs are of (CellGrid::version)
+  std::vector<CellGrid::CellRange> runs_to_refill;  // scratch: the runs an update's changed cells read
   // The run of row y - 1 for cell c = y * nx + x; those of rows y and y + 1
   // follow at + nx and + 2 nx.
   const SlotRange* row_runs_of(int c, int nx) const {

@@ -1,7 +1,9 @@
 // The cpu step: everything on the oneTBB pool, the small pipeline included.
-//   (grid build ∥ large-large, then large-small where the lists serve it)
+//   (grid update or build ∥ large-large, then large-small where the lists serve it)
 //   -> copy into cell order -> (small-small ∥ large-small where it searches the grid)
 //   -> merge -> (integrate small, finding the next cells ∥ integrate large)
+#include <utility>
+
 #include "scheduler/large_parallel.h"
 #include "scheduler/parallel.h"
 #include "host/reference.h"
@@ -41,10 +43,12 @@ class CpuStepper final : public HostStepper {
     const LargeParallel::ListUses large_lists = large_step_.list_use(drift_tracked, !lists_.valid, large_);
     // The grid build's counting sort is serial: the other thread meanwhile
     // takes the large particles' forces that do not need the grid.
+    // Taken now: a step that throws from here on must not swap the cells again.
+    const bool cells_known = std::exchange(cells_known_, false);
     parallel::invoke(
         [&] {
           PhaseTimer t(profile_, Phase::grid_build);
-          if (!cells_known_) return build_grid_parallel(grid_, small_.position, small_.id, cells_);
+          if (!cells_known) return build_grid_parallel(grid_, small_.position, small_.id, cells_);
           std::swap(cells_.cell_of, next_cells_.cell_of);
           // Last step's grid, with the few particles that changed cell moved.
           if (update_grid_parallel(small_.id, next_cells_.cell_of, next_cells_.moves(), next_cells_.survey,
@@ -64,7 +68,6 @@ class CpuStepper final : public HostStepper {
             large_step_.collide_with_small(large_, view_without_cells(small_, grid_));
           }
         });
-    cells_known_ = false;
     {
       // Both collisions read the particles in cell order from one copy.
       PhaseTimer t(profile_, Phase::small_collision);

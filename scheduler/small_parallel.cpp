@@ -535,13 +535,19 @@ void fill_row_runs(const CellGrid& grid, std::span<const hs_wall> walls, float r
     }
   }, "row runs");
   if (!update) return;
-  // A run reads its cell and the cells beside it in the row.
-  parallel::for_range(0, grid.changed.size(), 1, [&](std::size_t lo, std::size_t hi) {
-    for (std::size_t r = lo; r != hi; ++r) {
-      const std::size_t first = grid.changed[r].first > 0 ? grid.changed[r].first - 1 : 0;
-      const std::size_t last = std::min(grid.changed[r].last + 1, ny * nx - 1);
-      for (std::size_t c = first; c <= last; ++c) run_at(c / nx, c % nx);
-    }
+  // A run reads its cell and the cells beside it in the row: the changed
+  // ranges a cell wider each way, joined where they meet, so that no two
+  // tasks write one run.
+  std::vector<CellGrid::CellRange>& widened = copy.runs_to_refill;
+  widened.clear();
+  for (const CellGrid::CellRange& r : grid.changed) {
+    const std::size_t first = r.first > 0 ? r.first - 1 : 0, last = std::min(r.last + 1, ny * nx - 1);
+    if (!widened.empty() && first <= widened.back().last + 1) widened.back().last = std::max(widened.back().last, last);
+    else widened.push_back({first, last});
+  }
+  parallel::for_range(0, widened.size(), 1, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t r = lo; r != hi; ++r)
+      for (std::size_t c = widened[r].first; c <= widened[r].last; ++c) run_at(c / nx, c % nx);
   }, "row runs of the changed cells");
 }
 

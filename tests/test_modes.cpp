@@ -705,8 +705,10 @@ TEST(CpuGather, MarksEveryCellAWallMayReach) {
 // The cpu step updates last step's grid where few particles changed cell
 // (update_grid_parallel): the grid the counting sort builds, bit for bit,
 // after moves to neighbouring and distant cells, many into one cell and many
-// out of one, with ids in slot order and shuffled. Where the update cannot
-// serve (a move to the outside, the window of rows moved, too many moves)
+// out of one, with ids in slot order and shuffled, over part of the grid's
+// rows and all of them, with one particle outside the grid all along.
+// Where the update cannot serve (a move to the outside, the window of rows
+// moved, too many moves)
 // it says so and leaves the grid as it was. The cell-ordered copy's row runs,
 // found again only where an update changed cells, are those of a fresh fill.
 void expect_same_grid(const CellGrid& got, const CellGrid& want, const std::string& what) {
@@ -732,17 +734,22 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
   wall.ax = 0.0f, wall.ay = 0.05f, wall.bx = 0.6f, wall.by = 0.3f;
   wall.inv_length2 = 1.0f / (0.6f * 0.6f + 0.25f * 0.25f);
   const std::vector<hs_wall> walls{wall};
+  // Rows 5 to 34 of 40, and every row: the row runs' clips at the grid's
+  // first and last cells.
+  for (const auto& [low, high] : {std::pair{5, 34}, std::pair{0, 39}})
   for (const bool shuffled_ids : {false, true}) {
     const std::size_t n = 4000;
     std::vector<hs_float2> position(n);
     std::vector<std::int32_t> id(n);
     for (std::size_t i = 0; i < n; ++i) id[i] = std::int32_t(i);
     if (shuffled_ids) std::shuffle(id.begin(), id.end(), rng);
-    // Rows 5 to 34: the window. Rows 5 and 34 keep particles that never move.
+    // Rows low to high: the window. Its edge rows keep particles that never
+    // move, and one particle stays outside the grid throughout.
     for (std::size_t i = 0; i < n; ++i) {
-      const int y = i < 120 ? (i % 2 ? 5 : 34) : 5 + coin(30);
+      const int y = i < 120 ? (i % 2 ? low : high) : low + coin(high - low + 1);
       position[i] = centre(coin(60), y, 0.1f * float(coin(7) - 3));
     }
+    position[119] = {-0.5f, 0.1f};
     CellGrid grid_kept;
     build_grid_parallel(grid, position, id, grid_kept);
     GridUpdateScratch scratch;
@@ -753,16 +760,16 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
     for (int round = 0; round < 300; ++round) {
       std::vector<hs_float2> next = position;
       const int moves = round % 10 == 9 ? 400 : 1 + coin(round % 3 == 0 ? 200 : 12);
-      const int pile_x = coin(60), pile_y = 6 + coin(28);
+      const int pile_x = coin(60), pile_y = low + 1 + coin(high - low - 1);
       for (int m = 0; m < moves; ++m) {
         const std::size_t i = 120 + std::size_t(coin(int(n) - 120));
         const int cx = int(position[i].x * 100.0f), cy = int(position[i].y * 100.0f);
         switch (coin(4)) {
           case 0:  // a neighbouring cell, clipped to the grid and the window
-            next[i] = centre(std::clamp(cx + coin(3) - 1, 0, 59), std::clamp(cy + coin(3) - 1, 5, 34), 0.2f);
+            next[i] = centre(std::clamp(cx + coin(3) - 1, 0, 59), std::clamp(cy + coin(3) - 1, low, high), 0.2f);
             break;
           case 1:  // anywhere in the window
-            next[i] = centre(coin(60), 5 + coin(30), -0.2f);
+            next[i] = centre(coin(60), low + coin(high - low + 1), -0.2f);
             break;
           case 2:  // into one cell, many of them
             next[i] = centre(pile_x, pile_y, 0.1f * float(coin(5) - 2));
@@ -771,7 +778,7 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
             next[i] = centre(cx, cy, 0.3f);
         }
       }
-      const bool to_outside = round % 25 == 24, window_moves = round % 25 == 12;
+      const bool to_outside = round % 25 == 24, window_moves = high < 39 && round % 25 == 12;
       if (to_outside) next[200] = {-1.0f, 0.1f};
       if (window_moves) next[201] = centre(3, 36, 0.0f);
       // The moves, as the integration finds them: against the kept grid's cells.
@@ -812,6 +819,20 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
         ++updated;
         moves_applied += int(expected.size());
         runs_updated += copy_kept.runs_version == got.updated_from;
+        if (round % 10 == 0) {
+          // The reference build over the updated grid's memory keeps none of
+          // the update's record: a copy of its predecessor is filled afresh.
+          CellGrid rebuilt = got;
+          build_grid_reference(grid, integrated.position, id, rebuilt);
+          CellOrderedCopy kept_for_rebuilt = copy_kept, fresh_for_rebuilt;
+          fill_cell_ordered_copy(integrated, rebuilt, walls, 0.005f, kept_for_rebuilt);
+          fill_cell_ordered_copy(integrated, rebuilt, walls, 0.005f, fresh_for_rebuilt);
+          ASSERT_EQ(kept_for_rebuilt.row_runs.size(), fresh_for_rebuilt.row_runs.size()) << what;
+          ASSERT_EQ(std::memcmp(kept_for_rebuilt.row_runs.data(), fresh_for_rebuilt.row_runs.data(),
+                                fresh_for_rebuilt.row_runs.size() * sizeof(CellOrderedCopy::SlotRange)),
+                    0)
+              << what << ", the reference build";
+        }
         fill_cell_ordered_copy(integrated, got, walls, 0.005f, copy_kept);
         CellOrderedCopy fresh;
         fill_cell_ordered_copy(integrated, want, walls, 0.005f, fresh);
