@@ -33,10 +33,11 @@ std::vector<hs_float2> moved_positions(const hs_grid& grid, const CellGrid& cell
   const std::size_t nx = std::size_t(grid.nx), first_row = cells.window_first / nx, last_row = cells.window_last / nx;
   const float cell = 1.0f / grid.inv_cell_size;
   std::size_t moved = 0;
+  std::vector<bool> picked(position.size(), false);
   while (moved < position.size() / share) {
     const std::size_t i = rng() % position.size();
     const int c = cells.cell_of[i];
-    if (c < 0) continue;
+    if (c < 0 || picked[i]) continue;
     const std::size_t y = std::size_t(c) / nx, x = std::size_t(c) % nx;
     if (y <= first_row || y + 1 >= last_row) continue;
     std::size_t to_x = x, to_y = y;
@@ -44,6 +45,7 @@ std::vector<hs_float2> moved_positions(const hs_grid& grid, const CellGrid& cell
     if (way < 18) to_y = way % 2 ? y + 1 : y - 1;
     else to_x = way % 2 ? std::min(x + 1, nx - 1) : (x > 0 ? x - 1 : x + 1);
     position[i] = {grid.origin_x + (float(to_x) + 0.5f) * cell, grid.origin_y + (float(to_y) + 0.5f) * cell};
+    picked[i] = true;
     ++moved;
   }
   return position;

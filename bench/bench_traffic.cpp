@@ -217,8 +217,8 @@ int main(int argc, char** argv) {
     // marker: (contacts + 1) entries each way.
     const double P = k.small, C = k.window_cells;  // the device's passes cover the row window
     const double rows = 2.0 * 12.0 * (k.contacts + k.wall_contacts + P);
-    // U: the cpu step, which updates last step's grid (where it builds, its
-    // passes are the grid path's).
+    // U: the cpu step, which updates last step's grid (where it builds, it
+    // is set against the grid path).
     struct Pass {
       const char* name;
       double bytes;
@@ -260,7 +260,7 @@ int main(int argc, char** argv) {
       if (p.list_path) list_bytes += p.bytes;
       if (p.update_path) update_bytes += p.bytes;
     }
-    if (!updated) update_bytes = grid_bytes;
+    if (!updated) update_bytes = grid_bytes;  // the step builds: the grid path's
     cell_bytes = 8 * C + 12 * C + 8 * C;
     // Neighbour gathers: the grid path reads each candidate's index and
     // position, the lists each entry's position; both read a contact's
@@ -297,7 +297,7 @@ int main(int argc, char** argv) {
       if (m.mode == Mode::hetero && !m.shared) continue;  // same traffic model as shared
       // Each mode's default path (docs/scenes.md): lists on the device, the
       // grid in the reference, the updated grid in the cpu mode.
-      const bool lists = m.mode == Mode::hetero || m.mode == Mode::gpu, update = m.mode == Mode::cpu;
+      const bool lists = m.mode == Mode::hetero || m.mode == Mode::gpu, update = m.mode == Mode::cpu && updated;
       const double bytes = lists ? list_bytes : update ? update_bytes : grid_bytes;
       const bench::Measurement r = bench::measure(start, {m.mode, device, 0, m.shared}, 5, steps, &settled_state);
       std::printf("%-14s %-8s %10.3f %14.1f %14.2f\n", m.label, lists ? "lists" : update ? "updated" : "grid", r.ms.median,
