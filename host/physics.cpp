@@ -130,10 +130,36 @@ int large_contact_table_width(const Scene& scene) {
   // Disks of radius r touch a disk of radius R at most pi (R + r) / r times
   // around it (each takes an angle of at least 2 asin(r / (R + r)) > 2 r / (R + r));
   // one more ring's worth for overlaps, and room for walls and shapes.
-  const auto ring = [&](float r) { return int(std::ceil(kPi * (double(largest) + r) / r)); };
-  int width = ring(smallest) + 8;
-  if (!scene.small.empty() && !scene.fluid) width += ring(scene.small_radius);
-  return width;
+  // In double: a ratio of radii can exceed any int.
+  const auto ring = [&](float r) { return std::ceil(kPi * (double(largest) + r) / r); };
+  const bool small_disks = !scene.small.empty() && !scene.fluid;
+  const double width = ring(smallest) + 8.0 + (small_disks ? ring(scene.small_radius) : 0.0);
+  if (!(width <= double(kMaxLargeContactTableWidth))) {
+    char value[160], needed[64];
+    if (small_disks)
+      std::snprintf(value, sizeof value, "large radii %g..%g, small radius %g", double(smallest), double(largest),
+                    double(scene.small_radius));
+    else
+      std::snprintf(value, sizeof value, "large radii %g..%g", double(smallest), double(largest));
+    std::snprintf(needed, sizeof needed, width < 1e15 ? "%.0f" : "%.3g", width);
+    throw SceneError(scene.source, "large", value,
+                     std::string("needs contact tables of ") + needed +
+                         " entries per large particle (a ring of the smallest disks around the largest), more "
+                         "than the " + std::to_string(kMaxLargeContactTableWidth) +
+                         " allowed; keep the largest large radius within about 10,000 times the smallest disk's");
+  }
+  const double entries = width * double(scene.large.size());
+  if (entries > double(kMaxLargeContactEntries)) {
+    char value[96];
+    std::snprintf(value, sizeof value, "%zu large particles of radii %g..%g", scene.large.size(), double(smallest),
+                  double(largest));
+    throw SceneError(scene.source, "large", value,
+                     "needs " + std::to_string((long long)entries) + " contact-table entries (" +
+                         std::to_string(int(width)) + " a particle), more than the " +
+                         std::to_string(kMaxLargeContactEntries) +
+                         " allowed; use fewer large particles or a narrower range of radii");
+  }
+  return int(width);
 }
 
 PhysicsParams derive_physics(const Scene& scene) {

@@ -51,7 +51,11 @@ inline constexpr float kDefaultStepsPerContact = 50.0f;
 hs_contact_law contact_law(const Material& material);
 // How many contacts a large particle's table holds: enough for a ring of
 // the smallest disks around the largest, and one more ring, plus 8.
+// Throws SceneError (field "large") past kMaxLargeContactTableWidth, or
+// where all the tables together would exceed kMaxLargeContactEntries.
 int large_contact_table_width(const Scene& scene);
+inline constexpr int kMaxLargeContactTableWidth = 1 << 16;
+inline constexpr long long kMaxLargeContactEntries = 1ll << 30;  // 12 GiB of 12-byte entries
 
 // Throws SceneError (field "dt") when the given dt exceeds the stability
 // limit, or when no dt is given and no contact can ever occur.

@@ -356,6 +356,13 @@ scene_case("dt_above_stability_limit", with_value(BASE, ["dt"], 1), ["'dt'", "ab
 scene_case("domain_too_fine_for_grid",
            with_value(with_value(BASE, ["domain"], {"min": [-1000, -1000], "max": [1000, 1000]}), ["small", "radius"], 1e-5),
            ["'domain'", "grid cells"])
+scene_case("large_radii_ratio_too_wide",
+           with_value(BASE, ["large"], {"density": 700, "particles": [[0.2, 0.5, 0, 0, 1e-9], [0.8, 0.5, 0, 0, 0.1]]}),
+           ["'large'", "large radii 1e-09..0.1", "entries per large particle"])
+scene_case("large_contact_tables_too_big",
+           with_value(BASE, ["large"], {"density": 700, "particles": [[0.5, 0.5, 0, 0, 0.2]],
+                                        "fills": [{"rect": [0, 0, 1, 0.2], "count": 40000, "radius": 2e-5}]}),
+           ["'large'", "40001 large particles", "contact-table entries"])
 scene_case("no_particles", {"domain": BASE["domain"], "material": BASE["material"]}, ["the scene has no particles"])
 scene_case("no_particles_empty_lists",
            {"domain": BASE["domain"], "material": BASE["material"],
