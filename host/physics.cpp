@@ -20,6 +20,15 @@ constexpr double kPi = std::numbers::pi;
 
 double disk_mass(double density, double radius) { return density * kPi * radius * radius; }
 
+// A count in a refusal, from a double: the counts a huge domain or a tiny
+// radius asks for exceed any integer type (converting would be undefined
+// behaviour).
+std::string count_text(double count) {
+  char text[64];
+  std::snprintf(text, sizeof text, count < 1e15 ? "%.0f" : "%.3g", count);
+  return text;
+}
+
 std::string format_seconds(double s) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%.6g s", s);
@@ -135,15 +144,14 @@ int large_contact_table_width(const Scene& scene) {
   const bool small_disks = !scene.small.empty() && !scene.fluid;
   const double width = ring(smallest) + 8.0 + (small_disks ? ring(scene.small_radius) : 0.0);
   if (!(width <= double(kMaxLargeContactTableWidth))) {
-    char value[160], needed[64];
+    char value[160];
     if (small_disks)
       std::snprintf(value, sizeof value, "large radii %g..%g, small radius %g", double(smallest), double(largest),
                     double(scene.small_radius));
     else
       std::snprintf(value, sizeof value, "large radii %g..%g", double(smallest), double(largest));
-    std::snprintf(needed, sizeof needed, width < 1e15 ? "%.0f" : "%.3g", width);
     throw SceneError(scene.source, "large", value,
-                     std::string("needs contact tables of ") + needed +
+                     "needs contact tables of " + count_text(width) +
                          " entries per large particle (a ring of the smallest disks around the largest), more "
                          "than the " + std::to_string(kMaxLargeContactTableWidth) +
                          " allowed; keep the largest large radius within about 10,000 times the smallest disk's");
@@ -327,14 +335,11 @@ hs_grid grid_over_domain(const Scene& scene, double cell, long long max_cells, c
   const double nx = std::floor((double(scene.domain_max[0]) - scene.domain_min[0]) / cell) + 1.0;
   const double ny = std::floor((double(scene.domain_max[1]) - scene.domain_min[1]) / cell) + 1.0;
   if (nx * ny > double(max_cells)) {
-    char value[128], count[64];
+    char value[128];
     std::snprintf(value, sizeof value, "[%g, %g]..[%g, %g]", scene.domain_min[0], scene.domain_min[1],
                   scene.domain_max[0], scene.domain_max[1]);
-    // The count as a double: a domain of 1e38 m needs more cells than any
-    // integer type holds (converting it would be undefined behaviour).
-    std::snprintf(count, sizeof count, nx * ny < 1e15 ? "%.0f" : "%.3g", nx * ny);
     throw SceneError(scene.source, "domain", value,
-                     std::string("needs ") + count + " " + cells_named + ", more than the " +
+                     "needs " + count_text(nx * ny) + " " + cells_named + ", more than the " +
                          std::to_string(max_cells) + " allowed; shrink the domain to the region particles can reach");
   }
   g.nx = int(nx);
