@@ -1,5 +1,6 @@
 #include "scheduler/small_parallel.h"
 
+#include "scheduler/lane_contacts.h"
 #include "scheduler/lane_tests.h"
 #include "scheduler/parallel.h"
 #include <algorithm>
@@ -366,10 +367,54 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const SmallState& sm
     end[r] = run.end;
     short_runs = short_runs && end[r] - begin[r] <= kTestLanes;
   }
+  // Under the spring law the touching pairs are computed four at a time
+  // (lane_contacts.h): each is looked up in last step's row as it is met,
+  // and the batch's loads are summed and recorded in that order, as
+  // hs_add_disk_contact would one by one.
+  const bool spring = p.law.spring != 0;
+  const EqualDiskContacts pairs{p.radius, p.damping_pair, p.law};
+  ContactBatch batch;
+  std::int32_t keys[kContactLanes];
+  unsigned int batched = 0;
+  const auto add_batch = [&] {
+    for (unsigned int k = batched; k != kContactLanes; ++k) {  // padding lanes repeat the first (never summed)
+      batch.dx[k] = batch.dx[0];
+      batch.dy[k] = batch.dy[0];
+      batch.vx[k] = batch.vx[0];
+      batch.vy[k] = batch.vy[0];
+      batch.omega_j[k] = batch.omega_j[0];
+      batch.shear[k] = batch.shear[0];
+      batch.roll[k] = batch.roll[0];
+    }
+    const ContactBatchLoads loads = equal_disk_spring_loads(batch, wi, pairs);
+    for (unsigned int k = 0; k != batched; ++k) {
+      hs_history_record(&sum.rows, hs_contact{keys[k], loads.shear[k], loads.roll[k]});
+      sum.torque += p.radius * loads.tangential[k] + loads.rolling[k];
+      sum.force += hs_float2{loads.fx[k], loads.fy[k]};
+    }
+    batched = 0;
+  };
+  // A touching pair into the batch.
+  const auto batch_pair = [&](unsigned int j, hs_float2 d) {
+    const unsigned int slot = cell_particles[j];
+    const std::int32_t key = small.id[slot];
+    const hs_contact history = hs_history_of(&sum.rows, key);
+    const hs_float2 v = small.velocity[slot] - vi;
+    keys[batched] = key;
+    batch.dx[batched] = d.x;
+    batch.dy[batched] = d.y;
+    batch.vx[batched] = v.x;
+    batch.vy[batched] = v.y;
+    batch.omega_j[batched] = small.angular_velocity[slot];
+    batch.shear[batched] = history.shear;
+    batch.roll[batched] = history.roll;
+    if (++batched == kContactLanes) add_batch();
+  };
   const auto add_pair = [&](unsigned int j) {
     if (j == s) return;
     const hs_float2 d = hs_float2{copy.x[j], copy.y[j]} - xi;
     if (!hs_touching(d, reach)) return;
+    if (spring) return batch_pair(j, d);
     const unsigned int slot = cell_particles[j];
     hs_add_disk_contact(&sum, small.id[slot], d, small.velocity[slot] - vi, p.radius, p.radius, wi,
                         small.angular_velocity[slot], p.damping_pair, p.law);
@@ -390,6 +435,7 @@ hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const SmallState& sm
              lanes &= lanes - 1)
           add_pair(first + unsigned(std::countr_zero(lanes)));
   }
+  if (batched != 0) add_batch();
   if constexpr (kWalls) {
     const float radius2 = p.radius * p.radius;
     for (std::size_t first = 0; first < lines.count; first += kTestLanes) {

@@ -14,6 +14,7 @@
 
 #include "cl/neighbours.h"
 #include "scheduler/control_thread.h"
+#include "scheduler/lane_contacts.h"
 #include "scheduler/large_broadphase.h"
 #include "scheduler/large_parallel.h"
 #include "host/reference.h"
@@ -618,6 +619,89 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
     EXPECT_GT(touched, 800);    // the test saw contacts, not just zeros
     EXPECT_GT(nan_forces, 0);   // the NaN velocity reached its neighbours, as in the reference
   }
+}
+
+// The cpu gather computes a disk's small-small contacts four at a time
+// (equal_disk_spring_loads): each lane must give hs_add_disk_contact's load
+// and history, bit for bit, under every branch of the spring law: the
+// normal speed capped both ways and not, the tangential and rolling springs
+// within Coulomb's limit and cut back either way, no friction, no rolling
+// resistance, a tangential stiffness of zero, and a NaN velocity.
+TEST(CpuGather, FourContactsAtOnceGiveTheScalarLawsBits) {
+  std::mt19937 rng(31);
+  auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
+  const float radius = 0.005f;
+  Material material{2e5f, 0.5f, 0.4f};
+  material.rolling_friction = 0.1f;
+  const hs_contact_law base = [&] {
+    hs_contact_law law = contact_law(material);
+    law.dt = 2e-5f;
+    law.inv_dt = 1.0f / law.dt;
+    return law;
+  }();
+  struct Variant {
+    const char* what;
+    hs_contact_law law;
+  };
+  std::vector<Variant> variants{{"spring law", base}};
+  variants.push_back({"no friction", base});
+  variants.back().law.friction = 0.0f;
+  variants.push_back({"no rolling resistance", base});
+  variants.back().law.rolling_friction = 0.0f;
+  variants.push_back({"no tangential stiffness", base});
+  variants.back().law.tangential_stiffness = 0.0f;
+  int capped_normal = 0, sliding = 0, rolling_cut = 0;
+  for (const Variant& variant : variants) {
+    const EqualDiskContacts pairs{radius, 3.1f, variant.law};
+    for (int round = 0; round < 4000; ++round) {
+      ContactBatch batch;
+      const float omega_i = uniform(-200.0f, 200.0f);
+      for (unsigned int k = 0; k < kContactLanes; ++k) {
+        const float angle = uniform(-3.14159f, 3.14159f);
+        // Overlaps from a hair to a fifth of a radius, spread in log; speeds
+        // from creeping (the dashpot's cap never reached) to fast (reached
+        // both ways).
+        const float dist = 2.0f * radius - 0.2f * radius * std::pow(10.0f, uniform(-6.0f, 0.0f));
+        const float speed = round % 3 == 0 ? uniform(-1e-4f, 1e-4f) : uniform(-3.0f, 3.0f);
+        batch.dx[k] = dist * std::cos(angle);
+        batch.dy[k] = dist * std::sin(angle);
+        batch.vx[k] = speed * uniform(-1.0f, 1.0f);
+        batch.vy[k] = speed * uniform(-1.0f, 1.0f);
+        batch.omega_j[k] = uniform(-200.0f, 200.0f);
+        batch.shear[k] = round % 2 == 0 ? 0.0f : uniform(-2e-4f, 2e-4f);
+        batch.roll[k] = round % 2 == 0 ? 0.0f : uniform(-0.05f, 0.05f);
+      }
+      if (round == 7) batch.vx[2] = std::nanf("");
+      const ContactBatchLoads loads = equal_disk_spring_loads(batch, omega_i, pairs);
+      for (unsigned int k = 0; k < kContactLanes; ++k) {
+        const hs_contact old_row[1] = {{17, batch.shear[k], batch.roll[k]}};
+        hs_contact new_row[1] = {};
+        hs_disk_sum sum = hs_disk_sum_begin(old_row, new_row, 0, 1);
+        const hs_float2 d{batch.dx[k], batch.dy[k]};
+        ASSERT_TRUE(hs_touching(d, 2.0f * radius));
+        const hs_contact_load load = hs_add_disk_contact(&sum, 17, d, hs_float2{batch.vx[k], batch.vy[k]}, radius,
+                                                         radius, omega_i, batch.omega_j[k], pairs.damping, variant.law);
+        const auto where = [&] { return std::string(variant.what) + ", round " + std::to_string(round) + ", lane " + std::to_string(k); };
+        ASSERT_TRUE(same_bits_or_both_nan(load.force.x, loads.fx[k]) && same_bits_or_both_nan(load.force.y, loads.fy[k]))
+            << where() << ": " << load.force.x << ", " << load.force.y << " against " << loads.fx[k] << ", " << loads.fy[k];
+        ASSERT_TRUE(same_bits_or_both_nan(load.tangential, loads.tangential[k])) << where();
+        ASSERT_TRUE(same_bits_or_both_nan(load.rolling, loads.rolling[k])) << where();
+        ASSERT_TRUE(same_bits_or_both_nan(new_row[0].shear, loads.shear[k])) << where();
+        ASSERT_TRUE(same_bits_or_both_nan(new_row[0].roll, loads.roll[k])) << where();
+        // Which branches the round reached.
+        const float v_n = (batch.vx[k] * d.x + batch.vy[k] * d.y) / std::sqrt(d.x * d.x + d.y * d.y);
+        const float overlap = 2.0f * radius - std::sqrt(d.x * d.x + d.y * d.y);
+        capped_normal += std::abs(v_n) > 1.01f * overlap * variant.law.inv_dt;
+        const float normal_load = std::abs(load.force.x * d.x + load.force.y * d.y) / std::sqrt(d.x * d.x + d.y * d.y);
+        sliding += variant.law.friction > 0.0f && std::abs(load.tangential) >= 0.999f * variant.law.friction * normal_load;
+        rolling_cut += variant.law.rolling_friction > 0.0f && load.rolling != 0.0f &&
+                       std::abs(load.rolling) >= 0.999f * variant.law.rolling_friction * radius * 0.5f * normal_load;
+      }
+    }
+  }
+  EXPECT_GT(capped_normal, 10000);
+  EXPECT_GT(sliding, 10000);
+  EXPECT_GT(rolling_cut, 10000);
 }
 
 // The cpu gather skips the walls' tests in cells that the copy says no
