@@ -72,6 +72,9 @@ HS_FN hs_contact hs_history_of(hs_contact_rows* r, int key) {
   c.roll = 0.0f;
   int start = r->next_old; /* never past the row's end: an entry was found before it */
   int found = -1;
+  /* The usual case, the contact met where the last step's order puts it
+   * (what the first loop's first probe would find). */
+  if (start < r->width && r->old_row[start].key == key) found = start;
   for (int k = start; k < r->width && found < 0; ++k) {
     int seen = r->old_row[k].key;
     if (seen == HS_NO_CONTACT) break;
