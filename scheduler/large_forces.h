@@ -23,10 +23,9 @@ struct ScanRowFourWide {
   template <class Add>
   void operator()(const SmallGridView& view, unsigned int begin, unsigned int end, hs_float2 xi, float reach,
                   Add&& add) const {
-    const float reach2 = reach * reach;
+    const LaneProbe probe(xi, reach * reach);
     for (unsigned int first = begin; first < end; first += kTestLanes)
-      for (unsigned int lanes = lanes_within<LaneTest::touching>(copy.x.data() + first, copy.y.data() + first, xi,
-                                                                 reach2) &
+      for (unsigned int lanes = lanes_touching(copy.x.data() + first, copy.y.data() + first, probe) &
                                 lanes_below(end, first);
            lanes != 0; lanes &= lanes - 1) {
         const unsigned int s = first + unsigned(std::countr_zero(lanes));

@@ -292,11 +292,6 @@ bool update_grid_parallel(std::span<const std::int32_t> id, std::span<const int>
 
 namespace {
 
-// Every candidate for which hs_contact_force can return nonzero.
-unsigned int maybe_touching(const CellOrderedCopy& copy, unsigned int first, hs_float2 xi, float reach2) {
-  return lanes_within<LaneTest::may_touch>(copy.x.data() + first, copy.y.data() + first, xi, reach2);
-}
-
 // The walls' lines as separate coordinates, four to a vector, for
 // hs_wall_force's first test (padding lanes are never tested).
 struct WallLines {
@@ -335,140 +330,196 @@ unsigned int walls_maybe_touching(const WallLines& lines, std::size_t first, hs_
 #endif
 }
 
-// hs_small_force for the particle in slot s of the cell-ordered copy, whose
-// slot in the state is `i`: the same candidates in the same order, and the
-// same function for each pair, writing the same row. Candidates that cannot
-// touch are skipped, as hs_small_force skips them; a touching one's
-// velocity, spin and id come from the state, at its slot in cell_particles.
-// kWalls: whether the walls are tested; the caller passes false only where
-// the copy says no wall's line passes within reach of the particle's cell
-// (CellOrderedCopy::walls_near), so the sum is the same either way. Without
-// them the compiled loop is shorter by more than the tests it skips
-// (docs/performance.md, "The walls near a cell").
-template <bool kWalls>
-hs_disk_sum gather_small_force(const CellOrderedCopy& copy, const SmallState& small,
-                               const unsigned int* cell_particles, unsigned int s, unsigned int i,
-                               std::span<const hs_wall> walls, const WallLines& lines, const hs_small_params& p,
-                               const hs_contact* old_table, hs_contact* new_table) {
-  const hs_float2 xi{copy.x[s], copy.y[s]};
-  const hs_float2 vi = small.velocity[i];
-  const float wi = small.angular_velocity[i];
-  const float reach = p.radius + p.radius;
-  const float reach2 = reach * reach;
-  hs_disk_sum sum = hs_disk_sum_begin(old_table, new_table, int(i), HS_SMALL_CONTACTS);
-  // The three rows' runs, from the copy's table (a row outside the grid is
-  // an empty run there).
-  const CellOrderedCopy::SlotRange* runs = copy.row_runs_of(copy.cell[s], p.grid.nx);
-  unsigned int begin[3], end[3];
-  bool short_runs = true;  // every run fits one four-wide test
-  for (int r = 0; r < 3; ++r) {
-    const CellOrderedCopy::SlotRange& run = runs[std::ptrdiff_t(r) * p.grid.nx];
-    begin[r] = run.begin;
-    end[r] = run.end;
-    short_runs = short_runs && end[r] - begin[r] <= kTestLanes;
-  }
-  // Under the spring law the touching pairs are computed four at a time
-  // (lane_contacts.h): each is looked up in last step's row as it is met,
-  // and the batch's loads are summed and recorded in that order, as
-  // hs_add_disk_contact would one by one.
-  const bool spring = p.law.spring != 0;
-  const EqualDiskContacts pairs{p.radius, p.damping_pair, p.law};
-  ContactBatch batch;
-  std::int32_t keys[kContactLanes];
-  unsigned int batched = 0;
-  const auto add_batch = [&] {
-    for (unsigned int k = batched; k != kContactLanes; ++k) {  // padding lanes repeat the first (never summed)
-      batch.dx[k] = batch.dx[0];
-      batch.dy[k] = batch.dy[0];
-      batch.vx[k] = batch.vx[0];
-      batch.vy[k] = batch.vy[0];
-      batch.omega_j[k] = batch.omega_j[0];
-      batch.shear[k] = batch.shear[0];
-      batch.roll[k] = batch.roll[0];
-    }
-    const ContactBatchLoads loads = equal_disk_spring_loads(batch, wi, pairs);
-    for (unsigned int k = 0; k != batched; ++k) {
-      hs_history_record(&sum.rows, hs_contact{keys[k], loads.shear[k], loads.roll[k]});
-      sum.torque += p.radius * loads.tangential[k] + loads.rolling[k];
-      sum.force += hs_float2{loads.fx[k], loads.fy[k]};
-    }
-    batched = 0;
-  };
-  // A touching pair into the batch.
-  const auto batch_pair = [&](unsigned int j, hs_float2 d) {
-    const unsigned int slot = cell_particles[j];
-    const std::int32_t key = small.id[slot];
-    const hs_contact history = hs_history_of(&sum.rows, key);
-    const hs_float2 v = small.velocity[slot] - vi;
-    keys[batched] = key;
-    batch.dx[batched] = d.x;
-    batch.dy[batched] = d.y;
-    batch.vx[batched] = v.x;
-    batch.vy[batched] = v.y;
-    batch.omega_j[batched] = small.angular_velocity[slot];
-    batch.shear[batched] = history.shear;
-    batch.roll[batched] = history.roll;
-    if (++batched == kContactLanes) add_batch();
-  };
-  const auto add_pair = [&](unsigned int j) {
-    if (j == s) return;
-    const hs_float2 d = hs_float2{copy.x[j], copy.y[j]} - xi;
-    if (!hs_touching(d, reach)) return;
-    if (spring) return batch_pair(j, d);
-    const unsigned int slot = cell_particles[j];
-    hs_add_disk_contact(&sum, small.id[slot], d, small.velocity[slot] - vi, p.radius, p.radius, wi,
-                        small.angular_velocity[slot], p.damping_pair, p.law);
-  };
-  if (short_runs) {
-    // One test per row, then the candidates that may touch, in row order.
-    unsigned int lanes = 0;
-    for (int r = 0; r < 3; ++r)
-      lanes |= (maybe_touching(copy, begin[r], xi, reach2) & lanes_below(end[r], begin[r])) << (kTestLanes * unsigned(r));
-    for (; lanes != 0; lanes &= lanes - 1) {
-      const unsigned int bit = unsigned(std::countr_zero(lanes));
-      add_pair(begin[bit / kTestLanes] + bit % kTestLanes);
-    }
-  } else {
-    for (int r = 0; r < 3; ++r)
-      for (unsigned int first = begin[r]; first < end[r]; first += kTestLanes)
-        for (unsigned int lanes = maybe_touching(copy, first, xi, reach2) & lanes_below(end[r], first); lanes != 0;
-             lanes &= lanes - 1)
-          add_pair(first + unsigned(std::countr_zero(lanes)));
-  }
-  if (batched != 0) add_batch();
-  if constexpr (kWalls) {
-    const float radius2 = p.radius * p.radius;
-    for (std::size_t first = 0; first < lines.count; first += kTestLanes) {
-      for (unsigned int lanes = walls_maybe_touching(lines, first, xi, radius2) & lanes_below(lines.count, first);
-           lanes != 0; lanes &= lanes - 1) {
-        const std::size_t w = first + std::size_t(std::countr_zero(lanes));
-        hs_add_wall_contact(&sum, int(w), walls[w], xi, vi, p.radius, wi, p.damping_wall, p.law);
-      }
-    }
-  }
-  hs_rows_end(&sum.rows);
-  return sum;
-}
-
-// Slots in cell order visit the contact tables' rows (kept in slot order)
-// out of order, and a row's first load would wait on the cache: the row
-// kRowPrefetch slots ahead is asked for early (a hint: no result changes).
-constexpr std::size_t kRowPrefetch = 32;
-void prefetch_rows(unsigned int i, const hs_contact* old_table, hs_contact* new_table) {
-  constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact), kCacheLine = 64;
-  const char* old_row = reinterpret_cast<const char*>(old_table + std::size_t(i) * HS_SMALL_CONTACTS);
-  const char* new_row = reinterpret_cast<const char*>(new_table + std::size_t(i) * HS_SMALL_CONTACTS);
-  for (std::size_t offset = 0; offset < kRowBytes; offset += kCacheLine) {
-    __builtin_prefetch(old_row + offset, 0);
-    __builtin_prefetch(new_row + offset, 1);
-  }
-}
-
 // The failure of particle `id`'s contact row: HS_STEP_CONTACTS_FULL where it
 // overflowed.
 unsigned int row_failure(const hs_disk_sum& sum, std::int32_t id) {
   return sum.rows.overflow ? hs_failure(unsigned(id), HS_STEP_CONTACTS_FULL) : HS_NO_FAILURE;
 }
+
+// hs_small_force for the particles of one chunk of the cell-ordered copy
+// (small_forces_parallel): for the particle in slot s, whose slot in the
+// state is i, the same candidates in the same order, and the same function
+// for each pair, writing the same row. Candidates that do not touch are
+// skipped, as hs_small_force skips them; a touching one's velocity, spin
+// and id come from the state, at its slot in cell_particles. What every
+// particle's sum shares is found once a chunk (a quarter of the gather's
+// instructions were these, found again for each particle).
+class SmallGather {
+ public:
+  SmallGather(const CellOrderedCopy& copy, const SmallState& small, const unsigned int* cell_particles,
+              const WallLines& lines, const hs_small_params& p, const hs_contact* old_table, hs_contact* new_table)
+      : x_(copy.x.data()), y_(copy.y.data()), cell_(copy.cell.data()), row_runs_(copy.row_runs.data()),
+        walls_near_(copy.walls_near.data()), nx_(p.grid.nx),
+        runs_offset_(std::ptrdiff_t(copy.first_run_row + 1) * p.grid.nx),
+        walls_near_offset_(std::ptrdiff_t(copy.first_run_row) * p.grid.nx), cell_particles_(cell_particles),
+        velocity_(small.velocity.data()), angular_velocity_(small.angular_velocity.data()), id_(small.id.data()),
+        walls_(copy.walls), lines_(lines), p_(p), old_table_(old_table), new_table_(new_table),
+        reach2_((p.radius + p.radius) * (p.radius + p.radius)), spring_(p.law.spring != 0),
+        springs_(p.radius, p.damping_pair, p.law) {
+    // Lanes past a batch's contacts keep an earlier contact's inputs,
+    // computed and never summed; at first, a pair a reach apart at rest.
+    for (unsigned int k = 0; k != kContactLanes; ++k) {
+      batch_.dx[k] = p.radius + p.radius;
+      batch_.dy[k] = batch_.vx[k] = batch_.vy[k] = batch_.omega_j[k] = batch_.shear[k] = batch_.roll[k] = 0.0f;
+    }
+  }
+
+  // Slots [lo, hi) into out; returns the first failure (the lowest id's).
+  unsigned int run(std::size_t lo, std::size_t hi, Loads& out) {
+    const unsigned int* cell_particles = cell_particles_;
+    for (std::size_t s = lo; s != std::min(hi, lo + kRowPrefetch); ++s) prefetch_rows(cell_particles[s]);
+    unsigned int seen = HS_NO_FAILURE;
+    for (std::size_t s = lo; s != hi; ++s) {
+      if (s + kRowPrefetch < hi) prefetch_rows(cell_particles[s + kRowPrefetch]);
+      const unsigned int i = cell_particles[s];
+      const hs_disk_sum sum = walls_near_[std::ptrdiff_t(cell_[s]) - walls_near_offset_] != 0
+                                  ? sum_of<true>(unsigned(s), i)
+                                  : sum_of<false>(unsigned(s), i);
+      out.force[i] = sum.force;
+      out.torque[i] = sum.torque;
+      seen = std::min(seen, row_failure(sum, id_[i]));
+    }
+    return seen;
+  }
+
+ private:
+  // Slots in cell order visit the contact tables' rows (kept in slot
+  // order) out of order, and a row's first load would wait on the cache:
+  // the row kRowPrefetch slots ahead is asked for early (a hint: no result
+  // changes).
+  static constexpr std::size_t kRowPrefetch = 32;
+  void prefetch_rows(unsigned int i) const {
+    constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact), kCacheLine = 64;
+    const char* old_row = reinterpret_cast<const char*>(old_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
+    const char* new_row = reinterpret_cast<const char*>(new_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
+    for (std::size_t offset = 0; offset < kRowBytes; offset += kCacheLine) {
+      __builtin_prefetch(old_row + offset, 0);
+      __builtin_prefetch(new_row + offset, 1);
+    }
+  }
+
+  // kWalls: whether the walls are tested; the caller passes false only
+  // where the copy says no wall's line passes within reach of the
+  // particle's cell (CellOrderedCopy::walls_near), so the sum is the same
+  // either way. Without them the compiled loop is shorter by more than the
+  // tests it skips (docs/performance.md, "The walls near a cell").
+  template <bool kWalls>
+  hs_disk_sum sum_of(unsigned int s, unsigned int i) {
+    const float* x = x_;
+    const float* y = y_;
+    const unsigned int* cell_particles = cell_particles_;
+    const hs_small_params& p = p_;
+    const std::ptrdiff_t nx = nx_;
+    const hs_float2 xi{x[s], y[s]};
+    const hs_float2 vi = velocity_[i];
+    const float wi = angular_velocity_[i];
+    const LaneProbe probe(xi, reach2_);
+    hs_disk_sum sum = hs_disk_sum_begin(old_table_, new_table_, int(i), HS_SMALL_CONTACTS);
+    // The three rows' runs, from the copy's table (a row outside the grid is
+    // an empty run there): that of row y - 1 for cell c = y nx + x, then
+    // those of rows y and y + 1 (CellOrderedCopy::row_runs_of).
+    const CellOrderedCopy::SlotRange* runs = row_runs_ + (std::ptrdiff_t(cell_[s]) - runs_offset_);
+    unsigned int begin[3], end[3], longest = 0;
+    for (int r = 0; r < 3; ++r) {
+      const CellOrderedCopy::SlotRange& run = runs[r * nx];
+      begin[r] = run.begin;
+      end[r] = run.end;
+      longest = std::max(longest, end[r] - begin[r]);
+    }
+    // Under the spring law the touching pairs are computed four at a time
+    // (lane_contacts.h): each is looked up in last step's row as it is met,
+    // and the batch's loads are summed and recorded in that order, as
+    // hs_add_disk_contact would one by one.
+    std::int32_t keys[kContactLanes];
+    unsigned int batched = 0;
+    const auto add_batch = [&] {
+      springs_.loads(batch_, wi, loads_);
+      for (unsigned int k = 0; k != batched; ++k) {
+        hs_history_record(&sum.rows, hs_contact{keys[k], loads_.shear[k], loads_.roll[k]});
+        sum.torque += p.radius * loads_.tangential[k] + loads_.rolling[k];
+        sum.force += hs_float2{loads_.fx[k], loads_.fy[k]};
+      }
+      batched = 0;
+    };
+    // Slot j touches (the lane tests are hs_touching's).
+    const auto add_pair = [&](unsigned int j) {
+      const hs_float2 d = hs_float2{x[j], y[j]} - xi;
+      const unsigned int slot = cell_particles[j];
+      const std::int32_t key = id_[slot];
+      const hs_float2 v = velocity_[slot] - vi;
+      if (!spring_) {
+        hs_add_disk_contact(&sum, key, d, v, p.radius, p.radius, wi, angular_velocity_[slot], p.damping_pair,
+                            p.law);
+        return;
+      }
+      const hs_contact history = hs_history_of(&sum.rows, key);
+      keys[batched] = key;
+      batch_.dx[batched] = d.x;
+      batch_.dy[batched] = d.y;
+      batch_.vx[batched] = v.x;
+      batch_.vy[batched] = v.y;
+      batch_.omega_j[batched] = angular_velocity_[slot];
+      batch_.shear[batched] = history.shear;
+      batch_.roll[batched] = history.roll;
+      if (++batched == kContactLanes) add_batch();
+    };
+    if (longest <= kTestLanes) {
+      // One test per row, then the touching candidates, in row order (a
+      // table's lanes below each run's length: a shift by a count in a
+      // register cost the x86 three moves).
+      static constexpr unsigned int kLanesBelow[kTestLanes + 1] = {0x0, 0x1, 0x3, 0x7, 0xf};
+      unsigned int lanes = 0;
+      for (int r = 0; r < 3; ++r)
+        lanes |= (lanes_touching(x + begin[r], y + begin[r], probe) & kLanesBelow[end[r] - begin[r]])
+                 << (kTestLanes * unsigned(r));
+      for (; lanes != 0; lanes &= lanes - 1) {
+        const unsigned int bit = unsigned(std::countr_zero(lanes));
+        add_pair(begin[bit / kTestLanes] + bit % kTestLanes);
+      }
+    } else {
+      for (int r = 0; r < 3; ++r)
+        for (unsigned int first = begin[r]; first < end[r]; first += kTestLanes)
+          for (unsigned int lanes = lanes_touching(x + first, y + first, probe) & lanes_below(end[r], first);
+               lanes != 0; lanes &= lanes - 1)
+            add_pair(first + unsigned(std::countr_zero(lanes)));
+    }
+    if (batched != 0) add_batch();
+    if constexpr (kWalls) {
+      const float radius2 = p.radius * p.radius;
+      for (std::size_t first = 0; first < lines_.count; first += kTestLanes) {
+        for (unsigned int lanes = walls_maybe_touching(lines_, first, xi, radius2) & lanes_below(lines_.count, first);
+             lanes != 0; lanes &= lanes - 1) {
+          const std::size_t w = first + std::size_t(std::countr_zero(lanes));
+          hs_add_wall_contact(&sum, int(w), walls_[w], xi, vi, p.radius, wi, p.damping_wall, p.law);
+        }
+      }
+    }
+    hs_rows_end(&sum.rows);
+    return sum;
+  }
+
+ private:
+  const float* x_;
+  const float* y_;
+  const int* cell_;
+  const CellOrderedCopy::SlotRange* row_runs_;
+  const std::uint8_t* walls_near_;
+  std::ptrdiff_t nx_, runs_offset_, walls_near_offset_;  // as CellOrderedCopy::row_runs_of and walls_may_reach
+  const unsigned int* cell_particles_;
+  const hs_float2* velocity_;
+  const float* angular_velocity_;
+  const std::int32_t* id_;
+  std::span<const hs_wall> walls_;
+  const WallLines& lines_;
+  const hs_small_params& p_;
+  const hs_contact* old_table_;
+  hs_contact* new_table_;
+  float reach2_;
+  bool spring_;
+  EqualDiskSprings springs_;
+  ContactBatch batch_;
+  ContactBatchLoads loads_;
+};
 
 // The bodies' contacts, after the small-small ones. Runs are disjoint: each
 // particle's body contacts are added by one task.
@@ -636,24 +687,9 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
   unsigned int failure = parallel::reduce_owned(
       0, grid.cell_particles.size(), kGrain, HS_NO_FAILURE,
       [&](std::size_t lo, std::size_t hi, unsigned int seen) __attribute__((noinline)) {
-        const auto prefetch = [&](std::size_t s) {
-          prefetch_rows(grid.cell_particles[s], small.contacts.data(), next_contacts.data());
-        };
-        for (std::size_t s = lo; s != std::min(hi, lo + kRowPrefetch); ++s) prefetch(s);
-        for (std::size_t s = lo; s != hi; ++s) {
-          if (s + kRowPrefetch < hi) prefetch(s + kRowPrefetch);
-          const unsigned int i = grid.cell_particles[s];
-          const hs_disk_sum sum =
-              copy.walls_may_reach(copy.cell[s], params.grid.nx)
-                  ? gather_small_force<true>(copy, small, grid.cell_particles.data(), unsigned(s), i, walls, lines,
-                                             params, small.contacts.data(), next_contacts.data())
-                  : gather_small_force<false>(copy, small, grid.cell_particles.data(), unsigned(s), i, walls, lines,
-                                              params, small.contacts.data(), next_contacts.data());
-          out.force[i] = sum.force;
-          out.torque[i] = sum.torque;
-          seen = std::min(seen, row_failure(sum, small.id[i]));
-        }
-        return seen;
+        SmallGather gather(copy, small, grid.cell_particles.data(), lines, params, small.contacts.data(),
+                           next_contacts.data());
+        return std::min(seen, gather.run(lo, hi, out));
       },
       min, "small-small collision");
   // Particles outside the grid meet only the walls (a blow-up on its way to

@@ -622,7 +622,7 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
 }
 
 // The cpu gather computes a disk's small-small contacts four at a time
-// (equal_disk_spring_loads): each lane must give hs_add_disk_contact's load
+// (EqualDiskSprings::loads): each lane must give hs_add_disk_contact's load
 // and history, bit for bit, under every branch of the spring law: the
 // normal speed capped both ways and not, the tangential and rolling springs
 // within Coulomb's limit and cut back either way, no friction, no rolling
@@ -652,7 +652,7 @@ TEST(CpuGather, FourContactsAtOnceGiveTheScalarLawsBits) {
   variants.back().law.tangential_stiffness = 0.0f;
   int capped_normal = 0, sliding = 0, rolling_cut = 0;
   for (const Variant& variant : variants) {
-    const EqualDiskContacts pairs{radius, 3.1f, variant.law};
+    const EqualDiskSprings springs(radius, 3.1f, variant.law);
     for (int round = 0; round < 4000; ++round) {
       ContactBatch batch;
       const float omega_i = uniform(-200.0f, 200.0f);
@@ -672,7 +672,8 @@ TEST(CpuGather, FourContactsAtOnceGiveTheScalarLawsBits) {
         batch.roll[k] = round % 2 == 0 ? 0.0f : uniform(-0.05f, 0.05f);
       }
       if (round == 7) batch.vx[2] = std::nanf("");
-      const ContactBatchLoads loads = equal_disk_spring_loads(batch, omega_i, pairs);
+      ContactBatchLoads loads;
+      springs.loads(batch, omega_i, loads);
       for (unsigned int k = 0; k < kContactLanes; ++k) {
         const hs_contact old_row[1] = {{17, batch.shear[k], batch.roll[k]}};
         hs_contact new_row[1] = {};
@@ -680,7 +681,7 @@ TEST(CpuGather, FourContactsAtOnceGiveTheScalarLawsBits) {
         const hs_float2 d{batch.dx[k], batch.dy[k]};
         ASSERT_TRUE(hs_touching(d, 2.0f * radius));
         const hs_contact_load load = hs_add_disk_contact(&sum, 17, d, hs_float2{batch.vx[k], batch.vy[k]}, radius,
-                                                         radius, omega_i, batch.omega_j[k], pairs.damping, variant.law);
+                                                         radius, omega_i, batch.omega_j[k], springs.damping(), variant.law);
         const auto where = [&] { return std::string(variant.what) + ", round " + std::to_string(round) + ", lane " + std::to_string(k); };
         ASSERT_TRUE(same_bits_or_both_nan(load.force.x, loads.fx[k]) && same_bits_or_both_nan(load.force.y, loads.fy[k]))
             << where() << ": " << load.force.x << ", " << load.force.y << " against " << loads.fx[k] << ", " << loads.fy[k];
