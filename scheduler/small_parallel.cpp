@@ -432,7 +432,15 @@ class SmallGather {
     // hs_add_disk_contact would one by one.
     std::int32_t keys[kContactLanes];
     unsigned int batched = 0;
-    const auto add_batch = [&] {
+    // Inlined: called from two places, the batch would otherwise take the
+    // sum through memory (2 % of the step's instructions). GCC 12 then
+    // warns that loads_, which springs_.loads writes in full, may be read
+    // uninitialized: a false positive, silenced here alone.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+    const auto add_batch = [&]() __attribute__((always_inline)) {
       springs_.loads(batch_, wi, loads_);
       for (unsigned int k = 0; k != batched; ++k) {
         hs_history_record(&sum.rows, hs_contact{keys[k], loads_.shear[k], loads_.roll[k]});
@@ -441,6 +449,9 @@ class SmallGather {
       }
       batched = 0;
     };
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
     // Slot j touches (the lane tests are hs_touching's).
     const auto add_pair = [&](unsigned int j) {
       const hs_float2 d = hs_float2{x[j], y[j]} - xi;
