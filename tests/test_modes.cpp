@@ -626,7 +626,8 @@ TEST(CpuGather, MatchesTheSharedGatherBitForBit) {
 // and history, bit for bit, under every branch of the spring law: the
 // normal speed capped both ways and not, the tangential and rolling springs
 // within Coulomb's limit and cut back either way, no friction, no rolling
-// resistance, a tangential stiffness of zero, and a NaN velocity.
+// resistance, a tangential stiffness of zero, a damping past k dt (where a
+// fast parting pulls), and a NaN velocity.
 TEST(CpuGather, FourContactsAtOnceGiveTheScalarLawsBits) {
   std::mt19937 rng(31);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
@@ -642,17 +643,20 @@ TEST(CpuGather, FourContactsAtOnceGiveTheScalarLawsBits) {
   struct Variant {
     const char* what;
     hs_contact_law law;
+    float damping;
   };
-  std::vector<Variant> variants{{"spring law", base}};
-  variants.push_back({"no friction", base});
+  // The scenes' damping; and one past k dt, where a fast parting pulls
+  // (the repulsion negative, its magnitude the normal load).
+  std::vector<Variant> variants{{"spring law", base, 3.1f}, {"strong damping", base, 12.0f}};
+  variants.push_back({"no friction", base, 3.1f});
   variants.back().law.friction = 0.0f;
-  variants.push_back({"no rolling resistance", base});
+  variants.push_back({"no rolling resistance", base, 3.1f});
   variants.back().law.rolling_friction = 0.0f;
-  variants.push_back({"no tangential stiffness", base});
+  variants.push_back({"no tangential stiffness", base, 3.1f});
   variants.back().law.tangential_stiffness = 0.0f;
-  int capped_normal = 0, sliding = 0, rolling_cut = 0;
   for (const Variant& variant : variants) {
-    const EqualDiskSprings springs(radius, 3.1f, variant.law);
+    const EqualDiskSprings springs(radius, variant.damping, variant.law);
+    int approaching_capped = 0, parting_capped = 0, pulling = 0, sliding = 0, rolling_cut = 0;
     for (int round = 0; round < 4000; ++round) {
       ContactBatch batch;
       const float omega_i = uniform(-200.0f, 200.0f);
@@ -689,20 +693,87 @@ TEST(CpuGather, FourContactsAtOnceGiveTheScalarLawsBits) {
         ASSERT_TRUE(same_bits_or_both_nan(load.rolling, loads.rolling[k])) << where();
         ASSERT_TRUE(same_bits_or_both_nan(new_row[0].shear, loads.shear[k])) << where();
         ASSERT_TRUE(same_bits_or_both_nan(new_row[0].roll, loads.roll[k])) << where();
-        // Which branches the round reached.
-        const float v_n = (batch.vx[k] * d.x + batch.vy[k] * d.y) / std::sqrt(d.x * d.x + d.y * d.y);
-        const float overlap = 2.0f * radius - std::sqrt(d.x * d.x + d.y * d.y);
-        capped_normal += std::abs(v_n) > 1.01f * overlap * variant.law.inv_dt;
-        const float normal_load = std::abs(load.force.x * d.x + load.force.y * d.y) / std::sqrt(d.x * d.x + d.y * d.y);
+        // Which branches the lane reached.
+        const float dist = std::sqrt(d.x * d.x + d.y * d.y);
+        const float v_n = (batch.vx[k] * d.x + batch.vy[k] * d.y) / dist;  // > 0: parting
+        const float v_cap = (2.0f * radius - dist) * variant.law.inv_dt;
+        approaching_capped += v_n < -1.01f * v_cap;
+        parting_capped += v_n > 1.01f * v_cap;
+        const float along_n = (load.force.x * d.x + load.force.y * d.y) / dist;  // -repulsion + 0 (t is normal to n)
+        pulling += along_n > 0.0f;
+        const float normal_load = std::abs(along_n);
         sliding += variant.law.friction > 0.0f && std::abs(load.tangential) >= 0.999f * variant.law.friction * normal_load;
         rolling_cut += variant.law.rolling_friction > 0.0f && load.rolling != 0.0f &&
                        std::abs(load.rolling) >= 0.999f * variant.law.rolling_friction * radius * 0.5f * normal_load;
       }
     }
+    // Each branch the variant's law has was reached, in many lanes.
+    EXPECT_GT(approaching_capped, 3000) << variant.what;
+    EXPECT_GT(parting_capped, 3000) << variant.what;
+    if (variant.damping > variant.law.stiffness * variant.law.dt) {
+      EXPECT_GT(pulling, 1000) << variant.what;
+    }
+    if (variant.law.friction > 0.0f) {
+      EXPECT_GT(sliding, 2000) << variant.what;
+    }
+    if (variant.law.rolling_friction > 0.0f && variant.law.friction > 0.0f) {
+      EXPECT_GT(rolling_cut, 1000) << variant.what;
+    }
   }
-  EXPECT_GT(capped_normal, 10000);
-  EXPECT_GT(sliding, 10000);
-  EXPECT_GT(rolling_cut, 10000);
+}
+
+// hs_history_of's first probe (the contact where last step's order puts
+// it) must find what a plain search of the row finds: the one entry with
+// the key before the row's end marker, or none. Rows of random widths and
+// fills, stale entries past the marker (some with the key sought), and
+// every start the search may be left at, the row's width included.
+TEST(ContactHistory, TheFirstProbeFindsWhatASearchOfTheRowFinds) {
+  std::mt19937 rng(41);
+  int found = 0, found_first = 0, missed = 0, stale_keys = 0;
+  for (int round = 0; round < 20000; ++round) {
+    const int width = 1 + int(rng() % 12), live = int(rng() % unsigned(width + 1));
+    const auto row_width = static_cast<std::size_t>(width);
+    std::vector<hs_contact> old_row(row_width), new_row(row_width);
+    std::vector<int> keys(40);
+    std::iota(keys.begin(), keys.end(), 100);
+    std::shuffle(keys.begin(), keys.end(), rng);
+    for (int k = 0; k < width; ++k)
+      old_row[std::size_t(k)] = {k < live ? keys[std::size_t(k)] : k == live ? HS_NO_CONTACT : keys[rng() % 40],
+                                 float(k) + 0.25f, -float(k)};
+    // The search is left after the entry found last: at most at the end
+    // marker's place, or at the row's width where the row is full.
+    const int start = int(rng() % unsigned(live + 1));
+    // A third of the keys at the start (the first probe's find), a third
+    // elsewhere in the live entries, a third anywhere.
+    const unsigned int pick = rng() % 3;
+    const int key = pick == 0 && start < live ? keys[std::size_t(start)]
+                    : pick == 1 && live > 0   ? keys[rng() % unsigned(live)]
+                                              : keys[rng() % 40];
+    int expected = -1;
+    for (int k = 0; k < live; ++k)
+      if (old_row[std::size_t(k)].key == key) expected = k;
+    for (int k = live + 1; k < width; ++k) stale_keys += old_row[std::size_t(k)].key == key;
+    hs_contact_rows rows = hs_rows_begin(old_row.data(), new_row.data(), 0, width);
+    rows.next_old = start;
+    const hs_contact c = hs_history_of(&rows, key);
+    ASSERT_EQ(c.key, key);
+    if (expected < 0) {
+      ++missed;
+      ASSERT_EQ(c.shear, 0.0f) << "round " << round;
+      ASSERT_EQ(c.roll, 0.0f) << "round " << round;
+    } else {
+      ++found;
+      found_first += expected == start;
+      ASSERT_EQ(c.shear, float(expected) + 0.25f) << "round " << round;
+      ASSERT_EQ(c.roll, -float(expected)) << "round " << round;
+      ASSERT_EQ(rows.next_old, expected + 1) << "round " << round;
+    }
+  }
+  EXPECT_GT(found, 6000);
+  EXPECT_GT(found_first, 3000);
+  EXPECT_GT(found - found_first, 3000);
+  EXPECT_GT(missed, 3000);
+  EXPECT_GT(stale_keys, 500);  // stale entries holding the key sought, which must not be found
 }
 
 // The cpu gather skips the walls' tests in cells that the copy says no
