@@ -162,7 +162,7 @@ int large_contact_table_width(const Scene& scene) {
     std::snprintf(value, sizeof value, "%zu large particles of radii %g..%g", scene.large.size(), double(smallest),
                   double(largest));
     throw SceneError(scene.source, "large", value,
-                     "needs " + std::to_string((long long)entries) + " contact-table entries (" +
+                     "needs " + count_text(entries) + " contact-table entries (" +
                          std::to_string(int(width)) + " a particle), more than the " +
                          std::to_string(kMaxLargeContactEntries) +
                          " allowed; use fewer large particles or a narrower range of radii");

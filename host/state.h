@@ -103,7 +103,7 @@ struct CellOrderedCopy {
   // For each cell (x, y), the slots of cells x - 1 .. x + 1 of row y
   // (clipped to the grid): one of the three runs a particle there searches.
   // Only the rows a particle in the grid can search are held: first_run_row
-  // and on, rows -1 and ny included as empty runs (row_runs_of below).
+  // and on, rows -1 and ny included as empty runs (runs_origin below).
   struct SlotRange {
     unsigned int begin, end;
   };
@@ -111,11 +111,9 @@ struct CellOrderedCopy {
   int first_run_row = 0;
   std::uint64_t runs_version = 0;  // the version of the grid the runs are of (CellGrid::version)
   std::vector<CellGrid::CellRange> runs_to_refill;  // scratch: the runs an update's changed cells read
-  // The run of row y - 1 for cell c = y * nx + x; those of rows y and y + 1
-  // follow at + nx and + 2 nx.
-  const SlotRange* row_runs_of(int c, int nx) const {
-    return row_runs.data() + (std::ptrdiff_t(c) - std::ptrdiff_t(first_run_row + 1) * nx);
-  }
+  // The run of row y - 1 for cell c = y * nx + x is row_runs[c -
+  // runs_origin(nx)]; those of rows y and y + 1 follow at + nx and + 2 nx.
+  std::ptrdiff_t runs_origin(int nx) const { return std::ptrdiff_t(first_run_row + 1) * nx; }
   // Per cell, laid out as row_runs: nonzero where some wall's line may pass
   // within a disk's reach of a particle in the cell. Where it is zero, every
   // wall's first test (the distance to its line) rules the wall out.
@@ -124,9 +122,9 @@ struct CellOrderedCopy {
   // the sum cannot disagree), and the disks' radius it was marked for.
   std::vector<hs_wall> walls;
   float radius = 0.0f;
-  bool walls_may_reach(int c, int nx) const {
-    return walls_near[std::size_t(std::ptrdiff_t(c) - std::ptrdiff_t(first_run_row) * nx)] != 0;
-  }
+  // Cell c's mark is walls_near[c - marks_origin(nx)].
+  std::ptrdiff_t marks_origin(int nx) const { return std::ptrdiff_t(first_run_row) * nx; }
+  bool walls_may_reach(int c, int nx) const { return walls_near[std::size_t(c - marks_origin(nx))] != 0; }
 };
 
 // The rigid bodies as the particles see them during one step: their shapes,

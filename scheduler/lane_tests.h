@@ -6,6 +6,9 @@
 
 #include "cl/hetsim_shared.h"
 
+#include <algorithm>
+#include <cstddef>
+
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -14,9 +17,16 @@ namespace hetsim {
 
 inline constexpr unsigned int kTestLanes = 4;  // candidates tested at once
 
+// The lowest n lanes, n <= kTestLanes; from a table: a shift by a count in
+// a register costs the x86 three moves.
+inline unsigned int lowest_lanes(std::size_t n) {
+  static constexpr unsigned int kLanes[kTestLanes + 1] = {0x0, 0x1, 0x3, 0x7, 0xf};
+  return kLanes[n];
+}
+
 // The lanes of the four-wide batch at `first` that lie below `count`.
 inline unsigned int lanes_below(std::size_t count, std::size_t first) {
-  return count - first < kTestLanes ? (1u << (count - first)) - 1u : (1u << kTestLanes) - 1u;
+  return lowest_lanes(std::min<std::size_t>(count - first, kTestLanes));
 }
 
 // A disk's centre and the square of its reach, spread over the lanes once

@@ -350,11 +350,11 @@ class SmallGather {
               const WallLines& lines, const hs_small_params& p, const hs_contact* old_table, hs_contact* new_table)
       : x_(copy.x.data()), y_(copy.y.data()), cell_(copy.cell.data()), row_runs_(copy.row_runs.data()),
         walls_near_(copy.walls_near.data()), nx_(p.grid.nx),
-        runs_offset_(std::ptrdiff_t(copy.first_run_row + 1) * p.grid.nx),
-        walls_near_offset_(std::ptrdiff_t(copy.first_run_row) * p.grid.nx), cell_particles_(cell_particles),
+        runs_origin_(copy.runs_origin(p.grid.nx)), marks_origin_(copy.marks_origin(p.grid.nx)),
+        cell_particles_(cell_particles),
         velocity_(small.velocity.data()), angular_velocity_(small.angular_velocity.data()), id_(small.id.data()),
         walls_(copy.walls), lines_(lines), p_(p), old_table_(old_table), new_table_(new_table),
-        reach2_((p.radius + p.radius) * (p.radius + p.radius)), spring_(p.law.spring != 0),
+        reach2_((p.radius + p.radius) * (p.radius + p.radius)),
         springs_(p.radius, p.damping_pair, p.law) {
     // Lanes past a batch's contacts keep an earlier contact's inputs,
     // computed and never summed; at first, a pair a reach apart at rest.
@@ -372,7 +372,7 @@ class SmallGather {
     for (std::size_t s = lo; s != hi; ++s) {
       if (s + kRowPrefetch < hi) prefetch_rows(cell_particles[s + kRowPrefetch]);
       const unsigned int i = cell_particles[s];
-      const hs_disk_sum sum = walls_near_[std::ptrdiff_t(cell_[s]) - walls_near_offset_] != 0
+      const hs_disk_sum sum = walls_near_[std::ptrdiff_t(cell_[s]) - marks_origin_] != 0
                                   ? sum_of<true>(unsigned(s), i)
                                   : sum_of<false>(unsigned(s), i);
       out.force[i] = sum.force;
@@ -417,8 +417,8 @@ class SmallGather {
     hs_disk_sum sum = hs_disk_sum_begin(old_table_, new_table_, int(i), HS_SMALL_CONTACTS);
     // The three rows' runs, from the copy's table (a row outside the grid is
     // an empty run there): that of row y - 1 for cell c = y nx + x, then
-    // those of rows y and y + 1 (CellOrderedCopy::row_runs_of).
-    const CellOrderedCopy::SlotRange* runs = row_runs_ + (std::ptrdiff_t(cell_[s]) - runs_offset_);
+    // those of rows y and y + 1 (CellOrderedCopy::runs_origin).
+    const CellOrderedCopy::SlotRange* runs = row_runs_ + (std::ptrdiff_t(cell_[s]) - runs_origin_);
     unsigned int begin[3], end[3], longest = 0;
     for (int r = 0; r < 3; ++r) {
       const CellOrderedCopy::SlotRange& run = runs[r * nx];
@@ -458,7 +458,7 @@ class SmallGather {
       const unsigned int slot = cell_particles[j];
       const std::int32_t key = id_[slot];
       const hs_float2 v = velocity_[slot] - vi;
-      if (!spring_) {
+      if (!p.law.spring) {
         hs_add_disk_contact(&sum, key, d, v, p.radius, p.radius, wi, angular_velocity_[slot], p.damping_pair,
                             p.law);
         return;
@@ -475,13 +475,10 @@ class SmallGather {
       if (++batched == kContactLanes) add_batch();
     };
     if (longest <= kTestLanes) {
-      // One test per row, then the touching candidates, in row order (a
-      // table's lanes below each run's length: a shift by a count in a
-      // register cost the x86 three moves).
-      static constexpr unsigned int kLanesBelow[kTestLanes + 1] = {0x0, 0x1, 0x3, 0x7, 0xf};
+      // One test per row, then the touching candidates, in row order.
       unsigned int lanes = 0;
       for (int r = 0; r < 3; ++r)
-        lanes |= (lanes_touching(x + begin[r], y + begin[r], probe) & kLanesBelow[end[r] - begin[r]])
+        lanes |= (lanes_touching(x + begin[r], y + begin[r], probe) & lowest_lanes(end[r] - begin[r]))
                  << (kTestLanes * unsigned(r));
       for (; lanes != 0; lanes &= lanes - 1) {
         const unsigned int bit = unsigned(std::countr_zero(lanes));
@@ -515,7 +512,7 @@ class SmallGather {
   const int* cell_;
   const CellOrderedCopy::SlotRange* row_runs_;
   const std::uint8_t* walls_near_;
-  std::ptrdiff_t nx_, runs_offset_, walls_near_offset_;  // as CellOrderedCopy::row_runs_of and walls_may_reach
+  std::ptrdiff_t nx_, runs_origin_, marks_origin_;  // CellOrderedCopy::runs_origin and marks_origin
   const unsigned int* cell_particles_;
   const hs_float2* velocity_;
   const float* angular_velocity_;
@@ -526,7 +523,6 @@ class SmallGather {
   const hs_contact* old_table_;
   hs_contact* new_table_;
   float reach2_;
-  bool spring_;
   EqualDiskSprings springs_;
   ContactBatch batch_;
   ContactBatchLoads loads_;
