@@ -30,7 +30,10 @@ typedef struct {
   HS_GLOBAL const hs_contact* old_row;
   HS_GLOBAL hs_contact* new_row;
   int width;
-  int next_old; /* where the next search of old_row starts (hs_history_of) */
+  int old_count; /* old_row's entries that may hold a contact: width, or the row's
+                    length where the caller knows it (the search then never
+                    reads the lines of a row that holds nothing) */
+  int next_old;  /* where the next search of old_row starts (hs_history_of) */
   int count;    /* entries written to new_row */
   int overflow; /* a contact found no room: the step fails (HS_STEP_CONTACTS_FULL) */
 } hs_contact_rows;
@@ -41,6 +44,7 @@ HS_FN hs_contact_rows hs_rows_begin(HS_GLOBAL const hs_contact* old_table, HS_GL
   r.old_row = old_table + slot * width;
   r.new_row = new_table + slot * width;
   r.width = width;
+  r.old_count = width;
   r.next_old = 0;
   r.count = 0;
   r.overflow = 0;
@@ -74,8 +78,8 @@ HS_FN hs_contact hs_history_of(hs_contact_rows* r, int key) {
   int found = -1;
   /* The usual case, the contact met where the last step's order puts it
    * (what the first loop's first probe would find). */
-  if (start < r->width && r->old_row[start].key == key) found = start;
-  for (int k = start; k < r->width && found < 0; ++k) {
+  if (start < r->old_count && r->old_row[start].key == key) found = start;
+  for (int k = start; k < r->old_count && found < 0; ++k) {
     int seen = r->old_row[k].key;
     if (seen == HS_NO_CONTACT) break;
     if (seen == key) found = k;

@@ -123,11 +123,9 @@ unsigned int small_forces_reference(const SmallState& small, std::vector<hs_cont
 unsigned int add_body_forces_in_run(const SmallState& small, std::vector<hs_contact>& next_contacts,
                                     const CellGrid& grid, const BodyContacts& bodies, const hs_small_params& params,
                                     const hs_cell_run& run, Loads& out) {
-  const std::size_t row = std::size_t(run.row) * std::size_t(grid.grid.nx);
-  const unsigned int begin = grid.cell_start[row + std::size_t(run.first)];
-  const unsigned int end = grid.cell_start[row + std::size_t(run.last)] + grid.cell_count[row + std::size_t(run.last)];
+  const SlotSpan slots = slots_of_run(grid, run);
   unsigned int failure = HS_NO_FAILURE;
-  for (unsigned int s = begin; s < end; ++s) {
+  for (unsigned int s = slots.begin; s < slots.end; ++s) {
     const unsigned int j = grid.cell_particles[s];
     hs_disk_sum sum;
     sum.force = out.force[j];
@@ -140,6 +138,12 @@ unsigned int add_body_forces_in_run(const SmallState& small, std::vector<hs_cont
     failure = std::min(failure, overflow_failure(sum, unsigned(small.id[j])));
   }
   return failure;
+}
+
+SlotSpan slots_of_run(const CellGrid& grid, const hs_cell_run& run) {
+  const std::size_t row = std::size_t(run.row) * std::size_t(grid.grid.nx);
+  return {grid.cell_start[row + std::size_t(run.first)],
+          grid.cell_start[row + std::size_t(run.last)] + grid.cell_count[row + std::size_t(run.last)]};
 }
 
 void large_forces_without_small_reference(const LargeState& large, std::vector<hs_contact>& next_contacts,

@@ -32,6 +32,12 @@ unsigned int add_body_forces_in_run(const SmallState& small, std::vector<hs_cont
                                     const CellGrid& grid, const BodyContacts& bodies, const hs_small_params& params,
                                     const hs_cell_run& run, Loads& out);
 
+// The slots [begin, end) of grid.cell_particles in a run of cells.
+struct SlotSpan {
+  unsigned int begin, end;
+};
+SlotSpan slots_of_run(const CellGrid& grid, const hs_cell_run& run);
+
 // Forces and torques on large particles, in two parts that continue one sum
 // per particle (host/large_contact.h), kept in `sums` between them: first
 // from large particles, walls and bodies (no grid needed); then from small

@@ -35,7 +35,10 @@ class CpuStepper final : public HostStepper {
       PhaseTimer t(profile_, Phase::sort);
       cells_known_ = false;  // the slots move; their cells are found again
       reorder_.find_order(grid_, small_.position, small_.id, new_order_);
-      lists_.valid = lists_.valid && is_identity_order(new_order_);  // the lists hold slots
+      if (!is_identity_order(new_order_)) {
+        lists_.valid = false;  // the lists hold slots
+        row_lengths_.forget();  // so do the lengths; and the next table's rows are no longer the slots'
+      }
       apply_order(new_order_, small_, order_scratch_);
     }
     size_like(small_, small_next_);
@@ -76,12 +79,13 @@ class CpuStepper final : public HostStepper {
       else if (drift_tracked && !lists_.valid) lists_.origin = small_.position;  // an epoch without lists
     }
     unsigned int small_failure = HS_NO_FAILURE, large_failure = HS_NO_FAILURE;
+    if (listed) row_lengths_.forget();  // the listed gather writes the rows without them
     const auto small_small = [&] {
       PhaseTimer t(profile_, Phase::small_collision);
       small_failure = listed ? small_forces_listed_parallel(small_, small_next_.contacts, cells_, lists_, context.walls,
                                                             context.bodies, params, small_load_)
                              : small_forces_parallel(small_, small_next_.contacts, cells_, context.bodies, params,
-                                                     cell_copy_, small_load_);
+                                                     cell_copy_, small_load_, &row_lengths_);
     };
     if (large_step_.small_part_reads_grid())
       parallel::invoke(small_small, [&] {
@@ -116,6 +120,7 @@ class CpuStepper final : public HostStepper {
     const bool lists_serve_next = drift_tracked && cells_.outside_count == 0 && !drift.outgrown;
     lists_.valid = false;  // a failed step keeps a state they may not serve
     finish_step(context.step, small_failure, large_failure);  // throws on a blow-up, keeping the current state
+    row_lengths_.swap_tables();  // as finish_step swapped the tables
     cells_known_ = true;  // next_cells_ holds the cells of the state kept
     lists_.valid = lists_serve_next;
   }
@@ -124,6 +129,7 @@ class CpuStepper final : public HostStepper {
     HostStepper::load_state(std::move(small), std::move(large), pending_order);
     cells_known_ = false;
     lists_.valid = false;
+    row_lengths_.forget();
     large_step_.forget_lists();
   }
 
@@ -141,6 +147,7 @@ class CpuStepper final : public HostStepper {
   LargeParallel large_step_;
   CellOrderedCopy cell_copy_;
   SmallLists lists_;
+  ContactRowLengths row_lengths_;  // of small_'s and small_next_'s contact tables
   KnownCells next_cells_;     // the integrated particles' cells, found by the integration
   GridUpdateScratch grid_update_;
   bool cells_known_ = false;  // whether next_cells_ describes small_

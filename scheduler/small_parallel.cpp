@@ -346,15 +346,24 @@ unsigned int row_failure(const hs_disk_sum& sum, std::int32_t id) {
 // instructions were these, found again for each particle).
 class SmallGather {
  public:
+  // The rows' lengths: old_length, those of old_table's rows, and
+  // new_was, those of new_table's rows before this step wrote them (null
+  // where not known); new_length receives the lengths written (or null).
+  struct RowLengths {
+    const std::uint8_t* old_length = nullptr;
+    const std::uint8_t* new_was = nullptr;
+    std::uint8_t* new_length = nullptr;
+  };
   SmallGather(const CellOrderedCopy& copy, const SmallState& small, const unsigned int* cell_particles,
-              const WallLines& lines, const hs_small_params& p, const hs_contact* old_table, hs_contact* new_table)
+              const WallLines& lines, const hs_small_params& p, const hs_contact* old_table, hs_contact* new_table,
+              RowLengths lengths)
       : x_(copy.x.data()), y_(copy.y.data()), cell_(copy.cell.data()), row_runs_(copy.row_runs.data()),
         walls_near_(copy.walls_near.data()), nx_(p.grid.nx),
         runs_origin_(copy.runs_origin(p.grid.nx)), marks_origin_(copy.marks_origin(p.grid.nx)),
         cell_particles_(cell_particles),
         velocity_(small.velocity.data()), angular_velocity_(small.angular_velocity.data()), id_(small.id.data()),
         walls_(copy.walls), lines_(lines), p_(p), old_table_(old_table), new_table_(new_table),
-        reach2_((p.radius + p.radius) * (p.radius + p.radius)),
+        lengths_(lengths), reach2_((p.radius + p.radius) * (p.radius + p.radius)),
         springs_(p.radius, p.damping_pair, p.law) {
     // Lanes past a batch's contacts keep an earlier contact's inputs,
     // computed and never summed; at first, a pair a reach apart at rest.
@@ -387,15 +396,35 @@ class SmallGather {
   // order) out of order, and a row's first load would wait on the cache:
   // the row kRowPrefetch slots ahead is asked for early (a hint: no result
   // changes).
+  // Where the lengths are known, only the old row's entries are asked
+  // for, and the new row's as far as the old one's length and its marker:
+  // a row that held nothing is not (its particle most likely touches
+  // nothing again).
   static constexpr std::size_t kRowPrefetch = 32;
   void prefetch_rows(unsigned int i) const {
     constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact), kCacheLine = 64;
     const char* old_row = reinterpret_cast<const char*>(old_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
     const char* new_row = reinterpret_cast<const char*>(new_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
-    for (std::size_t offset = 0; offset < kRowBytes; offset += kCacheLine) {
-      __builtin_prefetch(old_row + offset, 0);
-      __builtin_prefetch(new_row + offset, 1);
+    std::size_t old_bytes = kRowBytes, new_bytes = kRowBytes;
+    if (lengths_.old_length) {
+      const std::size_t held = lengths_.old_length[i];
+      old_bytes = held * sizeof(hs_contact);
+      new_bytes = held == 0 ? 0 : std::min(kRowBytes, (held + 1) * sizeof(hs_contact));
     }
+    const auto ask = [](const char* row, std::size_t bytes, int write) {
+      if (bytes == 0) return;
+      for (std::size_t offset = 0; offset < bytes; offset += kCacheLine) __builtin_prefetch(row + offset, write);
+      __builtin_prefetch(row + bytes - 1, write);  // the last line, where the row does not start one
+    };
+    ask(old_row, old_bytes, 0);
+    ask(new_row, new_bytes, 1);
+  }
+
+  // hs_rows_end, except where the new row's marker is known to be in its
+  // place already (the row had this length before), with the length kept.
+  void end_rows(hs_contact_rows& rows, unsigned int i) const {
+    if (!lengths_.new_was || lengths_.new_was[i] != rows.count) hs_rows_end(&rows);
+    if (lengths_.new_length) lengths_.new_length[i] = std::uint8_t(rows.count);
   }
 
   // kWalls: whether the walls are tested; the caller passes false only
@@ -415,6 +444,7 @@ class SmallGather {
     const float wi = angular_velocity_[i];
     const LaneProbe probe(xi, reach2_);
     hs_disk_sum sum = hs_disk_sum_begin(old_table_, new_table_, int(i), HS_SMALL_CONTACTS);
+    if (lengths_.old_length) sum.rows.old_count = lengths_.old_length[i];
     // The three rows' runs, from the copy's table (a row outside the grid is
     // an empty run there): that of row y - 1 for cell c = y nx + x, then
     // those of rows y and y + 1 (CellOrderedCopy::runs_origin).
@@ -502,7 +532,7 @@ class SmallGather {
         }
       }
     }
-    hs_rows_end(&sum.rows);
+    end_rows(sum.rows, i);
     return sum;
   }
 
@@ -522,6 +552,7 @@ class SmallGather {
   const hs_small_params& p_;
   const hs_contact* old_table_;
   hs_contact* new_table_;
+  RowLengths lengths_;
   float reach2_;
   EqualDiskSprings springs_;
   ContactBatch batch_;
@@ -679,8 +710,22 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::
 
 unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
                                    const CellGrid& grid, const BodyContacts& bodies, const hs_small_params& params,
-                                   const CellOrderedCopy& copy, Loads& out) {
-  out.resize(small.position.size());
+                                   const CellOrderedCopy& copy, Loads& out, ContactRowLengths* lengths) {
+  static_assert(HS_SMALL_CONTACTS <= 255, "a row's length must fit ContactRowLengths' bytes");
+  const std::size_t n = small.position.size();
+  out.resize(n);
+  SmallGather::RowLengths row_lengths;
+  if (lengths) {
+    if (lengths->current.size() != n || lengths->next.size() != n) {
+      lengths->forget();
+      lengths->current.resize(n);
+      lengths->next.resize(n);
+    }
+    if (lengths->current_known) row_lengths.old_length = lengths->current.data();
+    if (lengths->next_known) row_lengths.new_was = lengths->next.data();
+    row_lengths.new_length = lengths->next.data();
+    lengths->next_known = false;  // until every row's length is in
+  }
   // Slot by slot in cell order: a particle's candidates are contiguous in
   // the copy, and its cell is the one the build found from the same position.
   // The walls are the copy's: those its cells were marked for.
@@ -695,7 +740,7 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
       0, grid.cell_particles.size(), kGrain, HS_NO_FAILURE,
       [&](std::size_t lo, std::size_t hi, unsigned int seen) __attribute__((noinline)) {
         SmallGather gather(copy, small, grid.cell_particles.data(), lines, params, small.contacts.data(),
-                           next_contacts.data());
+                           next_contacts.data(), row_lengths);
         return std::min(seen, gather.run(lo, hi, out));
       },
       min, "small-small collision");
@@ -711,8 +756,22 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
         out.force[i] = sum.force;
         out.torque[i] = sum.torque;
         failure = std::min(failure, row_failure(sum, small.id[i]));
+        if (lengths) lengths->next[i] = std::uint8_t(sum.rows.count);
       }
-  return std::min(failure, body_forces_parallel(small, next_contacts, grid, bodies, params, out));
+  failure = std::min(failure, body_forces_parallel(small, next_contacts, grid, bodies, params, out));
+  if (lengths) {
+    // The bodies' contacts continued the rows of the particles under them.
+    for (const hs_cell_run& run : bodies.runs) {
+      const SlotSpan slots = slots_of_run(grid, run);
+      for (unsigned int s = slots.begin; s != slots.end; ++s) {
+        const unsigned int j = grid.cell_particles[s];
+        lengths->next[j] = std::uint8_t(
+            hs_rows_resume(small.contacts.data(), next_contacts.data(), int(j), HS_SMALL_CONTACTS).count);
+      }
+    }
+    lengths->next_known = true;
+  }
+  return failure;
 }
 
 void build_small_lists_parallel(const SmallState& small, const CellGrid& grid, const hs_small_params& params,

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "host/physics.h"
@@ -96,15 +97,35 @@ bool update_grid_parallel(std::span<const std::int32_t> id, std::span<const int>
 // is the cheaper (bench_grid_update, docs/performance.md "The grid update").
 inline constexpr std::size_t kGridUpdateShare = 64;
 
+// The length of each row of the small particles' two contact tables (the
+// place of its end marker, or the width), as the cpu gather left them.
+// With them the gather reads no line of a row that holds nothing, and
+// writes no end marker that is already in its place: the table's bytes are
+// the same, and a bed where most particles touch nothing (1M falling
+// grains: 0.03 contacts a particle) no longer moves two cache lines a
+// particle for a 4-byte marker (docs/performance.md, "The rows' lengths").
+// Each table's lengths are known only while nothing else has written it.
+struct ContactRowLengths {
+  std::vector<std::uint8_t> current, next;  // of small.contacts, and of the next_contacts it writes
+  bool current_known = false, next_known = false;
+  void forget() { current_known = next_known = false; }
+  // After the step's swap of the two tables.
+  void swap_tables() {
+    std::swap(current, next);
+    std::swap(current_known, next_known);
+  }
+};
+
 // Each small particle's force from its neighbours, the walls and the
 // bodies: the sums hs_small_force and add_body_forces_in_run give, bit for
 // bit, computed slot by slot over the copy (fill_cell_ordered_copy, after
 // build_grid_parallel), with the walls the copy was filled for.
 // Writes the particles' contact table rows to next_contacts; returns the
-// failure of a row that overflowed (small_forces_reference's).
+// failure of a row that overflowed (small_forces_reference's). With
+// `lengths`, reads and keeps the rows' lengths (the same rows written).
 unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_contact>& next_contacts,
                                    const CellGrid& grid, const BodyContacts& bodies, const hs_small_params& params,
-                                   const CellOrderedCopy& copy, Loads& out);
+                                   const CellOrderedCopy& copy, Loads& out, ContactRowLengths* lengths = nullptr);
 
 // The small particles' neighbour lists on the host (cl/neighbours.h): the
 // same layout the device's have.

@@ -783,6 +783,78 @@ TEST(ContactHistory, TheFirstProbeFindsWhatASearchOfTheRowFinds) {
 // ones ending outside the grid and a tiny one, with particles packed
 // densely and placed just inside each line's reach, at two radii (one
 // wider than a cell, which the marks' margin alone would not cover).
+// The cpu mode keeps its contact tables' row lengths (ContactRowLengths),
+// reading no line of an empty row and writing no end marker already in its
+// place. Every row must still end where the reference's does, with the
+// same entries: through contacts that come and go, the bodies' contacts
+// continuing rows, a new slot order, and a restored state (which the
+// lengths cannot describe).
+TEST(ContactRowLengths, EveryRowEndsWhereTheReferencesEnds) {
+  // Each particle's row, by id, up to its end marker.
+  const auto rows_by_id = [](Simulation& sim) {
+    const SimulationState state = sim.state();
+    std::vector<std::vector<hs_contact>> rows(state.small.id.size());
+    for (std::size_t slot = 0; slot != state.small.id.size(); ++slot) {
+      const hs_contact* row = state.small.contacts.data() + slot * HS_SMALL_CONTACTS;
+      std::vector<hs_contact>& out = rows[std::size_t(state.small.id[slot])];
+      for (int k = 0; k != HS_SMALL_CONTACTS && row[k].key != HS_NO_CONTACT; ++k) out.push_back(row[k]);
+    }
+    return rows;
+  };
+  const auto same = [](const hs_contact& a, const hs_contact& b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+  const Scene tank = test::tank_with_bodies();  // rocking, with bodies in the grains
+  const Scene random = test::random_scene(41, 3000, 60, true, 0.4f);
+  struct Case {
+    const Scene* scene;
+    int threads;
+    SortMode sort;
+    const char* what;
+  };
+  for (const Case& c : {Case{&tank, 2, SortMode::off, "tank with bodies"},
+                        Case{&random, 1, SortMode::off, "random, 1 thread"},
+                        Case{&random, 2, SortMode::incremental, "random, sorted"}}) {
+    // From a state where the grains have landed (the cpu mode's, which the
+    // mode tests above hold to the reference's bits).
+    Simulation landing(*c.scene, {Mode::cpu, "", 0, true});
+    test::run(landing, 1500);
+    Simulation sim(*c.scene, {Mode::cpu, "", c.threads, true, c.sort});
+    Simulation reference(*c.scene, {Mode::reference, ""});
+    sim.restore(landing.state());
+    reference.restore(landing.state());
+    long long ended = 0, held = 0, on_bodies = 0;  // rows shorter than two steps before, entries compared, and of bodies
+    SimulationState rewind;
+    std::vector<std::size_t> length_before(reference.state().small.id.size()), length_now = length_before;
+    for (int step = 1; step <= 90; ++step) {
+      sim.step();
+      reference.step();
+      // Back to an earlier state, in both: tables the lengths do not describe.
+      if (step == 30) rewind = reference.state();
+      if (step == 45) {
+        sim.restore(rewind);
+        reference.restore(rewind);
+      }
+      const auto got = rows_by_id(sim), want = rows_by_id(reference);
+      ASSERT_EQ(got.size(), want.size());
+      for (std::size_t id = 0; id != want.size(); ++id) {
+        ASSERT_EQ(got[id].size(), want[id].size()) << c.what << ": particle " << id << ", step " << step;
+        for (std::size_t k = 0; k != want[id].size(); ++k) {
+          ASSERT_TRUE(same(got[id][k], want[id][k])) << c.what << ": particle " << id << ", entry " << k << ", step " << step;
+          on_bodies += (want[id][k].key & ~0xFFFFFFF) == HS_KEY_SHAPE;
+        }
+        held += static_cast<long long>(want[id].size());
+        if (step > 2 && want[id].size() < length_before[id]) ++ended;
+        length_before[id] = length_now[id];
+        length_now[id] = want[id].size();
+      }
+    }
+    EXPECT_GT(held, 10000) << c.what << ": the rows held contacts";
+    EXPECT_GT(ended, 50) << c.what << ": rows became shorter than two steps before, where a marker is written again";
+    if (c.scene == &tank) {
+      EXPECT_GT(on_bodies, 100) << c.what << ": rows continued by the bodies' contacts";
+    }
+  }
+}
+
 TEST(CpuGather, MarksEveryCellAWallMayReach) {
   std::mt19937 rng(11);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
