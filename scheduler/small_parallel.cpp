@@ -402,7 +402,7 @@ class SmallGather {
   // nothing again).
   static constexpr std::size_t kRowPrefetch = 32;
   void prefetch_rows(unsigned int i) const {
-    constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact), kCacheLine = 64;
+    constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact);
     const char* old_row = reinterpret_cast<const char*>(old_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
     const char* new_row = reinterpret_cast<const char*>(new_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
     std::size_t old_bytes = kRowBytes, new_bytes = kRowBytes;
@@ -411,19 +411,39 @@ class SmallGather {
       old_bytes = held * sizeof(hs_contact);
       new_bytes = held == 0 ? 0 : std::min(kRowBytes, (held + 1) * sizeof(hs_contact));
     }
-    const auto ask = [](const char* row, std::size_t bytes, int write) {
-      if (bytes == 0) return;
-      for (std::size_t offset = 0; offset < bytes; offset += kCacheLine) __builtin_prefetch(row + offset, write);
-      __builtin_prefetch(row + bytes - 1, write);  // the last line, where the row does not start one
-    };
-    ask(old_row, old_bytes, 0);
-    ask(new_row, new_bytes, 1);
+    prefetch_bytes(old_row, old_bytes);
+    prefetch_bytes(new_row, new_bytes);
+  }
+  // The lines of bytes [row, row + bytes), at most three. On x86 as an
+  // asm statement: GCC 12 dropped every __builtin_prefetch of this gather,
+  // without a word, once the row's extent came from the lengths (none was
+  // left in the binary, and the settled wave machine's gather took 1.5x as
+  // long); an asm volatile is never dropped.
+  static void prefetch_bytes(const char* row, std::size_t bytes) {
+    constexpr std::size_t kCacheLine = 64;
+    static_assert(HS_SMALL_CONTACTS * sizeof(hs_contact) <= 2 * kCacheLine, "a row spans at most three lines");
+    if (bytes == 0) return;
+    prefetch_line(row);
+    if (bytes > kCacheLine) prefetch_line(row + kCacheLine);
+    prefetch_line(row + bytes - 1);  // the last line, where the row does not start one
+  }
+  static void prefetch_line(const char* p) {
+#if defined(__x86_64__) || defined(__i386__)
+    asm volatile("prefetcht0 %0" : : "m"(*p));
+#else
+    __builtin_prefetch(p);
+#endif
   }
 
   // hs_rows_end, except where the new row's marker is known to be in its
   // place already (the row had this length before), with the length kept.
+  // A length is written only where it changed: the two threads' particles
+  // share the lengths' cache lines, and a line written by both moves
+  // between the cores (every length written each step made the settled
+  // wave machine's gather 1.5x slower).
   void end_rows(hs_contact_rows& rows, unsigned int i) const {
-    if (!lengths_.new_was || lengths_.new_was[i] != rows.count) hs_rows_end(&rows);
+    if (lengths_.new_was && lengths_.new_was[i] == rows.count) return;
+    hs_rows_end(&rows);
     if (lengths_.new_length) lengths_.new_length[i] = std::uint8_t(rows.count);
   }
 
