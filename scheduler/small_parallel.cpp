@@ -381,12 +381,9 @@ class SmallGather {
     for (std::size_t s = lo; s != hi; ++s) {
       if (s + kRowPrefetch < hi) prefetch_rows(cell_particles[s + kRowPrefetch]);
       const unsigned int i = cell_particles[s];
-      const hs_disk_sum sum = walls_near_[std::ptrdiff_t(cell_[s]) - marks_origin_] != 0
-                                  ? sum_of<true>(unsigned(s), i)
-                                  : sum_of<false>(unsigned(s), i);
-      out.force[i] = sum.force;
-      out.torque[i] = sum.torque;
-      seen = std::min(seen, row_failure(sum, id_[i]));
+      seen = std::min(seen, walls_near_[std::ptrdiff_t(cell_[s]) - marks_origin_] != 0
+                                ? sum_of<true>(unsigned(s), i, out)
+                                : sum_of<false>(unsigned(s), i, out));
     }
     return seen;
   }
@@ -396,37 +393,23 @@ class SmallGather {
   // order) out of order, and a row's first load would wait on the cache:
   // the row kRowPrefetch slots ahead is asked for early (a hint: no result
   // changes).
-  // Where the lengths are known, only the old row's entries are asked
-  // for, and the new row's as far as the old one's length and its marker:
-  // a row that held nothing is not (its particle most likely touches
-  // nothing again).
+  // Where the lengths say a row held nothing, neither row is asked for:
+  // its particle most likely touches nothing again.
   static constexpr std::size_t kRowPrefetch = 32;
   void prefetch_rows(unsigned int i) const {
-    constexpr std::size_t kRowBytes = HS_SMALL_CONTACTS * sizeof(hs_contact);
+    if (lengths_.old_length && lengths_.old_length[i] == 0) return;
     const char* old_row = reinterpret_cast<const char*>(old_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
     const char* new_row = reinterpret_cast<const char*>(new_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
-    std::size_t old_bytes = kRowBytes, new_bytes = kRowBytes;
-    if (lengths_.old_length) {
-      const std::size_t held = lengths_.old_length[i];
-      old_bytes = held * sizeof(hs_contact);
-      new_bytes = held == 0 ? 0 : std::min(kRowBytes, (held + 1) * sizeof(hs_contact));
-    }
-    prefetch_bytes(old_row, old_bytes);
-    prefetch_bytes(new_row, new_bytes);
-  }
-  // The lines of bytes [row, row + bytes), at most three. On x86 as an
-  // asm statement: GCC 12 dropped every __builtin_prefetch of this gather,
-  // without a word, once the row's extent came from the lengths (none was
-  // left in the binary, and the settled wave machine's gather took 1.5x as
-  // long); an asm volatile is never dropped.
-  static void prefetch_bytes(const char* row, std::size_t bytes) {
     constexpr std::size_t kCacheLine = 64;
-    static_assert(HS_SMALL_CONTACTS * sizeof(hs_contact) <= 2 * kCacheLine, "a row spans at most three lines");
-    if (bytes == 0) return;
-    prefetch_line(row);
-    if (bytes > kCacheLine) prefetch_line(row + kCacheLine);
-    prefetch_line(row + bytes - 1);  // the last line, where the row does not start one
+    prefetch_line(old_row);
+    prefetch_line(old_row + kCacheLine);
+    prefetch_line(new_row);
+    prefetch_line(new_row + kCacheLine);
   }
+  // On x86 an asm statement: GCC 12 dropped every __builtin_prefetch of
+  // this gather, without a word, once the rows' extent came from the
+  // lengths (none was left in the binary, and the settled wave machine's
+  // gather took 1.5x as long); an asm volatile is never dropped.
   static void prefetch_line(const char* p) {
 #if defined(__x86_64__) || defined(__i386__)
     asm volatile("prefetcht0 %0" : : "m"(*p));
@@ -438,9 +421,7 @@ class SmallGather {
   // hs_rows_end, except where the new row's marker is known to be in its
   // place already (the row had this length before), with the length kept.
   // A length is written only where it changed: the two threads' particles
-  // share the lengths' cache lines, and a line written by both moves
-  // between the cores (every length written each step made the settled
-  // wave machine's gather 1.5x slower).
+  // share the lengths' cache lines.
   void end_rows(hs_contact_rows& rows, unsigned int i) const {
     if (lengths_.new_was && lengths_.new_was[i] == rows.count) return;
     hs_rows_end(&rows);
@@ -452,19 +433,17 @@ class SmallGather {
   // particle's cell (CellOrderedCopy::walls_near), so the sum is the same
   // either way. Without them the compiled loop is shorter by more than the
   // tests it skips (docs/performance.md, "The walls near a cell").
+  // Particle i's sum into out (slot s of the copy); returns its row's
+  // failure.
   template <bool kWalls>
-  hs_disk_sum sum_of(unsigned int s, unsigned int i) {
+  unsigned int sum_of(unsigned int s, unsigned int i, Loads& out) {
     const float* x = x_;
     const float* y = y_;
     const unsigned int* cell_particles = cell_particles_;
     const hs_small_params& p = p_;
     const std::ptrdiff_t nx = nx_;
     const hs_float2 xi{x[s], y[s]};
-    const hs_float2 vi = velocity_[i];
-    const float wi = angular_velocity_[i];
     const LaneProbe probe(xi, reach2_);
-    hs_disk_sum sum = hs_disk_sum_begin(old_table_, new_table_, int(i), HS_SMALL_CONTACTS);
-    if (lengths_.old_length) sum.rows.old_count = lengths_.old_length[i];
     // The three rows' runs, from the copy's table (a row outside the grid is
     // an empty run there): that of row y - 1 for cell c = y nx + x, then
     // those of rows y and y + 1 (CellOrderedCopy::runs_origin).
@@ -476,6 +455,26 @@ class SmallGather {
       end[r] = run.end;
       longest = std::max(longest, end[r] - begin[r]);
     }
+    // Where the runs are short, one test per row, the touching candidates
+    // found before anything else.
+    unsigned int short_lanes = 0;
+    if (longest <= kTestLanes) {
+      for (int r = 0; r < 3; ++r)
+        short_lanes |= (lanes_touching(x + begin[r], y + begin[r], probe) & lowest_lanes(end[r] - begin[r]))
+                       << (kTestLanes * unsigned(r));
+      // Nothing touches, no wall is near, and the rows held nothing and
+      // hold nothing: the empty sum (hs_disk_sum_begin's zeros), with no
+      // row read or written. Most of a falling bed's particles.
+      if (!kWalls && short_lanes == 0 && rows_stay_empty(i)) {
+        out.force[i] = hs_float2{0.0f, 0.0f};
+        out.torque[i] = 0.0f;
+        return HS_NO_FAILURE;
+      }
+    }
+    const hs_float2 vi = velocity_[i];
+    const float wi = angular_velocity_[i];
+    hs_disk_sum sum = hs_disk_sum_begin(old_table_, new_table_, int(i), HS_SMALL_CONTACTS);
+    if (lengths_.old_length) sum.rows.old_count = lengths_.old_length[i];
     // Under the spring law the touching pairs are computed four at a time
     // (lane_contacts.h): each is looked up in last step's row as it is met,
     // and the batch's loads are summed and recorded in that order, as
@@ -503,7 +502,7 @@ class SmallGather {
 #pragma GCC diagnostic pop
 #endif
     // Slot j touches (the lane tests are hs_touching's).
-    const auto add_pair = [&](unsigned int j) {
+    const auto add_pair = [&](unsigned int j) __attribute__((always_inline)) {
       const hs_float2 d = hs_float2{x[j], y[j]} - xi;
       const unsigned int slot = cell_particles[j];
       const std::int32_t key = id_[slot];
@@ -525,12 +524,8 @@ class SmallGather {
       if (++batched == kContactLanes) add_batch();
     };
     if (longest <= kTestLanes) {
-      // One test per row, then the touching candidates, in row order.
-      unsigned int lanes = 0;
-      for (int r = 0; r < 3; ++r)
-        lanes |= (lanes_touching(x + begin[r], y + begin[r], probe) & lowest_lanes(end[r] - begin[r]))
-                 << (kTestLanes * unsigned(r));
-      for (; lanes != 0; lanes &= lanes - 1) {
+      // The touching candidates, in row order.
+      for (unsigned int lanes = short_lanes; lanes != 0; lanes &= lanes - 1) {
         const unsigned int bit = unsigned(std::countr_zero(lanes));
         add_pair(begin[bit / kTestLanes] + bit % kTestLanes);
       }
@@ -553,7 +548,15 @@ class SmallGather {
       }
     }
     end_rows(sum.rows, i);
-    return sum;
+    out.force[i] = sum.force;
+    out.torque[i] = sum.torque;
+    return row_failure(sum, id_[i]);
+  }
+
+  // Whether row i of both tables is known to be empty (where nothing
+  // touches, it stays so: its marker is in place).
+  bool rows_stay_empty(unsigned int i) const {
+    return lengths_.old_length && lengths_.new_was && lengths_.old_length[i] == 0 && lengths_.new_was[i] == 0;
   }
 
  private:
