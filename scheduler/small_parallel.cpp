@@ -346,9 +346,11 @@ unsigned int row_failure(const hs_disk_sum& sum, std::int32_t id) {
 // instructions were these, found again for each particle).
 class SmallGather {
  public:
-  // The rows' lengths: old_length, those of old_table's rows, and
-  // new_was, those of new_table's rows before this step wrote them (null
-  // where not known); new_length receives the lengths written (or null).
+  // The rows' lengths: old_length, those of old_table's rows (null where
+  // not known), and new_length, those of new_table's rows, which the gather
+  // brings up to date. new_was is new_length itself where its lengths were
+  // those of the rows before this step wrote them, else null: one array,
+  // so that a length left as it was (the row's did not change) is right.
   struct RowLengths {
     const std::uint8_t* old_length = nullptr;
     const std::uint8_t* new_was = nullptr;
@@ -365,6 +367,8 @@ class SmallGather {
         walls_(copy.walls), lines_(lines), p_(p), old_table_(old_table), new_table_(new_table),
         lengths_(lengths), reach2_((p.radius + p.radius) * (p.radius + p.radius)),
         springs_(p.radius, p.damping_pair, p.law) {
+    if (lengths.new_was && lengths.new_was != lengths.new_length)
+      throw std::logic_error("SmallGather: the new rows' lengths must be brought up to date in place");
     // Lanes past a batch's contacts keep an earlier contact's inputs,
     // computed and never summed; at first, a pair a reach apart at rest.
     for (unsigned int k = 0; k != kContactLanes; ++k) {

@@ -776,13 +776,6 @@ TEST(ContactHistory, TheFirstProbeFindsWhatASearchOfTheRowFinds) {
   EXPECT_GT(stale_keys, 500);  // stale entries holding the key sought, which must not be found
 }
 
-// The cpu gather skips the walls' tests in cells that the copy says no
-// wall's line can reach (CellOrderedCopy::walls_near). That must never skip
-// a particle whose first wall test (hs_add_wall_contact's distance to the
-// line) would pass: checked for walls at every slope, nearly level ones,
-// ones ending outside the grid and a tiny one, with particles packed
-// densely and placed just inside each line's reach, at two radii (one
-// wider than a cell, which the marks' margin alone would not cover).
 // The cpu mode keeps its contact tables' row lengths (ContactRowLengths),
 // reading no line of an empty row and writing no end marker already in its
 // place. Every row must still end where the reference's does, with the
@@ -808,20 +801,25 @@ TEST(ContactRowLengths, EveryRowEndsWhereTheReferencesEnds) {
     const Scene* scene;
     int threads;
     SortMode sort;
+    int start;  // steps before the comparison
     const char* what;
   };
-  for (const Case& c : {Case{&tank, 2, SortMode::off, "tank with bodies"},
-                        Case{&random, 1, SortMode::off, "random, 1 thread"},
-                        Case{&random, 2, SortMode::incremental, "random, sorted"}}) {
-    // From a state where the grains have landed (the cpu mode's, which the
-    // mode tests above hold to the reference's bits).
+  for (const Case& c : {Case{&tank, 2, SortMode::off, 1500, "tank with bodies"},
+                        Case{&random, 1, SortMode::off, 1500, "random, 1 thread"},
+                        Case{&random, 2, SortMode::incremental, 1500, "random, sorted"},
+                        Case{&random, 2, SortMode::off, 350, "random, landing"}}) {
+    // From the cpu mode's state `start` steps in (the mode tests above hold
+    // it to the reference's bits): landed, or landing, where most rows are
+    // empty and the gather skips them.
     Simulation landing(*c.scene, {Mode::cpu, "", 0, true});
-    test::run(landing, 1500);
+    test::run(landing, c.start);
     Simulation sim(*c.scene, {Mode::cpu, "", c.threads, true, c.sort});
     Simulation reference(*c.scene, {Mode::reference, ""});
     sim.restore(landing.state());
     reference.restore(landing.state());
-    long long ended = 0, held = 0, on_bodies = 0;  // rows shorter than two steps before, entries compared, and of bodies
+    // Rows shorter than two steps before, entries compared, entries of
+    // bodies, and rows empty two steps running (which the gather skips).
+    long long ended = 0, held = 0, on_bodies = 0, stayed_empty = 0;
     SimulationState rewind;
     std::vector<std::size_t> length_before(reference.state().small.id.size()), length_now = length_before;
     for (int step = 1; step <= 90; ++step) {
@@ -833,6 +831,8 @@ TEST(ContactRowLengths, EveryRowEndsWhereTheReferencesEnds) {
         sim.restore(rewind);
         reference.restore(rewind);
       }
+      ASSERT_EQ(test::first_difference(sim.particles(), reference.particles()), "")
+          << c.what << ", step " << step;
       const auto got = rows_by_id(sim), want = rows_by_id(reference);
       ASSERT_EQ(got.size(), want.size());
       for (std::size_t id = 0; id != want.size(); ++id) {
@@ -843,6 +843,7 @@ TEST(ContactRowLengths, EveryRowEndsWhereTheReferencesEnds) {
         }
         held += static_cast<long long>(want[id].size());
         if (step > 2 && want[id].size() < length_before[id]) ++ended;
+        if (step > 2 && want[id].empty() && length_now[id] == 0) ++stayed_empty;
         length_before[id] = length_now[id];
         length_now[id] = want[id].size();
       }
@@ -852,9 +853,19 @@ TEST(ContactRowLengths, EveryRowEndsWhereTheReferencesEnds) {
     if (c.scene == &tank) {
       EXPECT_GT(on_bodies, 100) << c.what << ": rows continued by the bodies' contacts";
     }
+    if (c.start < 1000) {
+      EXPECT_GT(stayed_empty, 10000) << c.what << ": rows that stayed empty";
+    }
   }
 }
 
+// The cpu gather skips the walls' tests in cells that the copy says no
+// wall's line can reach (CellOrderedCopy::walls_near). That must never skip
+// a particle whose first wall test (hs_add_wall_contact's distance to the
+// line) would pass: checked for walls at every slope, nearly level ones,
+// ones ending outside the grid and a tiny one, with particles packed
+// densely and placed just inside each line's reach, at two radii (one
+// wider than a cell, which the marks' margin alone would not cover).
 TEST(CpuGather, MarksEveryCellAWallMayReach) {
   std::mt19937 rng(11);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
