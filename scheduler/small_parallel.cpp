@@ -348,13 +348,12 @@ class SmallGather {
  public:
   // The rows' lengths: old_length, those of old_table's rows (null where
   // not known), and new_length, those of new_table's rows, which the gather
-  // brings up to date. new_was is new_length itself where its lengths were
-  // those of the rows before this step wrote them, else null: one array,
-  // so that a length left as it was (the row's did not change) is right.
+  // brings up to date in place (null: none kept). new_known: whether
+  // new_length held the lengths of the rows before this step wrote them.
   struct RowLengths {
     const std::uint8_t* old_length = nullptr;
-    const std::uint8_t* new_was = nullptr;
     std::uint8_t* new_length = nullptr;
+    bool new_known = false;
   };
   SmallGather(const CellOrderedCopy& copy, const SmallState& small, const unsigned int* cell_particles,
               const WallLines& lines, const hs_small_params& p, const hs_contact* old_table, hs_contact* new_table,
@@ -367,8 +366,6 @@ class SmallGather {
         walls_(copy.walls), lines_(lines), p_(p), old_table_(old_table), new_table_(new_table),
         lengths_(lengths), reach2_((p.radius + p.radius) * (p.radius + p.radius)),
         springs_(p.radius, p.damping_pair, p.law) {
-    if (lengths.new_was && lengths.new_was != lengths.new_length)
-      throw std::logic_error("SmallGather: the new rows' lengths must be brought up to date in place");
     // Lanes past a batch's contacts keep an earlier contact's inputs,
     // computed and never summed; at first, a pair a reach apart at rest.
     for (unsigned int k = 0; k != kContactLanes; ++k) {
@@ -427,7 +424,7 @@ class SmallGather {
   // A length is written only where it changed: the two threads' particles
   // share the lengths' cache lines.
   void end_rows(hs_contact_rows& rows, unsigned int i) const {
-    if (lengths_.new_was && lengths_.new_was[i] == rows.count) return;
+    if (lengths_.new_known && lengths_.new_length[i] == rows.count) return;
     hs_rows_end(&rows);
     if (lengths_.new_length) lengths_.new_length[i] = std::uint8_t(rows.count);
   }
@@ -560,7 +557,7 @@ class SmallGather {
   // Whether row i of both tables is known to be empty (where nothing
   // touches, it stays so: its marker is in place).
   bool rows_stay_empty(unsigned int i) const {
-    return lengths_.old_length && lengths_.new_was && lengths_.old_length[i] == 0 && lengths_.new_was[i] == 0;
+    return lengths_.old_length && lengths_.new_known && lengths_.old_length[i] == 0 && lengths_.new_length[i] == 0;
   }
 
  private:
@@ -749,8 +746,8 @@ unsigned int small_forces_parallel(const SmallState& small, std::vector<hs_conta
       lengths->next.resize(n);
     }
     if (lengths->current_known) row_lengths.old_length = lengths->current.data();
-    if (lengths->next_known) row_lengths.new_was = lengths->next.data();
     row_lengths.new_length = lengths->next.data();
+    row_lengths.new_known = lengths->next_known;
     lengths->next_known = false;  // until every row's length is in
   }
   // Slot by slot in cell order: a particle's candidates are contiguous in
