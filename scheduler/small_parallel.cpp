@@ -375,18 +375,23 @@ class SmallGather {
   }
 
   // Slots [lo, hi) into out; returns the first failure (the lowest id's).
+  // Two loops with the same sums. Where more than a quarter of the chunk's
+  // first rows were empty (grains in flight), the loop first asks whether
+  // the particle touches nothing, and calls the sum for the others; else (a
+  // settled bed) each sum is inlined in the loop. Inlined, the sum takes
+  // the registers of the short loop (10 % more instructions in the peer's
+  // 1M bed); called, it costs a call a particle where nearly every
+  // particle needs one (4 % in the settled wave machine).
   unsigned int run(std::size_t lo, std::size_t hi, Loads& out) {
-    const unsigned int* cell_particles = cell_particles_;
-    for (std::size_t s = lo; s != std::min(hi, lo + kRowPrefetch); ++s) prefetch_rows(cell_particles[s]);
-    unsigned int seen = HS_NO_FAILURE;
-    for (std::size_t s = lo; s != hi; ++s) {
-      if (s + kRowPrefetch < hi) prefetch_rows(cell_particles[s + kRowPrefetch]);
-      const unsigned int i = cell_particles[s];
-      seen = std::min(seen, walls_near_[std::ptrdiff_t(cell_[s]) - marks_origin_] != 0
-                                ? sum_of<true>(unsigned(s), i, out)
-                                : sum_of<false>(unsigned(s), i, out));
+    const std::uint8_t* old_length = lengths_.old_length;
+    const std::size_t first_end = std::min(hi, lo + kRowPrefetch);
+    std::size_t empty = 0;
+    for (std::size_t s = lo; s != first_end; ++s) {
+      const unsigned int i = cell_particles_[s];
+      prefetch_rows(i, old_length);
+      if (old_length) empty += old_length[i] == 0;
     }
-    return seen;
+    return 4 * empty > first_end - lo ? run_loop<true>(lo, hi, out) : run_loop<false>(lo, hi, out);
   }
 
  private:
@@ -397,8 +402,8 @@ class SmallGather {
   // Where the lengths say a row held nothing, neither row is asked for:
   // its particle most likely touches nothing again.
   static constexpr std::size_t kRowPrefetch = 32;
-  void prefetch_rows(unsigned int i) const {
-    if (lengths_.old_length && lengths_.old_length[i] == 0) return;
+  void prefetch_rows(unsigned int i, const std::uint8_t* old_length) const {
+    if (old_length && old_length[i] == 0) return;
     const char* old_row = reinterpret_cast<const char*>(old_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
     const char* new_row = reinterpret_cast<const char*>(new_table_ + std::size_t(i) * HS_SMALL_CONTACTS);
     constexpr std::size_t kCacheLine = 64;
@@ -419,6 +424,47 @@ class SmallGather {
 #endif
   }
 
+  // kSkipEmpty: whether particles that touch nothing, and whose rows are
+  // known empty, are found before their sum is called (run).
+  template <bool kSkipEmpty>
+  __attribute__((noinline)) unsigned int run_loop(std::size_t lo, std::size_t hi, Loads& out) {
+    // Members in locals: the rows' lengths are bytes, and a byte store may
+    // alias any member, which GCC would then load again after each one.
+    const unsigned int* cell_particles = cell_particles_;
+    const int* cell = cell_;
+    const CellOrderedCopy::SlotRange* row_runs = row_runs_;
+    const std::uint8_t* walls_near = walls_near_;
+    const std::ptrdiff_t nx = nx_, runs_origin = runs_origin_, marks_origin = marks_origin_;
+    const std::uint8_t* old_length = lengths_.old_length;
+    const std::uint8_t* new_length = lengths_.new_known ? lengths_.new_length : nullptr;
+    unsigned int seen = HS_NO_FAILURE;
+    for (std::size_t s = lo; s != hi; ++s) {
+      if (s + kRowPrefetch < hi) prefetch_rows(cell_particles[s + kRowPrefetch], old_length);
+      const unsigned int i = cell_particles[s];
+      const std::ptrdiff_t c = cell[s];
+      const CellOrderedCopy::SlotRange* runs = row_runs + (c - runs_origin);
+      if (walls_near[c - marks_origin] != 0) {
+        seen = std::min(seen, sum_called<true>(unsigned(s), i, runs, out));
+        continue;
+      }
+      if constexpr (kSkipEmpty) {
+        // Nothing touches, no wall is near, and the rows held nothing and
+        // hold nothing: the empty sum (hs_disk_sum_begin's zeros), with no
+        // row read or written. Most of a falling bed's particles.
+        if (old_length && new_length && (old_length[i] | new_length[i]) == 0 &&
+            !may_touch(s, runs, nx)) {
+          out.force[i] = hs_float2{0.0f, 0.0f};
+          out.torque[i] = 0.0f;
+          continue;
+        }
+        seen = std::min(seen, sum_called<false>(unsigned(s), i, runs, out));
+      } else {
+        seen = std::min(seen, sum_of<false>(unsigned(s), i, runs, out));
+      }
+    }
+    return seen;
+  }
+
   // hs_rows_end, except where the new row's marker is known to be in its
   // place already (the row had this length before), with the length kept.
   // A length is written only where it changed: the two threads' particles
@@ -429,15 +475,42 @@ class SmallGather {
     if (lengths_.new_length) lengths_.new_length[i] = std::uint8_t(rows.count);
   }
 
+  // The touching candidates of a run of n <= kTestLanes slots from b: bit k
+  // for slot b + k.
+  __attribute__((always_inline)) static unsigned int touching_in_short_run(const float* x, const float* y,
+                                                                          const LaneProbe& probe, unsigned int b,
+                                                                          unsigned int n) {
+    return lanes_touching(x + b, y + b, probe) & lowest_lanes(n);
+  }
+
+  // Whether a candidate in the three rows' runs of slot s may touch: true
+  // where one does, or where a run is longer than one test (the full
+  // search then finds out).
+  bool may_touch(std::size_t s, const CellOrderedCopy::SlotRange* runs, std::ptrdiff_t nx) const {
+    const unsigned int b0 = runs[0].begin, n0 = runs[0].end - b0;
+    const unsigned int b1 = runs[nx].begin, n1 = runs[nx].end - b1;
+    const unsigned int b2 = runs[2 * nx].begin, n2 = runs[2 * nx].end - b2;
+    if (std::max(n0, std::max(n1, n2)) > kTestLanes) return true;
+    const LaneProbe probe(hs_float2{x_[s], y_[s]}, reach2_);
+    return (touching_in_short_run(x_, y_, probe, b0, n0) | touching_in_short_run(x_, y_, probe, b1, n1) |
+            touching_in_short_run(x_, y_, probe, b2, n2)) != 0;
+  }
+
   // kWalls: whether the walls are tested; the caller passes false only
   // where the copy says no wall's line passes within reach of the
   // particle's cell (CellOrderedCopy::walls_near), so the sum is the same
   // either way. Without them the compiled loop is shorter by more than the
   // tests it skips (docs/performance.md, "The walls near a cell").
-  // Particle i's sum into out (slot s of the copy); returns its row's
-  // failure.
+  // Particle i's sum into out (slot s of the copy, runs its cell's three
+  // rows' runs, nx apart); returns its row's failure.
   template <bool kWalls>
-  unsigned int sum_of(unsigned int s, unsigned int i, Loads& out) {
+  __attribute__((noinline)) unsigned int sum_called(unsigned int s, unsigned int i,
+                                                    const CellOrderedCopy::SlotRange* runs, Loads& out) {
+    return sum_of<kWalls>(s, i, runs, out);
+  }
+  template <bool kWalls>
+  __attribute__((always_inline)) unsigned int sum_of(unsigned int s, unsigned int i,
+                                                     const CellOrderedCopy::SlotRange* runs, Loads& out) {
     const float* x = x_;
     const float* y = y_;
     const unsigned int* cell_particles = cell_particles_;
@@ -447,31 +520,12 @@ class SmallGather {
     const LaneProbe probe(xi, reach2_);
     // The three rows' runs, from the copy's table (a row outside the grid is
     // an empty run there): that of row y - 1 for cell c = y nx + x, then
-    // those of rows y and y + 1 (CellOrderedCopy::runs_origin).
-    const CellOrderedCopy::SlotRange* runs = row_runs_ + (std::ptrdiff_t(cell_[s]) - runs_origin_);
-    unsigned int begin[3], end[3], longest = 0;
-    for (int r = 0; r < 3; ++r) {
-      const CellOrderedCopy::SlotRange& run = runs[r * nx];
-      begin[r] = run.begin;
-      end[r] = run.end;
-      longest = std::max(longest, end[r] - begin[r]);
-    }
-    // Where the runs are short, one test per row, the touching candidates
-    // found before anything else.
-    unsigned int short_lanes = 0;
-    if (longest <= kTestLanes) {
-      for (int r = 0; r < 3; ++r)
-        short_lanes |= (lanes_touching(x + begin[r], y + begin[r], probe) & lowest_lanes(end[r] - begin[r]))
-                       << (kTestLanes * unsigned(r));
-      // Nothing touches, no wall is near, and the rows held nothing and
-      // hold nothing: the empty sum (hs_disk_sum_begin's zeros), with no
-      // row read or written. Most of a falling bed's particles.
-      if (!kWalls && short_lanes == 0 && rows_stay_empty(i)) {
-        out.force[i] = hs_float2{0.0f, 0.0f};
-        out.torque[i] = 0.0f;
-        return HS_NO_FAILURE;
-      }
-    }
+    // those of rows y and y + 1 (CellOrderedCopy::runs_origin). Named, not
+    // in an array, so that they may stay in registers.
+    const unsigned int b0 = runs[0].begin, e0 = runs[0].end;
+    const unsigned int b1 = runs[nx].begin, e1 = runs[nx].end;
+    const unsigned int b2 = runs[2 * nx].begin, e2 = runs[2 * nx].end;
+    const bool short_runs = std::max(e0 - b0, std::max(e1 - b1, e2 - b2)) <= kTestLanes;
     const hs_float2 vi = velocity_[i];
     const float wi = angular_velocity_[i];
     hs_disk_sum sum = hs_disk_sum_begin(old_table_, new_table_, int(i), HS_SMALL_CONTACTS);
@@ -524,18 +578,28 @@ class SmallGather {
       batch_.roll[batched] = history.roll;
       if (++batched == kContactLanes) add_batch();
     };
-    if (longest <= kTestLanes) {
-      // The touching candidates, in row order.
-      for (unsigned int lanes = short_lanes; lanes != 0; lanes &= lanes - 1) {
+    // The touching candidates, in row order.
+    if (short_runs) {
+      // The three rows' lanes in one mask: bit r kTestLanes + k for slot
+      // k of row r's run.
+      const unsigned int touching = touching_in_short_run(x, y, probe, b0, e0 - b0) |
+                                    touching_in_short_run(x, y, probe, b1, e1 - b1) << kTestLanes |
+                                    touching_in_short_run(x, y, probe, b2, e2 - b2) << (2 * kTestLanes);
+      // Lane bit of the mask is slot offset[bit / kTestLanes] + bit (modulo
+      // 2^32).
+      const unsigned int offset[3] = {b0, b1 - kTestLanes, b2 - 2 * kTestLanes};
+      for (unsigned int lanes = touching; lanes != 0; lanes &= lanes - 1) {
         const unsigned int bit = unsigned(std::countr_zero(lanes));
-        add_pair(begin[bit / kTestLanes] + bit % kTestLanes);
+        add_pair(offset[bit / kTestLanes] + bit);
       }
     } else {
-      for (int r = 0; r < 3; ++r)
-        for (unsigned int first = begin[r]; first < end[r]; first += kTestLanes)
-          for (unsigned int lanes = lanes_touching(x + first, y + first, probe) & lanes_below(end[r], first);
+      for (std::ptrdiff_t r = 0; r < 3; ++r) {
+        const unsigned int end = runs[r * nx].end;
+        for (unsigned int first = runs[r * nx].begin; first < end; first += kTestLanes)
+          for (unsigned int lanes = lanes_touching(x + first, y + first, probe) & lanes_below(end, first);
                lanes != 0; lanes &= lanes - 1)
             add_pair(first + unsigned(std::countr_zero(lanes)));
+      }
     }
     if (batched != 0) add_batch();
     if constexpr (kWalls) {
@@ -552,12 +616,6 @@ class SmallGather {
     out.force[i] = sum.force;
     out.torque[i] = sum.torque;
     return row_failure(sum, id_[i]);
-  }
-
-  // Whether row i of both tables is known to be empty (where nothing
-  // touches, it stays so: its marker is in place).
-  bool rows_stay_empty(unsigned int i) const {
-    return lengths_.old_length && lengths_.new_known && lengths_.old_length[i] == 0 && lengths_.new_length[i] == 0;
   }
 
  private:
