@@ -1,6 +1,7 @@
 #include "scheduler/step_common.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <string_view>
@@ -72,10 +73,24 @@ unsigned int SmallIntegration::run_one_at_a_time(std::size_t lo, std::size_t hi)
   return failure;
 }
 
-unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
+#if defined(__SSE2__)
+namespace {
+
+// Whether p is on a 16-byte boundary (what a streaming store needs).
+bool on_16_bytes(const void* p) { return reinterpret_cast<std::uintptr_t>(p) % 16 == 0; }
+
+}  // namespace
+
+template <bool kStream>
+unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) const {
   unsigned int failure = HS_NO_FAILURE;
   std::size_t i = lo;
-#if defined(__SSE2__)
+  // kStream: the velocities, spins, angles and ids are written past the
+  // caches (the positions are not: the cells are found from them next).
+  const auto store = [](float* to, __m128 v) {
+    if constexpr (kStream) _mm_stream_ps(to, v);
+    else _mm_storeu_ps(to, v);
+  };
   // hs_integrate's and hs_integrate_rotation's operations in the same order,
   // so every lane gives the same bits. A batch where some lane failed (a
   // non-finite value or a step longer than the radius) is done again one at
@@ -98,7 +113,7 @@ unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
       const __m128 v = _mm_add_ps(load2(velocity + k), _mm_mul_ps(acceleration, dt4));
       const __m128 step = _mm_mul_ps(v, dt4);
       const __m128 p = _mm_add_ps(load2(position + k), step);
-      _mm_storeu_ps(&next_velocity[k].x, v);
+      store(&next_velocity[k].x, v);
       _mm_storeu_ps(&next_position[k].x, p);
       all_finite = _mm_and_ps(all_finite, _mm_and_ps(finite(p), finite(v)));
       step2[h] = _mm_mul_ps(step, step);
@@ -114,15 +129,34 @@ unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
     const __m128 wrapped = _mm_or_ps(_mm_and_ps(above, _mm_sub_ps(turned, two_pi)),
                                      _mm_andnot_ps(above, _mm_or_ps(_mm_and_ps(below, _mm_add_ps(turned, two_pi)),
                                                                     _mm_andnot_ps(below, turned))));
-    _mm_storeu_ps(next_angular_velocity + i, w);
-    _mm_storeu_ps(next_angle + i, wrapped);
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(next_id + i), _mm_loadu_si128(reinterpret_cast<const __m128i*>(id + i)));
+    store(next_angular_velocity + i, w);
+    store(next_angle + i, wrapped);
+    const __m128i ids = _mm_loadu_si128(reinterpret_cast<const __m128i*>(id + i));
+    if constexpr (kStream) _mm_stream_si128(reinterpret_cast<__m128i*>(next_id + i), ids);
+    else _mm_storeu_si128(reinterpret_cast<__m128i*>(next_id + i), ids);
     all_finite = _mm_and_ps(all_finite, _mm_and_ps(finite(w), finite(wrapped)));
     const int failed = (_mm_movemask_ps(all_finite) ^ 0xf) | _mm_movemask_ps(_mm_cmpgt_ps(moved2, radius2));
-    if (failed != 0) failure = std::min(failure, run_one_at_a_time(i, i + 4));
+    if (failed != 0) {
+      if constexpr (kStream) _mm_sfence();  // the streamed values before they are written again
+      failure = std::min(failure, run_one_at_a_time(i, i + 4));
+    }
   }
-#endif
+  // Streaming stores are ordered by a fence only: the chunk's values are
+  // out before the pool hands them on.
+  if constexpr (kStream) _mm_sfence();
   return std::min(failure, run_one_at_a_time(i, hi));
+}
+#endif
+
+unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
+#if defined(__SSE2__)
+  if (stream && on_16_bytes(next_velocity + lo) && on_16_bytes(next_angular_velocity + lo) &&
+      on_16_bytes(next_angle + lo) && on_16_bytes(next_id + lo))
+    return run_four_wide<true>(lo, hi);
+  return run_four_wide<false>(lo, hi);
+#else
+  return run_one_at_a_time(lo, hi);
+#endif
 }
 
 void size_like(const SmallState& current, SmallState& next) {

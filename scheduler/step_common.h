@@ -60,7 +60,8 @@ struct SmallIntegration {
         inv_inertia(physics.small_inv_inertia),
         dt(physics.dt),
         radius(physics.small_radius),
-        gravity(physics.gravity) {}
+        gravity(physics.gravity),
+        stream(current.position.size() >= kStreamFrom) {}
   const hs_float2 *position, *velocity;
   const float *angle, *angular_velocity;
   const std::int32_t* id;
@@ -71,12 +72,22 @@ struct SmallIntegration {
   std::int32_t* next_id;
   float inv_mass, inv_inertia, dt, radius;
   hs_float2 gravity;
+  // From this many particles the step's arrays (about 400 bytes a particle,
+  // the two contact tables 240 of them) are many times any last-level
+  // cache, and what the integration writes but the positions is read back
+  // from memory next step anyway: it is written past the caches, without
+  // the reads of its lines a store would cost (docs/performance.md,
+  // "Streaming stores").
+  static constexpr std::size_t kStreamFrom = std::size_t(1) << 18;
+  bool stream;
 
   // Compiled on its own: inlined into the owned chunks' scheduling, the loop
   // ran 15 % slower on one thread (docs/performance.md, "Owned chunks").
   // Four particles at a time where SSE2 is there, with the same float
   // operations lane by lane as one at a time.
   __attribute__((noinline)) unsigned int run(std::size_t lo, std::size_t hi) const;
+  template <bool kStream>
+  unsigned int run_four_wide(std::size_t lo, std::size_t hi) const;
   // hs_integrate and hs_integrate_rotation, one particle at a time: the
   // reference's integration, the four-wide loop's tail, and where that loop
   // met a failure, the failure's code.

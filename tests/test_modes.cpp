@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <algorithm>
@@ -1171,18 +1172,32 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
   physics.dt = 2e-5f;
   physics.small_radius = 0.005f;
   physics.gravity = {0.0f, -9.81f};
+  // Four at a time with ordinary stores, and with the streaming stores of
+  // a large state (SmallIntegration::kStreamFrom).
   const auto both = [&](const char* what) {
-    SmallState four, one;
-    size_like(current, four);
-    size_like(current, one);
-    const unsigned int four_failure = SmallIntegration(current, load, external, physics, four).run(0, n);
-    const unsigned int one_failure = SmallIntegration(current, load, external, physics, one).run_one_at_a_time(0, n);
-    EXPECT_EQ(four_failure, one_failure) << what;
-    EXPECT_EQ(std::memcmp(four.position.data(), one.position.data(), n * sizeof(hs_float2)), 0) << what;
-    EXPECT_EQ(std::memcmp(four.velocity.data(), one.velocity.data(), n * sizeof(hs_float2)), 0) << what;
-    EXPECT_EQ(std::memcmp(four.angle.data(), one.angle.data(), n * sizeof(float)), 0) << what;
-    EXPECT_EQ(std::memcmp(four.angular_velocity.data(), one.angular_velocity.data(), n * sizeof(float)), 0) << what;
-    EXPECT_EQ(four.id, current.id) << what;
+    unsigned int four_failure = 0;
+    for (const bool stream : {false, true}) {
+      SmallState four, one;
+      size_like(current, four);
+      size_like(current, one);
+      SmallIntegration four_wide(current, load, external, physics, four);
+      four_wide.stream = stream;
+      if (stream) {  // else run() falls back to ordinary stores
+        for (const void* p : {static_cast<const void*>(four.velocity.data()), static_cast<const void*>(four.angle.data()),
+                              static_cast<const void*>(four.angular_velocity.data()),
+                              static_cast<const void*>(four.id.data())})
+          EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % 16, 0u) << what;
+      }
+      four_failure = four_wide.run(0, n);
+      const unsigned int one_failure = SmallIntegration(current, load, external, physics, one).run_one_at_a_time(0, n);
+      EXPECT_EQ(four_failure, one_failure) << what << (stream ? ", streamed" : "");
+      EXPECT_EQ(std::memcmp(four.position.data(), one.position.data(), n * sizeof(hs_float2)), 0) << what << stream;
+      EXPECT_EQ(std::memcmp(four.velocity.data(), one.velocity.data(), n * sizeof(hs_float2)), 0) << what << stream;
+      EXPECT_EQ(std::memcmp(four.angle.data(), one.angle.data(), n * sizeof(float)), 0) << what << stream;
+      EXPECT_EQ(std::memcmp(four.angular_velocity.data(), one.angular_velocity.data(), n * sizeof(float)), 0)
+          << what << stream;
+      EXPECT_EQ(four.id, current.id) << what << stream;
+    }
     return four_failure;
   };
   EXPECT_EQ(both("no failure"), HS_NO_FAILURE);
