@@ -13,6 +13,7 @@
 
 #include "host/large_contact.h"
 #include "scheduler/lane_tests.h"
+#include "scheduler/prefetch.h"
 
 namespace hetsim {
 
@@ -78,13 +79,24 @@ void add_large_small_contacts_listed(hs_disk_sum& sum, std::size_t i, const Larg
   const hs_grid& g = small.grid;
   const CellBox box = cells_under(g, xi, reach);
   touching.clear();
-  for (const std::uint32_t j : list) {
+  // The list's particles lie anywhere in the state's arrays: each position
+  // is asked for kAhead entries early, and a touching one's velocity, spin
+  // and id as soon as it is found to touch (hints only).
+  constexpr std::size_t kAhead = 16;
+  const std::size_t count = list.size();
+  for (std::size_t k = 0; k != std::min(count, kAhead); ++k) prefetch_line(&small.position[list[k]]);
+  for (std::size_t k = 0; k != count; ++k) {
+    if (k + kAhead < count) prefetch_line(&small.position[list[k + kAhead]]);
+    const std::uint32_t j = list[k];
     const hs_float2 xj = small.position[j];
     const hs_float2 d = xj - xi;
     if (!hs_touching(d, reach)) continue;
     const int x = hs_cell_coord(xj.x, g.origin_x, g.inv_cell_size, g.nx);
     const int y = hs_cell_coord(xj.y, g.origin_y, g.inv_cell_size, g.ny);
     if (!box.holds(x, y)) continue;  // outside the box, or the grid (-1)
+    prefetch_line(&small.velocity[j]);
+    prefetch_line(&small.angular_velocity[j]);
+    prefetch_line(&small.id[j]);
     const std::uint64_t cell = std::uint64_t(y) * std::uint64_t(g.nx) + std::uint64_t(x);
     touching.push_back({cell << 32 | std::uint32_t(small.id[j]), j, d});
   }

@@ -3,6 +3,7 @@
 #include "scheduler/lane_contacts.h"
 #include "scheduler/lane_tests.h"
 #include "scheduler/parallel.h"
+#include "scheduler/prefetch.h"
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -411,17 +412,6 @@ class SmallGather {
     prefetch_line(old_row + kCacheLine);
     prefetch_line(new_row);
     prefetch_line(new_row + kCacheLine);
-  }
-  // On x86 an asm statement: GCC 12 dropped every __builtin_prefetch of
-  // this gather, without a word, once the rows' extent came from the
-  // lengths (none was left in the binary, and the settled wave machine's
-  // gather took 1.5x as long); an asm volatile is never dropped.
-  static void prefetch_line(const char* p) {
-#if defined(__x86_64__) || defined(__i386__)
-    asm volatile("prefetcht0 %0" : : "m"(*p));
-#else
-    __builtin_prefetch(p);
-#endif
   }
 
   // kSkipEmpty: whether particles that touch nothing, and whose rows are
