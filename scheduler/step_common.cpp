@@ -150,9 +150,13 @@ unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) con
 
 unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
 #if defined(__SSE2__)
-  if (stream && on_16_bytes(next_velocity + lo) && on_16_bytes(next_angular_velocity + lo) &&
-      on_16_bytes(next_angle + lo) && on_16_bytes(next_id + lo))
-    return run_four_wide<true>(lo, hi);
+  // Streamed from the first particle whose values start a 16-byte line
+  // part in every array (a chunk may start anywhere).
+  if (stream && on_16_bytes(next_velocity) && on_16_bytes(next_angular_velocity) && on_16_bytes(next_angle) &&
+      on_16_bytes(next_id)) {
+    const std::size_t aligned = std::min(hi, (lo + 3) / 4 * 4);
+    return std::min(run_one_at_a_time(lo, aligned), run_four_wide<true>(aligned, hi));
+  }
   return run_four_wide<false>(lo, hi);
 #else
   return run_one_at_a_time(lo, hi);

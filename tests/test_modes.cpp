@@ -1173,7 +1173,8 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
   physics.small_radius = 0.005f;
   physics.gravity = {0.0f, -9.81f};
   // Four at a time with ordinary stores, and with the streaming stores of
-  // a large state (SmallIntegration::kStreamFrom).
+  // a large state (SmallIntegration::kStreamFrom), which start at a chunk's
+  // first particle on a 16-byte boundary.
   const auto both = [&](const char* what) {
     unsigned int four_failure = 0;
     for (const bool stream : {false, true}) {
@@ -1188,7 +1189,8 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
                               static_cast<const void*>(four.id.data())})
           EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % 16, 0u) << what;
       }
-      four_failure = four_wide.run(0, n);
+      // Streamed in two chunks, the second starting mid-line.
+      four_failure = stream ? std::min(four_wide.run(0, 501), four_wide.run(501, n)) : four_wide.run(0, n);
       const unsigned int one_failure = SmallIntegration(current, load, external, physics, one).run_one_at_a_time(0, n);
       EXPECT_EQ(four_failure, one_failure) << what << (stream ? ", streamed" : "");
       EXPECT_EQ(std::memcmp(four.position.data(), one.position.data(), n * sizeof(hs_float2)), 0) << what << stream;
