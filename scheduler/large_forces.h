@@ -54,6 +54,14 @@ inline void build_large_small_list(std::size_t i, const LargeState& large, const
   scan_cells_under(small, cells_under(small.grid, xi, reach), xi, reach, scan_row, 0);
 }
 
+// The list's particles lie anywhere in the state's arrays: their positions
+// are asked for a large particle ahead of their use (a list is about 20
+// long in the peer's 1M bed, too short to be asked for entries ahead
+// within itself).
+inline void prefetch_listed(const SmallGridView& small, const std::vector<std::uint32_t>& list) {
+  for (const std::uint32_t j : list) prefetch_line(&small.position[j]);
+}
+
 // A touching small particle from a list, with the key of its place in the
 // grid path's order: rows bottom to top, cells left to right, each cell in
 // id order, that is ascending (cell index, id). Ids are 0..n-1 (a state's
@@ -79,15 +87,9 @@ void add_large_small_contacts_listed(hs_disk_sum& sum, std::size_t i, const Larg
   const hs_grid& g = small.grid;
   const CellBox box = cells_under(g, xi, reach);
   touching.clear();
-  // The list's particles lie anywhere in the state's arrays: each position
-  // is asked for kAhead entries early, and a touching one's velocity, spin
-  // and id as soon as it is found to touch (hints only).
-  constexpr std::size_t kAhead = 16;
-  const std::size_t count = list.size();
-  for (std::size_t k = 0; k != std::min(count, kAhead); ++k) prefetch_line(&small.position[list[k]]);
-  for (std::size_t k = 0; k != count; ++k) {
-    if (k + kAhead < count) prefetch_line(&small.position[list[k + kAhead]]);
-    const std::uint32_t j = list[k];
+  // A touching particle's velocity, spin and id are asked for as soon as it
+  // is found to touch (hints only; the positions: prefetch_listed).
+  for (const std::uint32_t j : list) {
     const hs_float2 xj = small.position[j];
     const hs_float2 d = xj - xi;
     if (!hs_touching(d, reach)) continue;

@@ -100,6 +100,7 @@ void LargeParallel::collide_with_small(const LargeState& large, const SmallGridV
         };
         if (lists_.small == ListUse::rebuild)
           build_large_small_list(i, large, small, physics_, small_margin, small_lists_[i]);
+        if (lists_.small == ListUse::keep && i + 1 < end) prefetch_listed(small, small_lists_[i + 1]);
         if (lists_.small != ListUse::none)
           add_large_small_contacts_listed(sums_[i], i, large, small, physics_, small_lists_[i], touching, on_small);
         else if (ordered)
