@@ -55,9 +55,9 @@ inline void build_large_small_list(std::size_t i, const LargeState& large, const
 }
 
 // The list's particles lie anywhere in the state's arrays: their positions
-// are asked for a large particle ahead of their use (a list is about 20
-// long in the peer's 1M bed, too short to be asked for entries ahead
-// within itself).
+// are asked for a large particle ahead of their use. A list is too short to
+// be asked for entries ahead within itself: 5.8 entries on average in the
+// peer's 1M bed at 0.05 s, 11 in the wave machine at 0.1 s.
 inline void prefetch_listed(const SmallGridView& small, const std::vector<std::uint32_t>& list) {
   for (const std::uint32_t j : list) prefetch_line(&small.position[j]);
 }
