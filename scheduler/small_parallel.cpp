@@ -392,7 +392,9 @@ class SmallGather {
       prefetch_rows(i, old_length);
       if (old_length) empty += old_length[i] == 0;
     }
-    return 4 * empty > first_end - lo ? run_loop<true>(lo, hi, out) : run_loop<false>(lo, hi, out);
+    // A particle is skipped only where both tables' lengths are known.
+    const bool may_skip = old_length && lengths_.new_known;
+    return may_skip && 4 * empty > first_end - lo ? run_loop<true>(lo, hi, out) : run_loop<false>(lo, hi, out);
   }
 
  private:
@@ -415,7 +417,8 @@ class SmallGather {
   }
 
   // kSkipEmpty: whether particles that touch nothing, and whose rows are
-  // known empty, are found before their sum is called (run).
+  // known empty, are found before their sum is called (run; only where
+  // both tables' lengths are known).
   template <bool kSkipEmpty>
   __attribute__((noinline)) unsigned int run_loop(std::size_t lo, std::size_t hi, Loads& out) {
     // Members in locals: the rows' lengths are bytes, and a byte store may
@@ -426,7 +429,7 @@ class SmallGather {
     const std::uint8_t* walls_near = walls_near_;
     const std::ptrdiff_t nx = nx_, runs_origin = runs_origin_, marks_origin = marks_origin_;
     const std::uint8_t* old_length = lengths_.old_length;
-    const std::uint8_t* new_length = lengths_.new_known ? lengths_.new_length : nullptr;
+    const std::uint8_t* new_length = lengths_.new_length;
     unsigned int seen = HS_NO_FAILURE;
     for (std::size_t s = lo; s != hi; ++s) {
       if (s + kRowPrefetch < hi) prefetch_rows(cell_particles[s + kRowPrefetch], old_length);
@@ -441,8 +444,9 @@ class SmallGather {
         // Nothing touches, no wall is near, and the rows held nothing and
         // hold nothing: the empty sum (hs_disk_sum_begin's zeros), with no
         // row read or written. Most of a falling bed's particles.
-        if (old_length && new_length && (old_length[i] | new_length[i]) == 0 &&
-            !may_touch(s, runs, nx)) {
+        // (Both arrays are there, as run() asks; without the null tests
+        // GCC's loop took 1.8M more instructions a step at 1M.)
+        if (old_length && new_length && (old_length[i] | new_length[i]) == 0 && !may_touch(s, runs, nx)) {
           out.force[i] = hs_float2{0.0f, 0.0f};
           out.torque[i] = 0.0f;
           continue;
@@ -475,7 +479,9 @@ class SmallGather {
 
   // Whether a candidate in the three rows' runs of slot s may touch: true
   // where one does, or where a run is longer than one test (the full
-  // search then finds out).
+  // search then finds out). It reads the runs as sum_of does; one function
+  // for both cost 5M instructions a step at 1M in what GCC made of it
+  // (docs/performance.md, stop 33).
   bool may_touch(std::size_t s, const CellOrderedCopy::SlotRange* runs, std::ptrdiff_t nx) const {
     const unsigned int b0 = runs[0].begin, n0 = runs[0].end - b0;
     const unsigned int b1 = runs[nx].begin, n1 = runs[nx].end - b1;
