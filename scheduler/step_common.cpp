@@ -131,9 +131,9 @@ unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) con
                                                                     _mm_andnot_ps(below, turned))));
     store(next_angular_velocity + i, w);
     store(next_angle + i, wrapped);
-    const __m128i ids = _mm_loadu_si128(reinterpret_cast<const __m128i*>(id + i));
-    if constexpr (kStream) _mm_stream_si128(reinterpret_cast<__m128i*>(next_id + i), ids);
-    else _mm_storeu_si128(reinterpret_cast<__m128i*>(next_id + i), ids);
+    // The ids' bits, moved as floats' (no arithmetic touches them).
+    store(reinterpret_cast<float*>(next_id + i),
+          _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(id + i))));
     all_finite = _mm_and_ps(all_finite, _mm_and_ps(finite(w), finite(wrapped)));
     const int failed = (_mm_movemask_ps(all_finite) ^ 0xf) | _mm_movemask_ps(_mm_cmpgt_ps(moved2, radius2));
     if (failed != 0) {
@@ -150,8 +150,8 @@ unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) con
 
 unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
 #if defined(__SSE2__)
-  // Streamed from the first particle whose values start a 16-byte line
-  // part in every array (a chunk may start anywhere).
+  // Streamed from the chunk's first particle whose values start on a
+  // 16-byte boundary in every array (a chunk may start anywhere).
   if (stream && on_16_bytes(next_velocity) && on_16_bytes(next_angular_velocity) && on_16_bytes(next_angle) &&
       on_16_bytes(next_id)) {
     const std::size_t aligned = std::min(hi, (lo + 3) / 4 * 4);

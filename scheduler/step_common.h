@@ -76,8 +76,9 @@ struct SmallIntegration {
   // the two contact tables 240 of them) are many times any last-level
   // cache, and what the integration writes but the positions is read back
   // from memory next step anyway: it is written past the caches, without
-  // the reads of its lines a store would cost (docs/performance.md,
-  // "Streaming stores").
+  // the reads of its lines a store would cost (docs/performance.md, "The
+  // empty particles' own loop, streaming stores and the large-small
+  // prefetch").
   static constexpr std::size_t kStreamFrom = std::size_t(1) << 18;
   bool stream;
 
