@@ -20,6 +20,20 @@ option(HETSIM_BUILD_PYTHON "Build the Python module hetsim (needs pybind11)" ${H
 # The libFuzzer target (tests/fuzz/): clang only, in the sanitize preset.
 option(HETSIM_BUILD_FUZZ "Build the scene-loader fuzz target (needs clang's libFuzzer)" OFF)
 option(HETSIM_PARALLEL_STD_THREADS "Run CPU phases on std::thread instead of oneTBB" OFF)
+# The instruction set our own code is compiled for (-march=...): by default,
+# built on its own, the building machine's (the hand-written SSE2 lanes then
+# take three-operand VEX forms: 9 % fewer instructions a step,
+# docs/performance.md, "Compiled for the machine"). Empty: the compiler's
+# default, for a binary that runs on any x86-64. As a subproject, the
+# parent's flags decide unless this is set. The bits are the same either way
+# (-ffp-contract=off below).
+if(HETSIM_IS_TOP_LEVEL)
+  set(hetsim_default_arch native)
+else()
+  set(hetsim_default_arch "")
+endif()
+set(HETSIM_ARCH "${hetsim_default_arch}" CACHE STRING
+    "-march= for Hetsim's own code (native: this machine; empty: the compiler's default)")
 
 find_package(OpenCL REQUIRED)
 find_package(TBB REQUIRED)
@@ -39,6 +53,16 @@ endif()
 # consumer's flags are its own.
 add_library(hetsim_options INTERFACE)
 target_compile_options(hetsim_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -ffp-contract=off)
+if(NOT HETSIM_ARCH STREQUAL "")
+  include(CheckCXXCompilerFlag)
+  string(MAKE_C_IDENTIFIER "HETSIM_ARCH_${HETSIM_ARCH}_SUPPORTED" hetsim_arch_check)  # one cached answer per value
+  check_cxx_compiler_flag("-march=${HETSIM_ARCH}" ${hetsim_arch_check})
+  if(NOT ${hetsim_arch_check})
+    message(FATAL_ERROR "HETSIM_ARCH=${HETSIM_ARCH}: ${CMAKE_CXX_COMPILER} does not accept -march=${HETSIM_ARCH}. "
+                        "Set -DHETSIM_ARCH= (empty) for the compiler's default, or name an architecture it knows.")
+  endif()
+  target_compile_options(hetsim_options INTERFACE "-march=${HETSIM_ARCH}")
+endif()
 
 # The floors, bottom to top; each links only downward (scripts/check_layers.py
 # checks the includes).
