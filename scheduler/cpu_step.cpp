@@ -1,7 +1,7 @@
 // The cpu step: everything on the oneTBB pool, the small pipeline included.
 //   (grid update or build ∥ large-large, then large-small where the lists serve it)
 //   -> copy into cell order -> (small-small ∥ large-small where it searches the grid)
-//   -> merge -> (integrate small, finding the next cells ∥ integrate large)
+//   -> merge into the small loads -> (integrate small, finding the next cells ∥ integrate large)
 #include <utility>
 
 #include "scheduler/large_parallel.h"
@@ -96,15 +96,15 @@ class CpuStepper final : public HostStepper {
       small_small();
     {
       PhaseTimer t(profile_, Phase::merge);
-      large_step_.merge(external_load_.force, external_load_.torque);
+      large_step_.merge_into(small_load_);
     }
     ListDrift drift{lists_.origin, params.list_drift2};
     next_cells_.previous = &cells_.cell_of;  // the moves are found against this step's grid
     parallel::invoke(
         [&] {
           PhaseTimer t(profile_, Phase::integrate_small);
-          small_failure = std::min(small_failure, integrate_small_parallel(small_, small_load_, external_load_, physics_,
-                                                                           small_next_, &grid_, &next_cells_,
+          small_failure = std::min(small_failure, integrate_small_parallel(small_, small_load_, physics_, small_next_,
+                                                                           &grid_, &next_cells_,
                                                                            drift_tracked ? &drift : nullptr));
         },
         [&] {

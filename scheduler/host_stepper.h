@@ -15,9 +15,7 @@ class HostStepper : public Stepper {
         domain_max_(scene.domain_max),
         grid_(make_small_grid(scene)),
         small_(initial_small_state(scene)),
-        large_(initial_large_state(scene)) {
-    external_load_.assign_zero(small_.position.size());
-  }
+        large_(initial_large_state(scene)) {}
 
   void read_state(SmallState& small, LargeState& large) override {
     small = small_;
@@ -54,7 +52,7 @@ class HostStepper : public Stepper {
   SmallState small_, small_next_;
   LargeState large_, large_next_;
   CellGrid cells_;
-  Loads small_load_, external_load_;
+  Loads small_load_;
   OutsideReport outside_;
   StepProfile profile_;
 };

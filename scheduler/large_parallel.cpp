@@ -1,5 +1,7 @@
 #include "scheduler/large_parallel.h"
 
+#include <stdexcept>
+
 #include "cl/neighbours.h"
 #include "host/reference.h"
 #include "scheduler/parallel.h"
@@ -113,6 +115,19 @@ void LargeParallel::collide_with_small(const LargeState& large, const SmallGridV
   if (lists_.small == ListUse::rebuild) small_part_.built = true;
 }
 
+std::size_t LargeParallel::sum_bucket(std::size_t b, hs_float2* force, float* torque) {
+  std::vector<std::uint32_t>& touched = touched_[b];
+  std::size_t count = 0;
+  for (std::size_t g = 0; g < groups_; ++g)
+    for (const Reaction& reaction : reactions_by_group_bucket_[g * kBuckets + b]) {
+      force[reaction.small] -= reaction.force_on_large;
+      torque[reaction.small] += reaction.torque_on_small;
+      touched.push_back(reaction.small);
+      ++count;
+    }
+  return count;
+}
+
 void LargeParallel::merge(std::span<hs_float2> external_force, std::span<float> external_torque) {
   reactions_ = parallel::reduce(
       0, kBuckets, 1, std::size_t(0),
@@ -124,13 +139,37 @@ void LargeParallel::merge(std::span<hs_float2> external_force, std::span<float> 
             external_torque[j] = 0.0f;
           }
           touched.clear();
-          for (std::size_t g = 0; g < groups_; ++g)
-            for (const Reaction& reaction : reactions_by_group_bucket_[g * kBuckets + b]) {
-              external_force[reaction.small] -= reaction.force_on_large;
-              external_torque[reaction.small] += reaction.torque_on_small;
-              touched.push_back(reaction.small);
-              ++count;
-            }
+          count += sum_bucket(b, external_force.data(), external_torque.data());
+        }
+        return count;
+      },
+      [](std::size_t a, std::size_t b) { return a + b; }, "merge large-small forces");
+}
+
+void LargeParallel::merge_into(Loads& small_load) {
+  if (small_load.force.size() < small_count_ || small_load.torque.size() < small_count_)
+    throw std::logic_error("LargeParallel::merge_into: the loads are not the small particles'");
+  reaction_sums_.resize(small_count_);  // new entries are zero, as every old one is
+  hs_float2* sum_force = reaction_sums_.force.data();
+  float* sum_torque = reaction_sums_.torque.data();
+  reactions_ = parallel::reduce(
+      0, kBuckets, 1, std::size_t(0),
+      [&](std::size_t first_bucket, std::size_t last_bucket, std::size_t count) {
+        for (std::size_t b = first_bucket; b != last_bucket; ++b) {
+          std::vector<std::uint32_t>& touched = touched_[b];
+          touched.clear();
+          count += sum_bucket(b, sum_force, sum_torque);
+          // load + sum, as the integration adds merge()'s buffers. An index
+          // met again finds its sum zeroed, and adding +0 keeps the load:
+          // load + sum is -0 only where both are, and a sum of reactions
+          // started from +0 never is.
+          for (std::uint32_t j : touched) {
+            small_load.force[j] = small_load.force[j] + sum_force[j];
+            small_load.torque[j] = small_load.torque[j] + sum_torque[j];
+            sum_force[j] = hs_float2{0.0f, 0.0f};
+            sum_torque[j] = 0.0f;
+          }
+          touched.clear();  // nothing of the caller's is left to clear
         }
         return count;
       },

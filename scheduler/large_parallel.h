@@ -86,6 +86,12 @@ class LargeParallel {
   // Reactions into the dense external force and torque buffers the small
   // integration reads; entries no longer touched are cleared.
   void merge(std::span<hs_float2> external_force, std::span<float> external_torque);
+  // The cpu mode's merge: each small particle's reactions summed as merge()
+  // sums them, then added to its own load, as the integration adds merge()'s
+  // buffers: the same bits, and the integration reads no external buffer
+  // (12 bytes a particle; docs/performance.md, "The reactions folded into
+  // the loads").
+  void merge_into(Loads& small_load);
   // The summed loads (loads()), after the collisions; returns the failure of
   // a row that overflowed, as integrate_large() encodes it.
   unsigned int finish_contacts();
@@ -102,6 +108,10 @@ class LargeParallel {
     hs_float2 force_on_large;  // the small particle receives minus this
     float torque_on_small;
   };
+  // Bucket b's reactions summed into force and torque at their small
+  // indices, group by group (ascending large index), each index appended to
+  // touched_[b]; returns how many.
+  std::size_t sum_bucket(std::size_t b, hs_float2* force, float* torque);
   std::size_t bucket_of(std::uint32_t small) const {
     return std::size_t((std::uint64_t(small) * kBuckets) / std::max<std::uint64_t>(small_count_, 1));
   }
@@ -127,6 +137,7 @@ class LargeParallel {
   Loads loads_;
   std::vector<std::vector<Reaction>> reactions_by_group_bucket_;  // [group * kBuckets + bucket]
   std::vector<std::vector<std::uint32_t>> touched_;              // per bucket: small indices written last merge
+  Loads reaction_sums_;  // merge_into's, zero between steps
   std::size_t reactions_ = 0;
 };
 

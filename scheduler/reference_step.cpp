@@ -59,6 +59,7 @@ class ReferenceStepper final : public HostStepper {
  private:
   std::vector<hs_disk_sum> large_sums_;
   Loads large_load_;
+  Loads external_load_;  // the small particles' reactions from the large ones
 };
 
 }  // namespace

@@ -891,7 +891,7 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
   return std::min(failure, body_forces_parallel(small, next_contacts, grid, bodies, params, out));
 }
 
-unsigned int integrate_small_parallel(const SmallState& current, const Loads& load, const Loads& external,
+unsigned int integrate_small_parallel(const SmallState& current, const Loads& load,
                                       const PhysicsParams& physics,
                                       SmallState& next, const hs_grid* grid, KnownCells* next_cells,
                                       ListDrift* drift) {
@@ -912,7 +912,7 @@ unsigned int integrate_small_parallel(const SmallState& current, const Loads& lo
     CellSurvey cells;
     bool outgrown = false;
   };
-  const SmallIntegration integration(current, load, external, physics, next);
+  const SmallIntegration integration(current, load, nullptr, physics, next);
   int* next_cell = next_cells ? next_cells->cell_of.data() : nullptr;
   const hs_grid g = grid ? *grid : hs_grid{};
   const Outcome outcome = parallel::reduce_owned(

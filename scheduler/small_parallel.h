@@ -162,10 +162,11 @@ struct ListDrift {
 void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::span<const hs_wall> walls,
                             float radius, CellOrderedCopy& copy);
 
-// Returns the failure code (HS_NO_FAILURE when all is well). With next_cells,
-// also each integrated particle's cell in `grid`; with drift, whether a
-// particle outgrew the lists.
-unsigned int integrate_small_parallel(const SmallState& current, const Loads& load, const Loads& external,
+// Returns the failure code (HS_NO_FAILURE when all is well). `load` holds
+// the large particles' reactions (LargeParallel::merge_into). With
+// next_cells, also each integrated particle's cell in `grid`; with drift,
+// whether a particle outgrew the lists.
+unsigned int integrate_small_parallel(const SmallState& current, const Loads& load,
                                       const PhysicsParams& physics,
                                       SmallState& next, const hs_grid* grid = nullptr,
                                       KnownCells* next_cells = nullptr, ListDrift* drift = nullptr);

@@ -61,8 +61,10 @@ unsigned int SmallIntegration::run_one_at_a_time(std::size_t lo, std::size_t hi)
     next_id[i] = id[i];
     hs_float2 p = position[i], v = velocity[i];
     float a = angle[i], w = angular_velocity[i];
-    int code = hs_integrate(&p, &v, force[i] + external_force[i], inv_mass, gravity, dt, radius);
-    const int spin = hs_integrate_rotation(&a, &w, torque[i] + external_torque[i], inv_inertia, dt);
+    const hs_float2 f = force[i] + (external_force ? external_force[i] : hs_float2{0.0f, 0.0f});
+    const float t = torque[i] + (external_torque ? external_torque[i] : 0.0f);
+    int code = hs_integrate(&p, &v, f, inv_mass, gravity, dt, radius);
+    const int spin = hs_integrate_rotation(&a, &w, t, inv_inertia, dt);
     if (code == HS_STEP_OK) code = spin;
     next_position[i] = p;
     next_velocity[i] = v;
@@ -81,7 +83,7 @@ bool on_16_bytes(const void* p) { return reinterpret_cast<std::uintptr_t>(p) % 1
 
 }  // namespace
 
-template <bool kStream>
+template <bool kStream, bool kExternal>
 unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) const {
   unsigned int failure = HS_NO_FAILURE;
   std::size_t i = lo;
@@ -103,13 +105,23 @@ unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) con
   const auto finite = [&](__m128 x) { return _mm_cmplt_ps(_mm_and_ps(x, magnitude), infinity); };
   const __m128 pi = _mm_set1_ps(HS_PI), minus_pi = _mm_set1_ps(-HS_PI), two_pi = _mm_set1_ps(HS_TWO_PI);
   const auto load2 = [](const hs_float2* v) { return _mm_loadu_ps(&v->x); };  // two particles' x, y
+  // What is added to the loads: the external buffers, or +0 where the
+  // loads hold the reactions (no buffer read).
+  const auto external2 = [&](std::size_t k) {
+    if constexpr (kExternal) return load2(external_force + k);
+    else return _mm_setzero_ps();
+  };
+  const auto external4 = [&](std::size_t k) {
+    if constexpr (kExternal) return _mm_loadu_ps(external_torque + k);
+    else return _mm_setzero_ps();
+  };
   for (; i + 4 <= hi; i += 4) {
     __m128 all_finite = _mm_castsi128_ps(_mm_set1_epi32(-1));
     __m128 step2[2];
     for (std::size_t h = 0; h < 2; ++h) {
       const std::size_t k = i + 2 * h;
       const __m128 acceleration =
-          _mm_add_ps(_mm_mul_ps(_mm_add_ps(load2(force + k), load2(external_force + k)), inv_mass4), gravity2);
+          _mm_add_ps(_mm_mul_ps(_mm_add_ps(load2(force + k), external2(k)), inv_mass4), gravity2);
       const __m128 v = _mm_add_ps(load2(velocity + k), _mm_mul_ps(acceleration, dt4));
       const __m128 step = _mm_mul_ps(v, dt4);
       const __m128 p = _mm_add_ps(load2(position + k), step);
@@ -121,7 +133,7 @@ unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) con
     const __m128 moved2 = _mm_add_ps(_mm_shuffle_ps(step2[0], step2[1], _MM_SHUFFLE(2, 0, 2, 0)),
                                      _mm_shuffle_ps(step2[0], step2[1], _MM_SHUFFLE(3, 1, 3, 1)));
     const __m128 w = _mm_add_ps(_mm_loadu_ps(angular_velocity + i),
-                                _mm_mul_ps(_mm_mul_ps(_mm_add_ps(_mm_loadu_ps(torque + i), _mm_loadu_ps(external_torque + i)),
+                                _mm_mul_ps(_mm_mul_ps(_mm_add_ps(_mm_loadu_ps(torque + i), external4(i)),
                                                       inv_inertia4),
                                            dt4));
     const __m128 turned = _mm_add_ps(_mm_loadu_ps(angle + i), _mm_mul_ps(w, dt4));
@@ -155,9 +167,10 @@ unsigned int SmallIntegration::run(std::size_t lo, std::size_t hi) const {
   if (stream && on_16_bytes(next_velocity) && on_16_bytes(next_angular_velocity) && on_16_bytes(next_angle) &&
       on_16_bytes(next_id)) {
     const std::size_t aligned = std::min(hi, (lo + 3) / 4 * 4);
-    return std::min(run_one_at_a_time(lo, aligned), run_four_wide<true>(aligned, hi));
+    return std::min(run_one_at_a_time(lo, aligned), external_force ? run_four_wide<true, true>(aligned, hi)
+                                                                    : run_four_wide<true, false>(aligned, hi));
   }
-  return run_four_wide<false>(lo, hi);
+  return external_force ? run_four_wide<false, true>(lo, hi) : run_four_wide<false, false>(lo, hi);
 #else
   return run_one_at_a_time(lo, hi);
 #endif
@@ -190,7 +203,7 @@ unsigned int integrate_large(const LargeState& current, const Loads& load, const
 unsigned int integrate_small_host(const SmallState& current, const Loads& load, const Loads& external,
                                   const PhysicsParams& physics, SmallState& next) {
   size_like(current, next);
-  return SmallIntegration(current, load, external, physics, next).run_one_at_a_time(0, current.position.size());
+  return SmallIntegration(current, load, &external, physics, next).run_one_at_a_time(0, current.position.size());
 }
 
 void throw_if_blown_up(long long step, unsigned int small_failure, unsigned int large_failure,

@@ -39,8 +39,12 @@ inline unsigned int integrate_large_range(const LargeState& current, const Loads
 
 // The small particles' arrays as plain pointers, so the loop keeps them in
 // registers (the stores could otherwise alias the vectors' own pointers).
+// large_small_load: the reactions of the large particles, added to
+// small_load's; null where small_load holds them already
+// (LargeParallel::merge_into), when +0 is added instead, as to a particle
+// that no large one touches: the same bits.
 struct SmallIntegration {
-  SmallIntegration(const SmallState& current, const Loads& small_load, const Loads& large_small_load,
+  SmallIntegration(const SmallState& current, const Loads& small_load, const Loads* large_small_load,
                    const PhysicsParams& physics, SmallState& next)
       : position(current.position.data()),
         velocity(current.velocity.data()),
@@ -48,9 +52,9 @@ struct SmallIntegration {
         angular_velocity(current.angular_velocity.data()),
         id(current.id.data()),
         force(small_load.force.data()),
-        external_force(large_small_load.force.data()),
+        external_force(large_small_load ? large_small_load->force.data() : nullptr),
         torque(small_load.torque.data()),
-        external_torque(large_small_load.torque.data()),
+        external_torque(large_small_load ? large_small_load->torque.data() : nullptr),
         next_position(next.position.data()),
         next_velocity(next.velocity.data()),
         next_angle(next.angle.data()),
@@ -65,7 +69,7 @@ struct SmallIntegration {
   const hs_float2 *position, *velocity;
   const float *angle, *angular_velocity;
   const std::int32_t* id;
-  const hs_float2 *force, *external_force;
+  const hs_float2 *force, *external_force;  // external_*: null where the loads hold the reactions
   const float *torque, *external_torque;
   hs_float2 *next_position, *next_velocity;
   float *next_angle, *next_angular_velocity;
@@ -87,7 +91,7 @@ struct SmallIntegration {
   // Four particles at a time where SSE2 is there, with the same float
   // operations lane by lane as one at a time.
   __attribute__((noinline)) unsigned int run(std::size_t lo, std::size_t hi) const;
-  template <bool kStream>
+  template <bool kStream, bool kExternal>
   unsigned int run_four_wide(std::size_t lo, std::size_t hi) const;
   // hs_integrate and hs_integrate_rotation, one particle at a time: the
   // reference's integration, the four-wide loop's tail, and where that loop

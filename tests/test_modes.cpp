@@ -330,7 +330,44 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
   Loads external;
   external.assign_zero(small.position.size());
   large.merge(external.force, external.torque);
-  EXPECT_GT(large.reactions_last_step(), 3 * small.position.size());
+  const std::size_t reactions = large.reactions_last_step();
+  EXPECT_GT(reactions, 3 * small.position.size());
+  // The cpu mode's merge into the loads: load + merge()'s sum, bit for bit,
+  // twice (its sums are zero again after each), with loads of -0 and of
+  // other values, and the same count.
+  std::mt19937 load_rng(8);
+  for (int round = 0; round < 2; ++round) {
+    Loads load, expected;
+    load.assign_zero(small.position.size());
+    for (std::size_t j = 0; j < small.position.size(); ++j) {
+      if (j % 5 == 0) {
+        load.force[j] = {-0.0f, -0.0f};
+        load.torque[j] = -0.0f;
+      } else {
+        load.force[j] = {float(load_rng() % 2001) - 1000.0f, float(load_rng() % 2001) * 1e-3f};
+        load.torque[j] = float(load_rng() % 2001) * 1e-7f;
+      }
+    }
+    expected = load;
+    for (std::size_t j = 0; j < small.position.size(); ++j) {
+      expected.force[j] = load.force[j] + external.force[j];
+      expected.torque[j] = load.torque[j] + external.torque[j];
+    }
+    const Loads before = load;
+    large.merge_into(load);
+    EXPECT_EQ(large.reactions_last_step(), reactions);
+    for (std::size_t j = 0; j < small.position.size(); ++j) {
+      // A particle no large one touches keeps its load as it was (-0
+      // included): the integration adds +0 to every load.
+      const bool touched = external.force[j].x != 0.0f || external.force[j].y != 0.0f || external.torque[j] != 0.0f;
+      const Loads& want = touched ? expected : before;
+      ASSERT_EQ(std::memcmp(&load.force[j], &want.force[j], sizeof(hs_float2)), 0) << "round " << round << ", " << j;
+      ASSERT_EQ(std::memcmp(&load.torque[j], &want.torque[j], sizeof(float)), 0) << "round " << round << ", " << j;
+    }
+  }
+  Loads too_few;
+  too_few.assign_zero(small.position.size() - 1);
+  EXPECT_THROW(large.merge_into(too_few), std::logic_error);
 }
 
 // The pool's lists against its broadphase and grid search, bit for bit:
@@ -1038,7 +1075,7 @@ TEST(CpuGridUpdate, MovesGiveTheGridTheBuildGivesBitForBit) {
       physics.dt = 1e-3f;
       physics.small_radius = 1.0f;
       SmallState integrated;
-      integrate_small_parallel(current, no_force, no_force, physics, integrated, &grid, &known);
+      integrate_small_parallel(current, no_force, physics, integrated, &grid, &known);
       std::vector<unsigned int> found(known.moves().begin(), known.moves().end());
       std::sort(found.begin(), found.end());
       std::vector<unsigned int> expected;
@@ -1129,7 +1166,7 @@ TEST(CpuIntegration, FindsTheCellsHsCellIndexFinds) {
   no_force.assign_zero(current.position.size());
   SmallState next;
   KnownCells cells;
-  integrate_small_parallel(current, no_force, no_force, physics, next, &grid, &cells);
+  integrate_small_parallel(current, no_force, physics, next, &grid, &cells);
   CellSurvey expected;
   int outside = 0;
   for (std::size_t i = 0; i < next.position.size(); ++i) {
@@ -1145,7 +1182,10 @@ TEST(CpuIntegration, FindsTheCellsHsCellIndexFinds) {
 
 // The cpu integration runs four particles at a time: the same bits as one
 // at a time, and the same failure, where a batch holds a non-finite force,
-// a step longer than the radius or both, and for angles at the wrap.
+// a step longer than the radius or both, and for angles at the wrap. The
+// same again where the loads hold the large particles' reactions already
+// (LargeParallel::merge_into), with loads of -0 on particles spinning at -0,
+// which only the +0 added in place of the external buffer keeps right.
 TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
   std::mt19937 rng(12);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
@@ -1165,6 +1205,11 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
     load.torque[i] = uniform(-1e-4f, 1e-4f);
     if (i % 3 == 0) external.force[i] = {uniform(-1.0f, 1.0f), uniform(-1.0f, 1.0f)};
     if (i % 3 == 0) external.torque[i] = uniform(-1e-5f, 1e-5f);
+    if (i % 3 == 1 && i % 2 == 0) {  // no reaction: the load alone, -0 from a sum of none
+      load.force[i] = {-0.0f, -0.0f};
+      load.torque[i] = -0.0f;
+      current.angular_velocity[i] = -0.0f;
+    }
   }
   PhysicsParams physics{};
   physics.small_inv_mass = 12.7f;
@@ -1177,11 +1222,18 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
   // first particle on a 16-byte boundary.
   const auto both = [&](const char* what) {
     unsigned int four_failure = 0;
-    for (const bool stream : {false, true}) {
+    Loads folded = load;  // what merge_into leaves: loads with a reaction hold it
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i % 3 != 0 && external.force[i].x == 0.0f && external.force[i].y == 0.0f && external.torque[i] == 0.0f) continue;
+      folded.force[i] = folded.force[i] + external.force[i];
+      folded.torque[i] = folded.torque[i] + external.torque[i];
+    }
+    for (const auto& [stream, reactions_folded] : {std::pair{false, false}, {true, false}, {false, true}, {true, true}}) {
       SmallState four, one;
       size_like(current, four);
       size_like(current, one);
-      SmallIntegration four_wide(current, load, external, physics, four);
+      SmallIntegration four_wide(current, reactions_folded ? folded : load, reactions_folded ? nullptr : &external,
+                                 physics, four);
       four_wide.stream = stream;
       if (stream) {  // else run() falls back to ordinary stores
         for (const void* p : {static_cast<const void*>(four.velocity.data()), static_cast<const void*>(four.angle.data()),
@@ -1191,8 +1243,8 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
       }
       // Streamed in two chunks, the second starting mid-line.
       four_failure = stream ? std::min(four_wide.run(0, 501), four_wide.run(501, n)) : four_wide.run(0, n);
-      const unsigned int one_failure = SmallIntegration(current, load, external, physics, one).run_one_at_a_time(0, n);
-      EXPECT_EQ(four_failure, one_failure) << what << (stream ? ", streamed" : "");
+      const unsigned int one_failure = SmallIntegration(current, load, &external, physics, one).run_one_at_a_time(0, n);
+      EXPECT_EQ(four_failure, one_failure) << what << (stream ? ", streamed" : "") << (reactions_folded ? ", folded" : "");
       EXPECT_EQ(std::memcmp(four.position.data(), one.position.data(), n * sizeof(hs_float2)), 0) << what << stream;
       EXPECT_EQ(std::memcmp(four.velocity.data(), one.velocity.data(), n * sizeof(hs_float2)), 0) << what << stream;
       EXPECT_EQ(std::memcmp(four.angle.data(), one.angle.data(), n * sizeof(float)), 0) << what << stream;
