@@ -20,20 +20,13 @@ option(HETSIM_BUILD_PYTHON "Build the Python module hetsim (needs pybind11)" ${H
 # The libFuzzer target (tests/fuzz/): clang only, in the sanitize preset.
 option(HETSIM_BUILD_FUZZ "Build the scene-loader fuzz target (needs clang's libFuzzer)" OFF)
 option(HETSIM_PARALLEL_STD_THREADS "Run CPU phases on std::thread instead of oneTBB" OFF)
-# The instruction set our own code is compiled for (-march=...): by default,
-# built on its own, the building machine's (the hand-written SSE2 lanes then
-# take three-operand VEX forms: 9 % fewer instructions a step,
-# docs/performance.md, "Compiled for the machine"). Empty: the compiler's
-# default, for a binary that runs on any x86-64. As a subproject, the
-# parent's flags decide unless this is set. The bits are the same either way
-# (-ffp-contract=off below).
-if(HETSIM_IS_TOP_LEVEL)
-  set(hetsim_default_arch native)
-else()
-  set(hetsim_default_arch "")
-endif()
-set(HETSIM_ARCH "${hetsim_default_arch}" CACHE STRING
-    "-march= for Hetsim's own code (native: this machine; empty: the compiler's default)")
+# The instruction set our own code is compiled for (-march=...); empty, the
+# default, leaves the compiler's (a binary for any x86-64). native compiles
+# for the building machine: 9 % fewer instructions a step at x86-64-v3, but
+# not a faster step on this project's VM (the 1M bed 1.06-1.09x slower, the
+# 50K scenes 0.95-1.01x; docs/performance.md, "Compiled for the machine").
+# The bits are the same either way (-ffp-contract=off below).
+set(HETSIM_ARCH "" CACHE STRING "-march= for Hetsim's own code (empty: the compiler's default; native: this machine)")
 
 find_package(OpenCL REQUIRED)
 find_package(TBB REQUIRED)
