@@ -376,13 +376,14 @@ class SmallGather {
   }
 
   // Slots [lo, hi) into out; returns the first failure (the lowest id's).
-  // Two loops with the same sums. Where more than a quarter of the chunk's
-  // first rows were empty (grains in flight), the loop first asks whether
-  // the particle touches nothing, and calls the sum for the others; else (a
-  // settled bed) each sum is inlined in the loop. Inlined, the sum takes
-  // the registers of the short loop (10 % more instructions in the peer's
-  // 1M bed); called, it costs a call a particle where nearly every
-  // particle needs one (4 % in the settled wave machine).
+  // Two ways with the same sums. Where more than a quarter of the chunk's
+  // first rows were empty (grains in flight), the particles that touch
+  // nothing are found first and the sums of the others called
+  // (run_skipping); else (a settled bed) each sum is inlined in the loop
+  // (run_loop). Inlined, the sum takes the registers of the short test (10 %
+  // more instructions in the peer's 1M bed); called, it costs a call a
+  // particle where nearly every particle needs one (4 % in the settled wave
+  // machine).
   unsigned int run(std::size_t lo, std::size_t hi, Loads& out) {
     const std::uint8_t* old_length = lengths_.old_length;
     const std::size_t first_end = std::min(hi, lo + kRowPrefetch);
@@ -394,7 +395,7 @@ class SmallGather {
     }
     // A particle is skipped only where both tables' lengths are known.
     const bool may_skip = old_length && lengths_.new_known;
-    return may_skip && 4 * empty > first_end - lo ? run_loop<true>(lo, hi, out) : run_loop<false>(lo, hi, out);
+    return may_skip && 4 * empty > first_end - lo ? run_skipping(lo, hi, out) : run_loop(lo, hi, out);
   }
 
  private:
@@ -416,10 +417,70 @@ class SmallGather {
     prefetch_line(new_row + kCacheLine);
   }
 
-  // kSkipEmpty: whether particles that touch nothing, and whose rows are
-  // known empty, are found before their sum is called (run; only where
-  // both tables' lengths are known).
-  template <bool kSkipEmpty>
+  // Where more than a quarter of the chunk's first rows were empty: the
+  // chunk in blocks of kBlock slots. Each block's particles that touch
+  // nothing are first given the empty sum, and the others listed
+  // (find_pending); then each listed particle's sum is called. The first
+  // pass calls nothing, so GCC keeps its pointers and vectors in registers,
+  // where one loop with the calls in it spilled and reloaded them for each
+  // particle (docs/performance.md, "The pass that calls nothing"). Each sum
+  // is its particle's own, so their order changes no bit.
+  static constexpr std::size_t kBlock = 64;
+  static constexpr unsigned int kWallsNear = 1u << 31;  // a listed slot's flag (slots are ints: below 2^31)
+  __attribute__((noinline)) unsigned int run_skipping(std::size_t lo, std::size_t hi, Loads& out) {
+    unsigned int pending[kBlock];
+    unsigned int seen = HS_NO_FAILURE;
+    for (std::size_t first = lo; first < hi; first += kBlock) {
+      const std::size_t count = find_pending(first, std::min(hi, first + kBlock), pending, out);
+      for (std::size_t k = 0; k != count; ++k) {
+        const unsigned int s = pending[k] & ~kWallsNear;
+        const unsigned int i = cell_particles_[s];
+        const CellOrderedCopy::SlotRange* runs = row_runs_ + (cell_[s] - runs_origin_);
+        seen = std::min(seen, (pending[k] & kWallsNear) != 0 ? sum_called<true>(s, i, runs, out)
+                                                             : sum_called<false>(s, i, runs, out));
+      }
+    }
+    return seen;
+  }
+
+  // The particles of slots [lo, hi) with no wall near, whose rows held
+  // nothing and hold nothing (both lengths are known, as run() asks), and
+  // which no candidate touches, get the empty sum (hs_disk_sum_begin's
+  // zeros), with no row read or written: most of a falling bed's. The
+  // others go to `pending` (with kWallsNear where their cell is near a
+  // wall), their rows asked for; returns how many.
+  std::size_t find_pending(std::size_t lo, std::size_t hi, unsigned int* pending, Loads& out) const {
+    const unsigned int* cell_particles = cell_particles_;
+    const int* cell = cell_;
+    const CellOrderedCopy::SlotRange* row_runs = row_runs_;
+    const std::uint8_t* walls_near = walls_near_;
+    // A cell's mark is at c - marks_origin, its first run nx before
+    // (CellOrderedCopy::runs_origin): one register fewer.
+    const std::ptrdiff_t nx = nx_, marks_origin = marks_origin_;
+    const std::uint8_t* old_length = lengths_.old_length;
+    const std::uint8_t* new_length = lengths_.new_length;
+    const float reach2 = reach2_;
+    hs_float2* force = out.force.data();
+    float* torque = out.torque.data();
+    std::size_t count = 0;
+    for (std::size_t s = lo; s != hi; ++s) {
+      const unsigned int i = cell_particles[s];
+      const std::ptrdiff_t mark = cell[s] - marks_origin;
+      const bool wall = walls_near[mark] != 0;
+      if (!wall && (old_length[i] | new_length[i]) == 0 &&
+          !may_touch(x_, y_, reach2, s, row_runs + (mark - nx), nx)) {
+        force[i] = hs_float2{0.0f, 0.0f};
+        torque[i] = 0.0f;
+        continue;
+      }
+      prefetch_rows(i, old_length);
+      pending[count++] = unsigned(s) | (wall ? kWallsNear : 0u);
+    }
+    return count;
+  }
+
+  // Elsewhere (a settled bed, where nearly every particle needs its sum):
+  // each sum inlined in the loop.
   __attribute__((noinline)) unsigned int run_loop(std::size_t lo, std::size_t hi, Loads& out) {
     // Members in locals: the rows' lengths are bytes, and a byte store may
     // alias any member, which GCC would then load again after each one.
@@ -427,9 +488,8 @@ class SmallGather {
     const int* cell = cell_;
     const CellOrderedCopy::SlotRange* row_runs = row_runs_;
     const std::uint8_t* walls_near = walls_near_;
-    const std::ptrdiff_t nx = nx_, runs_origin = runs_origin_, marks_origin = marks_origin_;
+    const std::ptrdiff_t runs_origin = runs_origin_, marks_origin = marks_origin_;
     const std::uint8_t* old_length = lengths_.old_length;
-    const std::uint8_t* new_length = lengths_.new_length;
     unsigned int seen = HS_NO_FAILURE;
     for (std::size_t s = lo; s != hi; ++s) {
       if (s + kRowPrefetch < hi) prefetch_rows(cell_particles[s + kRowPrefetch], old_length);
@@ -440,21 +500,7 @@ class SmallGather {
         seen = std::min(seen, sum_called<true>(unsigned(s), i, runs, out));
         continue;
       }
-      if constexpr (kSkipEmpty) {
-        // Nothing touches, no wall is near, and the rows held nothing and
-        // hold nothing: the empty sum (hs_disk_sum_begin's zeros), with no
-        // row read or written. Most of a falling bed's particles.
-        // (Both arrays are there, as run() asks; without the null tests
-        // GCC's loop took 1.8M more instructions a step at 1M.)
-        if (old_length && new_length && (old_length[i] | new_length[i]) == 0 && !may_touch(s, runs, nx)) {
-          out.force[i] = hs_float2{0.0f, 0.0f};
-          out.torque[i] = 0.0f;
-          continue;
-        }
-        seen = std::min(seen, sum_called<false>(unsigned(s), i, runs, out));
-      } else {
-        seen = std::min(seen, sum_of<false>(unsigned(s), i, runs, out));
-      }
+      seen = std::min(seen, sum_of<false>(unsigned(s), i, runs, out));
     }
     return seen;
   }
@@ -482,14 +528,17 @@ class SmallGather {
   // search then finds out). It reads the runs as sum_of does; one function
   // for both cost 5M instructions a step at 1M in what GCC made of it
   // (docs/performance.md, stop 33).
-  bool may_touch(std::size_t s, const CellOrderedCopy::SlotRange* runs, std::ptrdiff_t nx) const {
+  // (Everything from the caller's locals: a float store of the caller's
+  // may alias reach2_, which GCC would then load again.)
+  __attribute__((always_inline)) static bool may_touch(const float* x, const float* y, float reach2, std::size_t s,
+                                                       const CellOrderedCopy::SlotRange* runs, std::ptrdiff_t nx) {
     const unsigned int b0 = runs[0].begin, n0 = runs[0].end - b0;
     const unsigned int b1 = runs[nx].begin, n1 = runs[nx].end - b1;
     const unsigned int b2 = runs[2 * nx].begin, n2 = runs[2 * nx].end - b2;
     if (std::max(n0, std::max(n1, n2)) > kTestLanes) return true;
-    const LaneProbe probe(hs_float2{x_[s], y_[s]}, reach2_);
-    return (touching_in_short_run(x_, y_, probe, b0, n0) | touching_in_short_run(x_, y_, probe, b1, n1) |
-            touching_in_short_run(x_, y_, probe, b2, n2)) != 0;
+    const LaneProbe probe(hs_float2{x[s], y[s]}, reach2);
+    return (touching_in_short_run(x, y, probe, b0, n0) | touching_in_short_run(x, y, probe, b1, n1) |
+            touching_in_short_run(x, y, probe, b2, n2)) != 0;
   }
 
   // kWalls: whether the walls are tested; the caller passes false only
