@@ -89,8 +89,7 @@ class LargeParallel {
   // The cpu mode's merge: each small particle's reactions summed as merge()
   // sums them, then added to its own load, as the integration adds merge()'s
   // buffers: the same bits, and the integration reads no external buffer
-  // (12 bytes a particle; docs/performance.md, "The reactions folded into
-  // the loads").
+  // (12 bytes a particle; docs/performance.md, stop 34).
   void merge_into(Loads& small_load);
   // The summed loads (loads()), after the collisions; returns the failure of
   // a row that overflowed, as integrate_large() encodes it.

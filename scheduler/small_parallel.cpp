@@ -528,8 +528,8 @@ class SmallGather {
   // search then finds out). It reads the runs as sum_of does; one function
   // for both cost 5M instructions a step at 1M in what GCC made of it
   // (docs/performance.md, stop 33).
-  // (Everything from the caller's locals: a float store of the caller's
-  // may alias reach2_, which GCC would then load again.)
+  // (reach2 from the caller's local: a float store of the caller's may
+  // alias reach2_, which GCC would then load again.)
   __attribute__((always_inline)) static bool may_touch(const float* x, const float* y, float reach2, std::size_t s,
                                                        const CellOrderedCopy::SlotRange* runs, std::ptrdiff_t nx) {
     const unsigned int b0 = runs[0].begin, n0 = runs[0].end - b0;
