@@ -1184,8 +1184,9 @@ TEST(CpuIntegration, FindsTheCellsHsCellIndexFinds) {
 // at a time, and the same failure, where a batch holds a non-finite force,
 // a step longer than the radius or both, and for angles at the wrap. The
 // same again where the loads hold the large particles' reactions already
-// (LargeParallel::merge_into), with loads of -0 on particles spinning at -0,
-// which only the +0 added in place of the external buffer keeps right.
+// (LargeParallel::merge_into), with loads of -0 on particles spinning and
+// moving along x at -0 under a gravity of -0 along x, which only the +0
+// added in place of the external buffer keeps right.
 TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
   std::mt19937 rng(12);
   auto uniform = [&](float lo, float hi) { return lo + (hi - lo) * float(rng() >> 8) * (1.0f / 16777216.0f); };
@@ -1209,6 +1210,7 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
       load.force[i] = {-0.0f, -0.0f};
       load.torque[i] = -0.0f;
       current.angular_velocity[i] = -0.0f;
+      current.velocity[i].x = -0.0f;  // with gravity's x of -0 below: the force's +0 shows too
     }
   }
   PhysicsParams physics{};
@@ -1216,7 +1218,7 @@ TEST(CpuIntegration, FourAtATimeGivesTheBitsAndFailuresOfOneAtATime) {
   physics.small_inv_inertia = 5.1e5f;
   physics.dt = 2e-5f;
   physics.small_radius = 0.005f;
-  physics.gravity = {0.0f, -9.81f};
+  physics.gravity = {-0.0f, -9.81f};
   // Four at a time with ordinary stores, and with the streaming stores of
   // a large state (SmallIntegration::kStreamFrom), which start at a chunk's
   // first particle on a 16-byte boundary.
