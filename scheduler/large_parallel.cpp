@@ -128,22 +128,27 @@ std::size_t LargeParallel::sum_bucket(std::size_t b, hs_float2* force, float* to
   return count;
 }
 
-void LargeParallel::merge(std::span<hs_float2> external_force, std::span<float> external_torque) {
-  reactions_ = parallel::reduce(
+template <class Bucket>
+std::size_t LargeParallel::each_bucket(Bucket&& bucket) {
+  return parallel::reduce(
       0, kBuckets, 1, std::size_t(0),
       [&](std::size_t first_bucket, std::size_t last_bucket, std::size_t count) {
-        for (std::size_t b = first_bucket; b != last_bucket; ++b) {
-          std::vector<std::uint32_t>& touched = touched_[b];
-          for (std::uint32_t j : touched) {
-            external_force[j] = hs_float2{0.0f, 0.0f};
-            external_torque[j] = 0.0f;
-          }
-          touched.clear();
-          count += sum_bucket(b, external_force.data(), external_torque.data());
-        }
+        for (std::size_t b = first_bucket; b != last_bucket; ++b) count += bucket(b);
         return count;
       },
       [](std::size_t a, std::size_t b) { return a + b; }, "merge large-small forces");
+}
+
+void LargeParallel::merge(std::span<hs_float2> external_force, std::span<float> external_torque) {
+  reactions_ = each_bucket([&](std::size_t b) {
+    std::vector<std::uint32_t>& touched = touched_[b];
+    for (std::uint32_t j : touched) {
+      external_force[j] = hs_float2{0.0f, 0.0f};
+      external_torque[j] = 0.0f;
+    }
+    touched.clear();
+    return sum_bucket(b, external_force.data(), external_torque.data());
+  });
 }
 
 void LargeParallel::merge_into(Loads& small_load) {
@@ -152,28 +157,23 @@ void LargeParallel::merge_into(Loads& small_load) {
   reaction_sums_.resize(small_count_);  // new entries are zero, as every old one is
   hs_float2* sum_force = reaction_sums_.force.data();
   float* sum_torque = reaction_sums_.torque.data();
-  reactions_ = parallel::reduce(
-      0, kBuckets, 1, std::size_t(0),
-      [&](std::size_t first_bucket, std::size_t last_bucket, std::size_t count) {
-        for (std::size_t b = first_bucket; b != last_bucket; ++b) {
-          std::vector<std::uint32_t>& touched = touched_[b];
-          touched.clear();
-          count += sum_bucket(b, sum_force, sum_torque);
-          // load + sum, as the integration adds merge()'s buffers. An index
-          // met again finds its sum zeroed, and adding +0 keeps the load:
-          // load + sum is -0 only where both are, and a sum of reactions
-          // started from +0 never is.
-          for (std::uint32_t j : touched) {
-            small_load.force[j] = small_load.force[j] + sum_force[j];
-            small_load.torque[j] = small_load.torque[j] + sum_torque[j];
-            sum_force[j] = hs_float2{0.0f, 0.0f};
-            sum_torque[j] = 0.0f;
-          }
-          touched.clear();  // nothing of the caller's is left to clear
-        }
-        return count;
-      },
-      [](std::size_t a, std::size_t b) { return a + b; }, "merge large-small forces");
+  reactions_ = each_bucket([&](std::size_t b) {
+    std::vector<std::uint32_t>& touched = touched_[b];
+    touched.clear();
+    const std::size_t count = sum_bucket(b, sum_force, sum_torque);
+    // load + sum, as the integration adds merge()'s buffers. An index met
+    // again finds its sum zeroed, and adding +0 keeps the load: load + sum
+    // is -0 only where both are, and a sum of reactions started from +0
+    // never is.
+    for (std::uint32_t j : touched) {
+      small_load.force[j] = small_load.force[j] + sum_force[j];
+      small_load.torque[j] = small_load.torque[j] + sum_torque[j];
+      sum_force[j] = hs_float2{0.0f, 0.0f};
+      sum_torque[j] = 0.0f;
+    }
+    touched.clear();  // nothing of the caller's is left to clear
+    return count;
+  });
 }
 
 unsigned int LargeParallel::finish_contacts() { return loads_of(sums_, loads_); }

@@ -111,6 +111,10 @@ class LargeParallel {
   // indices, group by group (ascending large index), each index appended to
   // touched_[b]; returns how many.
   std::size_t sum_bucket(std::size_t b, hs_float2* force, float* torque);
+  // bucket(b) for every bucket, in parallel (no two share a small index);
+  // returns the sum of what it returns (merge() and merge_into()).
+  template <class Bucket>
+  std::size_t each_bucket(Bucket&& bucket);
   std::size_t bucket_of(std::uint32_t small) const {
     return std::size_t((std::uint64_t(small) * kBuckets) / std::max<std::uint64_t>(small_count_, 1));
   }
