@@ -23,8 +23,8 @@ option(HETSIM_PARALLEL_STD_THREADS "Run CPU phases on std::thread instead of one
 # The instruction set our own code is compiled for (-march=...); empty, the
 # default, leaves the compiler's (a binary for any x86-64). native compiles
 # for the building machine: 9 % fewer instructions a step at x86-64-v3, but
-# not a faster step on this project's VM (the 1M bed 1.06-1.09x slower, the
-# 50K scenes 0.95-1.01x; docs/performance.md, "Compiled for the machine").
+# not a faster step on this project's VM (the 1M bed 1.06-1.09x as long;
+# docs/performance.md, "Compiled for the machine").
 # The bits are the same either way (-ffp-contract=off below).
 set(HETSIM_ARCH "" CACHE STRING "-march= for Hetsim's own code (empty: the compiler's default; native: this machine)")
 
