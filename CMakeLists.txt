@@ -48,7 +48,10 @@ add_library(hetsim_options INTERFACE)
 target_compile_options(hetsim_options INTERFACE -Wall -Wextra -Wpedantic -Wshadow -ffp-contract=off)
 if(NOT HETSIM_ARCH STREQUAL "")
   include(CheckCXXCompilerFlag)
-  string(MAKE_C_IDENTIFIER "HETSIM_ARCH_${HETSIM_ARCH}_SUPPORTED" hetsim_arch_check)  # one cached answer per value
+  # One cached answer per value: a hash, since an identifier made of the
+  # value would map x86-64 and x86_64 (which GCC refuses) to one name.
+  string(MD5 hetsim_arch_hash "${HETSIM_ARCH}")
+  set(hetsim_arch_check "HETSIM_ARCH_${hetsim_arch_hash}_SUPPORTED")
   check_cxx_compiler_flag("-march=${HETSIM_ARCH}" ${hetsim_arch_check})
   if(NOT ${hetsim_arch_check})
     message(FATAL_ERROR "HETSIM_ARCH=${HETSIM_ARCH}: ${CMAKE_CXX_COMPILER} does not accept -march=${HETSIM_ARCH}. "
