@@ -248,8 +248,10 @@ int main(int argc, char** argv) {
         {"integrate_small (pos, vel, angle, spin, force, torque, external x2, id; 4 out)", P * (52 + 24), true, true,
          false},
         // The cpu mode's: the reactions are in the loads already
-        // (LargeParallel::merge_into), and the ids are copied.
-        {"cpu integration (pos, vel, angle, spin, force, torque, id; 5 out)", P * (40 + 28), false, false, true},
+        // (LargeParallel::merge_into), and the ids stay in both state
+        // buffers while no reorder moves them (integrate_small_parallel's
+        // copy_ids).
+        {"cpu integration (pos, vel, angle, spin, force, torque; 4 out)", P * (36 + 24), false, false, true},
         {"the next cells, in the integration (last step's cell in; cell out)", P * 8, false, false, true},
         {"mark_outgrown_lists (pos, origin)", P * 16, false, true, false},
     };

@@ -38,9 +38,11 @@ class CpuStepper final : public HostStepper {
       if (!is_identity_order(new_order_)) {
         lists_.valid = false;  // the lists hold slots
         row_lengths_.forget();  // so do the lengths; and the next table's rows are no longer the slots'
+        next_ids_current_ = false;  // the ids move with the slots
       }
       apply_order(new_order_, small_, order_scratch_);
     }
+    if (small_next_.id.size() != small_.id.size()) next_ids_current_ = false;
     size_like(small_, small_next_);
     size_like(large_, large_next_);
     const LargeParallel::ListUses large_lists = large_step_.list_use(drift_tracked, !lists_.valid, large_);
@@ -105,7 +107,11 @@ class CpuStepper final : public HostStepper {
           PhaseTimer t(profile_, Phase::integrate_small);
           small_failure = std::min(small_failure, integrate_small_parallel(small_, small_load_, physics_, small_next_,
                                                                            &grid_, &next_cells_,
-                                                                           drift_tracked ? &drift : nullptr));
+                                                                           drift_tracked ? &drift : nullptr,
+                                                                           !next_ids_current_));
+          // Both buffers hold the same ids now, whether the step is kept
+          // or not (a failed step keeps small_, and small_next_ its copy).
+          next_ids_current_ = true;
         },
         [&] {
           {
@@ -131,6 +137,7 @@ class CpuStepper final : public HostStepper {
     lists_.valid = false;
     row_lengths_.forget();
     large_step_.forget_lists();
+    next_ids_current_ = false;
   }
 
   long long neighbour_list_builds() const override { return lists_.builds; }
@@ -151,6 +158,7 @@ class CpuStepper final : public HostStepper {
   KnownCells next_cells_;     // the integrated particles' cells, found by the integration
   GridUpdateScratch grid_update_;
   bool cells_known_ = false;  // whether next_cells_ describes small_
+  bool next_ids_current_ = false;  // whether small_next_.id equals small_.id (the integration need not copy them)
 };
 
 }  // namespace

@@ -943,7 +943,7 @@ unsigned int small_forces_listed_parallel(const SmallState& small, std::vector<h
 unsigned int integrate_small_parallel(const SmallState& current, const Loads& load,
                                       const PhysicsParams& physics,
                                       SmallState& next, const hs_grid* grid, KnownCells* next_cells,
-                                      ListDrift* drift) {
+                                      ListDrift* drift, bool copy_ids) {
   size_like(current, next);
   if (next_cells) next_cells->cell_of.resize(current.position.size());
   const int* previous_cell = nullptr;
@@ -961,7 +961,8 @@ unsigned int integrate_small_parallel(const SmallState& current, const Loads& lo
     CellSurvey cells;
     bool outgrown = false;
   };
-  const SmallIntegration integration(current, load, nullptr, physics, next);
+  SmallIntegration integration(current, load, nullptr, physics, next);
+  if (!copy_ids) integration.next_id = nullptr;
   int* next_cell = next_cells ? next_cells->cell_of.data() : nullptr;
   const hs_grid g = grid ? *grid : hs_grid{};
   const Outcome outcome = parallel::reduce_owned(

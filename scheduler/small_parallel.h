@@ -165,10 +165,14 @@ void fill_cell_ordered_copy(const SmallState& small, const CellGrid& grid, std::
 // Returns the failure code (HS_NO_FAILURE when all is well). `load` holds
 // the large particles' reactions (LargeParallel::merge_into). With
 // next_cells, also each integrated particle's cell in `grid`; with drift,
-// whether a particle outgrew the lists.
+// whether a particle outgrew the lists. copy_ids false: next.id holds
+// current.id already (the cpu step keeps both buffers' ids equal while no
+// reorder or load changes them), and the 8 bytes a particle of the copy
+// are not moved.
 unsigned int integrate_small_parallel(const SmallState& current, const Loads& load,
                                       const PhysicsParams& physics,
                                       SmallState& next, const hs_grid* grid = nullptr,
-                                      KnownCells* next_cells = nullptr, ListDrift* drift = nullptr);
+                                      KnownCells* next_cells = nullptr, ListDrift* drift = nullptr,
+                                      bool copy_ids = true);
 
 }  // namespace hetsim

@@ -58,7 +58,7 @@ void add_device_timings(const std::vector<LaunchLog::Timing>& timings, StepProfi
 unsigned int SmallIntegration::run_one_at_a_time(std::size_t lo, std::size_t hi) const {
   unsigned int failure = HS_NO_FAILURE;
   for (std::size_t i = lo; i != hi; ++i) {
-    next_id[i] = id[i];
+    if (next_id) next_id[i] = id[i];
     hs_float2 p = position[i], v = velocity[i];
     float a = angle[i], w = angular_velocity[i];
     const hs_float2 f = force[i] + (external_force ? external_force[i] : hs_float2{0.0f, 0.0f});
@@ -144,8 +144,9 @@ unsigned int SmallIntegration::run_four_wide(std::size_t lo, std::size_t hi) con
     store(next_angular_velocity + i, w);
     store(next_angle + i, wrapped);
     // The ids' bits, moved as floats' (no arithmetic touches them).
-    store(reinterpret_cast<float*>(next_id + i),
-          _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(id + i))));
+    if (next_id)
+      store(reinterpret_cast<float*>(next_id + i),
+            _mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(id + i))));
     all_finite = _mm_and_ps(all_finite, _mm_and_ps(finite(w), finite(wrapped)));
     const int failed = (_mm_movemask_ps(all_finite) ^ 0xf) | _mm_movemask_ps(_mm_cmpgt_ps(moved2, radius2));
     if (failed != 0) {

@@ -73,7 +73,7 @@ struct SmallIntegration {
   const float *torque, *external_torque;
   hs_float2 *next_position, *next_velocity;
   float *next_angle, *next_angular_velocity;
-  std::int32_t* next_id;
+  std::int32_t* next_id;  // null: next holds current's ids already, and none is copied
   float inv_mass, inv_inertia, dt, radius;
   hs_float2 gravity;
   // From this many particles the step's arrays (about 400 bytes a particle,

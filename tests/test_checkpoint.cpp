@@ -116,6 +116,29 @@ TEST(Checkpoint, ResumesInAnotherMode) {
   EXPECT_EQ(test::first_difference(back.particles(), straight.particles()), "") << "cpu to hetero";
 }
 
+// The cpu step stops copying the ids while both of its state buffers hold
+// the same ones. A simulation that has run takes a checkpoint whose
+// particles are in another order (a sorted run's): it must copy them again.
+TEST(Checkpoint, RestoresAnotherOrderIntoACpuSimulationThatHasRun) {
+  const Scene scene = test::random_scene(11, 500, 6);
+  Simulation sorted(scene, {Mode::cpu, "", 1, true, SortMode::full});
+  test::run(sorted, 30);
+  Simulation reader(scene, {Mode::cpu, "", 1});
+  test::run(reader, 30);  // its two buffers now hold the same ids, in the fill's order
+  ASSERT_NE(sorted.state().small.id, reader.state().small.id) << "the sorted run's order must differ";
+  reader.restore(
+      decode_checkpoint(encode_checkpoint(sorted.state(), sorted.scene_identity()), reader.scene_identity(), "<bytes>"));
+  Simulation straight(scene, {Mode::reference, ""});
+  test::run(straight, 30);
+  // After each of the next steps (ids copied from the wrong buffer would
+  // take the other buffer's order every other step).
+  for (int step = 31; step <= 34; ++step) {
+    test::run(straight, 1);
+    test::run(reader, 1);
+    ASSERT_EQ(test::first_difference(reader.particles(), straight.particles()), "") << "step " << step;
+  }
+}
+
 // The neighbour lists' skin changes the cost, not the bits, and is not part
 // of the scene's identity: a checkpoint written without lists resumes with
 // them, and back, in every mode that has them.
