@@ -109,9 +109,6 @@ class CpuStepper final : public HostStepper {
                                                                            &grid_, &next_cells_,
                                                                            drift_tracked ? &drift : nullptr,
                                                                            !next_ids_current_));
-          // Both buffers hold the same ids now, whether the step is kept
-          // or not (a failed step keeps small_, and small_next_ its copy).
-          next_ids_current_ = true;
         },
         [&] {
           {
@@ -121,6 +118,11 @@ class CpuStepper final : public HostStepper {
           PhaseTimer t(profile_, Phase::bodies);
           context.advance_bodies();  // Box2D, in the integration's idle time
         });
+    // Both buffers hold the same ids now, whether the step is kept or not
+    // (a failed step keeps small_, and small_next_ its copy). Not set where
+    // the invoke threw: the other branch's exception may have cut the
+    // integration's chunks short.
+    next_ids_current_ = true;
     // The lists serve the next step unless a particle outgrew them, or one
     // was outside the grid (which their build could not see).
     const bool lists_serve_next = drift_tracked && cells_.outside_count == 0 && !drift.outgrown;
