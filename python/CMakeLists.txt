@@ -4,14 +4,21 @@
 
 # A machine can have several interpreters (a pyenv one first on PATH, say),
 # and the module is built for one of them: the one the tests run it with,
-# which needs NumPy (scripts/setup.sh installs Debian's python3-numpy). Unless
-# one is named (pip install names its own in Python_EXECUTABLE), take the
-# first of python3 on PATH and /usr/bin/python3 that imports numpy.
+# which needs NumPy, and pytest where the tests are built (scripts/setup.sh
+# installs Debian's python3-numpy and python3-pytest). Unless one is named
+# (pip install names its own in Python_EXECUTABLE), take the first of
+# python3 on PATH and /usr/bin/python3 that imports them: a pyenv Python
+# with NumPy but no pytest once took the tests' place and failed them.
+set(hetsim_python_imports "import numpy")
+if(HETSIM_BUILD_TESTS)
+  set(hetsim_python_imports "import numpy, pytest")
+endif()
 if(NOT Python_EXECUTABLE)
   find_program(HETSIM_PATH_PYTHON NAMES python3 NO_CACHE)
   foreach(candidate ${HETSIM_PATH_PYTHON} /usr/bin/python3)
-    execute_process(COMMAND ${candidate} -c "import numpy" RESULT_VARIABLE no_numpy OUTPUT_QUIET ERROR_QUIET)
-    if(no_numpy EQUAL 0)
+    execute_process(COMMAND ${candidate} -c "${hetsim_python_imports}" RESULT_VARIABLE missing OUTPUT_QUIET
+                    ERROR_QUIET)
+    if(missing EQUAL 0)
       set(Python_EXECUTABLE ${candidate} CACHE FILEPATH "The Python the module is built for")
       break()
     endif()
