@@ -42,7 +42,6 @@ class CpuStepper final : public HostStepper {
       }
       apply_order(new_order_, small_, order_scratch_);
     }
-    if (small_next_.id.size() != small_.id.size()) next_ids_current_ = false;
     size_like(small_, small_next_);
     size_like(large_, large_next_);
     const LargeParallel::ListUses large_lists = large_step_.list_use(drift_tracked, !lists_.valid, large_);
