@@ -332,6 +332,18 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
   large.merge(external.force, external.torque);
   const std::size_t reactions = large.reactions_last_step();
   EXPECT_GT(reactions, 3 * small.position.size());
+  // Which small particles some large one touches, from the contact test
+  // itself: a touched particle's reactions may cancel to +0, so its sums
+  // cannot tell (and a -0 load plus that +0 is +0, not the load kept).
+  std::vector<bool> touched(small.position.size(), false);
+  for (std::size_t j = 0; j < small.position.size(); ++j)
+    for (std::size_t i = 0; i < large_state.position.size(); ++i)
+      if (hs_touching(small.position[j] - large_state.position[i], large_state.radius[i] + s.small_radius))
+        touched[j] = true;
+  for (std::size_t j = 0; j < small.position.size(); ++j)
+    if (external.force[j].x != 0.0f || external.force[j].y != 0.0f || external.torque[j] != 0.0f) {
+      ASSERT_TRUE(touched[j]) << "small particle " << j << " has reactions and touches no large one";
+    }
   // The cpu mode's merge into the loads: load + merge()'s sum, bit for bit,
   // twice (its sums are zero again after each), with loads of -0 and of
   // other values, and the same count.
@@ -359,8 +371,7 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
     for (std::size_t j = 0; j < small.position.size(); ++j) {
       // A particle no large one touches keeps its load as it was (-0
       // included): the integration adds +0 to every load.
-      const bool touched = external.force[j].x != 0.0f || external.force[j].y != 0.0f || external.torque[j] != 0.0f;
-      const Loads& want = touched ? expected : before;
+      const Loads& want = touched[j] ? expected : before;
       ASSERT_EQ(std::memcmp(&load.force[j], &want.force[j], sizeof(hs_float2)), 0) << "round " << round << ", " << j;
       ASSERT_EQ(std::memcmp(&load.torque[j], &want.torque[j], sizeof(float)), 0) << "round " << round << ", " << j;
     }
