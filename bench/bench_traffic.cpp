@@ -9,7 +9,9 @@
 // mode the grid updated from last step's, with its copy into cell order).
 //
 // No hardware counters are reachable on this virtual machine (perf sees no
-// CPU PMU), so the traffic is a model: the bytes each pass must move, from
+// CPU PMU), so the clock is timed (a chain of dependent adds) and each
+// mode's time is also given in core cycles a particle-step, and the traffic
+// is a model: the bytes each pass must move, from
 // the measured counts; the gathers of neighbours, which hit cache when the
 // particles are Z-sorted, are reported separately.
 //
@@ -51,6 +53,26 @@ double stream_triad_gb_per_s() {
   }
   if (a[n / 2] != 7.0) std::fprintf(stderr, "bench_traffic: triad check failed\n");
   return 24.0 * double(n) / best * 1e-9;
+}
+
+// The core's clock: a chain of dependent integer adds, one a cycle on any
+// x86 core of the last decade, timed on one thread; the best of 5 rounds.
+// 0 where it cannot be measured (another architecture).
+double core_clock_ghz() {
+#if defined(__x86_64__)
+  constexpr long kAdds = 400'000'000;
+  double best = 1e30;
+  for (int round = 0; round < 5; ++round) {
+    long chain = 0;
+    const auto start = std::chrono::steady_clock::now();
+    for (long i = 0; i < kAdds; i += 4) asm volatile("add $1, %0\n\tadd $1, %0\n\tadd $1, %0\n\tadd $1, %0" : "+r"(chain));
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    if (chain != kAdds) std::fprintf(stderr, "bench_traffic: clock check failed\n");
+  }
+  return double(kAdds) / best * 1e-9;
+#else
+  return 0.0;
+#endif
 }
 
 struct Counts {
@@ -171,6 +193,8 @@ int main(int argc, char** argv) {
   try {
     const double bandwidth = stream_triad_gb_per_s();
     std::printf("STREAM triad, %u threads: %.1f GB/s\n", std::max(1u, std::thread::hardware_concurrency()), bandwidth);
+    const double clock_ghz = core_clock_ghz();
+    if (clock_ghz > 0.0) std::printf("core clock (a chain of dependent adds, one thread): %.2f GHz\n", clock_ghz);
     const Scene start = small_count > 0 ? bench::scaled_wavemachine(small_count) : load_scene(scene_path);
     // The counts of a rocking, sloshing state, not of the initial lattice.
     Simulation settled(start, {Mode::cpu, ""});
@@ -288,16 +312,22 @@ int main(int argc, char** argv) {
                 list_bytes * 1e-6, list_bytes / n, list_gathers / n, list_flops / n);
     std::printf("  updated:   %.2f MB a step = %.1f B per particle-step (the grid path's gathers and flops)\n",
                 update_bytes * 1e-6, update_bytes / n);
-    // Peak: 2.1 GHz x 16 fp32 lanes (AVX-512) x 2 ports per core, without
-    // fused multiply-add (the build turns contraction off for bit equality).
+    // Peak: the measured clock (2.1 GHz where none was) x 16 fp32 lanes
+    // (AVX-512) x 2 ports per core, without fused multiply-add (the build
+    // turns contraction off for bit equality).
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-    const double peak_gflops = double(cores) * 2.1 * 16 * 2;
+    const double peak_clock_ghz = clock_ghz > 0.0 ? clock_ghz : 2.1;
+    const double peak_gflops = double(cores) * peak_clock_ghz * 16 * 2;
     const auto floor_ms = [&](double bytes) { return bytes / (bandwidth * 1e9) * 1e3; };
     std::printf("  floors: bandwidth %.3f ms a step with the grid, %.3f with lists, %.3f with the updated grid "
-                "(%.1f GB/s); arithmetic %.3f ms (%.0f GFLOP/s peak: %u cores x 2.1 GHz x 16 lanes x 2 ports)\n",
+                "(%.1f GB/s); arithmetic %.3f ms (%.0f GFLOP/s peak: %u cores x %.2f GHz x 16 lanes x 2 ports)\n",
                 floor_ms(grid_bytes), floor_ms(list_bytes), floor_ms(update_bytes), bandwidth,
-                std::min(grid_flops, list_flops) / (peak_gflops * 1e9) * 1e3, peak_gflops, cores);
-    std::printf("\n%-14s %-8s %10s %14s %14s\n", "mode", "path", "ms a step", "x bw floor", "achieved GB/s");
+                std::min(grid_flops, list_flops) / (peak_gflops * 1e9) * 1e3, peak_gflops, cores, peak_clock_ghz);
+    // Core cycles a particle-step: what every core spends (the pool and
+    // PoCL use them all) at the measured clock, the unit an instruction
+    // count (cachegrind) compares with.
+    std::printf("\n%-14s %-8s %10s %14s %14s %16s\n", "mode", "path", "ms a step", "x bw floor", "achieved GB/s",
+                "cycles/p-step");
     for (const bench::ModeChoice& m : bench::kModes) {
       if (m.mode == Mode::hetero && !m.shared) continue;  // same traffic model as shared
       // Each mode's default path (docs/scenes.md): lists on the device, the
@@ -305,8 +335,11 @@ int main(int argc, char** argv) {
       const bool lists = m.mode == Mode::hetero || m.mode == Mode::gpu, update = m.mode == Mode::cpu && updated;
       const double bytes = lists ? list_bytes : update ? update_bytes : grid_bytes;
       const bench::Measurement r = bench::measure(start, {m.mode, device, 0, m.shared}, 5, steps, &settled_state);
-      std::printf("%-14s %-8s %10.3f %14.1f %14.2f\n", m.label, lists ? "lists" : update ? "updated" : "grid", r.ms.median,
-                  r.ms.median / floor_ms(bytes), bytes / (r.ms.median * 1e-3) * 1e-9);
+      char cycles[32] = "not measured";
+      if (clock_ghz > 0.0)
+        std::snprintf(cycles, sizeof cycles, "%.0f", r.ms.median * 1e-3 * clock_ghz * 1e9 * double(cores) / n);
+      std::printf("%-14s %-8s %10.3f %14.1f %14.2f %16s\n", m.label, lists ? "lists" : update ? "updated" : "grid",
+                  r.ms.median, r.ms.median / floor_ms(bytes), bytes / (r.ms.median * 1e-3) * 1e-9, cycles);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_traffic: error: %s\n", e.what());
