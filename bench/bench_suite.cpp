@@ -17,6 +17,7 @@
 // turn, and each reports the median over the rounds of its per-round median.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -65,7 +66,9 @@ struct PeerRow {
   float scale;
   std::size_t bodies;
   bench::PeerResult box2d;
-  double hetsim_best_ms;
+  double hetsim_best_ms;      // over the span of Box2D's timed steps (after kBox2dWarmup steps of 1/60 s)
+  double hetsim_to_s;         // the span's end
+  double hetsim_lattice_ms;   // the same configuration's figure in the sweep, from the lattice
   std::string hetsim_best_mode;
   double hetsim_dt;
 };
@@ -261,20 +264,43 @@ int main(int argc, char** argv) {
         rows.push_back(r);
       }
       if (peer && s.is_wavemachine && s.scene.small.size() <= (quick ? 10000u : 50000u)) {
-        const Row* best = nullptr;
-        for (const Row& r : rows)
-          if (r.scene == s.name && (!best || r.ms.median < best->ms.median)) best = &r;
+        const std::size_t first_row = rows.size() - configs.size();
+        std::size_t best = first_row;
+        for (std::size_t r = first_row; r != rows.size(); ++r)
+          if (rows[r].ms.median < rows[best].ms.median) best = r;
+        const Config& best_config = configs[best - first_row];
+        const SimulationOptions best_options{best_config.mode->mode, device, best_config.threads,
+                                             best_config.mode->shared};
         const double dt = derive_physics(s.scene).dt;
+        // Box2D's timed steps cover 0.05 s to 0.22 s of the motion (0.13 s
+        // with --quick), as the grains land; the sweep timed Hetsim from the
+        // lattice, its first millisecond, where nothing touches. Per
+        // simulated second the two are set side by side over the same span:
+        // Hetsim's fastest configuration is timed again over Box2D's.
+        const int box2d_steps = quick ? 5 : 10;
+        Simulation landing(s.scene, best_options);
+        const long long landing_steps = std::llround(bench::kBox2dWarmup * bench::kBox2dDt / dt);
+        const int span_steps = int(std::llround(box2d_steps * bench::kBox2dDt / dt));
+        for (long long i = 0; i < landing_steps; ++i) landing.step();
+        const SimulationState at_landing = landing.state();
+        std::vector<Percentiles> span_rounds;
+        for (int round = 0; round < repeats; ++round)
+          span_rounds.push_back(bench::measure(s.scene, best_options, 0, span_steps, &at_landing).ms);
+        const double hetsim_ms = bench::median_of_rounds(span_rounds).median;
+        std::printf("%s over Box2D's timed span, %.3f to %.3f s (%d steps): %s %.3f ms a step (%.3f from the lattice)\n",
+                    s.name.c_str(), double(landing_steps) * dt, double(landing_steps + span_steps) * dt, span_steps,
+                    rows[best].mode.c_str(), hetsim_ms, rows[best].ms.median);
         // As is, Box2D takes minutes a step from 50K circles on (60 s here): that
         // case runs at 10K only.
         for (float scale : {1.0f, 20.0f}) {
           if (scale == 1.0f && s.scene.small.size() > 10000u) continue;
-          const bench::PeerResult b = bench::measure_box2d_peer(s.scene, 3, quick ? 5 : 10, scale);
-          peers.push_back({s.name, scale, b.bodies, b, best->ms.median, best->mode, dt});
+          const bench::PeerResult b = bench::measure_box2d_peer(s.scene, bench::kBox2dWarmup, box2d_steps, scale);
+          peers.push_back({s.name, scale, b.bodies, b, hetsim_ms, double(landing_steps + span_steps) * dt,
+                           rows[best].ms.median, rows[best].mode, dt});
           std::printf("Box2D 2.4 peer (%zu circles%s, dt 1/60 s, 8+3 iterations, continuous collision off): %.3f ms a "
-                      "step, %.2fx hetsim's fastest (%s, %.3f ms at dt %.3g s)\n",
-                      b.bodies, scale == 1.0f ? "" : ", lengths x20", b.ms.median, b.ms.median / best->ms.median,
-                      best->mode.c_str(), best->ms.median, dt);
+                      "step; per simulated second %.2fx hetsim's fastest over the same span (%s, %.3f ms at dt %.3g s)\n",
+                      b.bodies, scale == 1.0f ? "" : ", lengths x20", b.ms.median,
+                      b.ms.median / b.dt / (hetsim_ms / dt), rows[best].mode.c_str(), hetsim_ms, dt);
         }
       }
     }
@@ -311,8 +337,12 @@ int main(int argc, char** argv) {
   for (const PeerRow& p : peers)
     j["peer"].push_back({{"scene", p.scene}, {"box2d_length_scale", p.scale}, {"box2d_bodies", p.bodies}, {"box2d_ms", p.box2d.ms.median},
                          {"box2d_dt", p.box2d.dt}, {"hetsim_best_mode", p.hetsim_best_mode},
-                         {"hetsim_best_ms", p.hetsim_best_ms}, {"hetsim_dt", p.hetsim_dt},
-                         {"box2d_over_hetsim_per_step", p.box2d.ms.median / p.hetsim_best_ms}});
+                         {"hetsim_best_ms", p.hetsim_best_ms}, {"hetsim_lattice_ms", p.hetsim_lattice_ms},
+                         {"hetsim_from_s", bench::kBox2dWarmup * p.box2d.dt}, {"hetsim_to_s", p.hetsim_to_s},
+                         {"hetsim_dt", p.hetsim_dt},
+                         {"box2d_over_hetsim_per_step", p.box2d.ms.median / p.hetsim_best_ms},
+                         {"box2d_over_hetsim_per_simulated_second",
+                          p.box2d.ms.median / p.box2d.dt / (p.hetsim_best_ms / p.hetsim_dt)}});
   std::ostringstream md;
   md << "# Benchmark suite\n\n" << date << ", " << cores << " cores, OpenCL device " << device_name << "; " << steps
      << " timed steps after " << warmup << " warm-up steps, median of " << repeats << " rounds"
@@ -335,14 +365,20 @@ int main(int argc, char** argv) {
     md << "\n## Peer: Box2D 2.4\n\nThe same circles as Box2D bodies in the same rocking tank, continuous collision off, "
           "dt = 1/60 s, 8 velocity and 3 position iterations.\n\n"
           "Lengths x20 puts the same motion (gravity scaled alike) into Box2D's working range.\n\n"
-          "| scene | Box2D lengths | bodies | Box2D ms per step | hetsim fastest (mode) | ms per step | Box2D / hetsim per step | "
-          "steps per simulated second, Box2D / hetsim |\n|---|---|---:|---:|---|---:|---:|---:|\n";
+          "Both are timed over the same span of the motion, Box2D's timed steps after its "
+       << bench::kBox2dWarmup
+       << " warm-up steps: Hetsim's fastest configuration of the sweep again over that span (its figure from the "
+          "lattice, the sweep's, in brackets).\n\n"
+          "| scene | Box2D lengths | bodies | Box2D ms per step | hetsim fastest (mode) | span | ms per step (from the "
+          "lattice) | steps per simulated second, Box2D / hetsim | Box2D / hetsim per simulated second |\n"
+          "|---|---|---:|---:|---|---:|---:|---:|---:|\n";
     for (const PeerRow& p : peers) {
-      char line[256];
-      std::snprintf(line, sizeof line, "| %s | %s | %zu | %.3f | %s | %.3f | %.2f | %.0f / %.0f |\n", p.scene.c_str(),
-                    p.scale == 1.0f ? "as is" : "x20", p.bodies,
-                    p.box2d.ms.median, p.hetsim_best_mode.c_str(), p.hetsim_best_ms, p.box2d.ms.median / p.hetsim_best_ms,
-                    1.0 / p.box2d.dt, 1.0 / p.hetsim_dt);
+      char line[320];
+      std::snprintf(line, sizeof line, "| %s | %s | %zu | %.3f | %s | %.3f-%.3f s | %.3f (%.3f) | %.0f / %.0f | %.2f |\n",
+                    p.scene.c_str(), p.scale == 1.0f ? "as is" : "x20", p.bodies, p.box2d.ms.median,
+                    p.hetsim_best_mode.c_str(), bench::kBox2dWarmup * p.box2d.dt, p.hetsim_to_s, p.hetsim_best_ms,
+                    p.hetsim_lattice_ms, 1.0 / p.box2d.dt, 1.0 / p.hetsim_dt,
+                    p.box2d.ms.median / p.box2d.dt / (p.hetsim_best_ms / p.hetsim_dt));
       md << line;
     }
   }

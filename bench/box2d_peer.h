@@ -21,6 +21,11 @@
 
 namespace hetsim::bench {
 
+// Box2D's step, and the steps before its timed ones: the timed steps begin
+// this far into the motion, which the suite times Hetsim from too.
+inline constexpr float kBox2dDt = 1.0f / 60.0f;
+inline constexpr int kBox2dWarmup = 3;
+
 struct PeerResult {
   Percentiles ms;    // per Box2D step
   double dt = 0.0;   // Box2D's step
@@ -28,7 +33,7 @@ struct PeerResult {
 };
 
 inline PeerResult measure_box2d_peer(const Scene& scene, int warmup, int steps, float scale = 1.0f) {
-  constexpr float kDt = 1.0f / 60.0f;
+  constexpr float kDt = kBox2dDt;
   b2World world(b2Vec2(scene.gravity[0] * scale, scene.gravity[1] * scale));
   world.SetContinuousPhysics(false);
   // The wall groups, each a kinematic body at its pivot with its segments as edges.
