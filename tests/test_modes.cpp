@@ -344,6 +344,12 @@ TEST(Merge, ManyLargeParticlesOnTheSameSmallOnesMatchTheReference) {
     if (external.force[j].x != 0.0f || external.force[j].y != 0.0f || external.torque[j] != 0.0f) {
       ASSERT_TRUE(touched[j]) << "small particle " << j << " has reactions and touches no large one";
     }
+  // Both kinds of -0 load below meet the merge: an untouched one (every
+  // fifth particle's load is -0), which must stay -0, and a touched one.
+  bool untouched_minus_zero = false, touched_minus_zero = false;
+  for (std::size_t j = 0; j < small.position.size(); j += 5) (touched[j] ? touched_minus_zero : untouched_minus_zero) = true;
+  EXPECT_TRUE(untouched_minus_zero);
+  EXPECT_TRUE(touched_minus_zero);
   // The cpu mode's merge into the loads: load + merge()'s sum, bit for bit,
   // twice (its sums are zero again after each), with loads of -0 and of
   // other values, and the same count.
