@@ -22,6 +22,7 @@
 #include <ctime>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -63,11 +64,12 @@ struct Row {
 
 struct PeerRow {
   std::string scene;
+  std::string stage;  // "landing" (from the lattice) or "settled" (from 1 s of motion)
   float scale;
   std::size_t bodies;
   bench::PeerResult box2d;
   double hetsim_best_ms;      // over the span of Box2D's timed steps (after kBox2dWarmup steps of 1/60 s)
-  double hetsim_to_s;         // the span's end
+  double from_s, to_s;        // the span
   double hetsim_lattice_ms;   // the same configuration's figure in the sweep, from the lattice
   std::string hetsim_best_mode;
   double hetsim_dt;
@@ -166,6 +168,27 @@ int write_scene(long long small_count, const std::string& path) {
     return 1;
   }
   return 0;
+}
+
+// Hetsim over the span of Box2D's timed steps, from `start` (a state of
+// `scene`; null: its lattice): kBox2dWarmup steps of 1/60 s on, for
+// `box2d_steps` of them. The median of `repeats` rounds' medians.
+struct PeerSpan {
+  double from_s = 0.0, to_s = 0.0, hetsim_ms = 0.0;
+};
+PeerSpan hetsim_over_box2d_span(const Scene& scene, const SimulationOptions& options, const SimulationState* start,
+                                int box2d_steps, int repeats) {
+  Simulation sim(scene, options);
+  if (start) sim.restore(*start);
+  const double dt = derive_physics(scene).dt;
+  const long long warmup_steps = std::llround(bench::kBox2dWarmup * bench::kBox2dDt / dt);
+  const int span_steps = int(std::llround(box2d_steps * bench::kBox2dDt / dt));
+  for (long long i = 0; i < warmup_steps; ++i) sim.step();
+  const SimulationState from = sim.state();
+  std::vector<Percentiles> rounds;
+  for (int round = 0; round < repeats; ++round)
+    rounds.push_back(bench::measure(scene, options, 0, span_steps, &from).ms);
+  return {from.time, from.time + double(span_steps) * dt, bench::median_of_rounds(rounds).median};
 }
 
 }  // namespace
@@ -276,31 +299,45 @@ int main(int argc, char** argv) {
         // with --quick), as the grains land; the sweep timed Hetsim from the
         // lattice, its first millisecond, where nothing touches. Per
         // simulated second the two are set side by side over the same span:
-        // Hetsim's fastest configuration is timed again over Box2D's.
+        // Hetsim's fastest configuration is timed again over Box2D's. The
+        // full run also starts both from the bed Hetsim has settled for 1 s
+        // (Box2D from its positions and velocities, the walls' phases
+        // advanced), the state a wave machine spends its run in.
         const int box2d_steps = quick ? 5 : 10;
-        Simulation landing(s.scene, best_options);
-        const long long landing_steps = std::llround(bench::kBox2dWarmup * bench::kBox2dDt / dt);
-        const int span_steps = int(std::llround(box2d_steps * bench::kBox2dDt / dt));
-        for (long long i = 0; i < landing_steps; ++i) landing.step();
-        const SimulationState at_landing = landing.state();
-        std::vector<Percentiles> span_rounds;
-        for (int round = 0; round < repeats; ++round)
-          span_rounds.push_back(bench::measure(s.scene, best_options, 0, span_steps, &at_landing).ms);
-        const double hetsim_ms = bench::median_of_rounds(span_rounds).median;
-        std::printf("%s over Box2D's timed span, %.3f to %.3f s (%d steps): %s %.3f ms a step (%.3f from the lattice)\n",
-                    s.name.c_str(), double(landing_steps) * dt, double(landing_steps + span_steps) * dt, span_steps,
-                    rows[best].mode.c_str(), hetsim_ms, rows[best].ms.median);
-        // As is, Box2D takes minutes a step from 50K circles on (60 s here): that
-        // case runs at 10K only.
-        for (float scale : {1.0f, 20.0f}) {
-          if (scale == 1.0f && s.scene.small.size() > 10000u) continue;
-          const bench::PeerResult b = bench::measure_box2d_peer(s.scene, bench::kBox2dWarmup, box2d_steps, scale);
-          peers.push_back({s.name, scale, b.bodies, b, hetsim_ms, double(landing_steps + span_steps) * dt,
-                           rows[best].ms.median, rows[best].mode, dt});
-          std::printf("Box2D 2.4 peer (%zu circles%s, dt 1/60 s, 8+3 iterations, continuous collision off): %.3f ms a "
-                      "step; per simulated second %.2fx hetsim's fastest over the same span (%s, %.3f ms at dt %.3g s)\n",
-                      b.bodies, scale == 1.0f ? "" : ", lengths x20", b.ms.median,
-                      b.ms.median / b.dt / (hetsim_ms / dt), rows[best].mode.c_str(), hetsim_ms, dt);
+        struct Stage {
+          const char* name;
+          Scene box2d_scene;
+          std::optional<SimulationState> start;
+        };
+        std::vector<Stage> stages;
+        stages.push_back({"landing", s.scene, std::nullopt});
+        if (!quick) {
+          constexpr double kSettledSeconds = 1.0;
+          Simulation settling(s.scene, best_options);
+          const long long settle_steps = std::llround(kSettledSeconds / dt);
+          for (long long i = 0; i < settle_steps; ++i) settling.step();
+          stages.push_back({"settled", settling.scene_now(), settling.state()});
+        }
+        for (const Stage& stage : stages) {
+          const PeerSpan span = hetsim_over_box2d_span(s.scene, best_options, stage.start ? &*stage.start : nullptr,
+                                                       box2d_steps, repeats);
+          std::printf("%s, %s: over Box2D's timed span, %.3f to %.3f s: %s %.3f ms a step (%.3f from the lattice)\n",
+                      s.name.c_str(), stage.name, span.from_s, span.to_s, rows[best].mode.c_str(), span.hetsim_ms,
+                      rows[best].ms.median);
+          // As is, Box2D takes minutes a step from 50K circles on (60 s
+          // here): that case runs at 10K only, and from the lattice only.
+          for (float scale : {1.0f, 20.0f}) {
+            if (scale == 1.0f && (s.scene.small.size() > 10000u || stage.start)) continue;
+            const bench::PeerResult b =
+                bench::measure_box2d_peer(stage.box2d_scene, bench::kBox2dWarmup, box2d_steps, scale);
+            peers.push_back({s.name, stage.name, scale, b.bodies, b, span.hetsim_ms, span.from_s, span.to_s,
+                             rows[best].ms.median, rows[best].mode, dt});
+            std::printf("Box2D 2.4 peer (%zu circles%s, dt 1/60 s, 8+3 iterations, continuous collision off): %.3f ms a "
+                        "step; per simulated second %.2fx hetsim's fastest over the same span (%s, %.3f ms at dt "
+                        "%.3g s)\n",
+                        b.bodies, scale == 1.0f ? "" : ", lengths x20", b.ms.median,
+                        b.ms.median / b.dt / (span.hetsim_ms / dt), rows[best].mode.c_str(), span.hetsim_ms, dt);
+          }
         }
       }
     }
@@ -335,10 +372,10 @@ int main(int argc, char** argv) {
                          {"p10_ms", r.ms.p10}, {"p90_ms", r.ms.p90}, {"particle_steps_per_s", r.particle_steps_per_s()},
                          {"ns_per_particle_step", r.ns_per_particle_step()}});
   for (const PeerRow& p : peers)
-    j["peer"].push_back({{"scene", p.scene}, {"box2d_length_scale", p.scale}, {"box2d_bodies", p.bodies}, {"box2d_ms", p.box2d.ms.median},
+    j["peer"].push_back({{"scene", p.scene}, {"stage", p.stage}, {"box2d_length_scale", p.scale}, {"box2d_bodies", p.bodies}, {"box2d_ms", p.box2d.ms.median},
                          {"box2d_dt", p.box2d.dt}, {"hetsim_best_mode", p.hetsim_best_mode},
                          {"hetsim_best_ms", p.hetsim_best_ms}, {"hetsim_lattice_ms", p.hetsim_lattice_ms},
-                         {"hetsim_from_s", bench::kBox2dWarmup * p.box2d.dt}, {"hetsim_to_s", p.hetsim_to_s},
+                         {"span_from_s", p.from_s}, {"span_to_s", p.to_s},
                          {"hetsim_dt", p.hetsim_dt},
                          {"box2d_over_hetsim_per_step", p.box2d.ms.median / p.hetsim_best_ms},
                          {"box2d_over_hetsim_per_simulated_second",
@@ -368,15 +405,17 @@ int main(int argc, char** argv) {
           "Both are timed over the same span of the motion, Box2D's timed steps after its "
        << bench::kBox2dWarmup
        << " warm-up steps: Hetsim's fastest configuration of the sweep again over that span (its figure from the "
-          "lattice, the sweep's, in brackets).\n\n"
-          "| scene | Box2D lengths | bodies | Box2D ms per step | hetsim fastest (mode) | span | ms per step (from the "
-          "lattice) | steps per simulated second, Box2D / hetsim | Box2D / hetsim per simulated second |\n"
-          "|---|---|---:|---:|---|---:|---:|---:|---:|\n";
+          "lattice, the sweep's, in brackets). Landing: both from the lattice. Settled: both from the bed Hetsim "
+          "has settled for 1 s (Box2D from its positions and velocities).\n\n"
+          "| scene | stage | Box2D lengths | bodies | Box2D ms per step | hetsim fastest (mode) | span | ms per step "
+          "(from the lattice) | steps per simulated second, Box2D / hetsim | Box2D / hetsim per simulated second |\n"
+          "|---|---|---|---:|---:|---|---:|---:|---:|---:|\n";
     for (const PeerRow& p : peers) {
       char line[320];
-      std::snprintf(line, sizeof line, "| %s | %s | %zu | %.3f | %s | %.3f-%.3f s | %.3f (%.3f) | %.0f / %.0f | %.2f |\n",
-                    p.scene.c_str(), p.scale == 1.0f ? "as is" : "x20", p.bodies, p.box2d.ms.median,
-                    p.hetsim_best_mode.c_str(), bench::kBox2dWarmup * p.box2d.dt, p.hetsim_to_s, p.hetsim_best_ms,
+      std::snprintf(line, sizeof line,
+                    "| %s | %s | %s | %zu | %.3f | %s | %.3f-%.3f s | %.3f (%.3f) | %.0f / %.0f | %.2f |\n",
+                    p.scene.c_str(), p.stage.c_str(), p.scale == 1.0f ? "as is" : "x20", p.bodies, p.box2d.ms.median,
+                    p.hetsim_best_mode.c_str(), p.from_s, p.to_s, p.hetsim_best_ms,
                     p.hetsim_lattice_ms, 1.0 / p.box2d.dt, 1.0 / p.hetsim_dt,
                     p.box2d.ms.median / p.box2d.dt / (p.hetsim_best_ms / p.hetsim_dt));
       md << line;
