@@ -73,6 +73,11 @@ struct PeerRow {
   double hetsim_lattice_ms;   // the same configuration's figure in the sweep, from the lattice
   std::string hetsim_best_mode;
   double hetsim_dt;
+  // Box2D's wall time per simulated second over Hetsim's: what a user waits
+  // for, where the two steps differ 600-fold.
+  double box2d_over_hetsim_per_simulated_second() const {
+    return box2d.ms.median / box2d.dt / (hetsim_best_ms / hetsim_dt);
+  }
 };
 
 std::string label(long long n) {
@@ -336,7 +341,8 @@ int main(int argc, char** argv) {
                         "step; per simulated second %.2fx hetsim's fastest over the same span (%s, %.3f ms at dt "
                         "%.3g s)\n",
                         b.bodies, scale == 1.0f ? "" : ", lengths x20", b.ms.median,
-                        b.ms.median / b.dt / (span.hetsim_ms / dt), rows[best].mode.c_str(), span.hetsim_ms, dt);
+                        peers.back().box2d_over_hetsim_per_simulated_second(), rows[best].mode.c_str(), span.hetsim_ms,
+                        dt);
           }
         }
       }
@@ -378,8 +384,7 @@ int main(int argc, char** argv) {
                          {"span_from_s", p.from_s}, {"span_to_s", p.to_s},
                          {"hetsim_dt", p.hetsim_dt},
                          {"box2d_over_hetsim_per_step", p.box2d.ms.median / p.hetsim_best_ms},
-                         {"box2d_over_hetsim_per_simulated_second",
-                          p.box2d.ms.median / p.box2d.dt / (p.hetsim_best_ms / p.hetsim_dt)}});
+                         {"box2d_over_hetsim_per_simulated_second", p.box2d_over_hetsim_per_simulated_second()}});
   std::ostringstream md;
   md << "# Benchmark suite\n\n" << date << ", " << cores << " cores, OpenCL device " << device_name << "; " << steps
      << " timed steps after " << warmup << " warm-up steps, median of " << repeats << " rounds"
@@ -417,7 +422,7 @@ int main(int argc, char** argv) {
                     p.scene.c_str(), p.stage.c_str(), p.scale == 1.0f ? "as is" : "x20", p.bodies, p.box2d.ms.median,
                     p.hetsim_best_mode.c_str(), p.from_s, p.to_s, p.hetsim_best_ms,
                     p.hetsim_lattice_ms, 1.0 / p.box2d.dt, 1.0 / p.hetsim_dt,
-                    p.box2d.ms.median / p.box2d.dt / (p.hetsim_best_ms / p.hetsim_dt));
+                    p.box2d_over_hetsim_per_simulated_second());
       md << line;
     }
   }

@@ -325,7 +325,8 @@ int main(int argc, char** argv) {
                 std::min(grid_flops, list_flops) / (peak_gflops * 1e9) * 1e3, peak_gflops, cores, peak_clock_ghz);
     // Core cycles a particle-step: what every core spends (the pool and
     // PoCL use them all) at the measured clock, the unit an instruction
-    // count (cachegrind) compares with.
+    // count (cachegrind) compares with. The clock is one busy core's, so
+    // with every core busy this is an upper bound.
     std::printf("\n%-14s %-8s %10s %14s %14s %16s\n", "mode", "path", "ms a step", "x bw floor", "achieved GB/s",
                 "cycles/p-step");
     for (const bench::ModeChoice& m : bench::kModes) {
